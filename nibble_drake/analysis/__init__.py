@@ -1,0 +1,1 @@
+"""Studies on the Diagrams: signals, linear/periodic analysis, sweeps, diagnosis."""

@@ -1,0 +1,102 @@
+"""Options and parsing shared by the commands (grids, vehicle, --json, --out)."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from nibble_drake.errors import InputError
+from nibble_drake.vehicle import load_vehicle
+
+
+def add_json(parser):
+    """Add ``--json``: print exactly one JSON object on stdout."""
+    parser.add_argument("--json", action="store_true",
+                        help="print one JSON object on stdout and nothing else")
+
+
+def add_vehicle(parser):
+    """Add ``--vehicle PATH``: a vehicle file merged over the built-in F-150."""
+    parser.add_argument("--vehicle", metavar="PATH", default=None,
+                        help="vehicle YAML merged over the built-in 2004 F-150")
+
+
+def add_out(parser):
+    """Add ``--out DIR``: where plots and data files are written."""
+    parser.add_argument("--out", metavar="DIR", default=None,
+                        help="directory for plots and data files (created if missing)")
+
+
+def vehicle_from_args(args):
+    """The vehicle named by ``--vehicle`` (or the built-in F-150)."""
+    return load_vehicle(getattr(args, "vehicle", None))
+
+
+def out_dir(args):
+    """The ``--out`` directory as a Path (created), or None."""
+    if getattr(args, "out", None) is None:
+        return None
+    path = Path(args.out)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"--out {args.out}: cannot create directory ({e.strerror})") from None
+    return path
+
+
+def parse_grid(spec, option, *, minimum=None, maximum=None, positive=False):
+    """Parse a grid option: ``start:stop:step`` (stop included), ``a,b,c`` or ``a``.
+
+    Args:
+        spec: the option's text.
+        option: the option's name, for error messages (e.g. ``--speeds-mph``).
+        minimum, maximum: allowed range (inclusive) of every value.
+        positive: require every value > 0.
+
+    Returns:
+        A numpy array of floats.
+
+    Raises:
+        InputError: naming the option and what was expected.
+    """
+    text = str(spec).strip()
+    expected = f"{option}: expected start:stop:step, a comma list or a number, got {spec!r}"
+    try:
+        if ":" in text:
+            parts = [float(p) for p in text.split(":")]
+            if len(parts) != 3:
+                raise InputError(expected)
+            start, stop, step = parts
+            if not all(math.isfinite(p) for p in parts):
+                raise InputError(f"{option}: values must be finite, got {spec!r}")
+            if step <= 0:
+                raise InputError(f"{option}: step must be > 0, got {step:g}")
+            if stop < start:
+                raise InputError(f"{option}: stop {stop:g} is below start {start:g}")
+            n = int(math.floor((stop - start) / step + 1e-9)) + 1
+            if n > 100000:
+                raise InputError(f"{option}: {n} points is too many (at most 100000)")
+            values = start + step * np.arange(n)
+        else:
+            values = np.array([float(p) for p in text.split(",") if p.strip() != ""])
+            if values.size == 0:
+                raise InputError(expected)
+    except ValueError:
+        raise InputError(expected) from None
+    if not np.all(np.isfinite(values)):
+        raise InputError(f"{option}: values must be finite, got {spec!r}")
+    if positive and np.any(values <= 0):
+        raise InputError(f"{option}: values must be > 0, got {spec!r}")
+    if minimum is not None and np.any(values < minimum):
+        raise InputError(f"{option}: values must be >= {minimum:g}, got {spec!r}")
+    if maximum is not None and np.any(values > maximum):
+        raise InputError(f"{option}: values must be <= {maximum:g}, got {spec!r}")
+    return np.round(values, 12)
+
+
+def parse_number(spec, option, *, minimum=None, maximum=None, positive=False):
+    """Parse one finite number with the same rules as :func:`parse_grid`."""
+    values = parse_grid(spec, option, minimum=minimum, maximum=maximum, positive=positive)
+    if values.size != 1:
+        raise InputError(f"{option}: expected one number, got {spec!r}")
+    return float(values[0])

@@ -1,0 +1,1 @@
+"""Diagram builders: rigs, corner, front axle, co-simulation baseline."""

@@ -1,0 +1,276 @@
+"""Typed parameters of a vehicle corner and its operating point.
+
+All values are SI (m, kg, s, N, rad); the unit of each field is in its comment.
+The dataclass defaults are the built-in 2004 Ford F-150 4x4 SuperCrew; the
+packaged file ``vehicles/f150_2004.yaml`` repeats every value with its source
+(thesis table or equation, or the reasoning where the thesis gives none), and a
+test keeps the two identical.
+
+Load files with :func:`nibble_drake.vehicle.load_vehicle`, which uses
+``pydrake.common.yaml.yaml_load_typed`` so that misspelt keys are rejected and a
+partial file merges over the defaults.
+"""
+
+import dataclasses as dc
+
+
+def _vec(*values):
+    """A default_factory for a list-of-float field."""
+    return dc.field(default_factory=lambda: [float(v) for v in values])
+
+
+# --------------------------------------------------------------------- tire
+@dc.dataclass
+class SidewallElement:
+    """One sidewall direction of the rigid-ring tire (thesis eq. 3.52-3.56).
+
+    An elastic spring ``k`` and a viscous damper ``c_v`` in parallel with two
+    Maxwell branches (spring ``k_i`` in series with damper ``c_i``), so
+    F = k d + c_v d' + F_M1 + F_M2, dF_Mi/dt = -(k_i/c_i) F_Mi + k_i d'.
+    Translational directions: N/m and N s/m; torsional: N m/rad, N m s/rad.
+    """
+
+    k: float = 1.0
+    c_v: float = 0.0
+    k1: float = 0.0
+    c1: float = 1.0
+    k2: float = 0.0
+    c2: float = 1.0
+
+
+@dc.dataclass
+class LiteratureTireParams:
+    """Table 3.1: literature tire used for tire Models 1-4 (model comparison)."""
+
+    ring_mass: float = 7.57  # kg, m_T
+    ring_radius: float = 0.272  # m, R
+    ring_inertia: float = 0.408  # kg m^2, I_T
+    hub_mass: float = 7.5  # kg, m_H
+    hub_radius: float = 0.165  # m, R_H
+    hub_inertia: float = 0.204  # kg m^2, I_H
+    sidewall_stiffness: float = 1.91e6  # N/m, k
+    sidewall_angular_stiffness: float = 35300.0  # N m/rad, k_theta
+    contact_stiffness: float = 0.8e6  # N/m, k_T
+    sidewall_damping: float = 1.91e5  # N s/m, c
+    sidewall_angular_damping: float = 3530.0  # N m s/rad, c_theta
+    contact_damping: float = 0.8e5  # N s/m, c_T
+    camber_stiffness: float = 11460.0  # N/rad, k_c
+    lateral_slip_stiffness: float = 15000.0  # N/rad, k_s
+    spindle_length: float = 0.2  # m, R_s
+
+
+@dc.dataclass
+class TireParams:
+    """Integration tire (Model 5): P275/65R18 rigid ring, Table 3.2."""
+
+    ring_mass: float = 6.96  # kg, m_T (tread ring)
+    rolling_radius: float = 0.38195  # m, R (effective rolling radius)
+    ring_inertia: float = 0.739  # kg m^2, not tabulated (see vehicle file)
+    hub_mass: float = 9.07  # kg, m_H (wheel/rim)
+    rim_radius: float = 0.2286  # m, R_H (where wheel weights sit)
+    hub_inertia: float = 0.474  # kg m^2, not tabulated (see vehicle file)
+    tangential: SidewallElement = dc.field(
+        default_factory=lambda: SidewallElement(
+            k=264964.3334, c_v=6670.7504, k1=91588.8701, c1=24375.5594,
+            k2=286308.7431, c2=7749.2858))
+    radial: SidewallElement = dc.field(
+        default_factory=lambda: SidewallElement(
+            k=346079.9999, c_v=9995.0665, k1=288399.9994, c1=59044.2743,
+            k2=288399.9989, c2=57455.4296))
+    torsional: SidewallElement = dc.field(
+        default_factory=lambda: SidewallElement(
+            k=4045.7399, c_v=10000.0, k1=3174.4106, c1=547.1429,
+            k2=2199.8953, c2=693.4091))
+    contact_stiffness: float = 108593.1966  # N/m, k_T (contact patch, radial)
+    contact_damping: float = 624.8562  # N s/m, c_T
+    cornering_stiffness: float = 68755.0  # N/rad, C_alpha (not tabulated)
+    aligning_stiffness: float = 0.0  # N m/rad, self-aligning moment per slip angle
+    relaxation_length: float = 0.0  # m, lateral relaxation length (0: none)
+    literature: LiteratureTireParams = dc.field(default_factory=LiteratureTireParams)
+
+
+# --------------------------------------------------------------- suspension
+@dc.dataclass
+class SuspensionGeometry:
+    """Table 4.1 hard points, metres, each in the frame the thesis gives.
+
+    Frames (thesis ch. 4, App. C): global G at the chassis reference midway
+    between the lower-arm bushings, x forward, y outboard, z up. LA: lower-arm
+    frame on its pivot axis (coincides with G at alpha_LCA = 0). UA: upper-arm
+    frame on its pivot axis, origin at ``ua_origin`` in G. SP: knuckle frame at
+    the lower ball joint, rotated by camber, caster and toe.
+    """
+
+    lca_ball_joint: list[float] = _vec(-0.065, 0.412, 0.0)  # LA
+    uca_ball_joint: list[float] = _vec(-0.068, 0.193, 0.0)  # UA
+    lca_cg: list[float] = _vec(-0.015, 0.314, 0.096)  # LA
+    uca_cg: list[float] = _vec(-0.046, 0.074, 0.030)  # UA
+    knuckle_upper_joint: list[float] = _vec(0.0, 0.0, 0.484)  # SP
+    knuckle_tie_rod_joint: list[float] = _vec(0.131, 0.052, 0.093)  # SP
+    tie_rod_inner_joint: list[float] = _vec(0.077, 0.088, 0.110)  # G
+    strut_chassis_mount: list[float] = _vec(-0.057, 0.137, 0.504)  # G
+    strut_lca_mount: list[float] = _vec(-0.020, 0.268, 0.023)  # LA
+    knuckle_cg: list[float] = _vec(0.003, 0.025, 0.190)  # SP
+    wheel_centre: list[float] = _vec(0.0, 0.061, 0.116)  # SP
+    ua_origin: list[float] = _vec(-0.051, 0.099, 0.434)  # G
+
+
+@dc.dataclass
+class SuspensionParams:
+    """Double-wishbone corner, Tables 4.1 and 4.2 (after Cherian)."""
+
+    geometry: SuspensionGeometry = dc.field(default_factory=SuspensionGeometry)
+    uca_mass: float = 3.4  # kg, M_UA
+    lca_mass: float = 8.3  # kg, M_LA
+    knuckle_mass: float = 21.8  # kg, M_SP
+    wheel_assembly_mass: float = 52.0  # kg, M_T (tire + wheel, carried by knuckle)
+    uca_inertia_xx: float = 1e-2  # kg m^2, about the pivot axis
+    lca_inertia_xx: float = 9.74e-2  # kg m^2, about the pivot axis
+    # kg m^2, knuckle inertia about its CG in SP: [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]
+    knuckle_inertia: list[float] = _vec(0.09, 0.15, 0.09, 0.012, 3.4e-3, 4.6e-3)
+    kingpin_inertia: float = 1.2  # kg m^2, I_t: tire/wheel about the kingpin axis
+    spring_stiffness: float = 43300.0  # N/m, K_sp
+    damper_coefficient: float = 2565.0  # N s/m, C_sp
+    uca_bushing_axial_stiffness: float = 303000.0  # N/m, K_uca (fore-aft)
+    lca_bushing_axial_stiffness: float = 497500.0  # N/m, K_lca (fore-aft)
+    uca_bushing_axial_damping: float = 4560.0  # N s/m, C_uca
+    lca_bushing_axial_damping: float = 9015.0  # N s/m, C_lca
+    bushing_radial_to_axial_ratio: float = 30.0  # -, ch. 4
+    tie_rod_stiffness: float = 650000.0  # N/m, K_tr (axial)
+    tie_rod_damping: float = 100.0  # N s/m, not tabulated (see vehicle file)
+    tie_rod_free_length: float = 0.3482  # m (Table 4.2; checked at curb)
+    ball_joint_stiffness: float = 2.0e7  # N/m, loop-closure penalty at upper joint
+    ball_joint_damping: float = 2.0e3  # N s/m, loop-closure penalty damping
+    corner_load: float = 6960.0  # N, static vertical tire load at curb
+    wheel_travel_range: float = 0.05  # m, +- travel for kinematic reports
+
+
+# ----------------------------------------------------------------- steering
+@dc.dataclass
+class SteeringParams:
+    """Hydraulic rack-and-pinion steering, Table 5.1 (eq. 5.8-5.12)."""
+
+    rack_mass: float = 5.38  # kg, M_r (rack + tie rods)
+    housing_mass: float = 7.67  # kg, M_h
+    housing_stiffness: float = 6.62e7  # N/m, K_h (housing-to-chassis bushing)
+    housing_damping: float = 0.6  # N s/m, C_h (printed N s/rad)
+    sw_inertia: float = 0.06  # kg m^2, I_sw (steering wheel + column)
+    pinion_inertia: float = 1e-5  # kg m^2, I_p
+    pinion_radius: float = 7.957e-3  # m, r_p
+    rack_travel_per_rev: float = 0.050  # m, R_t
+    column_mount_stiffness: float = 88.42  # N m/rad, K_b2
+    column_bearing_damping: float = 0.89  # N m s/rad, C_b2
+    hydraulic_damping: float = 2000.0  # N s/m, C_d (rack-housing)
+    torsion_bar_stiffness: float = 203.4  # N m/rad, K_tbar
+    assist_rate: float = 108.28  # N/rad, B (rack force per torsion-bar angle)
+    column_damping: float = 0.2  # N m s/rad, C_sc
+    torsion_bar_damping: float = 0.08  # N m s/rad, C_tbar
+    other_side_stiffness: float = 0.0  # N/m, rack held by the far tie rod (corner model)
+
+
+# ----------------------------------------------------------------- friction
+@dc.dataclass
+class ThesisFrictionParams:
+    """The thesis's compliant stick-slip friction (ch. 5, eq. 5.6-5.7)."""
+
+    rack_housing_stiffness: float = 40671.0  # N/m, K_mesh (sticking rack-housing)
+    rack_housing_breakaway: float = 44.48  # N, f_r (10 lbf)
+    rack_pinion_breakaway: float = 0.452  # N m, f_sc
+    empirical_f0_hz: float = 21.286  # Hz, eq. 5.6 prefactor
+    empirical_decay_per_lbf: float = 0.0281  # 1/lbf, eq. 5.6 exponent
+    slip_velocity: float = 1e-3  # m/s or rad/s, regularisation of the slip law
+
+
+@dc.dataclass
+class IwanFrictionParams:
+    """Pre-sliding Iwan element (bank of smoothed Jenkins elements).
+
+    Segalman's parameterisation: total stuck stiffness ``stiffness``, macroslip
+    breakaway ``breakaway``, slip-density exponent ``chi`` and the share of the
+    stiffness in the final macroslip element ``beta``; discretised into
+    ``n_elements`` Bouc-Wen-regularised Jenkins elements of exponent
+    ``smoothing_exponent``. Units follow the contact: N/m and N for
+    rack-housing, N m/rad and N m for the column/mesh.
+    """
+
+    location: str = "mesh"  # "mesh", "column" or "rack_housing"
+    stiffness: float = 763.0  # N m/rad (mesh/column) or N/m (rack_housing)
+    breakaway: float = 0.436  # N m or N
+    chi: float = 0.31  # -, slip-density exponent (-1 < chi < 1)
+    beta: float = 0.0  # -, macroslip share
+    n_elements: int = 12  # -
+    smoothing_exponent: float = 8.0  # -, Bouc-Wen n
+    rack_housing_stiffness: float = 40671.0  # N/m, linear stuck rack-housing element
+    rack_housing_breakaway: float = 44.48  # N
+
+
+@dc.dataclass
+class FrictionParams:
+    """Which friction model the steering uses, and each model's parameters."""
+
+    model: str = "iwan"  # "iwan" (default, physical), "thesis", "linear"
+    thesis: ThesisFrictionParams = dc.field(default_factory=ThesisFrictionParams)
+    iwan: IwanFrictionParams = dc.field(default_factory=IwanFrictionParams)
+
+
+# ------------------------------------------------------------------ sensors
+@dc.dataclass
+class SensorParams:
+    """Instrumentation of Appendix D (Ayglon): 0-50 Hz sensors, dSPACE DAQ."""
+
+    bandwidth_hz: float = 50.0  # Hz, low-pass cut-off of every sensor
+    accelerometer_filter_order: int = 2  # -, 2nd-order low pass
+    gyro_filter_order: int = 3  # -, 3rd-order low pass
+    strain_gauge_filter_order: int = 2  # -, assumed like the accelerometers
+    strain_gauge_gain: float = 1.0  # -, calibration gain of the tie-rod gauges
+    sample_rate_hz: float = 1000.0  # Hz, MicroAutoBox logging rate (assumed)
+    accel_noise_rms: float = 0.05  # m/s^2
+    gyro_noise_rms: float = 0.002  # rad/s
+    sw_accel_noise_rms: float = 0.1  # rad/s^2
+    force_noise_rms: float = 2.0  # N
+
+
+# -------------------------------------------------------- operating point
+@dc.dataclass
+class Nonuniformity:
+    """Nonuniformity of one tire/wheel assembly.
+
+    Angles are measured in the wheel's spin direction from the contact point
+    at t = 0.
+    """
+
+    rim_mass: float = 0.0  # kg, wheel weight at the rim radius R_H
+    rim_angle: float = 0.0  # rad
+    tread_mass: float = 0.0  # kg, imbalance mass on the tread ring (thesis m)
+    tread_angle: float = 0.0  # rad
+    runout_amplitude: float = 0.0  # m, first-harmonic radial run-out A_R
+    runout_angle: float = 0.0  # rad, alpha_RO
+    stiffness_variation_1h: float = 0.0  # -, first-harmonic radial stiffness ratio
+    stiffness_variation_1h_angle: float = 0.0  # rad
+    stiffness_variation_2h: float = 0.0  # -, second-harmonic radial stiffness ratio
+    stiffness_variation_2h_angle: float = 0.0  # rad
+
+
+@dc.dataclass
+class OperatingPoint:
+    """Straight running at constant speed, with each wheel's nonuniformity."""
+
+    speed: float = 33.528  # m/s (75 mph)
+    condition: str = "road"  # "road" (contact patch) or "shop" (on stands)
+    left: Nonuniformity = dc.field(
+        default_factory=lambda: Nonuniformity(rim_mass=0.028))
+    right: Nonuniformity = dc.field(default_factory=Nonuniformity)
+
+
+# ------------------------------------------------------------------ vehicle
+@dc.dataclass
+class Vehicle:
+    """A vehicle's front corner(s): every parameter the models read."""
+
+    name: str = "2004 Ford F-150 4x4 SuperCrew"
+    tire: TireParams = dc.field(default_factory=TireParams)
+    suspension: SuspensionParams = dc.field(default_factory=SuspensionParams)
+    steering: SteeringParams = dc.field(default_factory=SteeringParams)
+    friction: FrictionParams = dc.field(default_factory=FrictionParams)
+    sensors: SensorParams = dc.field(default_factory=SensorParams)
+    operating: OperatingPoint = dc.field(default_factory=OperatingPoint)

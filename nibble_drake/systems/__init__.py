@@ -1,0 +1,1 @@
+"""Physical subsystems as Drake LeafSystems and MultibodyPlant builders."""

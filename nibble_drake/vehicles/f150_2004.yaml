@@ -1,0 +1,211 @@
+# 2004 Ford F-150 4x4 SuperCrew, front corner: the built-in vehicle of nibble_drake.
+#
+# SI units throughout (m, kg, s, N, rad). Every value carries its source:
+# "T3.2" = thesis Table 3.2, "eq. 5.6" = thesis equation, etc. (thesis text in
+# ../shared/reference/thesis.txt, tables cleaned in parameters.md). Where the
+# thesis is ambiguous (marked ? in parameters.md) the reading chosen is stated
+# with its reason; docs/decisions.md holds the longer story.
+name: 2004 Ford F-150 4x4 SuperCrew
+
+tire:
+  # Integration tire, Model 5, P275/65R18 (Table 3.2, Dillinger's GA-identified set).
+  ring_mass: 6.96            # kg, m_T, T3.2
+  rolling_radius: 0.38195    # m, R, T3.2 (effective rolling radius)
+  # Not tabulated for Model 5. Table 3.1 gives I_T = 0.728 m_T R^2 for its ring;
+  # the same radius-of-gyration ratio on Table 3.2 gives 0.728*6.96*0.38195^2.
+  ring_inertia: 0.739        # kg m^2, derived (see comment)
+  hub_mass: 9.07             # kg, m_H, T3.2
+  rim_radius: 0.2286         # m, R_H, T3.2 (9 in; wheel weights sit here)
+  # Not tabulated for Model 5. Table 3.1 gives I_H = m_H R_H^2 (ratio 1.00);
+  # kept: 9.07*0.2286^2.
+  hub_inertia: 0.474         # kg m^2, derived (see comment)
+  tangential:                # T3.2 k_x, c_vx, k_1x, c_1x, k_2x, c_2x (eq. 3.52-3.56)
+    k: 264964.3334           # N/m
+    c_v: 6670.7504           # N s/m
+    k1: 91588.8701           # N/m
+    c1: 24375.5594           # N s/m
+    k2: 286308.7431          # N/m
+    c2: 7749.2858            # N s/m
+  radial:                    # T3.2 k_z, c_vz, k_1z, c_1z, k_2z, c_2z
+    k: 346079.9999           # N/m
+    c_v: 9995.0665           # N s/m
+    k1: 288399.9994          # N/m
+    c1: 59044.2743           # N s/m
+    k2: 288399.9989          # N/m
+    c2: 57455.4296           # N s/m
+  torsional:                 # T3.2 k_theta, c_vtheta, k_1theta, c_1theta, k_2theta, c_2theta
+    k: 4045.7399             # N m/rad
+    c_v: 10000.0             # N m s/rad
+    k1: 3174.4106            # N m/rad
+    c1: 547.1429             # N m s/rad
+    k2: 2199.8953            # N m/rad
+    c2: 693.4091             # N m s/rad
+  contact_stiffness: 108593.1966   # N/m, k_T, T3.2
+  contact_damping: 624.8562        # N s/m, c_T, T3.2
+  # Not tabulated for the P275/65R18 (T3.1's k_s = 15000 N/rad is a literature
+  # value for a passenger tire). Light-truck tires of this size run a cornering
+  # coefficient near 0.17 /deg at rated load; at the ~7 kN corner load that is
+  # ~1200 N/deg = 68755 N/rad. The suspension issue may revise it.
+  cornering_stiffness: 68755.0     # N/rad, public-figure estimate (see comment)
+  aligning_stiffness: 0.0          # N m/rad, not modelled by the thesis (F_y only)
+  relaxation_length: 0.0           # m, thesis uses a steady F_y = C_alpha psi
+  literature:                # Table 3.1, literature values (tire Models 1-4)
+    ring_mass: 7.57                # kg, m_T
+    ring_radius: 0.272             # m, R
+    ring_inertia: 0.408            # kg m^2, I_T
+    hub_mass: 7.5                  # kg, m_H
+    hub_radius: 0.165              # m, R_H
+    hub_inertia: 0.204             # kg m^2, I_H
+    sidewall_stiffness: 1910000.0  # N/m, k
+    sidewall_angular_stiffness: 35300.0  # N m/rad, k_theta
+    contact_stiffness: 800000.0    # N/m, k_T
+    sidewall_damping: 191000.0     # N s/m, c
+    sidewall_angular_damping: 3530.0     # N m s/rad, c_theta
+    contact_damping: 80000.0       # N s/m, c_T
+    camber_stiffness: 11460.0      # N/rad, k_c
+    lateral_slip_stiffness: 15000.0      # N/rad, k_s
+    spindle_length: 0.2            # m, R_s
+
+suspension:
+  geometry:                  # Table 4.1 (mm there), each point in the thesis's frame
+    lca_ball_joint: [-0.065, 0.412, 0.0]      # LA frame, LCA_OBJ
+    uca_ball_joint: [-0.068, 0.193, 0.0]      # UA frame, UA_xyz
+    lca_cg: [-0.015, 0.314, 0.096]            # LA frame
+    uca_cg: [-0.046, 0.074, 0.030]            # UA frame
+    knuckle_upper_joint: [0.0, 0.0, 0.484]    # SP frame, SP_uj
+    knuckle_tie_rod_joint: [0.131, 0.052, 0.093]  # SP frame, SP_tr
+    tie_rod_inner_joint: [0.077, 0.088, 0.110]    # global, TR
+    strut_chassis_mount: [-0.057, 0.137, 0.504]   # global, CH_mnt
+    strut_lca_mount: [-0.020, 0.268, 0.023]   # LA frame, Susp_mnt
+    knuckle_cg: [0.003, 0.025, 0.190]         # SP frame, SP_CG
+    wheel_centre: [0.0, 0.061, 0.116]         # SP frame, Wf
+    ua_origin: [-0.051, 0.099, 0.434]         # global (w.r.t. LA origin)
+  uca_mass: 3.4              # kg, M_UA, T4.2
+  lca_mass: 8.3              # kg, M_LA, T4.2
+  knuckle_mass: 21.8         # kg, M_SP, T4.2
+  wheel_assembly_mass: 52.0  # kg, M_T, T4.2 (tire + wheel)
+  uca_inertia_xx: 0.01       # kg m^2, I_uca_xx, T4.2
+  lca_inertia_xx: 0.0974     # kg m^2, I_lca_xx, T4.2
+  # T4.2 prints "Ixx, Iyy, Ixz, Ixy, Izz, Iyz = 0.09, 0.15, 3.4e-3, 0.012, 0.09,
+  # 4.6e-3" with the column order scrambled. Read as the three moments 0.09,
+  # 0.15, 0.09 and the three (smaller) products 0.012, 3.4e-3, 4.6e-3: the only
+  # reading where the diagonal dominates (a positive-definite tensor whose
+  # moments obey the triangle inequality). Stored [Ixx, Iyy, Izz, Ixy, Ixz, Iyz].
+  knuckle_inertia: [0.09, 0.15, 0.09, 0.012, 0.0034, 0.0046]  # kg m^2
+  kingpin_inertia: 1.2       # kg m^2, I_t, T4.2 (tire/wheel about the kingpin)
+  spring_stiffness: 43300.0  # N/m, K_sp, T4.2
+  damper_coefficient: 2565.0 # N s/m, C_sp, T4.2
+  uca_bushing_axial_stiffness: 303000.0   # N/m, K_uca, T4.2
+  # Printed "497500 N/mm": read as N/m, consistent with K_uca = 303000 N/m and
+  # with the ~30x radial/axial ratio of ch. 4 (N/mm would make it 1600x K_uca).
+  lca_bushing_axial_stiffness: 497500.0   # N/m, K_lca, T4.2 (N/mm read as N/m)
+  uca_bushing_axial_damping: 4560.0       # N s/m, C_uca, T4.2
+  lca_bushing_axial_damping: 9015.0       # N s/m, C_lca, T4.2
+  bushing_radial_to_axial_ratio: 30.0     # -, ch. 4 ("about 30 times stiffer radially")
+  tie_rod_stiffness: 650000.0  # N/m, K_tr, T4.2 (~700000 in other literature)
+  # Not tabulated: a light structural damping of a steel rod (zeta ~ 1% of the
+  # tie-rod/knuckle toe mode). The suspension issue may revise it.
+  tie_rod_damping: 100.0       # N s/m, assumed (see comment)
+  # T4.2 lists 0.3482 m. The design-position joint distance (SP not rotated) is
+  # 0.3765 m; the suspension issue solves the curb geometry and records the
+  # value that leaves the tie rod at its documented preload.
+  tie_rod_free_length: 0.3482  # m, T4.2 (to be checked at curb)
+  # Loop closure at the upper ball joint by a bushing (drake-idioms.md s.1):
+  # stiff enough to keep the gap < 0.1 mm and the penalty modes > 150 Hz.
+  ball_joint_stiffness: 20000000.0  # N/m, numerical (loop closure)
+  ball_joint_damping: 2000.0        # N s/m, numerical (loop closure)
+  # Not given by the thesis. 2004 F-150 SuperCrew 4x4 curb weight ~5,500 lb
+  # with ~57% on the front axle: ~3,130 lb front, ~1,565 lb = 6.96 kN per
+  # front tire (public specifications of the 5.4 L SuperCrew 4x4).
+  corner_load: 6960.0          # N, public-figure estimate (see comment)
+  wheel_travel_range: 0.05     # m, +-50 mm for kinematic reports (issue 5)
+
+steering:
+  # T5.1 lists M_r = 60 kg "with axle" under K&C and 5.38 kg under "other
+  # sources". 60 kg is a K&C rig's moving mass with the axle attached; the rack
+  # with its tie rods is 5.38 kg. Chosen: 5.38 kg.
+  rack_mass: 5.38              # kg, M_r, T5.1 (other sources)
+  housing_mass: 7.67           # kg, M_h, T5.1
+  housing_stiffness: 66200000.0  # N/m, K_h, T5.1
+  # Printed "0.6 N-sec/rad" for a translational bushing: read as 0.6 N s/m
+  # (negligible either way beside C_d).
+  housing_damping: 0.6         # N s/m, C_h, T5.1 (units read as N s/m)
+  sw_inertia: 0.06             # kg m^2, I_sw, T5.1
+  pinion_inertia: 1.0e-05      # kg m^2, I_p, T5.1
+  pinion_radius: 0.007957      # m, r_p, T5.1 K&C (2 pi r_p = 50.0 mm = R_t)
+  rack_travel_per_rev: 0.05    # m, R_t, T5.1 K&C
+  column_mount_stiffness: 88.42  # N m/rad, K_b2, T5.1 K&C
+  column_bearing_damping: 0.89   # N m s/rad, C_b2, T5.1 K&C
+  hydraulic_damping: 2000.0    # N s/m, C_d, T5.1 K&C
+  # Scrambled rows K_mesh2 / K_tbar / B (T5.1). Provisional reading: K_mesh2 is
+  # "variable" (eq. 5.7), K_tbar = 203.4 (K&C) / 640 (ADAMS), B = 108.28 (K&C)
+  # / 71.2 (ADAMS), 3.67 (other). The steering issue settles it against the
+  # thesis's own checks (13.8 Hz at 15 lbf, eq. 5.6).
+  torsion_bar_stiffness: 203.4 # N m/rad, K_tbar, T5.1 K&C (provisional)
+  assist_rate: 108.28          # N/rad, B, T5.1 K&C (provisional; printed N m/rad)
+  column_damping: 0.2          # N m s/rad, C_sc, T5.1 other sources
+  torsion_bar_damping: 0.08    # N m s/rad, C_tbar, T5.1 other sources
+  # The corner model holds the rack's far end by this spring (the quarter-car
+  # case); 0 = free. The front-axle model uses the second tie rod instead.
+  other_side_stiffness: 0.0    # N/m, modelling choice
+
+friction:
+  model: iwan                  # default: the physical pre-sliding element
+  thesis:
+    rack_housing_stiffness: 40671.0   # N/m, K_mesh, T5.1
+    rack_housing_breakaway: 44.48     # N, f_r, T5.1 (10 lbf)
+    rack_pinion_breakaway: 0.452      # N m, f_sc, T5.1
+    empirical_f0_hz: 21.286           # Hz, eq. 5.6
+    empirical_decay_per_lbf: 0.0281   # 1/lbf, eq. 5.6
+    slip_velocity: 0.001              # m/s or rad/s, regularisation (numerical)
+  iwan:
+    # Provisional values from presliding-friction.md (3-parameter Iwan fit of
+    # eq. 5.6 on a one-degree-of-freedom wheel); the steering issue refits them
+    # on the full steering model and records the command.
+    location: mesh
+    stiffness: 763.0           # N m/rad, K_T
+    breakaway: 0.436           # N m, F_S
+    chi: 0.31                  # -
+    beta: 0.0                  # -
+    n_elements: 12             # -
+    smoothing_exponent: 8.0    # - (Bouc-Wen n; 0.4-1.5% amplitude error at n = 8)
+    rack_housing_stiffness: 40671.0   # N/m, K_mesh, T5.1
+    rack_housing_breakaway: 44.48     # N, f_r, T5.1
+
+sensors:                       # Appendix D (Ayglon's instrumentation)
+  bandwidth_hz: 50.0           # Hz, App. D "bandwidth of 0 to 50 Hz"
+  accelerometer_filter_order: 2  # App. D "second order low pass"
+  gyro_filter_order: 3         # App. D "third order low pass filtering for the rate gyros"
+  strain_gauge_filter_order: 2 # assumed like the accelerometers (not stated)
+  strain_gauge_gain: 1.0       # -, calibrated (App. D checks it against the shaker load cell)
+  sample_rate_hz: 1000.0       # Hz, assumed (MicroAutoBox rate not stated)
+  accel_noise_rms: 0.05        # m/s^2, assumed
+  gyro_noise_rms: 0.002        # rad/s, assumed
+  sw_accel_noise_rms: 0.1      # rad/s^2, assumed
+  force_noise_rms: 2.0         # N, assumed
+
+operating:
+  speed: 33.528                # m/s, 75 mph: the thesis's critical speed
+  condition: road              # road test (App. D)
+  left:
+    rim_mass: 0.028            # kg, 28 g wheel weight on the left rim (ch. 6-7 tests)
+    rim_angle: 0.0
+    tread_mass: 0.0
+    tread_angle: 0.0
+    runout_amplitude: 0.0
+    runout_angle: 0.0
+    stiffness_variation_1h: 0.0
+    stiffness_variation_1h_angle: 0.0
+    stiffness_variation_2h: 0.0
+    stiffness_variation_2h_angle: 0.0
+  right:
+    rim_mass: 0.0
+    rim_angle: 0.0
+    tread_mass: 0.0
+    tread_angle: 0.0
+    runout_amplitude: 0.0
+    runout_angle: 0.0
+    stiffness_variation_1h: 0.0
+    stiffness_variation_1h_angle: 0.0
+    stiffness_variation_2h: 0.0
+    stiffness_variation_2h_angle: 0.0

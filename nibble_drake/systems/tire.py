@@ -416,6 +416,50 @@ class RingModel:
         }
 
 
+def model1_steady_state(tire: TireParams, *, speed, tread_mass, tread_angle=0.0):
+    """Closed-form steady state of Model 1 (Stutts et al.; thesis eq. 3.15-3.19).
+
+    The literature tire of Table 3.1 on a fixed hub, no-slip on the road,
+    plain springs and dampers, a mass ``tread_mass`` (kg) on the tread ring at
+    ``tread_angle`` (rad), time-variant terms dropped: with q = [phi_H, phi_T,
+    z_T] (this package's signs: rotations positive in the spin direction),
+
+        M = diag(I_H, I_T + (m_T + m) R^2 + m R^2, m_T + m)
+        K = [[k_th, -k_th, 0], [-k_th, k_th + R^2 k, 0], [0, 0, k + k_T]]
+        C = the same with c_th, c, c_T
+        Q = m R Omega^2 Re(e^{i(Omega t + a)} [0, i R, -1])
+
+    (the thesis's thin ring has I_T = m_T R^2). The steady state is
+    q = Re(q_hat e^{i Omega t}) with (K - Omega^2 M + i Omega C) q_hat = Q_hat,
+    and the hub force is the sidewall's, Fx = (k + i Omega c) R phi_T,
+    Fz = (k + i Omega c) z_T.
+
+    Args:
+        tire: the :class:`~nibble_drake.params.TireParams` (its ``literature`` set is used).
+        speed: road speed, m/s (Omega = speed / R).
+        tread_mass: kg. tread_angle: rad.
+
+    Returns:
+        dict: ``omega`` (rad/s), ``q_hat`` (complex [phi_H, phi_T, z_T]),
+        ``t1h``, ``r1h`` (N), ``t1h_phase``, ``r1h_phase`` (rad, F = A cos(Omega t - phase)).
+    """
+    lit = tire.literature
+    R, m, mt = lit.ring_radius, tread_mass, lit.ring_mass
+    k, c = lit.sidewall_stiffness, lit.sidewall_damping
+    kth, cth = lit.sidewall_angular_stiffness, lit.sidewall_angular_damping
+    kT, cT = lit.contact_stiffness, lit.contact_damping
+    om = speed / R
+    M = np.diag([lit.hub_inertia, lit.ring_inertia + (mt + m) * R * R + m * R * R, mt + m])
+    K = np.array([[kth, -kth, 0.0], [-kth, kth + R * R * k, 0.0], [0.0, 0.0, k + kT]])
+    C = np.array([[cth, -cth, 0.0], [-cth, cth + R * R * c, 0.0], [0.0, 0.0, c + cT]])
+    Q = m * R * om * om * np.exp(1j * tread_angle) * np.array([0.0, 1j * R, -1.0])
+    q = np.linalg.solve(K - om * om * M + 1j * om * C, Q)
+    fx = (k + 1j * om * c) * R * q[1]
+    fz = (k + 1j * om * c) * q[2]
+    return {"omega": om, "q_hat": q, "t1h": abs(fx), "r1h": abs(fz),
+            "t1h_phase": -float(np.angle(fx)), "r1h_phase": -float(np.angle(fz))}
+
+
 @TemplateSystem.define("NonuniformTire_")
 def NonuniformTire_(T):
     """Scalar-type family of the nonuniform rigid-ring tire LeafSystem."""

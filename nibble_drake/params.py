@@ -252,6 +252,30 @@ class Nonuniformity:
 
 
 @dc.dataclass
+class ForceVariationHarmonic:
+    """One harmonic of a High Speed Uniformity (HSU) result, at its reference speed.
+
+    The hub force is ``amplitude * scale(Omega) * cos(order * Omega t - phase)``
+    along ``direction``; ``source`` says how it scales with speed (see
+    :mod:`nibble_drake.systems.force_variation`).
+    """
+
+    direction: str = "radial"  # "radial" (Fz, up) or "tangential" (Fx, forward)
+    order: int = 1  # wheel order (1 = T1H/R1H, 2 = T2H/R2H)
+    amplitude: float = 0.0  # N, at the reference speed
+    phase: float = 0.0  # rad
+    source: str = "fixed"  # "imbalance" (~Omega^2), "runout", "stiffness", "fixed"
+
+
+@dc.dataclass
+class HsuResults:
+    """HSU machine results of one tire: force-variation harmonics at a reference speed."""
+
+    reference_speed: float = 33.528  # m/s, drum surface speed of the measurement
+    harmonics: list[ForceVariationHarmonic] = dc.field(default_factory=list)
+
+
+@dc.dataclass
 class OperatingPoint:
     """Straight running at constant speed, with each wheel's nonuniformity."""
 

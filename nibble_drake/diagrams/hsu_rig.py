@@ -23,6 +23,15 @@ from nibble_drake.systems.tire import (
     set_periodic_initial_state,
 )
 
+AUTO_EXPLICIT_ABOVE_HZ = 8.0
+"""Default integrator: runge_kutta3 above this wheel frequency, radau3 below.
+
+Measured (2-core VM, accuracy 1e-5, 1 mm run-out): at 75 mph RK3 1.7 s and
+radau3 6.2 s; at 20 mph RK3 7.7 s and radau3 2.6 s (the 10^4 N m s/rad
+torsional damper on the hub makes the explicit step ~50 us; the implicit
+scheme pays its finite-difference Jacobian instead, which wins when the
+wheel period is long)."""
+
 EXPORTED = ("hub_force", "hub_spin_torque", "ring_state", "contact_force",
             "hub_force_rim_mass", "energy", "sidewall")
 
@@ -123,11 +132,12 @@ class HsuResult:
 def simulate_hsu(*, tire, nonuniformity, speed, static_load, model="integration",
                  time_variant=True, hub_spin="free", split_contributions=False,
                  settle=None, periods=None, accuracy=1e-5,
-                 integration_scheme="runge_kutta3",
+                 integration_scheme=None,
                  samples_per_period=64, periodic_start=True):
     """Run the HSU rig to steady state and fit the hub-force harmonics.
 
-    Starts from the periodic state of the time-invariant twin
+    ``integration_scheme`` None picks by wheel frequency
+    (:data:`AUTO_EXPLICIT_ABOVE_HZ`). Starts from the periodic state of the time-invariant twin
     (``periodic_start``, see :func:`~nibble_drake.systems.tire.set_periodic_initial_state`)
     or from rest, simulates ``settle`` seconds (default: 0.3 s from the
     periodic start, :func:`settle_time` from rest), then an integer number of
@@ -142,6 +152,9 @@ def simulate_hsu(*, tire, nonuniformity, speed, static_load, model="integration"
     if not omega > 0:
         raise SimulationError("HSU rig: speed must be > 0 to define wheel orders")
     period = 2 * math.pi / omega
+    if integration_scheme is None:
+        integration_scheme = "radau3" if period > 1.0 / AUTO_EXPLICIT_ABOVE_HZ \
+            else "runge_kutta3"
     if periods is None:
         periods = max(4, int(math.ceil(0.25 / period)))
     if settle is None:

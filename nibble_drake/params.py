@@ -143,6 +143,8 @@ class SuspensionParams:
     ball_joint_damping: float = 2.0e3  # N s/m, loop-closure penalty damping
     corner_load: float = 6960.0  # N, static vertical tire load at curb
     wheel_travel_range: float = 0.05  # m, +- travel for kinematic reports
+    curb_lca_angle: float = -0.0539  # rad, lower-arm angle at curb (tie-rod rule)
+    corner_lateral_offset: float = 0.41  # m, vehicle centreline to corner frame
 
 
 # ----------------------------------------------------------------- steering

@@ -119,6 +119,14 @@ suspension:
   # front tire (public specifications of the 5.4 L SuperCrew 4x4).
   corner_load: 6960.0          # N, public-figure estimate (see comment)
   wheel_travel_range: 0.05     # m, +-50 mm for kinematic reports (issue 5)
+  # Curb ride height: the thesis gives no arm angles (its T4.1 ball joints are
+  # 453.5 mm apart at zero angles, not 484). Chosen where the zero-toe tie-rod
+  # joint distance equals the T4.2 free length 0.3482 m (thesis: toe 0 at curb
+  # with only a few-lbf tie-rod bias); docs/decisions.md "Suspension".
+  curb_lca_angle: -0.0539      # rad, derived (tie-rod rule, see comment)
+  # Not in the thesis: half the 2004 F-150 front track (~1.70 m, public spec)
+  # minus the curb wheel-centre offset 0.44 m from the lower-arm pivot axis.
+  corner_lateral_offset: 0.41  # m, assumed (see comment); geometry-only
 
 steering:
   # T5.1 lists M_r = 60 kg "with axle" under K&C and 5.38 kg under "other

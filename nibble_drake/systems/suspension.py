@@ -496,7 +496,7 @@ def SuspensionLoads_(T):
             d = q - c["strut_chassis_W"]
             length = d_sqrt(d @ d)
             u = d / length
-            L0 = context.get_numeric_parameter(self._param).get_value()[i]
+            L0 = context.get_numeric_parameter(self._param).GetAtIndex(i)
             compression = self._c["strut_k"] * (L0 - length) - self._c["strut_c"] * (u @ vq)
             return compression, u, q
 
@@ -559,6 +559,13 @@ def SuspensionLoads_(T):
                 f_lat = c["S"] @ np.array([0.0 * fy_c, fy_c, 0.0 * fy_c])
                 m_al = np.array([0.0 * toe, 0.0 * toe, c["sign"] * k["aligning_stiffness"] * toe])
                 forces.append(self._force(c["knuckle"], cp_K, m_al, f_lat))
+                # optional toe lock: a torsional spring-damper about the kingpin to
+                # ground (the thesis's "toe fixed" comparison, fig. 6.10)
+                if k["toe_lock_stiffness"] > 0:
+                    axis = R @ c["kingpin_K"]
+                    m_lock = (c["sign"] * k["toe_lock_stiffness"] * (toe - c["toe_curb"])
+                              - k["toe_lock_damping"] * (w @ axis)) * axis
+                    forces.append(self._force(c["knuckle"], zero, m_lock, zero))
                 # tie rod on the knuckle
                 tension, u, _ = self._tie_rod(context, i)
                 forces.append(self._force(c["knuckle"], c["tie_rod_outer_K"], zero,
@@ -631,7 +638,8 @@ class SuspensionModel:
         self.plant.SetPositionsAndVelocities(plant_context, x)
 
 
-def _loads_constants(vehicle, *, static_wheel_load, hub_force_size, lateral_force):
+def _loads_constants(vehicle, *, static_wheel_load, hub_force_size, lateral_force,
+                     toe_lock_stiffness=0.0, toe_lock_damping=0.0):
     s, t = vehicle.suspension, vehicle.tire
     return {
         "hub_force_size": int(hub_force_size),
@@ -642,12 +650,14 @@ def _loads_constants(vehicle, *, static_wheel_load, hub_force_size, lateral_forc
         "rolling_radius": t.rolling_radius,
         "cornering_stiffness": t.cornering_stiffness if lateral_force else 0.0,
         "aligning_stiffness": t.aligning_stiffness if lateral_force else 0.0,
+        "toe_lock_stiffness": float(toe_lock_stiffness),
+        "toe_lock_damping": float(toe_lock_damping),
     }
 
 
 def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass=True,
                    static_wheel_load=None, hub_force_size=2, lateral_force=True,
-                   time_step=0.0, curb=None):
+                   time_step=0.0, curb=None, toe_lock_stiffness=0.0, toe_lock_damping=0.0):
     """Add a plant named "plant" with the corner(s) and the loads system.
 
     The plant's applied-spatial-force input and the loads system's kinematic
@@ -667,6 +677,9 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
         lateral_force: apply F_y = -C_alpha toe_in and the aligning moment
             at the contact point (road); False for a corner on stands.
         curb: a :class:`CurbSolution` to use; default solved (and cached).
+        toe_lock_stiffness, toe_lock_damping: N m/rad, N m s/rad; > 0 blocks
+            the knuckle's rotation about the kingpin by a torsional spring to
+            ground (toe "locked"), centred on the curb toe. 0: toe free.
 
     Returns:
         :class:`SuspensionModel`.
@@ -692,7 +705,9 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
                for side in sides}
     plant.Finalize()
     consts = _loads_constants(vehicle, static_wheel_load=static_wheel_load,
-                              hub_force_size=hub_force_size, lateral_force=lateral_force)
+                              hub_force_size=hub_force_size, lateral_force=lateral_force,
+                              toe_lock_stiffness=toe_lock_stiffness,
+                              toe_lock_damping=toe_lock_damping)
     descr = []
     for side, c in corners.items():
         descr.append({
@@ -705,6 +720,8 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
             "tie_rod_inner_W": c.to_world(c.kin.tie_rod_inner),
             "strut_chassis_W": c.to_world(c.kin.strut_chassis),
             "hub_nominal_W": c.to_world(curb.wheel_centre),
+            "kingpin_K": c.upper_joint_K / np.linalg.norm(c.upper_joint_K),
+            "toe_curb": float(curb.alignment.get("toe", 0.0)),
         })
     loads = builder.AddNamedSystem(
         "suspension_loads",
@@ -715,7 +732,7 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
     builder.Connect(loads.GetOutputPort("spatial_forces"),
                     plant.get_applied_spatial_force_input_port())
     model = SuspensionModel(plant=plant, loads=loads, corners=corners, curb=curb)
-    for side, c in corners.items():
+    for c in corners.values():
         for name in ("lca_slide", "uca_slide"):
             getattr(c, name).set_default_translation(curb.q[name])
         c.lca_pivot.set_default_angle(curb.q["lca_pivot"])
@@ -834,7 +851,7 @@ def solve_curb(vehicle, *, include_tread_ring_mass=True, static_wheel_load=None,
         x, L0 = unpack(z)
         plant.SetPositionsAndVelocities(pctx, x)
         lctx.get_mutable_numeric_parameter(0).SetAtIndex(0, L0)
-        vdot = diagram.EvalTimeDerivatives(ctx).get_vector().CopyToVector()[nq:]
+        vdot = plant.EvalTimeDerivatives(pctx).get_vector().CopyToVector()[nq:]
         M = plant.CalcMassMatrix(pctx)
         return M @ vdot  # generalised force imbalance (N or N m)
 
@@ -848,7 +865,7 @@ def solve_curb(vehicle, *, include_tread_ring_mass=True, static_wheel_load=None,
     lctx.get_mutable_numeric_parameter(0).SetAtIndex(0, L0)
     q = {n: float(x[idx[n]]) for n in _Q_NAMES}
     c = model.corners["left"]
-    out = _static_report(diagram, ctx, model, "left")
+    out = corner_report(ctx, model, "left")
     result = CurbSolution(q=q, strut_free_length=float(L0), wheel_centre=out["wheel_centre"],
                           tie_rod_force=out["tie_rod_force"], strut_force=out["strut_force"],
                           upper_joint_gap=out["upper_joint_gap"], alignment=out["alignment"],
@@ -858,8 +875,13 @@ def solve_curb(vehicle, *, include_tread_ring_mass=True, static_wheel_load=None,
     return result
 
 
-def _static_report(diagram, ctx, model, side):
-    """Wheel centre, alignment, tie-rod and strut forces, gap at a context."""
+def corner_report(ctx, model, side):
+    """One corner's state of alignment at a diagram context (corner frame, SI).
+
+    Returns a dict: ``wheel_centre`` (m), ``alignment`` (see :func:`alignment`),
+    ``tie_rod_force`` (N, tension +), ``strut_force`` (N, compression +) and
+    ``upper_joint_gap`` (m, norm of the loop-closure error).
+    """
     plant, loads = model.plant, model.loads
     c = model.corners[side]
     pctx = plant.GetMyContextFromRoot(ctx)

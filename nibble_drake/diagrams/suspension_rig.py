@@ -344,3 +344,55 @@ def wheel_travel_study(vehicle, *, travel_m=0.05, n=11):
         rows["tie_rod_force_N"].append(rep["tie_rod_force"])
         rows["vertical_force_N"].append(force)
     return rows
+
+
+# Parameters whose share in the in-band corner modes is reported.
+SENSITIVITY_PARAMETERS = (
+    "suspension.tie_rod_stiffness", "suspension.kingpin_inertia", "tire.cornering_stiffness",
+    "suspension.knuckle_mass", "suspension.wheel_assembly_mass", "suspension.spring_stiffness",
+    "suspension.damper_coefficient", "suspension.lca_bushing_axial_stiffness",
+    "suspension.uca_bushing_axial_stiffness")
+
+
+def rig_modes(vehicle, *, toe="free", rack="fixed"):
+    """Labelled modes of the rig about its curb equilibrium."""
+    rig = build_suspension_rig(vehicle, toe=toe, rack=rack)
+    return corner_modes(rig, linearize_rig(rig, solve_static(rig)))
+
+
+def mode_sensitivities(vehicle, *, toe="free", rack="fixed", fmin=1.0, fmax=20.0,
+                       parameters=SENSITIVITY_PARAMETERS, rel_step=0.05):
+    """The underdamped, physical modes in [fmin, fmax] Hz and what puts them there.
+
+    For each such mode: its frequency, damping ratio, label and the
+    logarithmic sensitivity d ln f / d ln p of its frequency to each
+    parameter p (central difference, +-``rel_step``), matched by label and
+    nearest frequency; ``dominant_parameters`` holds the three largest.
+    """
+    from nibble_drake.vehicle import get_parameter, with_parameter
+
+    base = [m for m in rig_modes(vehicle, toe=toe, rack=rack)
+            if fmin <= m["frequency_hz"] <= fmax and not m["overdamped"]
+            and m["label"] != "loop closure (penalty)"]
+    if not base:
+        return []
+    sens = [dict() for _ in base]
+    for name in parameters:
+        value = get_parameter(vehicle, name)
+        f_pm = []
+        for sgn in (+1, -1):
+            modes = rig_modes(with_parameter(vehicle, name, value * (1 + sgn * rel_step)),
+                              toe=toe, rack=rack)
+            f_pm.append([min((m for m in modes if m["label"] == b["label"]),
+                             key=lambda m, b=b: abs(m["frequency_hz"] - b["frequency_hz"]),
+                             default={"frequency_hz": np.nan})["frequency_hz"] for b in base])
+        for i in range(len(base)):
+            sens[i][name] = float(np.log(f_pm[0][i] / f_pm[1][i])
+                                  / np.log((1 + rel_step) / (1 - rel_step)))
+    out = []
+    for b, s in zip(base, sens, strict=True):
+        top = sorted(s, key=lambda k: -abs(s[k]) if np.isfinite(s[k]) else 0.0)[:3]
+        out.append({"label": b["label"], "frequency_hz": b["frequency_hz"],
+                    "damping_ratio": b["damping_ratio"], "sensitivities": s,
+                    "dominant_parameters": {k: s[k] for k in top}})
+    return out

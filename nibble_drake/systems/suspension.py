@@ -633,7 +633,7 @@ class SuspensionModel:
         x[:] = 0.0
         for side in self.corners:
             idx = self.state_indices(side)
-            for name, value in self.curb.q.items():
+            for name, value in side_coordinates(self.curb.q, side).items():
                 x[idx[name]] = value
         self.plant.SetPositionsAndVelocities(plant_context, x)
 
@@ -732,14 +732,29 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
     builder.Connect(loads.GetOutputPort("spatial_forces"),
                     plant.get_applied_spatial_force_input_port())
     model = SuspensionModel(plant=plant, loads=loads, corners=corners, curb=curb)
-    for c in corners.values():
+    for side, c in corners.items():
+        q = side_coordinates(curb.q, side)
         for name in ("lca_slide", "uca_slide"):
-            getattr(c, name).set_default_translation(curb.q[name])
-        c.lca_pivot.set_default_angle(curb.q["lca_pivot"])
-        c.uca_pivot.set_default_angle(curb.q["uca_pivot"])
-        c.knuckle_ball.set_default_angles([curb.q["knuckle_roll"], curb.q["knuckle_pitch"],
-                                           curb.q["knuckle_yaw"]])
+            getattr(c, name).set_default_translation(q[name])
+        c.lca_pivot.set_default_angle(q["lca_pivot"])
+        c.uca_pivot.set_default_angle(q["uca_pivot"])
+        c.knuckle_ball.set_default_angles([q["knuckle_roll"], q["knuckle_pitch"],
+                                           q["knuckle_yaw"]])
     return model
+
+
+# Sign of each joint coordinate of the right corner relative to the left one
+# (mirror y -> -y): the arm angles keep their meaning (outboard end up), the
+# knuckle's roll and yaw about its mirrored ball-joint frame change sign.
+MIRROR_SIGNS = {"lca_slide": 1.0, "lca_pivot": 1.0, "uca_slide": 1.0, "uca_pivot": 1.0,
+                "knuckle_roll": -1.0, "knuckle_pitch": 1.0, "knuckle_yaw": -1.0}
+
+
+def side_coordinates(q_left, side):
+    """Joint coordinates of ``side`` that mirror the left corner's ``q_left``."""
+    if side == "left":
+        return dict(q_left)
+    return {name: MIRROR_SIGNS[name] * value for name, value in q_left.items()}
 
 
 def default_static_wheel_load(vehicle, *, include_tread_ring_mass=True):

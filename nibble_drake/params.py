@@ -136,6 +136,7 @@ class SuspensionParams:
     uca_bushing_axial_damping: float = 4560.0  # N s/m, C_uca
     lca_bushing_axial_damping: float = 9015.0  # N s/m, C_lca
     bushing_radial_to_axial_ratio: float = 30.0  # -, ch. 4
+    radial_bushing_compliance: bool = True  # radial (y, z) bushing slides on both arms
     tie_rod_stiffness: float = 650000.0  # N/m, K_tr (axial)
     tie_rod_damping: float = 100.0  # N s/m, not tabulated (see vehicle file)
     tie_rod_free_length: float = 0.3482  # m (Table 4.2; checked at curb)

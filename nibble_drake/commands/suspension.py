@@ -67,9 +67,7 @@ def _static(args):
         f"  upper-joint gap {result['upper_joint_gap_mm']:.4f} mm",
         "Corner modes (inner tie rod fixed):",
     ]
-    for m in result["modes"]:
-        lines.append(f"  {m['frequency_hz']:8.2f} Hz  zeta {m['damping_ratio']:.3f}  "
-                     f"{m['label']}{' (overdamped)' if m['overdamped'] else ''}")
+    lines += _mode_lines(result["modes"])
     return result, "\n".join(lines)
 
 
@@ -100,9 +98,7 @@ def _rig(args):
                        res["knuckle_yaw_amplitude_deg"], strict=True):
         lines.append(f"  {f:6.2f}   {t:17.2f}   {y:17.5f}")
     lines.append("Modes:")
-    for m in res["modes"]:
-        lines.append(f"  {m['frequency_hz']:8.2f} Hz  zeta {m['damping_ratio']:.3f}  "
-                     f"{m['label']}{' (overdamped)' if m['overdamped'] else ''}")
+    lines += _mode_lines(res["modes"])
     for m in res["in_band_modes"]:
         top = ", ".join(f"{k} {v:+.2f}" for k, v in m["dominant_parameters"].items())
         lines.append(f"In band: {m['label']} {m['frequency_hz']:.2f} Hz; "
@@ -110,6 +106,19 @@ def _rig(args):
     if out is not None:
         lines.append("Plots: " + ", ".join(res["plots"]))
     return res, "\n".join(lines)
+
+
+def _mode_lines(modes):
+    lines = []
+    for m in modes:
+        if not m["overdamped"]:
+            lines.append(f"  {m['frequency_hz']:8.2f} Hz  zeta {m['damping_ratio']:.3f}  "
+                         f"{m['label']}")
+    real = [m for m in modes if m["overdamped"]]
+    if real:
+        lines.append("  real (overdamped) poles, |lambda|/2pi Hz: " + ", ".join(
+            f"{m['frequency_hz']:.1f} ({m['label']})" for m in real))
+    return lines
 
 
 def _plots(out, res, travel, args):

@@ -223,13 +223,15 @@ def frequency_response(lin, freqs_hz, *, direction):
 def corner_modes(rig, lin):
     """Modes of the linearised corner, labelled.
 
-    Each mode: ``frequency_hz`` (|lambda| / 2 pi), ``damping_ratio``,
-    ``label`` and the shares used for it. A mode whose strain energy sits
-    mostly (> 50 %) in the upper-ball-joint loop-closure bushing is labelled
-    "loop closure (penalty)"; otherwise the label is the largest of the
-    wheel-centre fore-aft and vertical motion and the toe rotation times the
-    wheel assembly's radius of gyration about the kingpin. Overdamped
-    (real) pairs are listed once with damping ratio 1.
+    Each entry: ``frequency_hz`` (|lambda| / 2 pi), ``damping_ratio``,
+    ``overdamped`` (a real pole: a relaxation, not an oscillation; listed
+    once per real eigenvalue), ``label`` and the shares used for it. The
+    strain energy of the mode shape is split by element: a mode with more
+    than half of it in the upper-ball-joint loop-closure bushing is
+    "loop closure (penalty)", more than half in the radial bushing slides
+    "bushing radial"; otherwise the label is the largest of the wheel-centre
+    fore-aft and vertical motion and the toe rotation times the wheel
+    assembly's radius of gyration about the kingpin.
     """
     plant = rig.model.plant
     s = rig.vehicle.suspension
@@ -239,10 +241,16 @@ def corner_modes(rig, lin):
     K = -M @ A[nq:2 * nq, :nq]
     K = 0.5 * (K + K.T)
     k_ball = s.ball_joint_stiffness
+    idx = rig.model.state_indices("left")
+    radial = []
+    for arm, k_ax in (("lca", s.lca_bushing_axial_stiffness),
+                      ("uca", s.uca_bushing_axial_stiffness)):
+        for d in ("y", "z"):
+            if f"{arm}_radial_{d}" in idx:
+                radial.append((idx[f"{arm}_radial_{d}"], s.bushing_radial_to_axial_ratio * k_ax))
     r_g = float(np.sqrt(s.kingpin_inertia / s.wheel_assembly_mass))
     evals, evecs = np.linalg.eig(A)
     modes = []
-    seen = []
     for lam, vec in zip(evals, evecs.T, strict=True):
         if lam.imag < -1e-9:
             continue
@@ -251,22 +259,21 @@ def corner_modes(rig, lin):
         gap = y[[OUT["gap_x"], OUT["gap_y"], OUT["gap_z"]]]
         pe = float(np.real(np.conj(q) @ K @ q))
         share_ball = float(k_ball * np.real(np.vdot(gap, gap)) / pe) if pe > 0 else 0.0
+        share_radial = float(sum(k * abs(q[i]) ** 2 for i, k in radial) / pe) if pe > 0 else 0.0
         measures = {"fore-aft": abs(y[OUT["hub_x"]]), "wheel hop (vertical)": abs(y[OUT["hub_z"]]),
                     "toe about kingpin": abs(y[OUT["toe_angle"]]) * r_g}
         total = sum(measures.values()) or 1.0
         if share_ball > 0.5:
             label = "loop closure (penalty)"
+        elif share_radial > 0.5:
+            label = "bushing radial"
         else:
             label = max(measures, key=measures.get)
-        f = abs(lam) / (2 * np.pi)
-        zeta = float(-lam.real / abs(lam)) if abs(lam) > 0 else 1.0
-        if abs(lam.imag) < 1e-9:  # overdamped: report the pair once
-            if any(abs(f - g) < 1e-9 for g in seen):
-                continue
-        seen.append(f)
-        modes.append({"frequency_hz": float(f), "damping_ratio": zeta, "label": label,
-                      "overdamped": bool(abs(lam.imag) < 1e-9),
+        modes.append({"frequency_hz": float(abs(lam) / (2 * np.pi)),
+                      "damping_ratio": float(-lam.real / abs(lam)) if abs(lam) > 0 else 1.0,
+                      "label": label, "overdamped": bool(abs(lam.imag) < 1e-9),
                       "loop_closure_energy_share": share_ball,
+                      "radial_bushing_energy_share": share_radial,
                       "shares": {k: float(v / total) for k, v in measures.items()}})
     return sorted(modes, key=lambda m: m["frequency_hz"])
 
@@ -373,7 +380,7 @@ def mode_sensitivities(vehicle, *, toe="free", rack="fixed", fmin=1.0, fmax=20.0
 
     base = [m for m in rig_modes(vehicle, toe=toe, rack=rack)
             if fmin <= m["frequency_hz"] <= fmax and not m["overdamped"]
-            and m["label"] != "loop closure (penalty)"]
+            and m["label"] not in ("loop closure (penalty)", "bushing radial")]
     if not base:
         return []
     sens = [dict() for _ in base]

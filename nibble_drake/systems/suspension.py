@@ -5,7 +5,9 @@ origin on the lower-arm pivot axis midway between its bushings):
 
 - lower and upper control arms, each on a ``PrismaticJoint`` along its pivot
   axis (the axial bushing compliance: ``PrismaticSpring`` + joint damping,
-  thesis DX_LCA, DX_UCA) followed by a ``RevoluteJoint`` about that axis
+  thesis DX_LCA, DX_UCA), optionally preceded by two radial (y, z) slides
+  with ``bushing_radial_to_axial_ratio`` times the axial stiffness and
+  damping (``radial_bushing_compliance``), followed by a ``RevoluteJoint`` about that axis
   (alpha_LCA, alpha_UCA, zero at the Table 4.1 design position, positive
   when the outboard end rises);
 - the knuckle (spindle) on a ``BallRpyJoint`` at the lower ball joint, whose
@@ -215,6 +217,7 @@ class CornerHandles:
     strut_lca_L: np.ndarray  # m, lower-arm body frame
     upper_joint_K: np.ndarray  # m, knuckle body frame
     upper_joint_U: np.ndarray  # m, upper-arm body frame
+    radial_joints: dict = dc.field(default_factory=dict)  # name -> PrismaticJoint
 
     def to_world(self, p_corner):
         """A corner-frame point in world coordinates."""
@@ -298,31 +301,42 @@ def add_corner(plant, vehicle, *, side="left", chassis_body=None, include_tread_
     x_axis = np.array([1.0, 0.0, 0.0])
     rev_axis = sgn * x_axis  # mirrored rotation about x has the opposite sense
 
+    radial = {}
+
+    def pivot_chain(arm, name, origin, k_axial, c_axial):
+        """chassis -> [radial y, z bushing slides] -> axial slide -> revolute -> arm."""
+        parent = plant.AddFrame(FixedOffsetFrame(f"{side}_{name}_pivot_on_chassis",
+                                                 chassis.body_frame(), RigidTransform(origin)))
+        if s.radial_bushing_compliance:
+            ratio = s.bushing_radial_to_axial_ratio
+            for axis_name, axis in (("radial_y", S @ np.array([0.0, 1.0, 0.0])),
+                                    ("radial_z", np.array([0.0, 0.0, 1.0]))):
+                link = plant.AddRigidBody(f"{side}_{name}_{axis_name}_link", tiny)
+                j = plant.AddJoint(PrismaticJoint(
+                    f"{side}_{name}_{axis_name}", parent, link.body_frame(), axis,
+                    damping=ratio * c_axial))
+                plant.AddForceElement(PrismaticSpring(j, 0.0, ratio * k_axial))
+                radial[f"{name}_{axis_name}"] = j
+                parent = link.body_frame()
+        slider = plant.AddRigidBody(f"{side}_{name}_slider", tiny)
+        slide = plant.AddJoint(PrismaticJoint(
+            f"{side}_{name}_slide", parent, slider.body_frame(), x_axis, damping=c_axial))
+        pivot = plant.AddJoint(RevoluteJoint(
+            f"{side}_{name}_pivot", slider.body_frame(), arm.body_frame(), rev_axis))
+        plant.AddForceElement(PrismaticSpring(slide, 0.0, k_axial))
+        return slide, pivot
+
     # --- lower arm: LA frame (origin on the pivot axis, design orientation)
     # Only the moment about the pivot axis acts (the arm only turns about x);
     # the other two are set equal to it for a physically valid tensor.
     lca = body("lca", s.lca_mass, g.lca_cg, s.lca_inertia_xx * np.eye(3))
-    lca_slider = plant.AddRigidBody(f"{side}_lca_slider", tiny)
-    F_l = plant.AddFrame(FixedOffsetFrame(f"{side}_lca_pivot_on_chassis", chassis.body_frame(),
-                                          RigidTransform(origin_W)))
-    lca_slide = plant.AddJoint(PrismaticJoint(
-        f"{side}_lca_slide", F_l, lca_slider.body_frame(), x_axis,
-        damping=s.lca_bushing_axial_damping))
-    lca_pivot = plant.AddJoint(RevoluteJoint(
-        f"{side}_lca_pivot", lca_slider.body_frame(), lca.body_frame(), rev_axis))
-    plant.AddForceElement(PrismaticSpring(lca_slide, 0.0, s.lca_bushing_axial_stiffness))
-
+    lca_slide, lca_pivot = pivot_chain(lca, "lca", origin_W, s.lca_bushing_axial_stiffness,
+                                       s.lca_bushing_axial_damping)
     # --- upper arm: UA frame at ua_origin
     uca = body("uca", s.uca_mass, g.uca_cg, s.uca_inertia_xx * np.eye(3))
-    uca_slider = plant.AddRigidBody(f"{side}_uca_slider", tiny)
-    F_u = plant.AddFrame(FixedOffsetFrame(f"{side}_uca_pivot_on_chassis", chassis.body_frame(),
-                                          RigidTransform(origin_W + P(g.ua_origin))))
-    uca_slide = plant.AddJoint(PrismaticJoint(
-        f"{side}_uca_slide", F_u, uca_slider.body_frame(), x_axis,
-        damping=s.uca_bushing_axial_damping))
-    uca_pivot = plant.AddJoint(RevoluteJoint(
-        f"{side}_uca_pivot", uca_slider.body_frame(), uca.body_frame(), rev_axis))
-    plant.AddForceElement(PrismaticSpring(uca_slide, 0.0, s.uca_bushing_axial_stiffness))
+    uca_slide, uca_pivot = pivot_chain(uca, "uca", origin_W + P(g.ua_origin),
+                                       s.uca_bushing_axial_stiffness,
+                                       s.uca_bushing_axial_damping)
 
     # --- knuckle: body frame = SP frame at curb (origin at the lower ball joint)
     ki = np.asarray(s.knuckle_inertia, float)
@@ -359,6 +373,7 @@ def add_corner(plant, vehicle, *, side="left", chassis_body=None, include_tread_
         side=side, lca_slide=lca_slide, lca_pivot=lca_pivot, uca_slide=uca_slide,
         uca_pivot=uca_pivot, knuckle_ball=knuckle_ball, lca_body=lca, uca_body=uca,
         knuckle_body=knuckle, upper_joint_bushing=bushing, kin=kin, origin_W=origin_W, S=S,
+        radial_joints=radial,
         spin_axis_K=P(R_KW @ np.array([0.0, 1.0, 0.0])),
         wheel_centre_K=P(g.wheel_centre), tie_rod_outer_K=P(g.knuckle_tie_rod_joint),
         strut_lca_L=P(g.strut_lca_mount), upper_joint_K=P(g.knuckle_upper_joint),
@@ -610,15 +625,19 @@ class SuspensionModel:
         """Indices into the plant state [q; v] of one corner's coordinates.
 
         Keys: lca_slide, lca_pivot, uca_slide, uca_pivot, knuckle_roll,
-        knuckle_pitch, knuckle_yaw (positions) and the same with ``_v``
+        knuckle_pitch, knuckle_yaw, and with radial bushing compliance
+        lca_radial_y, lca_radial_z, uca_radial_y, uca_radial_z (y outboard,
+        z up, m) (positions) and the same with ``_v``
         (velocities; for the ball joint these are the angular-velocity
         components wx, wy, wz in the lower-arm ball-joint frame).
         """
         c = self.corners[side]
         nq = self.plant.num_positions()
         out = {}
-        for name in ("lca_slide", "lca_pivot", "uca_slide", "uca_pivot"):
-            j = getattr(c, name)
+        joints = {n: getattr(c, n) for n in ("lca_slide", "lca_pivot", "uca_slide",
+                                              "uca_pivot")}
+        joints.update(c.radial_joints)
+        for name, j in joints.items():
             out[name] = j.position_start()
             out[name + "_v"] = nq + j.velocity_start()
         b = c.knuckle_ball
@@ -747,7 +766,9 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
 # (mirror y -> -y): the arm angles keep their meaning (outboard end up), the
 # knuckle's roll and yaw about its mirrored ball-joint frame change sign.
 MIRROR_SIGNS = {"lca_slide": 1.0, "lca_pivot": 1.0, "uca_slide": 1.0, "uca_pivot": 1.0,
-                "knuckle_roll": -1.0, "knuckle_pitch": 1.0, "knuckle_yaw": -1.0}
+                "knuckle_roll": -1.0, "knuckle_pitch": 1.0, "knuckle_yaw": -1.0,
+                "lca_radial_y": 1.0, "lca_radial_z": 1.0, "uca_radial_y": 1.0,
+                "uca_radial_z": 1.0}
 
 
 def side_coordinates(q_left, side):
@@ -796,6 +817,7 @@ class CurbSolution:
     sp_rotation: tuple = ()
 
 
+_RADIAL_NAMES = ("lca_radial_y", "lca_radial_z", "uca_radial_y", "uca_radial_z")
 _Q_NAMES = ("lca_slide", "lca_pivot", "uca_slide", "uca_pivot",
             "knuckle_roll", "knuckle_pitch", "knuckle_yaw")
 
@@ -830,7 +852,8 @@ def solve_curb(vehicle, *, include_tread_ring_mass=True, static_wheel_load=None,
     kin = kinematic_configuration(vehicle.suspension, lca_angle=vehicle.suspension.curb_lca_angle,
                                   rolling_radius=vehicle.tire.rolling_radius)
     L_strut = float(np.linalg.norm(kin.strut_lca - kin.strut_chassis))
-    q_kin = dict.fromkeys(_Q_NAMES, 0.0)
+    names = _Q_NAMES + (_RADIAL_NAMES if vehicle.suspension.radial_bushing_compliance else ())
+    q_kin = dict.fromkeys(names, 0.0)
     q_kin["lca_pivot"] = kin.lca_angle
     q_kin["uca_pivot"] = kin.uca_angle
     guess = CurbSolution(q=q_kin, strut_free_length=L_strut + 2.0 * static_wheel_load /
@@ -852,7 +875,7 @@ def solve_curb(vehicle, *, include_tread_ring_mass=True, static_wheel_load=None,
     pctx = plant.GetMyMutableContextFromRoot(ctx)
     lctx = loads.GetMyMutableContextFromRoot(ctx)
     idx = model.state_indices("left")
-    free = [n for n in _Q_NAMES if n != "lca_pivot"]
+    free = [n for n in names if n != "lca_pivot"]
     nq = plant.num_positions()
 
     def unpack(z):
@@ -878,7 +901,7 @@ def solve_curb(vehicle, *, include_tread_ring_mass=True, static_wheel_load=None,
     x, L0 = unpack(sol.x)
     plant.SetPositionsAndVelocities(pctx, x)
     lctx.get_mutable_numeric_parameter(0).SetAtIndex(0, L0)
-    q = {n: float(x[idx[n]]) for n in _Q_NAMES}
+    q = {n: float(x[idx[n]]) for n in names}
     c = model.corners["left"]
     out = corner_report(ctx, model, "left")
     result = CurbSolution(q=q, strut_free_length=float(L0), wheel_centre=out["wheel_centre"],

@@ -102,6 +102,9 @@ suspension:
   uca_bushing_axial_damping: 4560.0       # N s/m, C_uca, T4.2
   lca_bushing_axial_damping: 9015.0       # N s/m, C_lca, T4.2
   bushing_radial_to_axial_ratio: 30.0     # -, ch. 4 ("about 30 times stiffer radially")
+  # The thesis models only the axial slide (App. C); issue 5 asks for the radial
+  # compliance too: stiffness and damping = ratio x axial (same loss factor).
+  radial_bushing_compliance: true         # -, issue 5 (thesis: false, axial only)
   tie_rod_stiffness: 650000.0  # N/m, K_tr, T4.2 (~700000 in other literature)
   # Not tabulated: a light structural damping of a steel rod (zeta ~ 1% of the
   # tie-rod/knuckle toe mode). The suspension issue may revise it.

@@ -23,6 +23,7 @@ from nibble_drake.errors import InputError, SimulationError
 COMMAND_MODULES = [
     "vehicle",
     "tire_hsu",
+    "suspension",
 ]
 
 EXIT_BAD_INPUT = 2

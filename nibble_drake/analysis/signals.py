@@ -1,0 +1,407 @@
+"""Signal processing for simulated and measured runs: order tracking, harmonic fits, PSDs.
+
+Everything here works on sampled signals ``(t, y)`` with ``t`` in seconds and ``y``
+in any (SI) unit; results carry the unit of ``y``.
+
+Phase convention (used throughout the toolkit)
+----------------------------------------------
+A harmonic is reported as amplitude ``A`` >= 0 and phase ``phi`` (rad, in
+(-pi, pi]) of a **cosine**::
+
+    y(t) ~ offset + A cos(2 pi f t + phi)           (harmonic_fit, reference t = 0)
+    y(t) ~ offset + sum_k A_k cos(k theta(t) + phi_k)   (order_amplitudes)
+
+where ``theta`` is the wheel angle (rad): either ``2 pi wheel_hz t`` (known
+constant wheel frequency, wheel angle 0 at t = 0) or the measured unwrapped
+wheel-angle signal (angle-domain order tracking, phase relative to wheel angle
+0 of that signal). A signal ``A sin(k theta)`` therefore has phase ``-pi/2``.
+
+Only the settled tail is analysed: samples with ``t >= t[0] + settle_s``.
+Harmonic and order fits use an integer number of periods (wheel revolutions),
+the last ones of the record, so that components at other orders do not leak.
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+from scipy import signal as sps
+from scipy.interpolate import CubicSpline
+
+from nibble_drake.errors import InputError
+
+__all__ = [
+    "Harmonic",
+    "HarmonicFit",
+    "OrderFit",
+    "band_rms",
+    "dominant_frequency",
+    "harmonic_fit",
+    "order_amplitudes",
+    "psd",
+    "settled",
+]
+
+
+@dc.dataclass(frozen=True)
+class Harmonic:
+    """One sinusoidal component ``amplitude * cos(2 pi frequency_hz t + phase_rad)``.
+
+    ``amplitude`` is in the unit of the signal (zero-to-peak), ``phase_rad`` in rad.
+    """
+
+    frequency_hz: float
+    amplitude: float
+    phase_rad: float
+
+    @property
+    def phasor(self):
+        """The complex amplitude ``amplitude * exp(1j * phase_rad)``."""
+        return self.amplitude * complex(math.cos(self.phase_rad), math.sin(self.phase_rad))
+
+    def to_dict(self):
+        """Plain-dict form (for JSON)."""
+        return {"frequency_hz": self.frequency_hz, "amplitude": self.amplitude,
+                "phase_rad": self.phase_rad, "phase_deg": math.degrees(self.phase_rad)}
+
+
+@dc.dataclass(frozen=True)
+class HarmonicFit:
+    """Result of :func:`harmonic_fit`: the harmonic, the offset and the fit window."""
+
+    harmonic: Harmonic
+    offset: float  # unit of y, fitted constant
+    residual_rms: float  # unit of y, rms of y - fit over the window
+    periods: int  # whole periods in the window (0 if not whole-period)
+    t_start: float  # s
+    t_end: float  # s
+
+    @property
+    def amplitude(self):
+        """Zero-to-peak amplitude (unit of y)."""
+        return self.harmonic.amplitude
+
+    @property
+    def phase_rad(self):
+        """Cosine phase (rad) relative to t = 0."""
+        return self.harmonic.phase_rad
+
+    def to_dict(self):
+        """Plain-dict form (for JSON)."""
+        return {**self.harmonic.to_dict(), "offset": self.offset,
+                "residual_rms": self.residual_rms, "periods": self.periods,
+                "t_start_s": self.t_start, "t_end_s": self.t_end}
+
+
+@dc.dataclass(frozen=True)
+class OrderFit:
+    """Result of :func:`order_amplitudes`.
+
+    ``orders`` maps each wheel order k to its :class:`Harmonic` (frequency
+    ``k * wheel_hz``, cosine phase relative to wheel angle 0).
+    """
+
+    orders: dict  # int -> Harmonic
+    wheel_hz: float  # Hz, mean wheel rotation frequency over the window
+    revolutions: int  # whole wheel revolutions analysed
+    offset: float  # unit of y
+    residual_rms: float  # unit of y
+    method: str  # "time" (known wheel_hz) or "angle" (angle-domain tracking)
+    t_start: float  # s
+    t_end: float  # s
+
+    def __getitem__(self, order):
+        return self.orders[order]
+
+    def to_dict(self):
+        """Plain-dict form (for JSON); orders keyed ``"order1"``, ``"order2"``..."""
+        return {"wheel_hz": self.wheel_hz, "revolutions": self.revolutions,
+                "offset": self.offset, "residual_rms": self.residual_rms,
+                "method": self.method, "t_start_s": self.t_start, "t_end_s": self.t_end,
+                **{f"order{k}": h.to_dict() for k, h in self.orders.items()}}
+
+
+# ----------------------------------------------------------------- checks
+def _as_signal(t, y, name="y"):
+    """Validate a sampled signal; return float arrays (t strictly increasing, finite)."""
+    try:
+        t = np.asarray(t, dtype=float).ravel()
+        y = np.asarray(y, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected arrays of numbers") from None
+    if t.size != y.size:
+        raise InputError(f"{name}: time has {t.size} samples but the signal has {y.size}")
+    if t.size < 4:
+        raise InputError(f"{name}: expected at least 4 samples, got {t.size}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
+        raise InputError(f"{name}: time and signal must be finite (NaN or inf found)")
+    if np.any(np.diff(t) <= 0):
+        raise InputError(f"{name}: time must be strictly increasing")
+    return t, y
+
+
+def _settle_mask(t, settle_s, name):
+    settle_s = float(settle_s)
+    if not math.isfinite(settle_s) or settle_s < 0:
+        raise InputError(f"settle_s: expected a finite value >= 0, got {settle_s}")
+    mask = t >= t[0] + settle_s - 1e-12
+    if np.count_nonzero(mask) < 4:
+        raise InputError(f"settle_s: {settle_s:g} s leaves fewer than 4 samples of {name} "
+                         f"(record is {t[-1] - t[0]:g} s long)")
+    return mask
+
+
+def settled(t, y, settle_s=0.0, *, name="y"):
+    """The settled tail ``(t, y)`` with ``t >= t[0] + settle_s`` (validated arrays)."""
+    t, y = _as_signal(t, y, name)
+    mask = _settle_mask(t, settle_s, name)
+    return t[mask], y[mask]
+
+
+def _phase(c, s):
+    """Amplitude and cosine phase of ``c cos(x) + s sin(x)`` = A cos(x + phi)."""
+    return math.hypot(c, s), math.atan2(-s, c)
+
+
+def _lstsq_harmonics(x, y, multipliers):
+    """Fit y ~ c0 + sum_k (a_k cos(m_k x) + b_k sin(m_k x)); return (c0, [(a,b)], resid)."""
+    columns = [np.ones_like(x)]
+    for m in multipliers:
+        columns += [np.cos(m * x), np.sin(m * x)]
+    basis = np.column_stack(columns)
+    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+    resid = y - basis @ coef
+    pairs = [(coef[1 + 2 * i], coef[2 + 2 * i]) for i in range(len(multipliers))]
+    return float(coef[0]), pairs, float(np.sqrt(np.mean(resid ** 2)))
+
+
+def _check_positive(value, option):
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{option}: expected a number, got {value!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise InputError(f"{option}: expected a finite value > 0, got {value}")
+    return value
+
+
+def _check_orders(orders):
+    try:
+        orders = tuple(int(k) for k in orders)
+    except (TypeError, ValueError):
+        raise InputError(f"orders: expected positive integers, got {orders!r}") from None
+    if not orders or any(k < 1 for k in orders) or len(set(orders)) != len(orders):
+        raise InputError(f"orders: expected distinct positive integers, got {orders!r}")
+    return orders
+
+
+# ------------------------------------------------------------ harmonic fit
+def harmonic_fit(t, y, freq_hz, *, settle_s=0.0, whole_periods=True):
+    """First-harmonic least-squares fit at a known frequency (steady-state sine tests).
+
+    Fits ``y ~ offset + A cos(2 pi freq_hz t + phi)`` on the settled tail; with
+    ``whole_periods`` the window is the last whole number of periods of the tail
+    (so other harmonics of ``freq_hz`` do not bias the fit).
+
+    Args:
+        t: sample times, s (strictly increasing).
+        y: signal, any unit.
+        freq_hz: the known excitation frequency, Hz.
+        settle_s: seconds from the start of the record to discard.
+        whole_periods: restrict the window to an integer number of periods.
+
+    Returns:
+        :class:`HarmonicFit` (amplitude in the unit of y; phase in rad, cosine
+        reference at t = 0).
+    """
+    freq_hz = _check_positive(freq_hz, "freq_hz")
+    t, y = settled(t, y, settle_s)
+    periods = 0
+    if whole_periods:
+        periods = int(math.floor((t[-1] - t[0]) * freq_hz + 1e-9))
+        if periods < 1:
+            raise InputError(f"freq_hz: the settled window ({t[-1] - t[0]:g} s) is shorter "
+                             f"than one period of {freq_hz:g} Hz")
+        keep = t >= t[-1] - periods / freq_hz - 1e-12
+        t, y = t[keep], y[keep]
+    offset, [(a, b)], resid = _lstsq_harmonics(2 * math.pi * freq_hz * t, y, [1.0])
+    amp, phase = _phase(a, b)
+    return HarmonicFit(Harmonic(freq_hz, amp, phase), offset, resid, periods,
+                       float(t[0]), float(t[-1]))
+
+
+# ---------------------------------------------------------- order tracking
+def order_amplitudes(t, y, *, wheel_hz=None, wheel_angle=None, orders=(1, 2), settle_s=0.0,
+                     samples_per_rev=None):
+    """Amplitude and phase of wheel orders on the settled tail of a run.
+
+    Two methods:
+
+    * ``wheel_hz`` given (constant, known wheel rotation frequency, Hz): least-
+      squares fit of cos/sin at ``k * wheel_hz`` (plus a constant) over the last
+      whole number of wheel revolutions of the tail. Wheel angle is
+      ``2 pi wheel_hz t`` (0 at t = 0).
+    * ``wheel_angle`` given (unwrapped wheel angle, rad, sampled at ``t``;
+      increasing or decreasing): angle-domain order tracking. The tail is cut to
+      a whole number of revolutions, ``y`` is resampled to a uniform wheel-angle
+      grid by cubic-spline interpolation in angle, and cos/sin of ``k theta`` are
+      fitted there, so slow speed variation (jitter) does not smear the orders.
+      Phase is relative to wheel angle 0 of the given signal; the wheel
+      frequency reported is the mean over the window.
+
+    Args:
+        t: sample times, s.
+        y: response signal (any unit).
+        wheel_hz: known wheel frequency, Hz (exclusive with ``wheel_angle``).
+        wheel_angle: unwrapped wheel angle, rad (exclusive with ``wheel_hz``).
+        orders: wheel orders to extract (positive integers).
+        settle_s: seconds from the start of the record to discard.
+        samples_per_rev: angle-grid resolution for tracking (default: at least
+            the time-domain density, at least 64 and 8 x the highest order).
+
+    Returns:
+        :class:`OrderFit`; ``fit[1].amplitude`` is the first-order amplitude.
+    """
+    orders = _check_orders(orders)
+    if (wheel_hz is None) == (wheel_angle is None):
+        raise InputError("order_amplitudes: give exactly one of wheel_hz or wheel_angle")
+    t, y = _as_signal(t, y)
+    mask = _settle_mask(t, settle_s, "y")
+    if wheel_hz is not None:
+        wheel_hz = _check_positive(wheel_hz, "wheel_hz")
+        t, y = t[mask], y[mask]
+        revs = int(math.floor((t[-1] - t[0]) * wheel_hz + 1e-9))
+        if revs < 1:
+            raise InputError(f"wheel_hz: the settled window ({t[-1] - t[0]:g} s) is shorter "
+                             f"than one wheel revolution at {wheel_hz:g} Hz")
+        keep = t >= t[-1] - revs / wheel_hz - 1e-12
+        t, y = t[keep], y[keep]
+        offset, pairs, resid = _lstsq_harmonics(2 * math.pi * wheel_hz * t, y,
+                                                [float(k) for k in orders])
+        method = "time"
+    else:
+        _, theta = _as_signal(t, wheel_angle, "wheel_angle")
+        theta, t, y = theta[mask], t[mask], y[mask]
+        step = np.diff(theta)
+        sign = 1.0 if theta[-1] >= theta[0] else -1.0
+        if np.any(sign * step <= 0):
+            raise InputError("wheel_angle: expected a strictly monotonic unwrapped angle (rad) "
+                             "over the settled window")
+        phi = sign * theta  # increasing
+        revs = int(math.floor((phi[-1] - phi[0]) / (2 * math.pi) + 1e-9))
+        if revs < 1:
+            raise InputError("wheel_angle: the settled window covers less than one wheel "
+                             "revolution")
+        if samples_per_rev is None:
+            density = t.size / ((phi[-1] - phi[0]) / (2 * math.pi))
+            samples_per_rev = max(64, 8 * max(orders), int(math.ceil(density)))
+        samples_per_rev = int(samples_per_rev)
+        if samples_per_rev < 2 * max(orders) + 2:
+            raise InputError(f"samples_per_rev: expected > 2 x the highest order, got "
+                             f"{samples_per_rev}")
+        phi_end = phi[-1]
+        n = revs * samples_per_rev
+        grid = phi_end - 2 * math.pi * revs + (2 * math.pi / samples_per_rev) * np.arange(n)
+        y_grid = CubicSpline(phi, y)(grid)
+        # Fit in the signal's own angle: theta = sign * phi.
+        offset, pairs, resid = _lstsq_harmonics(sign * grid, y_grid,
+                                                [float(k) for k in orders])
+        t_of = np.interp([grid[0], phi_end], phi, t)
+        wheel_hz = revs / (t_of[1] - t_of[0])
+        keep = t >= t_of[0] - 1e-12
+        t = t[keep]
+        method = "angle"
+    result = {}
+    for k, (a, b) in zip(orders, pairs, strict=True):
+        amp, phase = _phase(a, b)
+        result[k] = Harmonic(float(k * wheel_hz), amp, phase)
+    return OrderFit(result, float(wheel_hz), revs, offset, resid, method,
+                    float(t[0]), float(t[-1]))
+
+
+# -------------------------------------------------------------------- PSD
+DEFAULT_RESOLUTION_HZ = 0.25
+"""Default PSD frequency resolution (Hz): Welch segments of ``fs / 0.25`` samples."""
+
+
+def _uniform_rate(t):
+    dt = np.diff(t)
+    mean = (t[-1] - t[0]) / (t.size - 1)
+    if np.max(np.abs(dt - mean)) > 0.01 * mean:
+        raise InputError("t: PSD needs uniformly sampled data (sample intervals vary by "
+                         "more than 1%)")
+    return 1.0 / mean
+
+
+def psd(t, y, *, resolution_hz=DEFAULT_RESOLUTION_HZ, settle_s=0.0, overlap=0.5):
+    """One-sided power spectral density of the settled tail (Welch, Hann window).
+
+    Segments of ``nperseg = round(fs / resolution_hz)`` samples (fewer if the
+    tail is shorter: then the resolution is ``fs / len(tail)``), 50% overlap,
+    constant detrend, ``scaling="density"``: the integral of the PSD over
+    frequency equals the variance of the signal (Parseval).
+
+    Args:
+        t: sample times, s (uniform to 1%).
+        y: signal, unit U.
+        resolution_hz: bin spacing (Hz) of the estimate; the Hann main lobe is
+            4 bins wide (+-2 bins), the -3 dB bandwidth 1.5 bins.
+        settle_s: seconds from the start of the record to discard.
+        overlap: segment overlap fraction in [0, 1).
+
+    Returns:
+        ``(f_hz, pxx)``: frequencies (Hz) and PSD (U^2/Hz).
+    """
+    t, y = settled(t, y, settle_s)
+    fs = _uniform_rate(t)
+    resolution_hz = _check_positive(resolution_hz, "resolution_hz")
+    if not 0.0 <= float(overlap) < 1.0:
+        raise InputError(f"overlap: expected 0 <= overlap < 1, got {overlap}")
+    nperseg = int(min(t.size, max(8, round(fs / resolution_hz))))
+    noverlap = int(math.floor(overlap * nperseg))
+    f, pxx = sps.welch(y, fs=fs, window="hann", nperseg=nperseg, noverlap=noverlap,
+                       detrend="constant", scaling="density", return_onesided=True)
+    return f, pxx
+
+
+def _band_mask(f, low_hz, high_hz):
+    low = 0.0 if low_hz is None else float(low_hz)
+    high = math.inf if high_hz is None else float(high_hz)
+    if not (math.isfinite(low) and low >= 0 and high > low):
+        raise InputError(f"band: expected 0 <= low_hz < high_hz, got {low_hz}, {high_hz}")
+    mask = (f >= low) & (f <= high)
+    if not np.any(mask):
+        raise InputError(f"band: no PSD bin between {low:g} and {high:g} Hz")
+    return mask
+
+
+def band_rms(t, y, *, low_hz=None, high_hz=None, **psd_options):
+    """RMS of the settled signal within a frequency band (from :func:`psd`).
+
+    ``sqrt(sum PSD df)`` over the bins with ``low_hz <= f <= high_hz`` (None:
+    open end). A sine of amplitude A inside the band (at least 2 bins from
+    its edges) gives ``A / sqrt(2)``. Unit of y.
+    """
+    f, pxx = psd(t, y, **psd_options)
+    mask = _band_mask(f, low_hz, high_hz)
+    df = f[1] - f[0]
+    return float(math.sqrt(np.sum(pxx[mask]) * df))
+
+
+def dominant_frequency(t, y, *, low_hz=None, high_hz=None, **psd_options):
+    """Frequency (Hz) of the largest PSD peak in a band, refined between bins.
+
+    The peak bin and its neighbours are interpolated by a parabola in log PSD
+    (exact for a Gaussian-shaped lobe; for the Hann window the error is below
+    about 5% of the resolution for a clean tone).
+    """
+    f, pxx = psd(t, y, **psd_options)
+    mask = _band_mask(f, low_hz, high_hz)
+    idx = np.flatnonzero(mask)
+    i = int(idx[np.argmax(pxx[idx])])
+    if 0 < i < f.size - 1 and np.all(pxx[i - 1:i + 2] > 0):
+        a, b, c = np.log(pxx[i - 1:i + 2])
+        denom = a - 2 * b + c
+        shift = 0.5 * (a - c) / denom if denom < 0 else 0.0
+        return float(f[i] + np.clip(shift, -0.5, 0.5) * (f[1] - f[0]))
+    return float(f[i])

@@ -1,0 +1,758 @@
+"""Measured runs: the ``nibble-run/1`` format (docs/measured-data.md).
+
+A run is ``NAME.json`` (metadata) beside ``NAME.csv`` (header ``time_s,<channel>,...``)
+or ``NAME.mat`` (MATLAB, one variable per channel plus a time variable, as exported
+by dSPACE ControlDesk). :func:`load_run` reads and validates one run into a
+:class:`Run` whose ``time`` is in s and whose ``channels`` are SI (rad, rad/s,
+rad/s^2, m/s^2, N) whatever units the file declares; :func:`write_run` writes one
+atomically. Every problem raises :class:`RunFileError` (an ``InputError``) whose
+message starts with the file and says what is wrong.
+
+The reader relies on the documented format only and is tolerant where it allows:
+any column order, any subset of the known channels, unit spellings from
+:data:`UNITS` (case-insensitive, ``deg/s^2`` = ``deg/s²`` = ``deg/sec/sec``), a UTF-8
+byte-order mark, CRLF line ends, blank lines and ``#`` comment lines in the CSV,
+numbers written as strings in the JSON, unknown extra metadata keys (kept in
+``Run.extra`` with a warning).
+"""
+
+import csv
+import dataclasses as dc
+import difflib
+import io
+import json
+import math
+import os
+import re
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from nibble_drake.errors import InputError
+from nibble_drake.units import MPH_TO_MPS
+
+__all__ = [
+    "CHANNELS",
+    "FORMAT",
+    "TESTS",
+    "UNITS",
+    "Imbalance",
+    "Run",
+    "RunFileError",
+    "Shaker",
+    "load_run",
+    "load_runs",
+    "normalise_unit",
+    "unit_factor",
+    "write_run",
+]
+
+FORMAT = "nibble-run/1"
+"""The format identifier this reader knows (JSON key ``"format"``)."""
+
+TESTS = ("road", "shop", "modal")
+"""Allowed values of ``"test"``."""
+
+# Channel name -> physical dimension (keys of UNITS).
+CHANNELS = {
+    "sw_angular_acceleration": "angular_acceleration",
+    "sw_angular_rate": "angular_rate",
+    "pinion_angular_rate": "angular_rate",
+    "tie_rod_force_left": "force",
+    "tie_rod_force_right": "force",
+    "rack_acceleration": "acceleration",
+    "rack_housing_acceleration": "acceleration",
+    "uca_acceleration_x": "acceleration",
+    "uca_acceleration_y": "acceleration",
+    "lca_acceleration_x": "acceleration",
+    "lca_acceleration_y": "acceleration",
+    "knuckle_yaw_rate": "angular_rate",
+    "wheel_angle_left": "angle",
+    "wheel_angle_right": "angle",
+    "shaker_force": "force",
+}
+"""Known channel names and the physical dimension of each."""
+
+_DEG = math.pi / 180.0
+_G0 = 9.80665  # m/s^2, standard gravity
+_LBF = 4.4482216152605  # N
+
+# Dimension -> {normalised spelling: factor to SI}; the first entry is the SI unit.
+UNITS = {
+    "angular_acceleration": {"rad/s^2": 1.0, "deg/s^2": _DEG, "rev/s^2": 2 * math.pi},
+    "angular_rate": {"rad/s": 1.0, "deg/s": _DEG, "dps": _DEG, "rev/s": 2 * math.pi,
+                     "rpm": 2 * math.pi / 60.0, "rev/min": 2 * math.pi / 60.0},
+    "angle": {"rad": 1.0, "deg": _DEG, "rev": 2 * math.pi},
+    "force": {"n": 1.0, "kn": 1e3, "dan": 10.0, "lbf": _LBF},
+    "acceleration": {"m/s^2": 1.0, "g": _G0, "mm/s^2": 1e-3, "ft/s^2": 0.3048},
+    "length": {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "in": 0.0254},
+}
+"""Accepted units per dimension, in normalised spelling (see :func:`normalise_unit`)."""
+
+SI_UNITS = {"angular_acceleration": "rad/s^2", "angular_rate": "rad/s", "angle": "rad",
+            "force": "N", "acceleration": "m/s^2", "length": "m"}
+"""The SI unit of each dimension, as written by :func:`write_run` for SI data."""
+
+TIME_NAMES_MAT = ("time_s", "time", "t")
+"""Accepted names (case-insensitive) of the time variable in a .mat file (seconds)."""
+
+_KNOWN_KEYS = {"format", "test", "speed_mph", "imbalance", "shaker", "sample_rate_hz",
+               "channels", "vehicle", "notes"}
+_RATE_TOLERANCE = 0.01
+
+
+class RunFileError(InputError):
+    """A measured run that cannot be used; the message names the file and the problem."""
+
+
+# -------------------------------------------------------------------- units
+def normalise_unit(text):
+    """Canonical lower-case spelling of a unit: ``'Deg/Sec²'`` -> ``'deg/s^2'``."""
+    u = str(text).strip().lower()
+    for a, b in (("²", "^2"), ("**", "^"), ("°", "deg"), ("·", ""), (" ", ""),
+                 ("degrees", "deg"), ("degree", "deg"), ("radians", "rad"),
+                 ("radian", "rad"), ("newtons", "n"), ("newton", "n"), ("sec", "s"),
+                 ("/s/s", "/s^2"), ("s^-2", "/s^2"), ("s^-1", "/s")):
+        u = u.replace(a, b)
+    u = re.sub(r"/s2$", "/s^2", u)
+    return u.replace("//", "/")
+
+
+def unit_factor(unit, dimension):
+    """Factor converting a value in ``unit`` to SI for ``dimension`` (None if unknown)."""
+    return UNITS.get(dimension, {}).get(normalise_unit(unit))
+
+
+def _accepted(dimension):
+    return ", ".join(UNITS[dimension])
+
+
+# ---------------------------------------------------------------- dataclasses
+@dc.dataclass
+class Imbalance:
+    """A wheel weight at the rim: which wheel, mass (g) and angle (deg)."""
+
+    wheel: str  # "left" or "right"
+    mass_g: float  # g
+    angle_deg: float  # deg, at the rim, in the wheel's spin direction
+
+    @property
+    def mass_kg(self):
+        """Mass in kg."""
+        return self.mass_g * 1e-3
+
+    @property
+    def angle_rad(self):
+        """Angle in rad."""
+        return self.angle_deg * _DEG
+
+
+@dc.dataclass
+class Shaker:
+    """Modal-test excitation: sine force amplitude (N) and frequency (Hz)."""
+
+    force_amplitude_N: float  # N, zero-to-peak (the format key keeps the unit N)
+    frequency_hz: float  # Hz
+
+
+@dc.dataclass(eq=False)
+class Run:
+    """One measured (or simulated) run.
+
+    ``time`` is in s; ``channels`` maps channel names (:data:`CHANNELS`) to SI
+    arrays of the same length; ``units`` holds the unit each channel is written
+    in (defaults to SI; :func:`load_run` keeps the file's units so a round trip
+    preserves them).
+    """
+
+    name: str
+    test: str  # "road", "shop" or "modal"
+    sample_rate_hz: float  # Hz
+    time: np.ndarray  # s
+    channels: dict  # name -> np.ndarray, SI
+    units: dict = dc.field(default_factory=dict)  # name -> unit spelling
+    speed_mph: float | None = None  # mph (road, shop)
+    imbalance: list = dc.field(default_factory=list)  # list[Imbalance]
+    shaker: Shaker | None = None  # modal
+    vehicle: str | dict | None = None
+    notes: str | None = None
+    extra: dict = dc.field(default_factory=dict)  # unknown metadata keys, kept
+    source: Path | None = None  # the data file it was read from
+    warnings: list = dc.field(default_factory=list)
+
+    def __post_init__(self):
+        for name in self.channels:
+            if name not in self.units and name in CHANNELS:
+                self.units[name] = SI_UNITS[CHANNELS[name]]
+
+    @property
+    def speed_mps(self):
+        """Speed in m/s (None for modal tests without a speed)."""
+        return None if self.speed_mph is None else self.speed_mph * MPH_TO_MPS
+
+    @property
+    def duration_s(self):
+        """Length of the record, s."""
+        return float(self.time[-1] - self.time[0])
+
+    def channel(self, name):
+        """The SI array of one channel; InputError naming the run if absent."""
+        if name not in self.channels:
+            raise RunFileError(f"{self.source or self.name}: no channel '{name}' "
+                               f"(has {', '.join(self.channels) or 'none'})")
+        return self.channels[name]
+
+    def metadata(self):
+        """The JSON metadata of the run (a dict in the file's units)."""
+        meta = {"format": FORMAT, "test": self.test}
+        if self.speed_mph is not None:
+            meta["speed_mph"] = float(self.speed_mph)
+        meta["imbalance"] = [{"wheel": i.wheel, "mass_g": float(i.mass_g),
+                              "angle_deg": float(i.angle_deg)} for i in self.imbalance]
+        if self.shaker is not None:
+            meta["shaker"] = {"force_amplitude_N": float(self.shaker.force_amplitude_N),
+                              "frequency_hz": float(self.shaker.frequency_hz)}
+        meta["sample_rate_hz"] = float(self.sample_rate_hz)
+        meta["channels"] = {name: self.units[name] for name in self.channels}
+        if self.vehicle is not None:
+            meta["vehicle"] = self.vehicle
+        if self.notes is not None:
+            meta["notes"] = self.notes
+        for key, value in self.extra.items():
+            meta.setdefault(key, value)
+        return meta
+
+
+# ------------------------------------------------------------- JSON metadata
+def _number(value, where, src, *, positive=False, nonnegative=False):
+    bad = f"{src}: {where}: expected a number, got {json.dumps(value)[:40]}"
+    if isinstance(value, bool) or not isinstance(value, int | float | str):
+        raise RunFileError(bad)
+    try:
+        x = float(value)
+    except (ValueError, OverflowError):
+        raise RunFileError(bad) from None
+    if not math.isfinite(x):
+        raise RunFileError(f"{src}: {where}: expected a finite number, got {value}")
+    if positive and x <= 0:
+        raise RunFileError(f"{src}: {where}: expected a value > 0, got {value}")
+    if nonnegative and x < 0:
+        raise RunFileError(f"{src}: {where}: expected a value >= 0, got {value}")
+    return x
+
+
+def _mapping(value, where, src):
+    if not isinstance(value, dict):
+        raise RunFileError(f"{src}: {where}: expected a JSON object, got "
+                           f"{type(value).__name__}")
+    return value
+
+
+def _no_duplicates(pairs):
+    keys = [k for k, _ in pairs]
+    dup = sorted({k for k in keys if keys.count(k) > 1})
+    if dup:
+        raise ValueError(f"duplicate key '{dup[0]}'")
+    return dict(pairs)
+
+
+def _reject_constant(name):
+    raise ValueError(f"non-finite number {name} (not valid JSON)")
+
+
+def _read_json(path):
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise RunFileError(f"{path}: cannot read ({e.strerror or e})") from None
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise RunFileError(f"{path}: not UTF-8 text") from None
+    try:
+        return json.loads(text, object_pairs_hook=_no_duplicates,
+                          parse_constant=_reject_constant)
+    except json.JSONDecodeError as e:
+        raise RunFileError(f"{path}: not valid JSON ({e.msg} at line {e.lineno}, "
+                           f"column {e.colno})") from None
+    except (ValueError, RecursionError) as e:
+        raise RunFileError(f"{path}: not valid JSON ({str(e).splitlines()[0][:80]})") from None
+
+
+def _parse_meta(raw, src):
+    """Validate the metadata dict; return the Run fields (without data)."""
+    if not isinstance(raw, dict):
+        raise RunFileError(f"{src}: expected a JSON object at the top level, got "
+                           f"{type(raw).__name__}")
+    warnings = []
+    fmt = raw.get("format")
+    if fmt is None:
+        raise RunFileError(f"{src}: missing key 'format' (expected \"{FORMAT}\")")
+    if not isinstance(fmt, str) or fmt.strip() != FORMAT:
+        if isinstance(fmt, str) and fmt.strip().startswith("nibble-run/"):
+            raise RunFileError(f"{src}: format: unknown version {fmt!r} (this reader knows "
+                               f"\"{FORMAT}\")")
+        raise RunFileError(f"{src}: format: expected \"{FORMAT}\", got "
+                           f"{json.dumps(fmt)[:40]}")
+    test = raw.get("test")
+    if test is None:
+        raise RunFileError(f"{src}: missing key 'test' (expected one of {', '.join(TESTS)})")
+    if not isinstance(test, str) or test.strip().lower() not in TESTS:
+        raise RunFileError(f"{src}: test: expected one of {', '.join(TESTS)}, got "
+                           f"{json.dumps(test)[:40]}")
+    test = test.strip().lower()
+
+    speed = raw.get("speed_mph")
+    if test in ("road", "shop"):
+        if speed is None:
+            raise RunFileError(f"{src}: missing key 'speed_mph' (required for a {test} test)")
+        speed = _number(speed, "speed_mph", src, positive=True)
+    elif speed is not None:
+        speed = _number(speed, "speed_mph", src, nonnegative=True)
+
+    imbalance = []
+    raw_imb = raw.get("imbalance", [])
+    if raw_imb is None:
+        raw_imb = []
+    if not isinstance(raw_imb, list):
+        raise RunFileError(f"{src}: imbalance: expected a list of {{\"wheel\", \"mass_g\", "
+                           f"\"angle_deg\"}} objects, got {type(raw_imb).__name__}")
+    for i, entry in enumerate(raw_imb):
+        where = f"imbalance[{i}]"
+        entry = _mapping(entry, where, src)
+        for key in ("wheel", "mass_g", "angle_deg"):
+            if key not in entry:
+                raise RunFileError(f"{src}: {where}: missing key '{key}'")
+        wheel = entry["wheel"]
+        if not isinstance(wheel, str) or wheel.strip().lower() not in ("left", "right"):
+            raise RunFileError(f"{src}: {where}.wheel: expected \"left\" or \"right\", got "
+                               f"{json.dumps(wheel)[:40]}")
+        mass = _number(entry["mass_g"], f"{where}.mass_g", src, nonnegative=True)
+        angle = _number(entry["angle_deg"], f"{where}.angle_deg", src)
+        for key in sorted(set(entry) - {"wheel", "mass_g", "angle_deg"}):
+            warnings.append(f"{where}: ignored unknown key '{key}'")
+        imbalance.append(Imbalance(wheel.strip().lower(), mass, angle))
+
+    shaker = None
+    raw_shaker = raw.get("shaker")
+    if test == "modal" and raw_shaker is None:
+        raise RunFileError(f"{src}: missing key 'shaker' (required for a modal test: "
+                           "{\"force_amplitude_N\", \"frequency_hz\"})")
+    if raw_shaker is not None:
+        raw_shaker = _mapping(raw_shaker, "shaker", src)
+        for key in ("force_amplitude_N", "frequency_hz"):
+            if key not in raw_shaker:
+                raise RunFileError(f"{src}: shaker: missing key '{key}'")
+        shaker = Shaker(
+            _number(raw_shaker["force_amplitude_N"], "shaker.force_amplitude_N", src,
+                    positive=True),
+            _number(raw_shaker["frequency_hz"], "shaker.frequency_hz", src, positive=True))
+        for key in sorted(set(raw_shaker) - {"force_amplitude_N", "frequency_hz"}):
+            warnings.append(f"shaker: ignored unknown key '{key}'")
+
+    if "sample_rate_hz" not in raw:
+        raise RunFileError(f"{src}: missing key 'sample_rate_hz'")
+    rate = _number(raw["sample_rate_hz"], "sample_rate_hz", src, positive=True)
+
+    if "channels" not in raw:
+        raise RunFileError(f"{src}: missing key 'channels' ({{channel name: unit}})")
+    channels = _mapping(raw["channels"], "channels", src)
+    if not channels:
+        raise RunFileError(f"{src}: channels: expected at least one channel")
+    units = {}
+    for name, unit in channels.items():
+        dim = CHANNELS.get(name)
+        if dim is None:
+            raise RunFileError(f"{src}: channels: {_unknown_channel(name)}")
+        if not isinstance(unit, str):
+            raise RunFileError(f"{src}: channels.{name}: expected a unit string, got "
+                               f"{json.dumps(unit)[:40]}")
+        if unit_factor(unit, dim) is None:
+            raise RunFileError(f"{src}: channels.{name}: unknown unit {unit!r} for a "
+                               f"{dim.replace('_', ' ')} (accepted: {_accepted(dim)})")
+        units[name] = unit
+
+    vehicle = raw.get("vehicle")
+    if vehicle is not None and not isinstance(vehicle, str | dict):
+        raise RunFileError(f"{src}: vehicle: expected a string (name or vehicle file) or an "
+                           f"object, got {type(vehicle).__name__}")
+    notes = raw.get("notes")
+    if notes is not None and not isinstance(notes, str):
+        notes = json.dumps(notes)
+        warnings.append("notes: not a string, kept as JSON text")
+    extra = {k: v for k, v in raw.items() if k not in _KNOWN_KEYS}
+    for key in sorted(extra, key=str):
+        warnings.append(f"ignored unknown metadata key '{key}'")
+    return dict(test=test, speed_mph=speed, imbalance=imbalance, shaker=shaker,
+                sample_rate_hz=rate, units=units, vehicle=vehicle, notes=notes,
+                extra=extra, warnings=warnings)
+
+
+def _unknown_channel(name):
+    close = difflib.get_close_matches(str(name), CHANNELS, n=1)
+    hint = f" (did you mean '{close[0]}'?)" if close else ""
+    return f"unknown channel {str(name)[:60]!r}{hint}"
+
+
+# ---------------------------------------------------------------------- CSV
+def _read_csv(path):
+    """Return (header names, 2-D float array rows x columns, line numbers)."""
+    try:
+        text = path.read_bytes().decode("utf-8-sig")
+    except OSError as e:
+        raise RunFileError(f"{path}: cannot read ({e.strerror or e})") from None
+    except UnicodeDecodeError:
+        raise RunFileError(f"{path}: not UTF-8 text") from None
+    if "\x00" in text:
+        raise RunFileError(f"{path}: not a text CSV file (NUL bytes)")
+    lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines())
+             if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise RunFileError(f"{path}: empty file (expected a header time_s,<channel>,...)")
+    try:
+        header = next(csv.reader([lines[0][1]]))
+    except csv.Error as e:
+        raise RunFileError(f"{path}: line {lines[0][0]}: bad CSV header ({e})") from None
+    header = [h.strip().strip('"').strip() for h in header]
+    width = len(header)
+    body = lines[1:]
+    if not body:
+        raise RunFileError(f"{path}: no data rows after the header")
+    try:
+        values = np.loadtxt(io.StringIO("\n".join(ln for _, ln in body)), delimiter=",",
+                            dtype=float, ndmin=2, comments=None)
+        if values.shape[1] != width:
+            raise ValueError("width")
+    except ValueError:
+        values = _slow_rows(path, header, body)
+    return header, values, [n for n, _ in body]
+
+
+def _slow_rows(path, header, body):
+    """Row-by-row parse that names the first bad line and column."""
+    rows = []
+    for lineno, line in body:
+        try:
+            cells = next(csv.reader([line]))
+        except csv.Error as e:
+            raise RunFileError(f"{path}: line {lineno}: bad CSV ({e})") from None
+        if len(cells) != len(header):
+            raise RunFileError(f"{path}: line {lineno}: expected {len(header)} values (as in "
+                               f"the header), got {len(cells)}")
+        row = []
+        for name, cell in zip(header, cells, strict=True):
+            c = cell.strip().strip('"').strip()
+            if c == "":
+                raise RunFileError(f"{path}: line {lineno}, column '{name}': empty value")
+            try:
+                row.append(float(c))
+            except ValueError:
+                raise RunFileError(f"{path}: line {lineno}, column '{name}': not a number "
+                                   f"{c[:30]!r}") from None
+        rows.append(row)
+    return np.array(rows, dtype=float)
+
+
+def _columns_from_csv(path):
+    header, values, linenos = _read_csv(path)
+    seen = set()
+    for h in header:
+        if h in seen:
+            raise RunFileError(f"{path}: column '{h[:60]}' appears twice in the header")
+        seen.add(h)
+    time_cols = [i for i, h in enumerate(header) if h.lower() == "time_s"]
+    if not time_cols:
+        raise RunFileError(f"{path}: no time column (expected a header column 'time_s', "
+                           f"got {', '.join(repr(h[:30]) for h in header[:4])})")
+    it = time_cols[0]
+    cols = {h: values[:, i] for i, h in enumerate(header) if i != it}
+    return values[:, it], cols, linenos
+
+
+# ---------------------------------------------------------------------- MAT
+def _columns_from_mat(path):
+    from scipy import io as sio
+
+    try:
+        data = sio.loadmat(str(path), squeeze_me=True, struct_as_record=False,
+                           mat_dtype=False)
+    except NotImplementedError:
+        raise RunFileError(f"{path}: MATLAB v7.3 (HDF5) files are not supported; export "
+                           "as MATLAB v7 or earlier (or CSV)") from None
+    except OSError as e:
+        raise RunFileError(f"{path}: cannot read ({e.strerror or e})") from None
+    except Exception as e:  # noqa: BLE001 - scipy raises many kinds on corrupt files
+        raise RunFileError(f"{path}: not a readable MATLAB .mat file "
+                           f"({type(e).__name__})") from None
+    variables = {k: v for k, v in data.items() if not k.startswith("__")}
+    if len(variables) == 1:
+        only = next(iter(variables.values()))
+        if hasattr(only, "_fieldnames") and {"X", "Y"} <= set(only._fieldnames):
+            variables = _controldesk_struct(path, only)
+    time_keys = [k for k in variables if k.lower() in TIME_NAMES_MAT]
+    if not time_keys:
+        raise RunFileError(f"{path}: no time variable (expected one of "
+                           f"{', '.join(TIME_NAMES_MAT)}, in seconds)")
+    if len(time_keys) > 1:
+        raise RunFileError(f"{path}: more than one time variable ({', '.join(time_keys)})")
+    for key in variables:
+        if key not in time_keys and key not in CHANNELS:
+            raise RunFileError(f"{path}: variable: {_unknown_channel(key)}")
+    arrays = {key: _mat_vector(path, key, value) for key, value in variables.items()}
+    time = arrays.pop(time_keys[0])
+    for key, arr in arrays.items():
+        if arr.size != time.size:
+            raise RunFileError(f"{path}: variable '{key}' has {arr.size} samples, the time "
+                               f"variable has {time.size}")
+    return time, arrays, None
+
+
+def _mat_vector(path, key, value):
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "biuf" or arr.dtype.kind == "b":
+        raise RunFileError(f"{path}: variable '{key[:60]}' is not a real numeric vector")
+    arr = np.atleast_1d(np.squeeze(arr)).astype(float)
+    if arr.ndim != 1:
+        raise RunFileError(f"{path}: variable '{key[:60]}' is not a vector "
+                           f"(shape {arr.shape})")
+    return arr
+
+
+def _controldesk_struct(path, rec):
+    """Variables from a ControlDesk recorder struct: X.Data = time, Y(k).Name / .Data."""
+    out = {}
+    x = rec.X
+    x = x[0] if isinstance(x, np.ndarray) and x.size else x
+    if not hasattr(x, "Data"):
+        raise RunFileError(f"{path}: ControlDesk struct without X.Data (the time axis)")
+    out["time"] = x.Data
+    ys = np.atleast_1d(rec.Y)
+    for y in ys:
+        if not (hasattr(y, "Name") and hasattr(y, "Data")):
+            raise RunFileError(f"{path}: ControlDesk struct entry Y without Name and Data")
+        name = re.split(r"[/\\]", str(y.Name).strip().strip('"'))[-1].strip().strip('"')
+        if name in out:
+            raise RunFileError(f"{path}: channel '{name[:60]}' appears twice")
+        out[name] = y.Data
+    return out
+
+
+# -------------------------------------------------------------------- loading
+def _paths(path):
+    """(json path, data path) for NAME.json, NAME.csv, NAME.mat or NAME."""
+    p = Path(path)
+    if p.is_dir():
+        raise RunFileError(f"{p}: is a directory (give NAME.json, or use load_runs)")
+    suffix = p.suffix.lower()
+    if suffix in (".csv", ".mat"):
+        js = p.with_suffix(".json")
+        if not p.exists():
+            raise RunFileError(f"{p}: no such file")
+        if not js.exists():
+            raise RunFileError(f"{p}: no metadata file {js.name} beside it")
+        return js, p, []
+    js = p if suffix == ".json" else Path(str(p) + ".json")
+    if not js.exists():
+        raise RunFileError(f"{p}: no such file")
+    stem = js.with_suffix("")
+    csv_p, mat_p = Path(str(stem) + ".csv"), Path(str(stem) + ".mat")
+    if csv_p.exists():
+        warn = [f"both {csv_p.name} and {mat_p.name} exist; read {csv_p.name}"] \
+            if mat_p.exists() else []
+        return js, csv_p, warn
+    if mat_p.exists():
+        return js, mat_p, []
+    raise RunFileError(f"{js}: no data file {csv_p.name} or {mat_p.name} beside it")
+
+
+def load_run(path):
+    """Load and validate one run (NAME.json, or NAME.csv / NAME.mat with the JSON beside).
+
+    Returns:
+        :class:`Run` with ``time`` in s and ``channels`` in SI.
+
+    Raises:
+        RunFileError: naming the file and what is wrong.
+    """
+    js, data_path, warnings = _paths(path)
+    meta = _parse_meta(_read_json(js), js)
+    if data_path.suffix.lower() == ".csv":
+        time, cols, linenos = _columns_from_csv(data_path)
+    else:
+        time, cols, linenos = _columns_from_mat(data_path)
+    src = data_path
+
+    def where(i):
+        return f"line {linenos[i]}" if linenos is not None else f"sample {i}"
+
+    declared = meta["units"]
+    for name in cols:
+        if name not in CHANNELS:
+            raise RunFileError(f"{src}: {_unknown_channel(name)}")
+    extra = [n for n in cols if n not in declared]
+    if extra:
+        raise RunFileError(f"{src}: channel '{extra[0]}' is in the data but not declared in "
+                           f"{js.name} 'channels'")
+    missing = [n for n in declared if n not in cols]
+    if missing:
+        raise RunFileError(f"{src}: channel '{missing[0]}' declared in {js.name} is missing "
+                           "from the data")
+    if time.size < 2:
+        raise RunFileError(f"{src}: expected at least 2 samples, got {time.size}")
+    bad = np.flatnonzero(~np.isfinite(time))
+    if bad.size:
+        raise RunFileError(f"{src}: time: NaN or inf at {where(bad[0])}")
+    step = np.diff(time)
+    bad = np.flatnonzero(~(step > 0))
+    if bad.size:
+        raise RunFileError(f"{src}: time is not strictly increasing at {where(bad[0] + 1)} "
+                           f"({time[bad[0]]:g} s then {time[bad[0] + 1]:g} s)")
+    for name, values in cols.items():
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            raise RunFileError(f"{src}: channel '{name}': NaN or inf at {where(bad[0])}")
+    rate = (time.size - 1) / (time[-1] - time[0])
+    stated = meta["sample_rate_hz"]
+    if not math.isfinite(rate) or abs(rate - stated) > _RATE_TOLERANCE * stated:
+        raise RunFileError(f"{src}: sample_rate_hz {stated:g} in {js.name} contradicts the "
+                           f"time column ({rate:.6g} Hz mean rate; allowed difference 1%)")
+    channels = {}
+    for name in declared:
+        factor = unit_factor(declared[name], CHANNELS[name])
+        channels[name] = np.asarray(cols[name], dtype=float) * factor
+    return Run(name=js.stem, time=np.asarray(time, dtype=float), channels=channels,
+               source=src, **{**meta, "warnings": warnings + meta["warnings"]})
+
+
+def _is_run_json(path):
+    try:
+        raw = json.loads(path.read_bytes().decode("utf-8-sig"))
+    except (OSError, ValueError, RecursionError):
+        return True  # let load_run report it
+    fmt = raw.get("format") if isinstance(raw, dict) else None
+    return isinstance(fmt, str) and fmt.strip().startswith("nibble-run")
+
+
+def load_runs(paths_or_dirs):
+    """Load runs from files and directories (every run ``*.json`` in a directory).
+
+    In a directory, JSON files whose ``"format"`` is not ``nibble-run/...`` are
+    skipped (reports, configs); a run file with an error raises. Runs are
+    returned in sorted path order, each file once.
+    """
+    if isinstance(paths_or_dirs, str | os.PathLike):
+        paths_or_dirs = [paths_or_dirs]
+    files = []
+    for entry in paths_or_dirs:
+        p = Path(entry)
+        if p.is_dir():
+            found = [j for j in sorted(p.glob("*.json")) if _is_run_json(j)]
+            if not found:
+                raise RunFileError(f"{p}: no measured runs (NAME.json with "
+                                   f"\"format\": \"{FORMAT}\") in this directory")
+            files += found
+        else:
+            files.append(p)
+    seen, runs = set(), []
+    for f in files:
+        key = _paths(f)[0].resolve()
+        if key in seen:
+            continue
+        seen.add(key)
+        runs.append(load_run(f))
+    return runs
+
+
+# -------------------------------------------------------------------- writing
+def _atomic_write(path, write):
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        _unlink_quietly(tmp)
+        raise
+
+
+def _unlink_quietly(tmp):
+    try:
+        os.unlink(tmp)
+    except OSError:
+        pass
+
+
+def _check_run(run):
+    name = run.name or "run"
+    if run.test not in TESTS:
+        raise RunFileError(f"{name}: test: expected one of {', '.join(TESTS)}, got {run.test!r}")
+    time = np.asarray(run.time, dtype=float).ravel()
+    if time.size < 2 or not np.all(np.isfinite(time)) or np.any(np.diff(time) <= 0):
+        raise RunFileError(f"{name}: time: expected >= 2 finite, strictly increasing samples")
+    if not run.channels:
+        raise RunFileError(f"{name}: channels: expected at least one channel")
+    for ch, values in run.channels.items():
+        if ch not in CHANNELS:
+            raise RunFileError(f"{name}: {_unknown_channel(ch)}")
+        if np.asarray(values).size != time.size:
+            raise RunFileError(f"{name}: channel '{ch}' has {np.asarray(values).size} "
+                               f"samples, time has {time.size}")
+        if unit_factor(run.units.get(ch, SI_UNITS[CHANNELS[ch]]), CHANNELS[ch]) is None:
+            raise RunFileError(f"{name}: channels.{ch}: unknown unit {run.units.get(ch)!r}")
+    return time
+
+
+def write_run(run, path, *, data_format="csv"):
+    """Write a run as NAME.json + NAME.csv (or NAME.mat), each atomically.
+
+    Channels are written in ``run.units`` (converted from SI). The data file is
+    written first and the JSON last, each to a temporary file renamed into
+    place, so a reader never sees a half-written run. A stale data file of the
+    other format beside it is removed (it would shadow or contradict the new one).
+
+    Args:
+        run: the :class:`Run`.
+        path: NAME.json, NAME.csv, NAME.mat or NAME (directory must exist).
+        data_format: ``"csv"`` or ``"mat"`` (a .csv/.mat ``path`` overrides it).
+
+    Returns:
+        The path of the JSON file.
+    """
+    p = Path(path)
+    if p.suffix.lower() in (".csv", ".mat"):
+        data_format = p.suffix.lower()[1:]
+    if data_format not in ("csv", "mat"):
+        raise InputError(f"data_format: expected 'csv' or 'mat', got {data_format!r}")
+    stem = p.with_suffix("") if p.suffix.lower() in (".json", ".csv", ".mat") else p
+    if not stem.parent.is_dir():
+        raise InputError(f"{stem.parent}: no such directory")
+    time = _check_run(run)
+    names = list(run.channels)
+    units = {n: run.units.get(n, SI_UNITS[CHANNELS[n]]) for n in names}
+    file_values = [np.asarray(run.channels[n], dtype=float).ravel()
+                   / unit_factor(units[n], CHANNELS[n]) for n in names]
+    data_path = Path(f"{stem}.{data_format}")
+    if data_format == "csv":
+        def write(fh):
+            buf = io.StringIO()
+            np.savetxt(buf, np.column_stack([time, *file_values]), delimiter=",",
+                       fmt="%.17g", header=",".join(["time_s", *names]), comments="")
+            fh.write(buf.getvalue().encode())
+    else:
+        from scipy import io as sio
+
+        def write(fh):
+            sio.savemat(fh, {"time_s": time, **dict(zip(names, file_values, strict=True))},
+                        do_compression=True, oned_as="column")
+    _atomic_write(data_path, write)
+    other = Path(f"{stem}.{'mat' if data_format == 'csv' else 'csv'}")
+    if other.exists():
+        other.unlink()
+    meta = run.metadata()
+    meta["channels"] = units
+    js = Path(f"{stem}.json")
+    _atomic_write(js, lambda fh: fh.write((json.dumps(meta, indent=2) + "\n").encode()))
+    return js

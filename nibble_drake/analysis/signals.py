@@ -196,12 +196,15 @@ def _check_orders(orders):
 
 
 # ------------------------------------------------------------ harmonic fit
-def harmonic_fit(t, y, freq_hz, *, settle_s=0.0, whole_periods=True):
+def harmonic_fit(t, y, freq_hz, *, settle_s=0.0, whole_periods=True, harmonics=1):
     """First-harmonic least-squares fit at a known frequency (steady-state sine tests).
 
     Fits ``y ~ offset + A cos(2 pi freq_hz t + phi)`` on the settled tail; with
     ``whole_periods`` the window is the last whole number of periods of the tail
-    (so other harmonics of ``freq_hz`` do not bias the fit).
+    (so other harmonics of ``freq_hz`` hardly bias the fit: the window is whole
+    to within one sample). ``harmonics = n`` fits harmonics 1..n jointly, which
+    removes that residual leakage when the response is distorted; only the
+    first is returned.
 
     Args:
         t: sample times, s (strictly increasing).
@@ -209,12 +212,14 @@ def harmonic_fit(t, y, freq_hz, *, settle_s=0.0, whole_periods=True):
         freq_hz: the known excitation frequency, Hz.
         settle_s: seconds from the start of the record to discard.
         whole_periods: restrict the window to an integer number of periods.
+        harmonics: number of harmonics fitted jointly (>= 1).
 
     Returns:
         :class:`HarmonicFit` (amplitude in the unit of y; phase in rad, cosine
         reference at t = 0).
     """
     freq_hz = _check_positive(freq_hz, "freq_hz")
+    n_harm = _check_orders(range(1, int(harmonics) + 1) if int(harmonics) >= 1 else ())
     t, y = settled(t, y, settle_s)
     periods = 0
     if whole_periods:
@@ -224,7 +229,9 @@ def harmonic_fit(t, y, freq_hz, *, settle_s=0.0, whole_periods=True):
                              f"than one period of {freq_hz:g} Hz")
         keep = t >= t[-1] - periods / freq_hz - 1e-12
         t, y = t[keep], y[keep]
-    offset, [(a, b)], resid = _lstsq_harmonics(2 * math.pi * freq_hz * t, y, [1.0])
+    offset, pairs, resid = _lstsq_harmonics(2 * math.pi * freq_hz * t, y,
+                                            [float(k) for k in n_harm])
+    a, b = pairs[0]
     amp, phase = _phase(a, b)
     return HarmonicFit(Harmonic(freq_hz, amp, phase), offset, resid, periods,
                        float(t[0]), float(t[-1]))

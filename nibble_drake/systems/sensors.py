@@ -21,7 +21,8 @@ views of the same model:
   model is deterministic (no noise; add noise offline with :func:`apply_sensor`).
 * :func:`apply_sensor`: the same filter, gain, offset and optional white noise
   applied to a uniformly sampled array (the continuous filter solved exactly for
-  a piecewise-linear input between samples, ``scipy.signal.lsim``).
+  the cubic-spline interpolant of the samples, so the result matches the Drake
+  system to O((omega h)^4)).
 * :func:`frequency_response`: the complex response ``gain * H_lp(j 2 pi f)``,
   to correct or compare amplitudes and phases.
 
@@ -50,6 +51,8 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import AffineSystem
 from scipy import signal as sps
+from scipy.interpolate import CubicSpline
+from scipy.linalg import expm
 
 from nibble_drake.errors import InputError
 from nibble_drake.params import SensorParams
@@ -208,6 +211,37 @@ def AddSensor(builder, kind, params=None, name=None, *, offset=0.0):
     return builder.AddSystem(diagram)
 
 
+def _propagate_spline_input(A, B, C, D, t, y, x0):
+    """Solve x' = A x + B u exactly for u = the cubic spline through the samples.
+
+    On each (uniform) interval the spline is a cubic, so with its value and
+    first three derivatives at the interval start, v_k, the state advances as
+    x_{k+1} = Phi x_k + Gamma v_k (Phi, Gamma from one matrix exponential of
+    the system augmented by the polynomial's shift matrix). The recursion is
+    run in the eigenbasis of Phi (distinct Butterworth poles) with lfilter.
+    """
+    n = A.shape[0]
+    h = (t[-1] - t[0]) / (t.size - 1)
+    spline = CubicSpline(t - t[0], y)
+    c = spline.c  # (4, N-1): c[3 - i] multiplies tau^i
+    v = np.stack([c[3], c[2], 2.0 * c[1], 6.0 * c[0]], axis=1)  # (N-1, 4)
+    aug = np.zeros((n + 4, n + 4))
+    aug[:n, :n] = A
+    aug[:n, n] = B[:, 0]
+    aug[n:n + 3, n + 1:n + 4] = np.eye(3)
+    big = expm(aug * h)
+    phi, gamma = big[:n, :n], big[:n, n:]
+    lam, vec = np.linalg.eig(phi)
+    forcing = np.linalg.solve(vec, (v @ gamma.T).T)  # (n, N-1), eigen-coordinates
+    z0 = np.linalg.solve(vec, x0.astype(complex))
+    z = np.empty((n, t.size), dtype=complex)
+    z[:, 0] = z0
+    for i in range(n):
+        z[i, 1:], _ = sps.lfilter([1.0], [1.0, -lam[i]], forcing[i], zi=[lam[i] * z0[i]])
+    x = (vec @ z).real
+    return (C @ x)[0] + D[0, 0] * y
+
+
 def apply_sensor(t, y, kind, params=None, rng=None, *, offset=0.0, initial="steady"):
     """Apply a sensor model to a uniformly sampled true signal.
 
@@ -245,8 +279,7 @@ def apply_sensor(t, y, kind, params=None, rng=None, *, offset=0.0, initial="stea
         x0 = np.zeros(A.shape[0])
         if initial == "steady":
             x0 = -np.linalg.solve(A, B[:, 0] * y[0])
-        _, out, _ = sps.lsim((A, B, C, D), y, t - t[0], X0=x0, interp=True)
-        out = np.asarray(out, dtype=float).ravel()
+        out = _propagate_spline_input(A, B, C, D, t, y, x0)
     out = out + float(offset)
     if rng is not None and noise_rms > 0:
         out = out + rng.normal(0.0, noise_rms, size=out.size)

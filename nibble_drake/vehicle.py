@@ -199,7 +199,8 @@ def _consistency_errors(v):
                 f"{dist:.4f} m, got {s.tie_rod_free_length} m")
     # Rack-and-pinion: travel per revolution consistent with the pinion radius.
     circumference = 2 * math.pi * st.pinion_radius
-    if abs(st.rack_travel_per_rev - circumference) > 0.1 * circumference:
+    if not math.isfinite(circumference) \
+            or abs(st.rack_travel_per_rev - circumference) > 0.1 * circumference:
         errors.append(
             f"steering.rack_travel_per_rev: expected within 10% of 2*pi*pinion_radius "
             f"({circumference:.5f} m), got {st.rack_travel_per_rev} m")
@@ -209,6 +210,8 @@ def _consistency_errors(v):
     _choice(errors, "operating.condition", op.condition, ("road", "shop"))
     if fr.iwan.n_elements < 1:
         errors.append(f"friction.iwan.n_elements: expected >= 1, got {fr.iwan.n_elements}")
+    elif fr.iwan.n_elements > 1000:  # a bank that large is a typo, and would not fit in memory
+        errors.append(f"friction.iwan.n_elements: expected <= 1000, got {fr.iwan.n_elements}")
     if not -1.0 < fr.iwan.chi < 1.0:
         errors.append(f"friction.iwan.chi: expected -1 < chi < 1, got {fr.iwan.chi}")
     if fr.iwan.smoothing_exponent < 1.0:

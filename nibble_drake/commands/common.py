@@ -73,14 +73,17 @@ def parse_grid(spec, option, *, minimum=None, maximum=None, positive=False):
                 raise InputError(f"{option}: step must be > 0, got {step:g}")
             if stop < start:
                 raise InputError(f"{option}: stop {stop:g} is below start {start:g}")
-            n = int(math.floor((stop - start) / step + 1e-9)) + 1
-            if n > 100000:
-                raise InputError(f"{option}: {n} points is too many (at most 100000)")
+            count = (stop - start) / step
+            if not count < 100000:  # also an overflowing (inf) count
+                raise InputError(f"{option}: {spec!r} gives too many points (at most 100000)")
+            n = int(math.floor(count + 1e-9)) + 1
             values = start + step * np.arange(n)
         else:
             values = np.array([float(p) for p in text.split(",") if p.strip() != ""])
             if values.size == 0:
                 raise InputError(expected)
+    except InputError:
+        raise  # a specific message (InputError is a ValueError too)
     except ValueError:
         raise InputError(expected) from None
     if not np.all(np.isfinite(values)):
@@ -91,7 +94,9 @@ def parse_grid(spec, option, *, minimum=None, maximum=None, positive=False):
         raise InputError(f"{option}: values must be >= {minimum:g}, got {spec!r}")
     if maximum is not None and np.any(values > maximum):
         raise InputError(f"{option}: values must be <= {maximum:g}, got {spec!r}")
-    return np.round(values, 12)
+    with np.errstate(over="ignore", invalid="ignore"):  # rounding huge values overflows
+        rounded = np.round(values, 12)
+    return np.where(np.isfinite(rounded), rounded, values)
 
 
 def parse_number(spec, option, *, minimum=None, maximum=None, positive=False):

@@ -66,8 +66,8 @@ class Progress:
     # -------------------------------------------------------------- reporting
     def _out(self):
         stream = self._stream if self._stream is not None else sys.stderr
-        if stream is sys.stdout or stream is sys.__stdout__:
-            stream = sys.__stderr__  # progress never goes to stdout
+        if stream is sys.stdout or stream is sys.__stdout__:  # progress never goes to stdout
+            stream = sys.stderr if sys.stderr is not sys.stdout else sys.__stderr__
         return stream
 
     def line(self):

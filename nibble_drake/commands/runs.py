@@ -1,0 +1,123 @@
+"""``nibble-drake runs check|orders``: validate measured runs, and their wheel orders.
+
+``check`` loads each run (docs/measured-data.md) and reports what it holds;
+``orders`` extracts the first and second wheel order (amplitude and phase) of
+every channel on the settled part, by angle-domain tracking when a wheel-angle
+channel is present, otherwise at the wheel frequency implied by ``speed_mph``
+and the vehicle's rolling radius; a modal run is fitted at the shaker frequency.
+"""
+
+import math
+
+from nibble_drake.analysis.gap.runs import CHANNELS, SI_UNITS, load_runs
+from nibble_drake.analysis.signals import harmonic_fit, order_amplitudes
+from nibble_drake.commands.common import add_json, add_vehicle, parse_number, vehicle_from_args
+from nibble_drake.errors import InputError
+from nibble_drake.progress import Progress
+from nibble_drake.units import wheel_frequency_hz
+
+
+def _summary(run):
+    return {"name": run.name, "path": str(run.source), "test": run.test,
+            "speed_mph": run.speed_mph, "sample_rate_hz": run.sample_rate_hz,
+            "samples": int(run.time.size), "duration_s": run.duration_s,
+            "channels": dict(run.units), "warnings": list(run.warnings)}
+
+
+def _check(args):
+    runs = load_runs(args.paths)
+    result = {"ok": True, "count": len(runs), "runs": [_summary(r) for r in runs]}
+    lines = [f"{r.source}: ok ({r.test}, {len(r.channels)} channels, "
+             f"{r.duration_s:.3g} s at {r.sample_rate_hz:g} Hz)"
+             + "".join(f"\n  warning: {w}" for w in r.warnings) for r in runs]
+    return result, "\n".join(lines)
+
+
+def _orders_of_run(run, settle_s, rolling_radius):
+    out = {"name": run.name, "path": str(run.source), "test": run.test, "channels": {}}
+    angle_name = next((n for n in ("wheel_angle_left", "wheel_angle_right")
+                       if n in run.channels), None)
+    signals = {n: v for n, v in run.channels.items() if not n.startswith("wheel_angle")}
+    if not signals:
+        raise InputError("no channel to analyse besides the wheel angle")
+    if run.test == "modal":
+        f = run.shaker.frequency_hz
+        out.update(method="shaker", frequency_hz=f)
+        for name, values in signals.items():
+            fit = harmonic_fit(run.time, values, f, settle_s=settle_s)
+            out["channels"][name] = {"unit": SI_UNITS[CHANNELS[name]],
+                                     "amplitude": fit.amplitude,
+                                     "phase_deg": math.degrees(fit.phase_rad)}
+        return out
+    if angle_name is not None:
+        kwargs = {"wheel_angle": run.channels[angle_name]}
+        out["wheel_angle_channel"] = angle_name
+    else:
+        kwargs = {"wheel_hz": wheel_frequency_hz(run.speed_mps, rolling_radius)}
+    for name, values in signals.items():
+        fit = order_amplitudes(run.time, values, orders=(1, 2), settle_s=settle_s, **kwargs)
+        out.update(method=fit.method, wheel_hz=fit.wheel_hz, revolutions=fit.revolutions)
+        entry = {"unit": SI_UNITS[CHANNELS[name]]}
+        for k in (1, 2):
+            entry[f"order{k}_amplitude"] = fit[k].amplitude
+            entry[f"order{k}_phase_deg"] = math.degrees(fit[k].phase_rad)
+        out["channels"][name] = entry
+    return out
+
+
+def _orders(args):
+    settle_s = parse_number(args.settle_s, "--settle-s", minimum=0.0)
+    vehicle = vehicle_from_args(args)
+    runs = load_runs(args.paths)
+    results = []
+    with Progress(len(runs), "runs orders") as progress:
+        for run in runs:
+            try:
+                results.append(_orders_of_run(run, settle_s, vehicle.tire.rolling_radius))
+            except InputError as e:
+                raise InputError(f"{run.source}: {e}") from None
+            progress.update()
+    lines = []
+    for r in results:
+        head = f"{r['path']}: {r['method']}"
+        head += f", wheel {r['wheel_hz']:.3f} Hz" if "wheel_hz" in r else \
+            f", shaker {r['frequency_hz']:g} Hz"
+        lines.append(head)
+        for name, c in r["channels"].items():
+            if "order1_amplitude" in c:
+                lines.append(f"  {name}: order 1 {c['order1_amplitude']:.4g} {c['unit']} at "
+                             f"{c['order1_phase_deg']:.1f} deg, order 2 "
+                             f"{c['order2_amplitude']:.4g} {c['unit']}")
+            else:
+                lines.append(f"  {name}: {c['amplitude']:.4g} {c['unit']} at "
+                             f"{c['phase_deg']:.1f} deg")
+    return {"count": len(results), "settle_s": settle_s, "runs": results}, "\n".join(lines)
+
+
+def register(sub):
+    """Add the ``runs`` command family."""
+    p = sub.add_parser("runs", help="check measured runs and extract their wheel orders",
+                       description="Measured runs in the nibble-run/1 format "
+                                   "(docs/measured-data.md): NAME.json beside NAME.csv "
+                                   "or NAME.mat.")
+    rsub = p.add_subparsers(dest="runs_command", metavar="ACTION", parser_class=type(p))
+    rsub.required = True
+    check = rsub.add_parser("check", help="validate measured runs",
+                            description="Load and validate runs (files or directories); "
+                                        "exit 0 when all are valid, 2 with one line naming "
+                                        "the file and the problem otherwise.")
+    check.add_argument("paths", metavar="PATH", nargs="+",
+                       help="NAME.json, NAME.csv, NAME.mat or a directory of runs")
+    add_json(check)
+    check.set_defaults(handler=_check)
+    orders = rsub.add_parser("orders", help="first/second wheel order of every channel",
+                             description="Amplitude (SI) and cosine phase (deg, relative to "
+                                         "wheel angle 0) of wheel orders 1 and 2 of every "
+                                         "channel; modal runs at the shaker frequency.")
+    orders.add_argument("paths", metavar="PATH", nargs="+",
+                        help="NAME.json, NAME.csv, NAME.mat or a directory of runs")
+    orders.add_argument("--settle-s", default="0", metavar="S",
+                        help="seconds at the start of each run to skip (default 0)")
+    add_vehicle(orders)
+    add_json(orders)
+    orders.set_defaults(handler=_orders)

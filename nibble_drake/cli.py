@@ -24,6 +24,7 @@ COMMAND_MODULES = [
     "vehicle",
     "tire_hsu",
     "suspension",
+    "runs",
 ]
 
 EXIT_BAD_INPUT = 2

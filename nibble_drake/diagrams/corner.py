@@ -1,0 +1,333 @@
+"""The integrated vehicle model: tire + suspension plant + steering + friction.
+
+One continuous Diagram, solved by one error-controlled integrator (no
+exchange delay, unlike the thesis's co-simulation in
+:mod:`nibble_drake.diagrams.cosim`). The subsystems stay modular and talk only
+through named ports::
+
+    tire.hub_force ──> suspension_loads.{side}_hub_force
+    suspension_loads.{side}_hub_state ──> tire.hub_state
+    suspension_loads.rack_force ──> steering.tie_rod_force
+    steering.rack_state ──> suspension_loads.rack_state
+    steering <──> friction (rack-housing, rack-pinion)
+
+:func:`build_vehicle_model` builds one corner (``sides=("left",)``, the
+thesis's quarter-car case) or the front axle (``("left", "right")``, both tie
+rods on one rack; see :mod:`nibble_drake.diagrams.front_axle`). In the
+one-corner model the rack's other end is held by the documented equivalent of
+the far side: a spring ``steering.other_side_stiffness`` equal to the static
+rack stiffness of the mirrored corner (tie rod in series with the knuckle's
+toe restraint), computed by :func:`far_side_rack_stiffness` when the vehicle
+file leaves it at 0.
+
+Exported outputs are named after the Appendix D channels (SI units):
+``sw_angular_acceleration`` (rad/s^2), ``sw_angular_rate``,
+``pinion_angular_rate`` (rad/s), ``tie_rod_force_{side}`` (N, tension +),
+``rack_acceleration``, ``rack_housing_acceleration``,
+``uca_acceleration_x/y_{side}``, ``lca_acceleration_x/y_{side}`` (m/s^2, at
+the arm's centre of mass, corner frame), ``knuckle_yaw_rate_{side}`` (rad/s,
+about the kingpin axis), ``hub_force_{side}`` ([Fx, Fz] N), ``wheel_angle_{side}``
+(rad), ``toe_angle_{side}`` (rad). For one corner the un-suffixed
+``uca_acceleration_x`` etc. are exported too.
+"""
+
+import dataclasses as dc
+import functools
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.math import SpatialAcceleration_, SpatialVelocity_
+from pydrake.math import RigidTransform_
+from pydrake.systems.framework import DiagramBuilder, LeafSystem_
+from pydrake.systems.primitives import Linearize
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from nibble_drake.errors import InputError
+from nibble_drake.systems.friction import add_steering_friction
+from nibble_drake.systems.steering import Steering
+from nibble_drake.systems.suspension import add_suspension, default_static_wheel_load
+from nibble_drake.systems.tire import NonuniformTire, set_periodic_initial_state
+
+CONDITIONS = ("road", "shop")
+SIDES = ("left", "right")
+
+
+# ------------------------------------------------------------ instruments
+@TemplateSystem.define("ArmInstruments_")
+def ArmInstruments_(T):
+    """Accelerometers on the control arms and the kingpin rate gyro of each corner."""
+
+    class Impl(LeafSystem_[T]):
+        """Kinematic instruments read off the plant (a TemplateSystem).
+
+        Inputs: ``body_poses``, ``body_spatial_velocities``,
+        ``body_spatial_accelerations`` (the plant's abstract outputs).
+        Outputs per side: ``uca_acceleration_{side}`` and
+        ``lca_acceleration_{side}`` ([x, y] m/s^2 at the arm's centre of mass,
+        corner frame: x forward, y outboard), ``knuckle_yaw_rate_{side}``
+        (rad/s, knuckle angular velocity about its kingpin axis).
+        """
+
+        def _construct(self, corners=(), converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self._corners = list(corners)
+            self._poses = self.DeclareAbstractInputPort(
+                "body_poses", AbstractValue.Make([RigidTransform_[T]()]))
+            self._vels = self.DeclareAbstractInputPort(
+                "body_spatial_velocities", AbstractValue.Make([SpatialVelocity_[T]()]))
+            self._accs = self.DeclareAbstractInputPort(
+                "body_spatial_accelerations",
+                AbstractValue.Make([SpatialAcceleration_[T]()]))
+            for i, c in enumerate(self._corners):
+                side = c["side"]
+                for arm in ("uca", "lca"):
+                    self.DeclareVectorOutputPort(
+                        f"{arm}_acceleration_{side}", 2,
+                        functools.partial(self._calc_arm, i, arm))
+                self.DeclareVectorOutputPort(
+                    f"knuckle_yaw_rate_{side}", 1, functools.partial(self._calc_yaw, i),
+                    prerequisites_of_calc={self.all_state_ticket()})
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other._corners, converter=converter)
+
+        def _calc_arm(self, i, arm, context, output):
+            c = self._corners[i]
+            b = c[f"{arm}_body"]
+            X = self._poses.Eval(context)[b]
+            V = self._vels.Eval(context)[b]
+            A = self._accs.Eval(context)[b]
+            p_cm_W = X.rotation().multiply(np.asarray(c[f"{arm}_com"]))
+            a = A.Shift(p_cm_W, V.rotational()).translational()
+            S = c["S"]  # corner frame -> world (mirror for the right side)
+            a_c = S.T @ np.array([a[0], a[1], a[2]])
+            output.SetFromVector(np.array([a_c[0], a_c[1]]))
+
+        def _calc_yaw(self, i, context, output):
+            c = self._corners[i]
+            X = self._poses.Eval(context)[c["knuckle_body"]]
+            V = self._vels.Eval(context)[c["knuckle_body"]]
+            axis = X.rotation().multiply(np.asarray(c["kingpin_K"]))
+            w = V.rotational()
+            # Rate about the kingpin, sign as toe-in positive for the left side.
+            rate = (w[0] * axis[0] + w[1] * axis[1] + w[2] * axis[2]) * c["sign"]
+            output.SetFromVector(np.array([rate]))
+
+    return Impl
+
+
+ArmInstruments = ArmInstruments_[None]
+
+
+@TemplateSystem.define("WheelAngle_")
+def WheelAngle_(T):
+    """The prescribed wheel rotation angle Omega t + angle0 (rad)."""
+
+    class Impl(LeafSystem_[T]):
+        """Output ``wheel_angle`` (rad) = ``omega`` t + ``angle0`` (a TemplateSystem)."""
+
+        def _construct(self, omega=0.0, angle0=0.0, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self._args = (float(omega), float(angle0))
+            self.DeclareVectorOutputPort(
+                "wheel_angle", 1,
+                lambda c, o: o.SetFromVector(np.array([omega * c.get_time() + angle0])),
+                prerequisites_of_calc={self.time_ticket()})
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, *other._args, converter=converter)
+
+    return Impl
+
+
+WheelAngle = WheelAngle_[None]
+
+
+# ------------------------------------------------------------------ model
+@dc.dataclass
+class VehicleModel:
+    """A built corner or front-axle Diagram and its handles.
+
+    Attributes:
+        diagram: the Diagram (outputs named after the Appendix D channels).
+        sides: the corners present.
+        plant, suspension: the MultibodyPlant and the suspension model handles.
+        tires: dict side -> tire system.
+        steering: the steering system; friction: dict of friction systems.
+        speed: m/s; wheel_hz: first wheel order, Hz; condition: road|shop.
+        friction_model: iwan|thesis|linear.
+    """
+
+    diagram: object
+    sides: tuple
+    plant: object
+    suspension: object
+    tires: dict
+    steering: object
+    friction: dict
+    speed: float
+    wheel_hz: float
+    condition: str
+    friction_model: str
+    vehicle: object
+
+    def default_context(self):
+        """A context at the consistent initial state: curb, tire periodic, rack centred."""
+        ctx = self.diagram.CreateDefaultContext()
+        self.set_initial_state(ctx)
+        return ctx
+
+    def set_initial_state(self, ctx):
+        """Curb configuration of the plant, periodic hub-held tire state, friction unloaded."""
+        plant_ctx = self.plant.GetMyMutableContextFromRoot(ctx)
+        self.suspension.set_curb_state(plant_ctx)
+        for tire in self.tires.values():
+            set_periodic_initial_state(tire, ctx)
+        return ctx
+
+    def output_names(self):
+        """Names of the exported output ports."""
+        return [self.diagram.get_output_port(i).get_name()
+                for i in range(self.diagram.num_output_ports())]
+
+
+def far_side_rack_stiffness(vehicle, *, condition="road"):
+    """N/m: static rack stiffness of one corner seen from the rack.
+
+    The rack force per unit rack displacement with the knuckle free to find
+    its new static equilibrium (the tie rod in series with the toe restraint
+    of the lateral tire force and the suspension), from the DC gain of the
+    linearised corner with the tie rod's inner end driven. This is the
+    documented equivalent of the rack's far side in the one-corner model.
+    """
+    builder = DiagramBuilder()
+    model = add_suspension(builder, vehicle, sides=("left",), include_tread_ring_mass=True,
+                           lateral_force=(condition == "road"))
+    builder.ExportInput(model.loads.GetInputPort("left_hub_force"), "hub_force")
+    builder.ExportInput(model.loads.GetInputPort("rack_state"), "rack_state")
+    builder.ExportOutput(model.loads.GetOutputPort("rack_force"), "rack_force")
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    model.set_curb_state(model.plant.GetMyMutableContextFromRoot(ctx))
+    diagram.GetInputPort("hub_force").FixValue(ctx, np.zeros(2))
+    diagram.GetInputPort("rack_state").FixValue(ctx, np.zeros(2))
+    lin = Linearize(diagram, ctx, input_port_index=diagram.GetInputPort("rack_state").get_index(),
+                    output_port_index=diagram.GetOutputPort("rack_force").get_index(),
+                    equilibrium_check_tolerance=np.inf)
+    A, B, C, D = lin.A(), lin.B(), lin.C(), lin.D()
+    dc_gain = D - C @ np.linalg.solve(A, B)
+    return float(-dc_gain[0, 0])  # rack force opposes rack displacement
+
+
+def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
+                        friction=None, nonuniformity=None, split_contributions=False):
+    """Build the integrated corner / front-axle Diagram.
+
+    Args:
+        vehicle: :class:`~nibble_drake.params.Vehicle`.
+        sides: ("left",) for the one-corner model, ("left", "right") for the axle.
+        speed: m/s; default ``vehicle.operating.speed``.
+        condition: "road" (contact patch, lateral tire force) or "shop" (on jack
+            stands: no contact, no lateral force, suspension held at curb
+            height by the cables, modelled as the static wheel load at the hub);
+            default ``vehicle.operating.condition``.
+        friction: "iwan" | "thesis" | "linear"; default ``vehicle.friction.model``.
+        nonuniformity: dict side -> :class:`~nibble_drake.params.Nonuniformity`;
+            default ``vehicle.operating.left/right``.
+        split_contributions: tire outputs split by nonuniformity source.
+
+    Returns:
+        :class:`VehicleModel`.
+    """
+    op = vehicle.operating
+    speed = op.speed if speed is None else float(speed)
+    condition = op.condition if condition is None else condition
+    if condition not in CONDITIONS:
+        raise InputError(f"--condition: expected road or shop, got {condition!r}")
+    sides = tuple(sides)
+    for s in sides:
+        if s not in SIDES:
+            raise InputError(f"sides: expected left/right, got {s!r}")
+    if nonuniformity is None:
+        nonuniformity = {s: getattr(op, s) for s in sides}
+    road = condition == "road"
+    if len(sides) == 1 and vehicle.steering.other_side_stiffness == 0.0:
+        k_far = far_side_rack_stiffness(vehicle, condition=condition)
+        vehicle = dc.replace(vehicle, steering=dc.replace(
+            vehicle.steering, other_side_stiffness=k_far))
+
+    builder = DiagramBuilder()
+    # The tread ring is a body of the tire system; the knuckle carries the rest.
+    hub_load = default_static_wheel_load(vehicle, include_tread_ring_mass=False)
+    susp = add_suspension(builder, vehicle, sides=sides, include_tread_ring_mass=False,
+                          static_wheel_load=0.0 if road else hub_load, lateral_force=road)
+    plant, loads = susp.plant, susp.loads
+    omega = speed / vehicle.tire.rolling_radius
+    tires = {}
+    for side in sides:
+        tire = builder.AddNamedSystem(f"tire_{side}", NonuniformTire(
+            tire=vehicle.tire, nonuniformity=nonuniformity[side], speed=speed,
+            condition=condition, static_load=hub_load if road else 0.0,
+            split_contributions=split_contributions))
+        builder.Connect(loads.GetOutputPort(f"{side}_hub_state"), tire.GetInputPort("hub_state"))
+        builder.Connect(tire.GetOutputPort("hub_force"), loads.GetInputPort(f"{side}_hub_force"))
+        tires[side] = tire
+        wheel = builder.AddNamedSystem(f"wheel_angle_{side}", WheelAngle(omega=omega))
+        builder.ExportOutput(wheel.get_output_port(), f"wheel_angle_{side}")
+        builder.ExportOutput(tire.GetOutputPort("hub_force"), f"hub_force_{side}")
+        builder.ExportOutput(loads.GetOutputPort(f"{side}_tie_rod_force"),
+                             f"tie_rod_force_{side}")
+        builder.ExportOutput(loads.GetOutputPort(f"{side}_toe_angle"), f"toe_angle_{side}")
+        if split_contributions:
+            for name in ("rim_mass", "tread_mass", "runout", "stiffness_variation",
+                         "hub_motion"):
+                port = f"hub_force_{name}"
+                if tire.HasOutputPort(port):
+                    builder.ExportOutput(tire.GetOutputPort(port), f"{port}_{side}")
+
+    steering = builder.AddNamedSystem("steering", Steering(params=vehicle.steering))
+    builder.Connect(loads.GetOutputPort("rack_force"), steering.GetInputPort("tie_rod_force"))
+    builder.Connect(steering.GetOutputPort("rack_state"), loads.GetInputPort("rack_state"))
+    friction_model = vehicle.friction.model if friction is None else friction
+    fric = add_steering_friction(builder, steering, vehicle, model=friction_model,
+                                 tie_rod_force_port=loads.GetOutputPort("rack_force"))
+    for name in ("sw_angular_acceleration", "sw_angular_rate", "pinion_angular_rate",
+                 "rack_acceleration", "rack_housing_acceleration", "rack_state",
+                 "steering_wheel_state"):
+        builder.ExportOutput(steering.GetOutputPort(name), name)
+    builder.ExportOutput(loads.GetOutputPort("rack_force"), "rack_force")
+
+    corners = []
+    for side in sides:
+        c = susp.corners[side]
+        corners.append({
+            "side": side, "sign": 1.0 if side == "left" else -1.0, "S": np.asarray(c.S),
+            "uca_body": int(c.uca_body.index()), "lca_body": int(c.lca_body.index()),
+            "knuckle_body": int(c.knuckle_body.index()),
+            "uca_com": np.asarray(c.uca_body.default_com()),
+            "lca_com": np.asarray(c.lca_body.default_com()),
+            "kingpin_K": np.asarray(c.upper_joint_K) / np.linalg.norm(c.upper_joint_K),
+        })
+    inst = builder.AddNamedSystem("instruments", ArmInstruments(corners))
+    builder.Connect(plant.get_body_poses_output_port(), inst.GetInputPort("body_poses"))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                    inst.GetInputPort("body_spatial_velocities"))
+    builder.Connect(plant.get_body_spatial_accelerations_output_port(),
+                    inst.GetInputPort("body_spatial_accelerations"))
+    for side in sides:
+        for arm in ("uca", "lca"):
+            builder.ExportOutput(inst.GetOutputPort(f"{arm}_acceleration_{side}"),
+                                 f"{arm}_acceleration_{side}")
+        builder.ExportOutput(inst.GetOutputPort(f"knuckle_yaw_rate_{side}"),
+                             f"knuckle_yaw_rate_{side}")
+    diagram = builder.Build()
+    diagram.set_name("front_axle" if len(sides) == 2 else "corner")
+    return VehicleModel(diagram=diagram, sides=sides, plant=plant, suspension=susp,
+                        tires=tires, steering=steering, friction=fric, speed=speed,
+                        wheel_hz=omega / (2 * np.pi), condition=condition,
+                        friction_model=friction_model, vehicle=vehicle)
+
+
+def build_corner(vehicle, **kwargs):
+    """The one-corner (quarter-car) model of the thesis; see :func:`build_vehicle_model`."""
+    return build_vehicle_model(vehicle, sides=("left",), **kwargs)

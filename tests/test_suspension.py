@@ -258,3 +258,28 @@ def test_mirrored_two_corner_plant(vehicle):
     assert loads.GetOutputPort("left_tie_rod_force").Eval(lctx)[0] < fl
     assert loads.GetOutputPort("right_tie_rod_force").Eval(lctx)[0] > fr
     assert loads.GetOutputPort("rack_force").Eval(lctx)[0] < 0
+
+
+def test_rack_on_a_spring_lowers_the_toe_mode(vehicle):
+    # The rack's mount (K_b2 / r_p^2 at the rack) is in series with the tie rod,
+    # so the toe mode drops, and quasi-statically the tie rod carries less.
+    toe_f, quasi = {}, {}
+    for rack in ("fixed", "mass"):
+        r = build_suspension_rig(vehicle, rack=rack)
+        lin = linearize_rig(r, solve_static(r))
+        toe_f[rack] = min(m["frequency_hz"] for m in corner_modes(r, lin)
+                          if m["label"] == "toe about kingpin" and not m["overdamped"])
+        quasi[rack] = abs(frequency_response(lin, [0.0], direction="fore_aft")
+                          [0, OUT["tie_rod_force"]])
+    assert toe_f["mass"] < toe_f["fixed"]
+    assert quasi["mass"] < quasi["fixed"]
+
+
+def test_axial_only_corner_is_the_thesis_topology(vehicle):
+    axial = with_parameter(vehicle, "suspension.radial_bushing_compliance", False)
+    r = build_suspension_rig(axial)
+    # 4 arm coordinates + 3 knuckle rotations: the thesis's 7 (App. C)
+    assert r.model.plant.num_positions() == 7
+    assert build_suspension_rig(vehicle).model.plant.num_positions() == 11
+    modes = corner_modes(r, linearize_rig(r, solve_static(r)))
+    assert any(m["label"] == "toe about kingpin" and not m["overdamped"] for m in modes)

@@ -691,7 +691,10 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
         static_wheel_load: N, vertical force at each wheel centre added to the
             ``{side}_hub_force`` input; default the corner load
             ``suspension.corner_load`` (minus the tread-ring weight when the
-            ring is not on the knuckle).
+            ring is not on the knuckle). Pass 0 when the tire's ``hub_force``
+            already carries the static load; the curb configuration (strut
+            free length, default state) is solved under the documented
+            corner load either way.
         hub_force_size: 2 ([Fx, Fz]) or 3 ([Fx, Fy, Fz]).
         lateral_force: apply F_y = -C_alpha toe_in and the aligning moment
             at the contact point (road); False for a corner on stands.
@@ -715,9 +718,9 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
     if static_wheel_load is None:
         static_wheel_load = default_static_wheel_load(
             vehicle, include_tread_ring_mass=include_tread_ring_mass)
-    if curb is None:
+    if curb is None:  # the curb always carries the documented corner load
         curb = solve_curb(vehicle, include_tread_ring_mass=include_tread_ring_mass,
-                          static_wheel_load=static_wheel_load, lateral_force=lateral_force)
+                          lateral_force=lateral_force)
     plant = builder.AddNamedSystem("plant", MultibodyPlant(time_step))
     corners = {side: add_corner(plant, vehicle, side=side,
                                 include_tread_ring_mass=include_tread_ring_mass)

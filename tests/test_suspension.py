@@ -283,3 +283,34 @@ def test_axial_only_corner_is_the_thesis_topology(vehicle):
     assert build_suspension_rig(vehicle).model.plant.num_positions() == 11
     modes = corner_modes(r, linearize_rig(r, solve_static(r)))
     assert any(m["label"] == "toe about kingpin" and not m["overdamped"] for m in modes)
+
+
+def test_knuckle_yaw_rate_is_the_toe_rate(rig, curb):
+    # Left corner: toe-in positive = clockwise seen from above, so the
+    # right-hand yaw rate about up is minus the toe-in rate (small angles).
+    plant = rig.model.plant
+    ctx = curb.Clone()
+    pctx = plant.GetMyMutableContextFromRoot(ctx)
+    idx = rig.model.state_indices("left")
+    x = plant.GetPositionsAndVelocities(pctx).copy()
+    h = 1e-6
+    lctx = rig.model.loads.GetMyContextFromRoot(ctx)
+    toe0 = rig.model.loads.GetOutputPort("left_toe_angle").Eval(lctx)[0]
+    x[idx["knuckle_yaw"]] += h
+    plant.SetPositionsAndVelocities(pctx, x)
+    dtoe = rig.model.loads.GetOutputPort("left_toe_angle").Eval(lctx)[0] - toe0
+    x[idx["knuckle_yaw"]] -= h
+    x[idx["knuckle_yaw_v"]] = 1.0  # rad/s about the ball joint's z (the kingpin)
+    plant.SetPositionsAndVelocities(pctx, x)
+    rate = rig.model.loads.GetOutputPort("left_knuckle_yaw_rate").Eval(lctx)[0]
+    assert dtoe / h == pytest.approx(-rate, rel=0.05)
+    assert 0.9 < rate < 1.0  # the kingpin leans ~15 deg from vertical
+
+
+def test_default_context_is_the_curb(vehicle):
+    # add_suspension's joint defaults are the solved curb: a fresh context sits
+    # in equilibrium (what the integrated diagrams start from).
+    r = build_suspension_rig(vehicle)
+    plant = r.model.plant
+    xdot = plant.EvalTimeDerivatives(plant.GetMyContextFromRoot(r.curb_context()))
+    assert np.max(np.abs(xdot.get_vector().CopyToVector())) < 1e-3

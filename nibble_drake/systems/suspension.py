@@ -411,6 +411,9 @@ def SuspensionLoads_(T):
             {side}_strut_force: N, spring + damper, compression positive.
             {side}_upper_joint_gap: m, 3-vector, knuckle minus upper-arm ball
                 joint centre (world axes), the loop-closure error (state only).
+            {side}_knuckle_yaw_rate: rad/s, the knuckle's angular velocity about
+                the vehicle's vertical (right-hand, up), as a knuckle-mounted
+                gyro reads it (App. D channel ``knuckle_yaw_rate``; state only).
             rack_force: N, net force of all tie rods on the rack along +x_rack.
 
         Numeric parameter 0: the strut free lengths (m), one per side.
@@ -456,6 +459,9 @@ def SuspensionLoads_(T):
                 self.DeclareVectorOutputPort(
                     f"{side}_upper_joint_gap", 3, functools.partial(self._calc_gap, i),
                     prerequisites_of_calc=pose_only)
+                self.DeclareVectorOutputPort(
+                    f"{side}_knuckle_yaw_rate", 1, functools.partial(self._calc_yaw_rate, i),
+                    prerequisites_of_calc=kin)
             self.DeclareVectorOutputPort(
                 "rack_force", 1, self._calc_rack_force,
                 prerequisites_of_calc=kin | {self.input_port_ticket(self._rack)})
@@ -543,6 +549,10 @@ def SuspensionLoads_(T):
             pk = Xk.translation() + Xk.rotation().matrix() @ c["upper_joint_K"]
             pu = Xu.translation() + Xu.rotation().matrix() @ c["upper_joint_U"]
             output.SetFromVector(pk - pu)
+
+        def _calc_yaw_rate(self, i, context, output):
+            _, _, w, _ = self._kin(context, i)
+            output.SetFromVector(np.array([w[2]]))
 
         def _calc_rack_force(self, context, output):
             total = 0.0
@@ -676,7 +686,7 @@ def _loads_constants(vehicle, *, static_wheel_load, hub_force_size, lateral_forc
 
 def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass=True,
                    static_wheel_load=None, hub_force_size=2, lateral_force=True,
-                   time_step=0.0, curb=None, toe_lock_stiffness=0.0, toe_lock_damping=0.0):
+                   curb=None, toe_lock_stiffness=0.0, toe_lock_damping=0.0):
     """Add a plant named "plant" with the corner(s) and the loads system.
 
     The plant's applied-spatial-force input and the loads system's kinematic
@@ -721,7 +731,7 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
     if curb is None:  # the curb always carries the documented corner load
         curb = solve_curb(vehicle, include_tread_ring_mass=include_tread_ring_mass,
                           lateral_force=lateral_force)
-    plant = builder.AddNamedSystem("plant", MultibodyPlant(time_step))
+    plant = builder.AddNamedSystem("plant", MultibodyPlant(0.0))  # continuous (loop closure)
     corners = {side: add_corner(plant, vehicle, side=side,
                                 include_tread_ring_mass=include_tread_ring_mass)
                for side in sides}
@@ -758,6 +768,8 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
         q = side_coordinates(curb.q, side)
         for name in ("lca_slide", "uca_slide"):
             getattr(c, name).set_default_translation(q[name])
+        for name, joint in c.radial_joints.items():
+            joint.set_default_translation(q.get(name, 0.0))
         c.lca_pivot.set_default_angle(q["lca_pivot"])
         c.uca_pivot.set_default_angle(q["uca_pivot"])
         c.knuckle_ball.set_default_angles([q["knuckle_roll"], q["knuckle_pitch"],

@@ -183,11 +183,13 @@ def test_autodiff_linearisation_matches_static_finite_differences(rig, curb, lin
             assert lin_static[OUT[name], col] == pytest.approx(fd, rel=0.02, abs=1e-9)
 
 
-def test_time_domain_spot_check_matches_frf(rig, curb, lin):
+def test_time_domain_spot_check_matches_frf(vehicle, lin):
     f_hz, amp = 10.0, 200.0
     H = frequency_response(lin, [f_hz], direction="fore_aft")[0]
+    fresh = build_suspension_rig(vehicle)  # its diagram becomes a subsystem below
+    curb = solve_static(fresh)
     builder = DiagramBuilder()
-    r = builder.AddSystem(rig.diagram)
+    r = builder.AddSystem(fresh.diagram)
     src = builder.AddSystem(Sine(np.array([amp, 0.0]), np.full(2, 2 * np.pi * f_hz),
                                  np.zeros(2)))
     builder.Connect(src.get_output_port(0), r.GetInputPort("hub_force"))

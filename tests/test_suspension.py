@@ -316,3 +316,47 @@ def test_default_context_is_the_curb(vehicle):
     plant = r.model.plant
     xdot = plant.EvalTimeDerivatives(plant.GetMyContextFromRoot(r.curb_context()))
     assert np.max(np.abs(xdot.get_vector().CopyToVector())) < 1e-3
+
+
+def test_three_component_hub_force_matches_two_component(vehicle):
+    def xdot(size, force):
+        builder = DiagramBuilder()
+        m = add_suspension(builder, vehicle, sides=("left",), hub_force_size=size)
+        builder.ExportInput(m.loads.GetInputPort("left_hub_force"), "hub_force")
+        builder.ExportInput(m.loads.GetInputPort("rack_state"), "rack_state")
+        d = builder.Build()
+        ctx = d.CreateDefaultContext()
+        d.GetInputPort("hub_force").FixValue(ctx, np.asarray(force, float))
+        d.GetInputPort("rack_state").FixValue(ctx, np.zeros(2))
+        return m.plant.EvalTimeDerivatives(m.plant.GetMyContextFromRoot(ctx)) \
+            .get_vector().CopyToVector()
+
+    two = xdot(2, [120.0, -60.0])
+    three = xdot(3, [120.0, 0.0, -60.0])
+    assert np.allclose(two, three, atol=1e-9)
+    lateral = xdot(3, [120.0, 500.0, -60.0])  # an outboard push on the hub
+    assert np.max(np.abs(lateral - three)) > 1.0
+
+
+def test_corner_without_tread_ring_sits_at_curb_under_reduced_load(vehicle):
+    # Integrated corner: the tire model carries the ring, the knuckle does not,
+    # and the static hub load is the corner load minus the ring's weight.
+    builder = DiagramBuilder()
+    m = add_suspension(builder, vehicle, sides=("left", "right"), include_tread_ring_mass=False)
+    for side in ("left", "right"):
+        builder.ExportInput(m.loads.GetInputPort(f"{side}_hub_force"), f"{side}_hub_force")
+    builder.ExportInput(m.loads.GetInputPort("rack_state"), "rack_state")
+    d = builder.Build()
+    ctx = d.CreateDefaultContext()
+    for side in ("left", "right"):
+        d.GetInputPort(f"{side}_hub_force").FixValue(ctx, np.zeros(2))
+    d.GetInputPort("rack_state").FixValue(ctx, np.zeros(2))
+    pctx = m.plant.GetMyContextFromRoot(ctx)
+    assert np.max(np.abs(m.plant.EvalTimeDerivatives(pctx).get_vector().CopyToVector())) < 1e-3
+    wheel = m.plant.GetBodyByName("left_wheel")
+    assert wheel.default_mass() == pytest.approx(
+        vehicle.suspension.wheel_assembly_mass - vehicle.tire.ring_mass)
+    # same ride height as the full-mass rig (curb rule fixes the lower arm)
+    idx = m.state_indices("left")
+    assert m.plant.GetPositions(pctx)[idx["lca_pivot"]] == pytest.approx(
+        vehicle.suspension.curb_lca_angle)

@@ -297,6 +297,7 @@ def add_corner(plant, vehicle, *, side="left", chassis_body=None, include_tread_
         inertia = inertia.Shift(-P(com))
         return plant.AddRigidBody(f"{side}_{name}", inertia)
 
+    # Links between stacked bushing slides: 1 mg, negligible (every slide carries an arm).
     tiny = SpatialInertia(1e-6, np.zeros(3), UnitInertia(1e-4, 1e-4, 1e-4))
     x_axis = np.array([1.0, 0.0, 0.0])
     rev_axis = sgn * x_axis  # mirrored rotation about x has the opposite sense

@@ -42,16 +42,17 @@ def lin(rig, curb):
     return linearize_rig(rig, curb)
 
 
-def _hand_geometry(vehicle):
+def _hand_geometry(vehicle, lca_angle=None):
     """Table 4.1 by hand: rigid arms, lower arm at the curb angle, toe 0."""
     s = vehicle.suspension
     g = s.geometry
+    lca_angle = s.curb_lca_angle if lca_angle is None else lca_angle
 
     def rx(p, a):
         return np.array([p[0], p[1] * math.cos(a) - p[2] * math.sin(a),
                          p[1] * math.sin(a) + p[2] * math.cos(a)])
 
-    lbj = rx(g.lca_ball_joint, s.curb_lca_angle)
+    lbj = rx(g.lca_ball_joint, lca_angle)
     span = g.knuckle_upper_joint[2]
     au = brentq(lambda a: np.linalg.norm(np.array(g.ua_origin) + rx(g.uca_ball_joint, a)
                                          - lbj) - span, -0.3, 0.3)
@@ -74,6 +75,7 @@ def _hand_geometry(vehicle):
         "scrub_mm": 1e3 * (contact[1] - ground[1]),
         "trail_mm": 1e3 * (ground[0] - contact[0]),
         "tie_rod_distance": float(np.linalg.norm(tr_outer - np.array(g.tie_rod_inner_joint))),
+        "theta": theta,
     }
 
 
@@ -360,3 +362,18 @@ def test_corner_without_tread_ring_sits_at_curb_under_reduced_load(vehicle):
     idx = m.state_indices("left")
     assert m.plant.GetPositions(pctx)[idx["lca_pivot"]] == pytest.approx(
         vehicle.suspension.curb_lca_angle)
+
+
+def test_camber_gain_in_bump_follows_the_knuckle_roll(rig, curb, vehicle):
+    # Short upper arm: in bump the knuckle rolls top-inboard (the thesis's theta
+    # grows) and the wheel, fixed to it, loses camber by the same angle.
+    bump = solve_static(rig, hub_force=(0.0, 900.0), context=curb)
+    idx = rig.model.state_indices("left")
+    plant = rig.model.plant
+    alpha = plant.GetPositions(plant.GetMyContextFromRoot(bump))[idx["lca_pivot"]]
+    assert alpha > vehicle.suspension.curb_lca_angle + 0.05  # ~50 mm of bump
+    d_theta = _hand_geometry(vehicle, alpha)["theta"] - _hand_geometry(vehicle)["theta"]
+    c0 = corner_report(curb, rig.model, "left")["alignment"]["camber"]
+    c1 = corner_report(bump, rig.model, "left")["alignment"]["camber"]
+    assert c1 < c0
+    assert c1 - c0 == pytest.approx(-d_theta, rel=0.15)

@@ -184,7 +184,7 @@ def alignment(*, lower_joint, upper_joint, wheel_centre, spin_axis, rolling_radi
     s = (cp[2] - lower_joint[2]) / k[2]
     ground = np.asarray(lower_joint, float) + s * k
     return {
-        "camber": math.asin(a[2]),
+        "camber": math.asin(-a[2]),  # top outboard: the outboard axle end dips
         "caster": math.atan2(-k[0], k[2]),
         "kpi": math.atan2(-k[1], k[2]),
         "toe": math.atan2(a[0], a[1]),

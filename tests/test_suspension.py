@@ -42,16 +42,17 @@ def lin(rig, curb):
     return linearize_rig(rig, curb)
 
 
-def _hand_geometry(vehicle):
+def _hand_geometry(vehicle, lca_angle=None):
     """Table 4.1 by hand: rigid arms, lower arm at the curb angle, toe 0."""
     s = vehicle.suspension
     g = s.geometry
+    lca_angle = s.curb_lca_angle if lca_angle is None else lca_angle
 
     def rx(p, a):
         return np.array([p[0], p[1] * math.cos(a) - p[2] * math.sin(a),
                          p[1] * math.sin(a) + p[2] * math.cos(a)])
 
-    lbj = rx(g.lca_ball_joint, s.curb_lca_angle)
+    lbj = rx(g.lca_ball_joint, lca_angle)
     span = g.knuckle_upper_joint[2]
     au = brentq(lambda a: np.linalg.norm(np.array(g.ua_origin) + rx(g.uca_ball_joint, a)
                                          - lbj) - span, -0.3, 0.3)
@@ -74,6 +75,7 @@ def _hand_geometry(vehicle):
         "scrub_mm": 1e3 * (contact[1] - ground[1]),
         "trail_mm": 1e3 * (ground[0] - contact[0]),
         "tie_rod_distance": float(np.linalg.norm(tr_outer - np.array(g.tie_rod_inner_joint))),
+        "theta": theta,
     }
 
 
@@ -183,11 +185,13 @@ def test_autodiff_linearisation_matches_static_finite_differences(rig, curb, lin
             assert lin_static[OUT[name], col] == pytest.approx(fd, rel=0.02, abs=1e-9)
 
 
-def test_time_domain_spot_check_matches_frf(rig, curb, lin):
+def test_time_domain_spot_check_matches_frf(vehicle, lin):
     f_hz, amp = 10.0, 200.0
     H = frequency_response(lin, [f_hz], direction="fore_aft")[0]
+    fresh = build_suspension_rig(vehicle)  # its diagram becomes a subsystem below
+    curb = solve_static(fresh)
     builder = DiagramBuilder()
-    r = builder.AddSystem(rig.diagram)
+    r = builder.AddSystem(fresh.diagram)
     src = builder.AddSystem(Sine(np.array([amp, 0.0]), np.full(2, 2 * np.pi * f_hz),
                                  np.zeros(2)))
     builder.Connect(src.get_output_port(0), r.GetInputPort("hub_force"))
@@ -258,3 +262,118 @@ def test_mirrored_two_corner_plant(vehicle):
     assert loads.GetOutputPort("left_tie_rod_force").Eval(lctx)[0] < fl
     assert loads.GetOutputPort("right_tie_rod_force").Eval(lctx)[0] > fr
     assert loads.GetOutputPort("rack_force").Eval(lctx)[0] < 0
+
+
+def test_rack_on_a_spring_lowers_the_toe_mode(vehicle):
+    # The rack's mount (K_b2 / r_p^2 at the rack) is in series with the tie rod,
+    # so the toe mode drops, and quasi-statically the tie rod carries less.
+    toe_f, quasi = {}, {}
+    for rack in ("fixed", "mass"):
+        r = build_suspension_rig(vehicle, rack=rack)
+        lin = linearize_rig(r, solve_static(r))
+        toe_f[rack] = min(m["frequency_hz"] for m in corner_modes(r, lin)
+                          if m["label"] == "toe about kingpin" and not m["overdamped"])
+        quasi[rack] = abs(frequency_response(lin, [0.0], direction="fore_aft")
+                          [0, OUT["tie_rod_force"]])
+    assert toe_f["mass"] < toe_f["fixed"]
+    assert quasi["mass"] < quasi["fixed"]
+
+
+def test_axial_only_corner_is_the_thesis_topology(vehicle):
+    axial = with_parameter(vehicle, "suspension.radial_bushing_compliance", False)
+    r = build_suspension_rig(axial)
+    # 4 arm coordinates + 3 knuckle rotations: the thesis's 7 (App. C)
+    assert r.model.plant.num_positions() == 7
+    assert build_suspension_rig(vehicle).model.plant.num_positions() == 11
+    modes = corner_modes(r, linearize_rig(r, solve_static(r)))
+    assert any(m["label"] == "toe about kingpin" and not m["overdamped"] for m in modes)
+
+
+def test_knuckle_yaw_rate_is_the_toe_rate(rig, curb):
+    # Left corner: toe-in positive = clockwise seen from above, so the
+    # right-hand yaw rate about up is minus the toe-in rate (small angles).
+    plant = rig.model.plant
+    ctx = curb.Clone()
+    pctx = plant.GetMyMutableContextFromRoot(ctx)
+    idx = rig.model.state_indices("left")
+    x = plant.GetPositionsAndVelocities(pctx).copy()
+    h = 1e-6
+    lctx = rig.model.loads.GetMyContextFromRoot(ctx)
+    toe0 = rig.model.loads.GetOutputPort("left_toe_angle").Eval(lctx)[0]
+    x[idx["knuckle_yaw"]] += h
+    plant.SetPositionsAndVelocities(pctx, x)
+    dtoe = rig.model.loads.GetOutputPort("left_toe_angle").Eval(lctx)[0] - toe0
+    x[idx["knuckle_yaw"]] -= h
+    x[idx["knuckle_yaw_v"]] = 1.0  # rad/s about the ball joint's z (the kingpin)
+    plant.SetPositionsAndVelocities(pctx, x)
+    rate = rig.model.loads.GetOutputPort("left_knuckle_yaw_rate").Eval(lctx)[0]
+    assert dtoe / h == pytest.approx(-rate, rel=0.05)
+    assert 0.9 < rate < 1.0  # the kingpin leans ~15 deg from vertical
+
+
+def test_default_context_is_the_curb(vehicle):
+    # add_suspension's joint defaults are the solved curb: a fresh context sits
+    # in equilibrium (what the integrated diagrams start from).
+    r = build_suspension_rig(vehicle)
+    plant = r.model.plant
+    xdot = plant.EvalTimeDerivatives(plant.GetMyContextFromRoot(r.curb_context()))
+    assert np.max(np.abs(xdot.get_vector().CopyToVector())) < 1e-3
+
+
+def test_three_component_hub_force_matches_two_component(vehicle):
+    def xdot(size, force):
+        builder = DiagramBuilder()
+        m = add_suspension(builder, vehicle, sides=("left",), hub_force_size=size)
+        builder.ExportInput(m.loads.GetInputPort("left_hub_force"), "hub_force")
+        builder.ExportInput(m.loads.GetInputPort("rack_state"), "rack_state")
+        d = builder.Build()
+        ctx = d.CreateDefaultContext()
+        d.GetInputPort("hub_force").FixValue(ctx, np.asarray(force, float))
+        d.GetInputPort("rack_state").FixValue(ctx, np.zeros(2))
+        return m.plant.EvalTimeDerivatives(m.plant.GetMyContextFromRoot(ctx)) \
+            .get_vector().CopyToVector()
+
+    two = xdot(2, [120.0, -60.0])
+    three = xdot(3, [120.0, 0.0, -60.0])
+    assert np.allclose(two, three, atol=1e-9)
+    lateral = xdot(3, [120.0, 500.0, -60.0])  # an outboard push on the hub
+    assert np.max(np.abs(lateral - three)) > 1.0
+
+
+def test_corner_without_tread_ring_sits_at_curb_under_reduced_load(vehicle):
+    # Integrated corner: the tire model carries the ring, the knuckle does not,
+    # and the static hub load is the corner load minus the ring's weight.
+    builder = DiagramBuilder()
+    m = add_suspension(builder, vehicle, sides=("left", "right"), include_tread_ring_mass=False)
+    for side in ("left", "right"):
+        builder.ExportInput(m.loads.GetInputPort(f"{side}_hub_force"), f"{side}_hub_force")
+    builder.ExportInput(m.loads.GetInputPort("rack_state"), "rack_state")
+    d = builder.Build()
+    ctx = d.CreateDefaultContext()
+    for side in ("left", "right"):
+        d.GetInputPort(f"{side}_hub_force").FixValue(ctx, np.zeros(2))
+    d.GetInputPort("rack_state").FixValue(ctx, np.zeros(2))
+    pctx = m.plant.GetMyContextFromRoot(ctx)
+    assert np.max(np.abs(m.plant.EvalTimeDerivatives(pctx).get_vector().CopyToVector())) < 1e-3
+    wheel = m.plant.GetBodyByName("left_wheel")
+    assert wheel.default_mass() == pytest.approx(
+        vehicle.suspension.wheel_assembly_mass - vehicle.tire.ring_mass)
+    # same ride height as the full-mass rig (curb rule fixes the lower arm)
+    idx = m.state_indices("left")
+    assert m.plant.GetPositions(pctx)[idx["lca_pivot"]] == pytest.approx(
+        vehicle.suspension.curb_lca_angle)
+
+
+def test_camber_gain_in_bump_follows_the_knuckle_roll(rig, curb, vehicle):
+    # Short upper arm: in bump the knuckle rolls top-inboard (the thesis's theta
+    # grows) and the wheel, fixed to it, loses camber by the same angle.
+    bump = solve_static(rig, hub_force=(0.0, 900.0), context=curb)
+    idx = rig.model.state_indices("left")
+    plant = rig.model.plant
+    alpha = plant.GetPositions(plant.GetMyContextFromRoot(bump))[idx["lca_pivot"]]
+    assert alpha > vehicle.suspension.curb_lca_angle + 0.05  # ~50 mm of bump
+    d_theta = _hand_geometry(vehicle, alpha)["theta"] - _hand_geometry(vehicle)["theta"]
+    c0 = corner_report(curb, rig.model, "left")["alignment"]["camber"]
+    c1 = corner_report(bump, rig.model, "left")["alignment"]["camber"]
+    assert c1 < c0
+    assert c1 - c0 == pytest.approx(-d_theta, rel=0.15)

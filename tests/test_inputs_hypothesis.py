@@ -21,6 +21,7 @@ from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from nibble_drake.analysis.gap.runs import CHANNELS, FORMAT, TESTS, load_run, unit_factor
+from nibble_drake.cli import main
 from nibble_drake.commands.common import parse_grid, parse_number
 from nibble_drake.errors import InputError
 from nibble_drake.params import Vehicle
@@ -248,6 +249,21 @@ def test_fuzzed_run_files_never_crash(run_dir, data):
     assert all(np.all(np.isfinite(v)) for v in run.channels.values())
 
 
+@_settings(60)
+@given(data=st.data())
+def test_fuzzed_runs_through_the_cli_exit_0_or_2(run_dir, data):
+    _count("run_cli")
+    meta = json.dumps(_good_meta(), indent=1)
+    csv_text = _rows_text(_good_rows())
+    if data.draw(st.booleans()):
+        meta = data.draw(text_edits(meta))
+    else:
+        csv_text = data.draw(text_edits(csv_text))
+    (run_dir / "c.json").write_text(meta)
+    (run_dir / "c.csv").write_text(csv_text)
+    assert main(["runs", "check", str(run_dir / "c.json"), "--json"]) in (0, 2)
+
+
 # -------------------------------------------------------------------- vehicle
 def _leaf_paths(obj, path=()):
     import dataclasses as dc
@@ -357,6 +373,15 @@ def test_random_vehicle_values_load_or_fail_cleanly(path_value):
 _DEFAULT_RAW = yaml.safe_load(default_vehicle_path().read_text())
 
 
+@_settings(60)
+@given(text=st.sampled_from(LEAVES).flatmap(
+    lambda pv: st.builds(lambda v, p=pv[0]: _yaml(_nest(p, v)), json_values)))
+def test_vehicle_check_cli_exits_0_or_2(run_dir, text):
+    _count("vehicle_cli")
+    (run_dir / "v.yaml").write_text(text)
+    assert main(["vehicle", "check", str(run_dir / "v.yaml"), "--json"]) in (0, 2)
+
+
 @_settings(40)
 @given(data=st.data())
 def test_mutated_full_vehicle_file(data):
@@ -454,7 +479,8 @@ def test_parse_number_rejects_lists(spec):
 
 
 def test_at_least_a_thousand_bad_inputs_were_generated():
-    expected = {"run_meta", "run_csv", "run_fuzz", "vehicle_bad", "vehicle_fuzz",
+    expected = {"run_meta", "run_csv", "run_fuzz", "run_cli", "vehicle_cli",
+                "vehicle_bad", "vehicle_fuzz",
                 "vehicle_full", "vehicle_text", "grid_fuzz", "grid_bad", "grid_number"}
     if set(COUNTS) != expected:
         pytest.skip("only part of the module ran")

@@ -136,13 +136,14 @@ def test_writing_other_format_removes_stale_data_file(tmp_path):
 def test_tolerant_reader(tmp_path):
     t, cols = _table()
     # other column order, quoted header names, CRLF, BOM, comments, blank lines,
-    # unit spellings, numbers as strings, unknown metadata keys, wheel case
+    # trailing commas, unit spellings, numbers as strings, unknown metadata keys,
+    # wheel case
     names = ["wheel_angle_left", "tie_rod_force_left", "sw_angular_acceleration"]
     header = '"wheel_angle_left", tie_rod_force_left ,time_s,sw_angular_acceleration'
     rows = [",".join(repr(float(v)) for v in
                      [cols[names[0]][i], cols[names[1]][i], t[i], cols[names[2]][i]])
             for i in range(t.size)]
-    text = "# exported by hand\r\n" + header + "\r\n\r\n" + "\r\n".join(rows) + "\r\n"
+    text = "# exported by hand\r\n" + header + ",\r\n\r\n" + ",\r\n".join(rows) + ",\r\n"
     meta = _meta(speed_mph="75", test="Road",
                  imbalance=[{"wheel": "LEFT", "mass_g": "28", "angle_deg": 0, "side": 1}],
                  channels={"sw_angular_acceleration": "°/s²", "tie_rod_force_left": "LBF",

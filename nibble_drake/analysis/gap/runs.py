@@ -11,7 +11,8 @@ message starts with the file and says what is wrong.
 The reader relies on the documented format only and is tolerant where it allows:
 any column order, any subset of the known channels, unit spellings from
 :data:`UNITS` (case-insensitive, ``deg/s^2`` = ``deg/s²`` = ``deg/sec/sec``), a UTF-8
-byte-order mark, CRLF line ends, blank lines and ``#`` comment lines in the CSV,
+byte-order mark, CRLF line ends, blank lines, ``#`` comment lines and trailing
+commas in the CSV,
 numbers written as strings in the JSON, unknown extra metadata keys (kept in
 ``Run.extra`` with a warning).
 """
@@ -415,6 +416,8 @@ def _read_csv(path):
     except csv.Error as e:
         raise RunFileError(f"{path}: line {lines[0][0]}: bad CSV header ({e})") from None
     header = [h.strip().strip('"').strip() for h in header]
+    if len(header) > 1 and header[-1] == "":  # a trailing comma (spreadsheet exports)
+        header = header[:-1]
     width = len(header)
     body = lines[1:]
     if not body:
@@ -437,6 +440,8 @@ def _slow_rows(path, header, body):
             cells = next(csv.reader([line]))
         except csv.Error as e:
             raise RunFileError(f"{path}: line {lineno}: bad CSV ({e})") from None
+        if len(cells) == len(header) + 1 and cells[-1].strip() == "":
+            cells = cells[:-1]  # a trailing comma
         if len(cells) != len(header):
             raise RunFileError(f"{path}: line {lineno}: expected {len(header)} values (as in "
                                f"the header), got {len(cells)}")

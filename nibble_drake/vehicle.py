@@ -305,6 +305,8 @@ def load_vehicle(path=None, *, data=None):
             text = path.read_text()
         except OSError as e:
             raise VehicleFileError(f"{path}: cannot read ({e.strerror})") from None
+        except UnicodeDecodeError:
+            raise VehicleFileError(f"{path}: not UTF-8 text (a YAML file is expected)") from None
         vehicle = _load_text(text, str(path), vehicle)
     if data is not None:
         vehicle = _load_text(data, "vehicle text", vehicle)

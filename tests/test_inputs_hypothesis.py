@@ -418,6 +418,20 @@ def test_random_yaml_text_fails_cleanly(text):
         pass
 
 
+@_settings(60)
+@given(content=st.binary(max_size=200) | st.text(max_size=60).map(
+    lambda t: t.encode("utf-16")))
+@example(content=b"tire:\n  ring_mass: \xff\xfe\n")  # once an internal UnicodeDecodeError
+def test_vehicle_files_of_random_bytes_fail_cleanly(run_dir, content):
+    _count("vehicle_bytes")
+    path = run_dir / "b.yaml"
+    path.write_bytes(content)
+    try:
+        load_vehicle(path)
+    except VehicleFileError as e:
+        assert str(path) in str(e)
+
+
 # ---------------------------------------------------------------------- grids
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 number_text = (finite.map(repr) | st.integers(-10**6, 10**6).map(str)
@@ -479,7 +493,7 @@ def test_parse_number_rejects_lists(spec):
 
 
 def test_at_least_a_thousand_bad_inputs_were_generated():
-    expected = {"run_meta", "run_csv", "run_fuzz", "run_cli", "vehicle_cli",
+    expected = {"run_meta", "run_csv", "run_fuzz", "run_cli", "vehicle_cli", "vehicle_bytes",
                 "vehicle_bad", "vehicle_fuzz",
                 "vehicle_full", "vehicle_text", "grid_fuzz", "grid_bad", "grid_number"}
     if set(COUNTS) != expected:

@@ -20,6 +20,7 @@ from nibble_drake.systems.sensors import (
     AddSensor,
     apply_sensor,
     butterworth_state_space,
+    correct_harmonic,
     frequency_response,
     sensor_model,
 )
@@ -110,6 +111,18 @@ def test_steady_state_amplitude_matches_frequency_response():
     h = frequency_response("rate_gyro", None, [f])[0]
     assert fit.amplitude == pytest.approx(abs(h), rel=1e-6)
     assert fit.phase_rad == pytest.approx(np.angle(h), abs=1e-6)
+
+
+@pytest.mark.parametrize("kind", ["accelerometer", "rate_gyro", "strain_gauge"])
+def test_correcting_a_measured_harmonic_recovers_the_measurand(kind):
+    t = np.arange(0.0, 4.0, 1e-3)
+    f, amp, phase = 15.5, 3.0, 0.4
+    measured = apply_sensor(t, amp * np.cos(2 * math.pi * f * t + phase), kind)
+    fit = harmonic_fit(t, measured, f, settle_s=1.0)
+    assert abs(fit.amplitude - amp) > 1e-3  # the sensor does change it
+    true = correct_harmonic(fit.harmonic, kind)
+    assert true.amplitude == pytest.approx(amp, rel=1e-6)
+    assert true.phase_rad == pytest.approx(phase, abs=1e-6)
 
 
 def test_offline_noise_offset_and_steady_start():

@@ -63,6 +63,7 @@ __all__ = [
     "AddSensor",
     "apply_sensor",
     "butterworth_state_space",
+    "correct_harmonic",
     "frequency_response",
     "sensor_model",
 ]
@@ -181,6 +182,29 @@ def frequency_response(kind, params=None, freq_hz=None):
             h = h + (C @ np.linalg.solve(s * eye - A, B))[0, 0]
         out[idx] = h
     return out
+
+
+def correct_harmonic(harmonic, kind, params=None):
+    """The measurand's harmonic from a measured one: divide by the sensor response.
+
+    Args:
+        harmonic: a :class:`nibble_drake.analysis.signals.Harmonic` of the
+            measurement (amplitude SI, cosine phase rad).
+        kind: the sensor kind that measured it.
+        params: :class:`SensorParams` (default: built-in).
+
+    Returns:
+        A new ``Harmonic`` with amplitude ``/ |H|`` and phase ``- arg H`` at the
+        harmonic's frequency.
+    """
+    from nibble_drake.analysis.signals import Harmonic
+
+    h = complex(frequency_response(kind, params, [harmonic.frequency_hz])[0])
+    if abs(h) == 0:
+        raise InputError(f"sensor {kind}: zero response at {harmonic.frequency_hz:g} Hz")
+    phase = math.atan2(math.sin(harmonic.phase_rad - np.angle(h)),
+                       math.cos(harmonic.phase_rad - np.angle(h)))
+    return Harmonic(harmonic.frequency_hz, harmonic.amplitude / abs(h), phase)
 
 
 def AddSensor(builder, kind, params=None, name=None, *, offset=0.0):

@@ -218,7 +218,7 @@ class FrictionParams:
 class SensorParams:
     """Instrumentation of Appendix D (Ayglon): 0-50 Hz sensors, dSPACE DAQ."""
 
-    bandwidth_hz: float = 50.0  # Hz, low-pass cut-off of every sensor
+    bandwidth_hz: float = 50.0  # Hz, low-pass cut-off (-3 dB, Butterworth assumed)
     accelerometer_filter_order: int = 2  # -, 2nd-order low pass
     gyro_filter_order: int = 3  # -, 3rd-order low pass
     strain_gauge_filter_order: int = 2  # -, assumed like the accelerometers

@@ -173,7 +173,7 @@ friction:
     rack_housing_breakaway: 44.48     # N, f_r, T5.1
 
 sensors:                       # Appendix D (Ayglon's instrumentation)
-  bandwidth_hz: 50.0           # Hz, App. D "bandwidth of 0 to 50 Hz"
+  bandwidth_hz: 50.0           # Hz, App. D "bandwidth of 0 to 50 Hz" (-3 dB; Butterworth assumed)
   accelerometer_filter_order: 2  # App. D "second order low pass"
   gyro_filter_order: 3         # App. D "third order low pass filtering for the rate gyros"
   strain_gauge_filter_order: 2 # assumed like the accelerometers (not stated)

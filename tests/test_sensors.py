@@ -11,7 +11,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Sine
 from scipy import signal as sps
 
-from nibble_drake.analysis.signals import harmonic_fit
+from nibble_drake.analysis.signals import harmonic_fit, psd
 from nibble_drake.errors import InputError
 from nibble_drake.params import SensorParams
 from nibble_drake.systems.sensors import (
@@ -123,6 +123,22 @@ def test_correcting_a_measured_harmonic_recovers_the_measurand(kind):
     true = correct_harmonic(fit.harmonic, kind)
     assert true.amplitude == pytest.approx(amp, rel=1e-6)
     assert true.phase_rad == pytest.approx(phase, abs=1e-6)
+
+
+@pytest.mark.parametrize("kind", ["accelerometer", "rate_gyro"])
+def test_filtered_white_noise_psd_follows_response_squared(kind):
+    # Two paths: the time-domain filter + Welch PSD vs |H|^2 times the flat input PSD.
+    fs = 1000.0
+    t = np.arange(0.0, 100.0, 1 / fs)
+    x = np.random.default_rng(5).normal(size=t.size)  # one-sided PSD 2/fs
+    f, pxx = psd(t, apply_sensor(t, x, kind), settle_s=0.5)
+    for fc in (10.0, 50.0, 100.0):
+        band = (f >= fc - 2.5) & (f <= fc + 2.5)
+        expected = np.mean(np.abs(frequency_response(kind, None, f[band])) ** 2) * 2 / fs
+        assert np.mean(pxx[band]) == pytest.approx(expected, rel=0.1)  # ~3 sigma
+    # far above the cut-off the roll-off order shows: 40 or 60 dB per decade
+    band = (f >= 150) & (f <= 200)
+    assert np.mean(pxx[band]) < 0.05 * 2 / fs
 
 
 def test_offline_noise_offset_and_steady_start():

@@ -99,6 +99,9 @@ def test_round_trip_write_load(tmp_path, fmt):
     t = np.arange(1000) / 1000.0
     rng = np.random.default_rng(0)
     channels = {name: rng.normal(size=t.size) for name in CHANNELS}
+    channels["wheel_angle_left"] = 80.0 * t + 0.1 * channels["wheel_angle_left"]
+    channels["wheel_angle_right"] = 81.0 * t
+    channels["shaker_force"] = 50.0 * np.cos(2 * math.pi * 14.0 * t + channels["shaker_force"])
     units = {"sw_angular_acceleration": "deg/s^2", "sw_angular_rate": "deg/s",
              "tie_rod_force_right": "kN", "rack_acceleration": "g",
              "wheel_angle_right": "deg"}
@@ -341,6 +344,31 @@ def test_bad_mat_files(tmp_path):
             sio.savemat(tmp_path / f"{name}.mat", content)
         with pytest.raises(RunFileError, match=message):
             load_run(tmp_path / f"{name}.json")
+
+
+def test_wrapped_wheel_angle_is_rejected(tmp_path):
+    t, cols = _table()
+    cols["wheel_angle_left"] = np.mod(cols["wheel_angle_left"], 2 * math.pi)  # 0..2 pi saw
+    path = _write(tmp_path, csv_text=_csv_text(t, cols))
+    with pytest.raises(RunFileError, match="'wheel_angle_left': jumps by more than half a "
+                                           "revolution at line"):
+        load_run(path)
+
+
+@pytest.mark.parametrize("stated_hz,ok", [(14.0, True), (14.1, True), (20.0, False)])
+def test_shaker_frequency_must_match_shaker_force(tmp_path, stated_hz, ok):
+    t = np.arange(0.0, 2.0, 1 / RATE)
+    rng = np.random.default_rng(0)
+    force = 80.0 * np.cos(2 * math.pi * 14.0 * t) + rng.normal(0, 5.0, t.size) + 3.0
+    meta = _meta(test="modal", speed_mph=_DROP, channels={"shaker_force": "N"},
+                 shaker={"force_amplitude_N": 80, "frequency_hz": stated_hz})
+    path = _write(tmp_path, meta=meta, csv_text=_csv_text(t, {"shaker_force": force}))
+    if ok:
+        assert load_run(path).shaker.frequency_hz == stated_hz
+    else:
+        with pytest.raises(RunFileError, match="shaker.frequency_hz 20 in run1.json "
+                                               "contradicts the shaker_force"):
+            load_run(path)
 
 
 def test_bad_paths(tmp_path):

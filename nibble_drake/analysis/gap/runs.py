@@ -626,8 +626,35 @@ def load_run(path):
     for name in declared:
         factor = unit_factor(declared[name], CHANNELS[name])
         channels[name] = np.asarray(cols[name], dtype=float) * factor
+    _check_consistency(src, js, time, channels, meta, where)
     return Run(name=js.stem, time=np.asarray(time, dtype=float), channels=channels,
                source=src, **{**meta, "warnings": warnings + meta["warnings"]})
+
+
+def _check_consistency(src, js, time, channels, meta, where):
+    """Metadata that contradicts the data (besides the sample rate)."""
+    for name in ("wheel_angle_left", "wheel_angle_right"):
+        if name in channels:
+            jumps = np.flatnonzero(np.abs(np.diff(channels[name])) > math.pi)
+            if jumps.size:
+                raise RunFileError(
+                    f"{src}: channel '{name}': jumps by more than half a revolution at "
+                    f"{where(jumps[0] + 1)}; expected an unwrapped angle (and a sample rate "
+                    "above twice the wheel frequency)")
+    shaker = meta["shaker"]
+    if meta["test"] == "modal" and "shaker_force" in channels and \
+            (time[-1] - time[0]) * shaker.frequency_hz >= 10:
+        force = channels["shaker_force"] - np.mean(channels["shaker_force"])
+        w = 2 * math.pi * shaker.frequency_hz * time
+        basis = np.column_stack([np.cos(w), np.sin(w)])
+        coef, *_ = np.linalg.lstsq(basis, force, rcond=None)
+        at_stated = float(np.sqrt(np.mean((basis @ coef) ** 2)))
+        total = float(np.sqrt(np.mean(force ** 2)))
+        if total > 0 and at_stated < 0.2 * total:
+            raise RunFileError(
+                f"{src}: shaker.frequency_hz {shaker.frequency_hz:g} in {js.name} contradicts "
+                f"the shaker_force channel (only {100 * at_stated / total:.0f}% of its rms is "
+                "at that frequency)")
 
 
 def _is_run_json(path):

@@ -17,19 +17,27 @@ numbers written as strings in the JSON, unknown extra metadata keys (kept in
 ``Run.extra`` with a warning).
 """
 
-import csv
 import dataclasses as dc
-import difflib
 import io
 import json
 import math
 import os
-import re
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from nibble_drake.analysis.gap.channels import (
+    CHANNELS,
+    SI_UNITS,
+    UNITS,
+    RunFileError,
+    accepted_units,
+    normalise_unit,
+    unit_factor,
+    unknown_channel,
+)
+from nibble_drake.analysis.gap.readers import read_csv_columns, read_mat_columns
 from nibble_drake.errors import InputError
 from nibble_drake.units import MPH_TO_MPS
 
@@ -40,6 +48,7 @@ __all__ = [
     "UNITS",
     "Imbalance",
     "Run",
+    "SI_UNITS",
     "RunFileError",
     "Shaker",
     "load_run",
@@ -55,78 +64,9 @@ FORMAT = "nibble-run/1"
 TESTS = ("road", "shop", "modal")
 """Allowed values of ``"test"``."""
 
-# Channel name -> physical dimension (keys of UNITS).
-CHANNELS = {
-    "sw_angular_acceleration": "angular_acceleration",
-    "sw_angular_rate": "angular_rate",
-    "pinion_angular_rate": "angular_rate",
-    "tie_rod_force_left": "force",
-    "tie_rod_force_right": "force",
-    "rack_acceleration": "acceleration",
-    "rack_housing_acceleration": "acceleration",
-    "uca_acceleration_x": "acceleration",
-    "uca_acceleration_y": "acceleration",
-    "lca_acceleration_x": "acceleration",
-    "lca_acceleration_y": "acceleration",
-    "knuckle_yaw_rate": "angular_rate",
-    "wheel_angle_left": "angle",
-    "wheel_angle_right": "angle",
-    "shaker_force": "force",
-}
-"""Known channel names and the physical dimension of each."""
-
-_DEG = math.pi / 180.0
-_G0 = 9.80665  # m/s^2, standard gravity
-_LBF = 4.4482216152605  # N
-
-# Dimension -> {normalised spelling: factor to SI}; the first entry is the SI unit.
-UNITS = {
-    "angular_acceleration": {"rad/s^2": 1.0, "deg/s^2": _DEG, "rev/s^2": 2 * math.pi},
-    "angular_rate": {"rad/s": 1.0, "deg/s": _DEG, "dps": _DEG, "rev/s": 2 * math.pi,
-                     "rpm": 2 * math.pi / 60.0, "rev/min": 2 * math.pi / 60.0},
-    "angle": {"rad": 1.0, "deg": _DEG, "rev": 2 * math.pi},
-    "force": {"n": 1.0, "kn": 1e3, "dan": 10.0, "lbf": _LBF},
-    "acceleration": {"m/s^2": 1.0, "g": _G0, "mm/s^2": 1e-3, "ft/s^2": 0.3048},
-    "length": {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "in": 0.0254},
-}
-"""Accepted units per dimension, in normalised spelling (see :func:`normalise_unit`)."""
-
-SI_UNITS = {"angular_acceleration": "rad/s^2", "angular_rate": "rad/s", "angle": "rad",
-            "force": "N", "acceleration": "m/s^2", "length": "m"}
-"""The SI unit of each dimension, as written by :func:`write_run` for SI data."""
-
-TIME_NAMES_MAT = ("time_s", "time", "t")
-"""Accepted names (case-insensitive) of the time variable in a .mat file (seconds)."""
-
 _KNOWN_KEYS = {"format", "test", "speed_mph", "imbalance", "shaker", "sample_rate_hz",
                "channels", "vehicle", "notes"}
 _RATE_TOLERANCE = 0.01
-
-
-class RunFileError(InputError):
-    """A measured run that cannot be used; the message names the file and the problem."""
-
-
-# -------------------------------------------------------------------- units
-def normalise_unit(text):
-    """Canonical lower-case spelling of a unit: ``'Deg/Sec²'`` -> ``'deg/s^2'``."""
-    u = str(text).strip().lower()
-    for a, b in (("²", "^2"), ("**", "^"), ("°", "deg"), ("·", ""), (" ", ""),
-                 ("degrees", "deg"), ("degree", "deg"), ("radians", "rad"),
-                 ("radian", "rad"), ("newtons", "n"), ("newton", "n"), ("sec", "s"),
-                 ("/s/s", "/s^2"), ("s^-2", "/s^2"), ("s^-1", "/s")):
-        u = u.replace(a, b)
-    u = re.sub(r"/s2$", "/s^2", u)
-    return u.replace("//", "/")
-
-
-def unit_factor(unit, dimension):
-    """Factor converting a value in ``unit`` to SI for ``dimension`` (None if unknown)."""
-    return UNITS.get(dimension, {}).get(normalise_unit(unit))
-
-
-def _accepted(dimension):
-    return ", ".join(UNITS[dimension])
 
 
 # ---------------------------------------------------------------- dataclasses
@@ -146,7 +86,7 @@ class Imbalance:
     @property
     def angle_rad(self):
         """Angle in rad."""
-        return self.angle_deg * _DEG
+        return math.radians(self.angle_deg)
 
 
 @dc.dataclass
@@ -365,13 +305,13 @@ def _parse_meta(raw, src):
     for name, unit in channels.items():
         dim = CHANNELS.get(name)
         if dim is None:
-            raise RunFileError(f"{src}: channels: {_unknown_channel(name)}")
+            raise RunFileError(f"{src}: channels: {unknown_channel(name)}")
         if not isinstance(unit, str):
             raise RunFileError(f"{src}: channels.{name}: expected a unit string, got "
                                f"{json.dumps(unit)[:40]}")
         if unit_factor(unit, dim) is None:
             raise RunFileError(f"{src}: channels.{name}: unknown unit {unit!r} for a "
-                               f"{dim.replace('_', ' ')} (accepted: {_accepted(dim)})")
+                               f"{dim.replace('_', ' ')} (accepted: {accepted_units(dim)})")
         units[name] = unit
 
     vehicle = raw.get("vehicle")
@@ -388,159 +328,6 @@ def _parse_meta(raw, src):
     return dict(test=test, speed_mph=speed, imbalance=imbalance, shaker=shaker,
                 sample_rate_hz=rate, units=units, vehicle=vehicle, notes=notes,
                 extra=extra, warnings=warnings)
-
-
-def _unknown_channel(name):
-    close = difflib.get_close_matches(str(name), CHANNELS, n=1)
-    hint = f" (did you mean '{close[0]}'?)" if close else ""
-    return f"unknown channel {str(name)[:60]!r}{hint}"
-
-
-# ---------------------------------------------------------------------- CSV
-def _read_csv(path):
-    """Return (header names, 2-D float array rows x columns, line numbers)."""
-    try:
-        text = path.read_bytes().decode("utf-8-sig")
-    except OSError as e:
-        raise RunFileError(f"{path}: cannot read ({e.strerror or e})") from None
-    except UnicodeDecodeError:
-        raise RunFileError(f"{path}: not UTF-8 text") from None
-    if "\x00" in text:
-        raise RunFileError(f"{path}: not a text CSV file (NUL bytes)")
-    lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines())
-             if ln.strip() and not ln.lstrip().startswith("#")]
-    if not lines:
-        raise RunFileError(f"{path}: empty file (expected a header time_s,<channel>,...)")
-    try:
-        header = next(csv.reader([lines[0][1]]))
-    except csv.Error as e:
-        raise RunFileError(f"{path}: line {lines[0][0]}: bad CSV header ({e})") from None
-    header = [h.strip().strip('"').strip() for h in header]
-    if len(header) > 1 and header[-1] == "":  # a trailing comma (spreadsheet exports)
-        header = header[:-1]
-    width = len(header)
-    body = lines[1:]
-    if not body:
-        raise RunFileError(f"{path}: no data rows after the header")
-    try:
-        values = np.loadtxt(io.StringIO("\n".join(ln for _, ln in body)), delimiter=",",
-                            dtype=float, ndmin=2, comments=None)
-        if values.shape[1] != width:
-            raise ValueError("width")
-    except ValueError:
-        values = _slow_rows(path, header, body)
-    return header, values, [n for n, _ in body]
-
-
-def _slow_rows(path, header, body):
-    """Row-by-row parse that names the first bad line and column."""
-    rows = []
-    for lineno, line in body:
-        try:
-            cells = next(csv.reader([line]))
-        except csv.Error as e:
-            raise RunFileError(f"{path}: line {lineno}: bad CSV ({e})") from None
-        if len(cells) == len(header) + 1 and cells[-1].strip() == "":
-            cells = cells[:-1]  # a trailing comma
-        if len(cells) != len(header):
-            raise RunFileError(f"{path}: line {lineno}: expected {len(header)} values (as in "
-                               f"the header), got {len(cells)}")
-        row = []
-        for name, cell in zip(header, cells, strict=True):
-            c = cell.strip().strip('"').strip()
-            if c == "":
-                raise RunFileError(f"{path}: line {lineno}, column '{name}': empty value")
-            try:
-                row.append(float(c))
-            except ValueError:
-                raise RunFileError(f"{path}: line {lineno}, column '{name}': not a number "
-                                   f"{c[:30]!r}") from None
-        rows.append(row)
-    return np.array(rows, dtype=float)
-
-
-def _columns_from_csv(path):
-    header, values, linenos = _read_csv(path)
-    seen = set()
-    for h in header:
-        if h in seen:
-            raise RunFileError(f"{path}: column '{h[:60]}' appears twice in the header")
-        seen.add(h)
-    time_cols = [i for i, h in enumerate(header) if h.lower() == "time_s"]
-    if not time_cols:
-        raise RunFileError(f"{path}: no time column (expected a header column 'time_s', "
-                           f"got {', '.join(repr(h[:30]) for h in header[:4])})")
-    it = time_cols[0]
-    cols = {h: values[:, i] for i, h in enumerate(header) if i != it}
-    return values[:, it], cols, linenos
-
-
-# ---------------------------------------------------------------------- MAT
-def _columns_from_mat(path):
-    from scipy import io as sio
-
-    try:
-        data = sio.loadmat(str(path), squeeze_me=True, struct_as_record=False,
-                           mat_dtype=False)
-    except NotImplementedError:
-        raise RunFileError(f"{path}: MATLAB v7.3 (HDF5) files are not supported; export "
-                           "as MATLAB v7 or earlier (or CSV)") from None
-    except OSError as e:
-        raise RunFileError(f"{path}: cannot read ({e.strerror or e})") from None
-    except Exception as e:  # noqa: BLE001 - scipy raises many kinds on corrupt files
-        raise RunFileError(f"{path}: not a readable MATLAB .mat file "
-                           f"({type(e).__name__})") from None
-    variables = {k: v for k, v in data.items() if not k.startswith("__")}
-    if len(variables) == 1:
-        only = next(iter(variables.values()))
-        if hasattr(only, "_fieldnames") and {"X", "Y"} <= set(only._fieldnames):
-            variables = _controldesk_struct(path, only)
-    time_keys = [k for k in variables if k.lower() in TIME_NAMES_MAT]
-    if not time_keys:
-        raise RunFileError(f"{path}: no time variable (expected one of "
-                           f"{', '.join(TIME_NAMES_MAT)}, in seconds)")
-    if len(time_keys) > 1:
-        raise RunFileError(f"{path}: more than one time variable ({', '.join(time_keys)})")
-    for key in variables:
-        if key not in time_keys and key not in CHANNELS:
-            raise RunFileError(f"{path}: variable: {_unknown_channel(key)}")
-    arrays = {key: _mat_vector(path, key, value) for key, value in variables.items()}
-    time = arrays.pop(time_keys[0])
-    for key, arr in arrays.items():
-        if arr.size != time.size:
-            raise RunFileError(f"{path}: variable '{key}' has {arr.size} samples, the time "
-                               f"variable has {time.size}")
-    return time, arrays, None
-
-
-def _mat_vector(path, key, value):
-    arr = np.asarray(value)
-    if arr.dtype.kind not in "biuf" or arr.dtype.kind == "b":
-        raise RunFileError(f"{path}: variable '{key[:60]}' is not a real numeric vector")
-    arr = np.atleast_1d(np.squeeze(arr)).astype(float)
-    if arr.ndim != 1:
-        raise RunFileError(f"{path}: variable '{key[:60]}' is not a vector "
-                           f"(shape {arr.shape})")
-    return arr
-
-
-def _controldesk_struct(path, rec):
-    """Variables from a ControlDesk recorder struct: X.Data = time, Y(k).Name / .Data."""
-    out = {}
-    x = rec.X
-    x = x[0] if isinstance(x, np.ndarray) and x.size else x
-    if not hasattr(x, "Data"):
-        raise RunFileError(f"{path}: ControlDesk struct without X.Data (the time axis)")
-    out["time"] = x.Data
-    ys = np.atleast_1d(rec.Y)
-    for y in ys:
-        if not (hasattr(y, "Name") and hasattr(y, "Data")):
-            raise RunFileError(f"{path}: ControlDesk struct entry Y without Name and Data")
-        name = re.split(r"[/\\]", str(y.Name).strip().strip('"'))[-1].strip().strip('"')
-        if name in out:
-            raise RunFileError(f"{path}: channel '{name[:60]}' appears twice")
-        out[name] = y.Data
-    return out
 
 
 # -------------------------------------------------------------------- loading
@@ -583,9 +370,9 @@ def load_run(path):
     js, data_path, warnings = _paths(path)
     meta = _parse_meta(_read_json(js), js)
     if data_path.suffix.lower() == ".csv":
-        time, cols, linenos = _columns_from_csv(data_path)
+        time, cols, linenos = read_csv_columns(data_path)
     else:
-        time, cols, linenos = _columns_from_mat(data_path)
+        time, cols, linenos = read_mat_columns(data_path)
     src = data_path
 
     def where(i):
@@ -594,7 +381,7 @@ def load_run(path):
     declared = meta["units"]
     for name in cols:
         if name not in CHANNELS:
-            raise RunFileError(f"{src}: {_unknown_channel(name)}")
+            raise RunFileError(f"{src}: {unknown_channel(name)}")
     extra = [n for n in cols if n not in declared]
     if extra:
         raise RunFileError(f"{src}: channel '{extra[0]}' is in the data but not declared in "
@@ -728,7 +515,7 @@ def _check_run(run):
         raise RunFileError(f"{name}: channels: expected at least one channel")
     for ch, values in run.channels.items():
         if ch not in CHANNELS:
-            raise RunFileError(f"{name}: {_unknown_channel(ch)}")
+            raise RunFileError(f"{name}: {unknown_channel(ch)}")
         if np.asarray(values).size != time.size:
             raise RunFileError(f"{name}: channel '{ch}' has {np.asarray(values).size} "
                                f"samples, time has {time.size}")

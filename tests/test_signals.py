@@ -161,6 +161,14 @@ def test_psd_resolution_option():
     assert f[1] - f[0] == pytest.approx(FS / 500)  # limited by the record
 
 
+def test_psd_of_jittery_time_stamps_is_resampled():
+    rng = np.random.default_rng(2)
+    t = _time(40.0) + rng.uniform(-0.2e-3, 0.2e-3, 40000)  # +-20% of a sample interval
+    y = 2.0 * np.sin(2 * math.pi * 14.0 * t)
+    assert band_rms(t, y, low_hz=12, high_hz=16) == pytest.approx(math.sqrt(2), rel=1e-3)
+    assert dominant_frequency(t, y) == pytest.approx(14.0, abs=0.01)
+
+
 @pytest.mark.parametrize("f0", [12.0, 13.1, 13.37, 15.9])
 def test_dominant_frequency_between_bins(f0):
     rng = np.random.default_rng(1)
@@ -185,7 +193,6 @@ def test_dominant_frequency_between_bins(f0):
     lambda t, y: harmonic_fit(t, np.where(t > 1, np.nan, y), 10),
     lambda t, y: harmonic_fit(t, y[:-1], 10),
     lambda t, y: psd(t, y, resolution_hz=0),
-    lambda t, y: psd(np.sort(np.random.default_rng(0).uniform(0, 2, t.size)), y),
     lambda t, y: band_rms(t, y, low_hz=30, high_hz=20),
     lambda t, y: settled(t, y, -1.0),
 ])

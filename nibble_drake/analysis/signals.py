@@ -331,13 +331,15 @@ DEFAULT_RESOLUTION_HZ = 0.25
 """Default PSD frequency resolution (Hz): Welch segments of ``fs / 0.25`` samples."""
 
 
-def _uniform_rate(t):
+def _uniform(t, y):
+    """Sample rate and samples on a uniform grid (cubic-spline resampling if jittery)."""
     dt = np.diff(t)
     mean = (t[-1] - t[0]) / (t.size - 1)
-    if np.max(np.abs(dt - mean)) > 0.01 * mean:
-        raise InputError("t: PSD needs uniformly sampled data (sample intervals vary by "
-                         "more than 1%)")
-    return 1.0 / mean
+    if np.max(np.abs(dt - mean)) > 1e-6 * mean:
+        grid = t[0] + mean * np.arange(t.size)
+        grid[-1] = min(grid[-1], t[-1])
+        y = CubicSpline(t, y)(grid)
+    return 1.0 / mean, y
 
 
 def psd(t, y, *, resolution_hz=DEFAULT_RESOLUTION_HZ, settle_s=0.0, overlap=0.5):
@@ -348,8 +350,11 @@ def psd(t, y, *, resolution_hz=DEFAULT_RESOLUTION_HZ, settle_s=0.0, overlap=0.5)
     constant detrend, ``scaling="density"``: the integral of the PSD over
     frequency equals the variance of the signal (Parseval).
 
+    Jittery time stamps are accepted: the samples are then resampled (cubic
+    spline) to a uniform grid at the mean rate.
+
     Args:
-        t: sample times, s (uniform to 1%).
+        t: sample times, s.
         y: signal, unit U.
         resolution_hz: bin spacing (Hz) of the estimate; the Hann main lobe is
             4 bins wide (+-2 bins), the -3 dB bandwidth 1.5 bins.
@@ -360,7 +365,7 @@ def psd(t, y, *, resolution_hz=DEFAULT_RESOLUTION_HZ, settle_s=0.0, overlap=0.5)
         ``(f_hz, pxx)``: frequencies (Hz) and PSD (U^2/Hz).
     """
     t, y = settled(t, y, settle_s)
-    fs = _uniform_rate(t)
+    fs, y = _uniform(t, y)
     resolution_hz = _check_positive(resolution_hz, "resolution_hz")
     if not 0.0 <= float(overlap) < 1.0:
         raise InputError(f"overlap: expected 0 <= overlap < 1, got {overlap}")

@@ -141,7 +141,10 @@ def _as_signal(t, y, name="y"):
 
 
 def _settle_mask(t, settle_s, name):
-    settle_s = float(settle_s)
+    try:
+        settle_s = float(settle_s)
+    except (TypeError, ValueError):
+        raise InputError(f"settle_s: expected a number of seconds, got {settle_s!r}") from None
     if not math.isfinite(settle_s) or settle_s < 0:
         raise InputError(f"settle_s: expected a finite value >= 0, got {settle_s}")
     mask = t >= t[0] + settle_s - 1e-12
@@ -219,7 +222,10 @@ def harmonic_fit(t, y, freq_hz, *, settle_s=0.0, whole_periods=True, harmonics=1
         reference at t = 0).
     """
     freq_hz = _check_positive(freq_hz, "freq_hz")
-    n_harm = _check_orders(range(1, int(harmonics) + 1) if int(harmonics) >= 1 else ())
+    if isinstance(harmonics, bool) or not isinstance(harmonics, int | np.integer) \
+            or harmonics < 1:
+        raise InputError(f"harmonics: expected an integer >= 1, got {harmonics!r}")
+    n_harm = tuple(range(1, int(harmonics) + 1))
     t, y = settled(t, y, settle_s)
     periods = 0
     if whole_periods:

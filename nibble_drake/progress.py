@@ -61,6 +61,7 @@ class Progress:
         self.start = clock()
         self.done = 0
         self._last_write = None
+        self._last_done = None
         self.lines_written = 0
 
     # -------------------------------------------------------------- reporting
@@ -90,6 +91,7 @@ class Progress:
                 and now - self._last_write < self.min_interval_s:
             return
         self._last_write = now
+        self._last_done = self.done
         stream = self._out()
         stream.write(self.line() + "\n")
         stream.flush()
@@ -101,8 +103,9 @@ class Progress:
         self._write(force=self._last_write is None)
 
     def close(self):
-        """Write the final line (unless quiet)."""
-        self._write(force=True)
+        """Write the final line (unless quiet, or the last line already said it)."""
+        if self._last_done != self.done:
+            self._write(force=True)
 
     def __enter__(self):
         return self

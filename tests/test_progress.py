@@ -30,8 +30,9 @@ def test_never_writes_to_stdout(capsys, monkeypatch):
     lines = err.splitlines()
     assert lines[0].startswith("sweep: 1/4 (25%)")
     assert "ETA 3.0 s" in lines[0]  # 1 s per item, 3 left
-    assert lines[-3].startswith("sweep: 4/4 (100%)") and "ETA 0.0 s" in lines[-3]
+    assert lines[-2].startswith("sweep: 4/4 (100%)") and "ETA 0.0 s" in lines[-2]
     assert lines[-1].startswith("explicit: 2/2")
+    assert len(lines) == 5  # no repeated final line
 
 
 def test_rate_limited_one_line_per_interval(monkeypatch):

@@ -141,7 +141,10 @@ def _as_signal(t, y, name="y"):
 
 
 def _settle_mask(t, settle_s, name):
-    settle_s = float(settle_s)
+    try:
+        settle_s = float(settle_s)
+    except (TypeError, ValueError):
+        raise InputError(f"settle_s: expected a number of seconds, got {settle_s!r}") from None
     if not math.isfinite(settle_s) or settle_s < 0:
         raise InputError(f"settle_s: expected a finite value >= 0, got {settle_s}")
     mask = t >= t[0] + settle_s - 1e-12
@@ -219,7 +222,10 @@ def harmonic_fit(t, y, freq_hz, *, settle_s=0.0, whole_periods=True, harmonics=1
         reference at t = 0).
     """
     freq_hz = _check_positive(freq_hz, "freq_hz")
-    n_harm = _check_orders(range(1, int(harmonics) + 1) if int(harmonics) >= 1 else ())
+    if isinstance(harmonics, bool) or not isinstance(harmonics, int | np.integer) \
+            or harmonics < 1:
+        raise InputError(f"harmonics: expected an integer >= 1, got {harmonics!r}")
+    n_harm = tuple(range(1, int(harmonics) + 1))
     t, y = settled(t, y, settle_s)
     periods = 0
     if whole_periods:
@@ -331,13 +337,15 @@ DEFAULT_RESOLUTION_HZ = 0.25
 """Default PSD frequency resolution (Hz): Welch segments of ``fs / 0.25`` samples."""
 
 
-def _uniform_rate(t):
+def _uniform(t, y):
+    """Sample rate and samples on a uniform grid (cubic-spline resampling if jittery)."""
     dt = np.diff(t)
     mean = (t[-1] - t[0]) / (t.size - 1)
-    if np.max(np.abs(dt - mean)) > 0.01 * mean:
-        raise InputError("t: PSD needs uniformly sampled data (sample intervals vary by "
-                         "more than 1%)")
-    return 1.0 / mean
+    if np.max(np.abs(dt - mean)) > 1e-6 * mean:
+        grid = t[0] + mean * np.arange(t.size)
+        grid[-1] = min(grid[-1], t[-1])
+        y = CubicSpline(t, y)(grid)
+    return 1.0 / mean, y
 
 
 def psd(t, y, *, resolution_hz=DEFAULT_RESOLUTION_HZ, settle_s=0.0, overlap=0.5):
@@ -348,8 +356,11 @@ def psd(t, y, *, resolution_hz=DEFAULT_RESOLUTION_HZ, settle_s=0.0, overlap=0.5)
     constant detrend, ``scaling="density"``: the integral of the PSD over
     frequency equals the variance of the signal (Parseval).
 
+    Jittery time stamps are accepted: the samples are then resampled (cubic
+    spline) to a uniform grid at the mean rate.
+
     Args:
-        t: sample times, s (uniform to 1%).
+        t: sample times, s.
         y: signal, unit U.
         resolution_hz: bin spacing (Hz) of the estimate; the Hann main lobe is
             4 bins wide (+-2 bins), the -3 dB bandwidth 1.5 bins.
@@ -360,7 +371,7 @@ def psd(t, y, *, resolution_hz=DEFAULT_RESOLUTION_HZ, settle_s=0.0, overlap=0.5)
         ``(f_hz, pxx)``: frequencies (Hz) and PSD (U^2/Hz).
     """
     t, y = settled(t, y, settle_s)
-    fs = _uniform_rate(t)
+    fs, y = _uniform(t, y)
     resolution_hz = _check_positive(resolution_hz, "resolution_hz")
     if not 0.0 <= float(overlap) < 1.0:
         raise InputError(f"overlap: expected 0 <= overlap < 1, got {overlap}")

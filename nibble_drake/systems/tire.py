@@ -204,15 +204,22 @@ class RingModel:
         # 4 x n as Python floats (numpy scalars do not mix well with AutoDiffXd).
         self.S = [[float(col[i]) for col in cols] for i in range(4)]
         self.n = len(cols)
-        self._S_np = np.array(self.S)
+        # Sparse form of S: for each physical coordinate, its (q index, coefficient) pairs.
+        self._terms = [[(j, self.S[i][j]) for j in range(self.n) if self.S[i][j] != 0.0]
+                       for i in range(4)]
         self.block_size = 2 * self.n + len(_MAXWELL)
 
     # ----------------------------------------------------------- helpers
     def _phys(self, q):
         """Physical coordinates [x_T, z_T, phi_T, phi_H] from generalized q."""
-        S = self.S
-        return [sum(S[i][j] * q[j] for j in range(self.n) if S[i][j] != 0.0) + 0.0 * q[0]
-                for i in range(4)]
+        zero = 0.0 * q[0]
+        out = []
+        for terms in self._terms:
+            v = zero
+            for j, c in terms:
+                v = v + (q[j] if c == 1.0 else c * q[j])
+            out.append(v)
+        return out
 
     def static_deflection(self):
         """Static contact compression W / k_T (m) and sidewall deflection W / k_z (m)."""
@@ -285,7 +292,12 @@ class RingModel:
         qd = list(block[n:2 * n])
         fm = list(block[2 * n:2 * n + 6])
         is_float = isinstance(block[0], float | np.floating)
-        sin, cos = (math.sin, math.cos) if is_float else (np.sin, np.cos)
+        if is_float:  # Python floats: several times faster than numpy scalars here
+            block = [float(v) for v in block]
+            hub = None if hub is None else [float(v) for v in hub]
+            sin, cos = math.sin, math.cos
+        else:
+            sin, cos = np.sin, np.cos
         zero = 0.0 * block[0]
         xT, zT, phT, phH = self._phys(q)
         vxT, vzT, wT, wH = self._phys(qd)
@@ -368,17 +380,17 @@ class RingModel:
 
         # Generalized equations M q'' = S^T (f + b).
         rhs = [fp[i] + bp[i] for i in range(4)]
-        if is_float:
-            S = self._S_np
-            mq = S.T @ np.array(Mp, dtype=float) @ S
-            qdd = list(np.linalg.solve(mq, S.T @ np.array(rhs, dtype=float)))
-        else:
-            S = self.S
-            Mq = [[sum(S[i][a] * Mp[i][j] * S[j][b] for i in range(4) for j in range(4)
-                       if S[i][a] != 0.0 and S[j][b] != 0.0) for b in range(n)]
-                  for a in range(n)]
-            Q = [sum(S[i][a] * rhs[i] for i in range(4) if S[i][a] != 0.0) for a in range(n)]
-            qdd = _solve(Mq, Q)
+        terms = self._terms
+        Mq = [[zero] * n for _ in range(n)]
+        Q = [zero] * n
+        for i in range(4):
+            for a, ca in terms[i]:
+                Q[a] = Q[a] + ca * rhs[i]
+                for j in range(4):
+                    mij = Mp[i][j]
+                    for b, cb in terms[j]:
+                        Mq[a][b] = Mq[a][b] + ca * cb * mij
+        qdd = _solve(Mq, Q)
         pdd = self._phys(qdd)
         # No-slip reaction of the road on the ring (tangential, +x).
         ft = zero

@@ -19,6 +19,7 @@ from pydrake.systems.primitives import (
 )
 
 from nibble_drake.diagrams.hsu_rig import build_hsu_rig, fit_harmonics, simulate_hsu
+from nibble_drake.errors import InputError
 from nibble_drake.params import Nonuniformity, SidewallElement, TireParams
 from nibble_drake.systems.tire import (
     SOURCES,
@@ -344,3 +345,19 @@ def test_tire_closes_a_loop_with_a_hub_on_a_suspension_spring():
     fixed = simulate_hsu(tire=TIRE, nonuniformity=Nonuniformity(tread_mass=0.028),
                          speed=V75, static_load=0.0)
     assert 0.3 * fixed.t1h < hx[1][0] < fixed.t1h
+
+
+def test_make_tire_uses_the_operating_point():
+    from nibble_drake.params import Vehicle
+    from nibble_drake.systems.tire import make_tire
+
+    v = Vehicle()
+    t = make_tire(v, "left")
+    assert t.model.nu.rim_mass == pytest.approx(0.028)  # the 28 g test weight
+    assert t.model.omega == pytest.approx(v.operating.speed / v.tire.rolling_radius)
+    assert t.model.static_load == v.suspension.corner_load
+    shop = make_tire(v, "right", condition="shop")
+    assert shop.model.static_load == 0.0 and shop.model.hub_spin == "driven"
+    assert shop.model.n == 3  # x_T, z_T, phi_T
+    with pytest.raises(InputError, match="side"):
+        make_tire(v, "middle")

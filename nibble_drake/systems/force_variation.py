@@ -15,9 +15,10 @@ Speed scaling per source type (``source`` of each harmonic):
   patch geometrically (R1H ~ k_contact in series with the sidewall, times the
   run-out) and stiffness variation acts on the static deflection (R ~ dk d0 =
   eps W); neither involves an inertia term. The rigid-ring model shows how far
-  that holds: with Table 3.2 the run-out R1H grows ~15% from 20 to 100 mph
-  (viscoelastic stiffening of the sidewall), which the ``tire-hsu`` sweep
-  reproduces; a constant is the documented first approximation.
+  that holds: with Table 3.2, 1 mm of run-out gives R1H = 99, 109, 125 N at
+  20, 60, 100 mph (``tire-hsu --speeds-mph 20,60,100 --runout-mm 1``;
+  viscoelastic stiffening of the sidewall), so a constant is a first
+  approximation within ~25% over the highway range.
 - ``fixed``: no scaling; the reference amplitude at every speed.
 
 Phase: ``F = A cos(order * Omega t - phase)``, Omega t the wheel angle since the

@@ -623,3 +623,27 @@ def set_periodic_initial_state(tire_system, context):
                           else m.periodic_block(t0=t0, sources=(name,)))
     tire_system.GetMyMutableContextFromRoot(context).SetContinuousState(np.concatenate(blocks))
 """The tire LeafSystem for float (``NonuniformTire_[AutoDiffXd]`` etc. for others)."""
+
+
+def make_tire(vehicle, side="left", *, condition=None, speed=None, **options):
+    """The tire of one corner of a vehicle at its operating point.
+
+    Args:
+        vehicle: :class:`~nibble_drake.params.Vehicle`.
+        side: "left" or "right" (which ``operating`` nonuniformity).
+        condition: "road" or "shop" (default ``vehicle.operating.condition``).
+        speed: m/s (default ``vehicle.operating.speed``).
+        options: passed to :class:`NonuniformTire_` (hub_spin, model, ...).
+
+    The static load is ``suspension.corner_load`` on the road, 0 in the shop.
+    """
+    _check_choice("side", side, ("left", "right"))
+    op = vehicle.operating
+    condition = op.condition if condition is None else condition
+    _check_choice("condition", condition, CONDITIONS)
+    load = vehicle.suspension.corner_load if condition == "road" else 0.0
+    options.setdefault("static_load", load)
+    return NonuniformTire(tire=vehicle.tire, nonuniformity=getattr(op, side),
+                          speed=op.speed if speed is None else speed, condition=condition,
+                          **options)
+

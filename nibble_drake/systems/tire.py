@@ -45,7 +45,8 @@ import dataclasses as dc
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem_
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from nibble_drake.errors import InputError
@@ -524,6 +525,12 @@ def NonuniformTire_(T):
             self._hub = self.DeclareVectorInputPort("hub_state", 4)
             deps = {self.xc_ticket(), self.time_ticket(),
                     self.input_port_ticket(self._hub.get_index())}
+            # One evaluation of the equations per context, shared by the derivatives
+            # and every output (a list: the full tire, then the blocked copies).
+            self._evaluation = self.DeclareCacheEntry(
+                "tire equations evaluated", ValueProducer(
+                    allocate=lambda: AbstractValue.Make([]), calc=self._calc_evaluation),
+                prerequisites_of_calc=deps)
             self.DeclareVectorOutputPort("hub_force", 2, self._calc_hub_force,
                                          prerequisites_of_calc=deps)
             self.DeclareVectorOutputPort("hub_spin_torque", 1, self._calc_torque,
@@ -549,27 +556,33 @@ def NonuniformTire_(T):
             Impl._construct(self, *other._args, converter=converter)
 
         # ------------------------------------------------------ evaluation
-        def _main(self, context):
+        def _calc_evaluation(self, context, value):
+            m = self.model
+            nb = m.block_size
             x = context.get_continuous_state_vector().CopyToVector()
+            t = context.get_time()
             hub = self._hub.Eval(context)
-            return self.model.evaluate(context.get_time(), x[:self.model.block_size], hub)
+            results = [m.evaluate(t, x[:nb], hub)]
+            if self.split:
+                for i, name in enumerate(SOURCES):
+                    block = x[nb * (i + 1):nb * (i + 2)]
+                    if name == "hub_motion":
+                        results.append(m.evaluate(t, block, hub, sources=()))
+                    else:
+                        results.append(m.evaluate(t, block, None, sources=(name,),
+                                                  with_hub=False))
+            value.set_value(results)
+
+        def _main(self, context):
+            return self._evaluation.Eval(context)[0]
 
         def _copy(self, context, i):
-            nb = self.model.block_size
-            x = context.get_continuous_state_vector().CopyToVector()
-            block = x[nb * (i + 1):nb * (i + 2)]
-            name = SOURCES[i]
-            if name == "hub_motion":
-                return self.model.evaluate(context.get_time(), block,
-                                           self._hub.Eval(context), sources=())
-            return self.model.evaluate(context.get_time(), block, None, sources=(name,),
-                                       with_hub=False)
+            return self._evaluation.Eval(context)[i + 1]
 
         def DoCalcTimeDerivatives(self, context, derivatives):
-            xdot = list(self._main(context)["xdot"])
-            if self.split:
-                for i in range(len(SOURCES)):
-                    xdot += list(self._copy(context, i)["xdot"])
+            xdot = []
+            for r in self._evaluation.Eval(context):
+                xdot += list(r["xdot"])
             derivatives.get_mutable_vector().SetFromVector(np.array(xdot))
 
         def _calc_hub_force(self, context, output):

@@ -361,3 +361,18 @@ def test_make_tire_uses_the_operating_point():
     assert shop.model.n == 3  # x_T, z_T, phi_T
     with pytest.raises(InputError, match="side"):
         make_tire(v, "middle")
+
+
+@pytest.mark.slow
+def test_periodic_start_and_accuracy_refinement_converge():
+    # The 0.3 s settle from the frequency-domain periodic start against a start from rest
+    # settled for eight Maxwell relaxation times, and a 100x tighter accuracy.
+    nu = Nonuniformity(tread_mass=0.028, runout_amplitude=5e-4, stiffness_variation_2h=0.02)
+    fast = simulate_hsu(tire=TIRE, nonuniformity=nu, speed=V75, static_load=LOAD)
+    rest = simulate_hsu(tire=TIRE, nonuniformity=nu, speed=V75, static_load=LOAD,
+                        periodic_start=False)
+    tight = simulate_hsu(tire=TIRE, nonuniformity=nu, speed=V75, static_load=LOAD,
+                         accuracy=1e-7)
+    for other in (rest, tight):
+        for key in ("t1h", "r1h", "t2h", "r2h"):
+            assert getattr(fast, key) == pytest.approx(getattr(other, key), rel=1e-4)

@@ -230,13 +230,15 @@ class RingModel:
     def periodic_block(self, *, t0=0.0, sources=ALL_SOURCES, samples=32):
         """Periodic steady state of one block, hub held, at time ``t0``.
 
-        Solved in the frequency domain on the time-invariant twin of this model
-        (``time_variant=False``, for which f(t, x) = A x + b(t) exactly): A by
-        central differences, b's harmonics by FFT over one wheel period, and
-        x_k = (i k Omega - A)^-1 b_k. For the full model it is an initial state
-        whose remaining transient is second order in the nonuniformity, so a
-        simulation started from it settles in a few periods instead of many
-        Maxwell relaxation times.
+        Solved in the frequency domain on the twin of this model with the
+        time-variant coefficients dropped (``time_variant=False``; then
+        f(t, x) = A x + b(t), exactly so unless a stiffness variation makes the
+        contact stiffness itself periodic, whose parametric part is frozen at
+        t0): A by central differences, b's harmonics by FFT over one wheel
+        period, and x_k = (i k Omega - A)^-1 b_k. For the full model it is an
+        initial state whose remaining transient is second order in the
+        nonuniformity, so a simulation started from it settles in a few periods
+        instead of many Maxwell relaxation times.
         """
         twin = RingModel(ring=self.ring, nonuniformity=self.nu, speed=self.speed,
                          condition=self.condition, hub_spin=self.hub_spin,

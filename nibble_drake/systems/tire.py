@@ -254,7 +254,7 @@ class RingModel:
         if self.omega <= 0:
             return x0
         scale = 1e-6
-        A = np.column_stack([(f(0.0, x0 + scale * e) - f(0.0, x0 - scale * e)) / (2 * scale)
+        A = np.column_stack([(f(t0, x0 + scale * e) - f(t0, x0 - scale * e)) / (2 * scale)
                              for e in np.eye(nb)])
         period = 2 * math.pi / self.omega
         ts = t0 + period * np.arange(samples) / samples

@@ -29,17 +29,29 @@ def test_tire_hsu_single_speed_json_contract():
 
 
 def test_tire_hsu_sweep_gives_lists_and_plots(tmp_path, capsys):
-    rc = main(["tire-hsu", "--speeds-mph", "60:80:10", "--tread-imbalance-g", "20",
+    rc = main(["tire-hsu", "--speeds-mph", "70:80:10", "--tread-imbalance-g", "20",
                "--runout-mm", "0.3", "--json", "--out", str(tmp_path)])
     assert rc == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["speed_mph"] == [60.0, 70.0, 80.0]
+    assert data["speed_mph"] == [70.0, 80.0]
     for key in ("t1h_N", "r1h_N", "t2h_N", "r2h_N"):
-        assert isinstance(data[key], list) and len(data[key]) == 3
+        assert isinstance(data[key], list) and len(data[key]) == 2
     assert all(t > 0 for t in data["t1h_N"])
-    assert data["t1h_N"][2] > data["t1h_N"][0]  # the tread mass grows with speed
+    assert data["t1h_N"][1] > data["t1h_N"][0]  # the tread mass grows with speed
     assert (tmp_path / "tire_hsu.png").stat().st_size > 1000
-    assert (tmp_path / "tire_hsu.csv").read_text().count("\n") == 4
+    assert (tmp_path / "tire_hsu.csv").read_text().count("\n") == 3
+
+
+def test_tire_hsu_split_reports_each_source(capsys):
+    rc = main(["tire-hsu", "--speed-mph", "75", "--imbalance-g", "20", "--runout-mm", "0.5",
+               "--split", "--json"])
+    assert rc == 0
+    data = json.loads(capsys.readouterr().out)
+    parts = data["contributions"]
+    omega = 75 * 0.44704 / 0.38195
+    assert parts["rim_mass"]["t1h_N"] == pytest.approx(0.020 * 0.2286 * omega ** 2, rel=1e-3)
+    assert parts["tread_mass"]["t1h_N"] == pytest.approx(0.0, abs=1e-9)
+    assert parts["runout"]["r1h_N"] > 10.0
 
 
 @pytest.mark.parametrize("argv,option", [

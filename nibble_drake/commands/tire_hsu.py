@@ -60,6 +60,9 @@ def register(sub):
     p.add_argument("--model", default="integration", choices=("integration", "model1"),
                    help="integration = Table 3.2 Model 5 (default); model1 = Table 3.1 "
                         "literature tire, plain springs")
+    p.add_argument("--split", action="store_true",
+                   help="also report each nonuniformity's blocked-force T1H/R1H "
+                        "(key 'contributions')")
     add_vehicle(p)
     add_json(p)
     add_out(p)
@@ -107,10 +110,11 @@ def _run(args):
     rim_radius = tire.rim_radius if args.model == "integration" else \
         tire.literature.hub_radius
     rows = []
+    contributions = []
     for i, v_mph in enumerate(speeds):
         sys.stderr.write(f"tire-hsu: {v_mph:g} mph ({i + 1}/{len(speeds)})\n")
         r = simulate_hsu(tire=tire, nonuniformity=nu, speed=mph_to_mps(v_mph),
-                         static_load=load, model=args.model)
+                         static_load=load, model=args.model, split_contributions=args.split)
         rows.append({
             "speed_mph": v_mph, "t1h_N": r.t1h, "r1h_N": r.r1h, "t2h_N": r.t2h,
             "r2h_N": r.r2h, "t1h_phase_deg": rad_to_deg(r.t1h_phase),
@@ -118,11 +122,17 @@ def _run(args):
             "wheel_hz": wheel_frequency_hz(mph_to_mps(v_mph), radius),
             "rim_weight_analytic_N": nu.rim_mass * rim_radius * r.omega ** 2,
         })
+        if args.split:
+            contributions.append({k: {"t1h_N": t, "r1h_N": z}
+                                  for k, (t, z) in r.contributions.items()
+                                  if k != "hub_motion"})
     keys = list(rows[0])
     result = {k: (rows[0][k] if single else [row[k] for row in rows]) for k in keys}
     result.update({"load_N": load, "model": args.model,
                    "imbalance_g": nu.rim_mass * 1e3, "tread_imbalance_g": nu.tread_mass * 1e3,
                    "runout_mm": nu.runout_amplitude * 1e3})
+    if args.split:
+        result["contributions"] = contributions[0] if single else contributions
     if out is not None:
         result["files"] = _write(out, rows, result)
     lines = [f"{'mph':>6} {'Hz':>6} {'T1H N':>9} {'R1H N':>9} {'T2H N':>9} {'R2H N':>9} "

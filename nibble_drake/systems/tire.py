@@ -45,7 +45,8 @@ import dataclasses as dc
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem_
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from nibble_drake.errors import InputError
@@ -204,15 +205,22 @@ class RingModel:
         # 4 x n as Python floats (numpy scalars do not mix well with AutoDiffXd).
         self.S = [[float(col[i]) for col in cols] for i in range(4)]
         self.n = len(cols)
-        self._S_np = np.array(self.S)
+        # Sparse form of S: for each physical coordinate, its (q index, coefficient) pairs.
+        self._terms = [[(j, self.S[i][j]) for j in range(self.n) if self.S[i][j] != 0.0]
+                       for i in range(4)]
         self.block_size = 2 * self.n + len(_MAXWELL)
 
     # ----------------------------------------------------------- helpers
     def _phys(self, q):
         """Physical coordinates [x_T, z_T, phi_T, phi_H] from generalized q."""
-        S = self.S
-        return [sum(S[i][j] * q[j] for j in range(self.n) if S[i][j] != 0.0) + 0.0 * q[0]
-                for i in range(4)]
+        zero = 0.0 * q[0]
+        out = []
+        for terms in self._terms:
+            v = zero
+            for j, c in terms:
+                v = v + (q[j] if c == 1.0 else c * q[j])
+            out.append(v)
+        return out
 
     def static_deflection(self):
         """Static contact compression W / k_T (m) and sidewall deflection W / k_z (m)."""
@@ -222,13 +230,15 @@ class RingModel:
     def periodic_block(self, *, t0=0.0, sources=ALL_SOURCES, samples=32):
         """Periodic steady state of one block, hub held, at time ``t0``.
 
-        Solved in the frequency domain on the time-invariant twin of this model
-        (``time_variant=False``, for which f(t, x) = A x + b(t) exactly): A by
-        central differences, b's harmonics by FFT over one wheel period, and
-        x_k = (i k Omega - A)^-1 b_k. For the full model it is an initial state
-        whose remaining transient is second order in the nonuniformity, so a
-        simulation started from it settles in a few periods instead of many
-        Maxwell relaxation times.
+        Solved in the frequency domain on the twin of this model with the
+        time-variant coefficients dropped (``time_variant=False``; then
+        f(t, x) = A x + b(t), exactly so unless a stiffness variation makes the
+        contact stiffness itself periodic, whose parametric part is frozen at
+        t0): A by central differences, b's harmonics by FFT over one wheel
+        period, and x_k = (i k Omega - A)^-1 b_k. For the full model it is an
+        initial state whose remaining transient is second order in the
+        nonuniformity, so a simulation started from it settles in a few periods
+        instead of many Maxwell relaxation times.
         """
         twin = RingModel(ring=self.ring, nonuniformity=self.nu, speed=self.speed,
                          condition=self.condition, hub_spin=self.hub_spin,
@@ -244,7 +254,7 @@ class RingModel:
         if self.omega <= 0:
             return x0
         scale = 1e-6
-        A = np.column_stack([(f(0.0, x0 + scale * e) - f(0.0, x0 - scale * e)) / (2 * scale)
+        A = np.column_stack([(f(t0, x0 + scale * e) - f(t0, x0 - scale * e)) / (2 * scale)
                              for e in np.eye(nb)])
         period = 2 * math.pi / self.omega
         ts = t0 + period * np.arange(samples) / samples
@@ -285,7 +295,12 @@ class RingModel:
         qd = list(block[n:2 * n])
         fm = list(block[2 * n:2 * n + 6])
         is_float = isinstance(block[0], float | np.floating)
-        sin, cos = (math.sin, math.cos) if is_float else (np.sin, np.cos)
+        if is_float:  # Python floats: several times faster than numpy scalars here
+            block = [float(v) for v in block]
+            hub = None if hub is None else [float(v) for v in hub]
+            sin, cos = math.sin, math.cos
+        else:
+            sin, cos = np.sin, np.cos
         zero = 0.0 * block[0]
         xT, zT, phT, phH = self._phys(q)
         vxT, vzT, wT, wH = self._phys(qd)
@@ -368,17 +383,17 @@ class RingModel:
 
         # Generalized equations M q'' = S^T (f + b).
         rhs = [fp[i] + bp[i] for i in range(4)]
-        if is_float:
-            S = self._S_np
-            mq = S.T @ np.array(Mp, dtype=float) @ S
-            qdd = list(np.linalg.solve(mq, S.T @ np.array(rhs, dtype=float)))
-        else:
-            S = self.S
-            Mq = [[sum(S[i][a] * Mp[i][j] * S[j][b] for i in range(4) for j in range(4)
-                       if S[i][a] != 0.0 and S[j][b] != 0.0) for b in range(n)]
-                  for a in range(n)]
-            Q = [sum(S[i][a] * rhs[i] for i in range(4) if S[i][a] != 0.0) for a in range(n)]
-            qdd = _solve(Mq, Q)
+        terms = self._terms
+        Mq = [[zero] * n for _ in range(n)]
+        Q = [zero] * n
+        for i in range(4):
+            for a, ca in terms[i]:
+                Q[a] = Q[a] + ca * rhs[i]
+                for j in range(4):
+                    mij = Mp[i][j]
+                    for b, cb in terms[j]:
+                        Mq[a][b] = Mq[a][b] + ca * cb * mij
+        qdd = _solve(Mq, Q)
         pdd = self._phys(qdd)
         # No-slip reaction of the road on the ring (tangential, +x).
         ft = zero
@@ -512,6 +527,12 @@ def NonuniformTire_(T):
             self._hub = self.DeclareVectorInputPort("hub_state", 4)
             deps = {self.xc_ticket(), self.time_ticket(),
                     self.input_port_ticket(self._hub.get_index())}
+            # One evaluation of the equations per context, shared by the derivatives
+            # and every output (a list: the full tire, then the blocked copies).
+            self._evaluation = self.DeclareCacheEntry(
+                "tire equations evaluated", ValueProducer(
+                    allocate=lambda: AbstractValue.Make([]), calc=self._calc_evaluation),
+                prerequisites_of_calc=deps)
             self.DeclareVectorOutputPort("hub_force", 2, self._calc_hub_force,
                                          prerequisites_of_calc=deps)
             self.DeclareVectorOutputPort("hub_spin_torque", 1, self._calc_torque,
@@ -537,27 +558,33 @@ def NonuniformTire_(T):
             Impl._construct(self, *other._args, converter=converter)
 
         # ------------------------------------------------------ evaluation
-        def _main(self, context):
+        def _calc_evaluation(self, context, value):
+            m = self.model
+            nb = m.block_size
             x = context.get_continuous_state_vector().CopyToVector()
+            t = context.get_time()
             hub = self._hub.Eval(context)
-            return self.model.evaluate(context.get_time(), x[:self.model.block_size], hub)
+            results = [m.evaluate(t, x[:nb], hub)]
+            if self.split:
+                for i, name in enumerate(SOURCES):
+                    block = x[nb * (i + 1):nb * (i + 2)]
+                    if name == "hub_motion":
+                        results.append(m.evaluate(t, block, hub, sources=()))
+                    else:
+                        results.append(m.evaluate(t, block, None, sources=(name,),
+                                                  with_hub=False))
+            value.set_value(results)
+
+        def _main(self, context):
+            return self._evaluation.Eval(context)[0]
 
         def _copy(self, context, i):
-            nb = self.model.block_size
-            x = context.get_continuous_state_vector().CopyToVector()
-            block = x[nb * (i + 1):nb * (i + 2)]
-            name = SOURCES[i]
-            if name == "hub_motion":
-                return self.model.evaluate(context.get_time(), block,
-                                           self._hub.Eval(context), sources=())
-            return self.model.evaluate(context.get_time(), block, None, sources=(name,),
-                                       with_hub=False)
+            return self._evaluation.Eval(context)[i + 1]
 
         def DoCalcTimeDerivatives(self, context, derivatives):
-            xdot = list(self._main(context)["xdot"])
-            if self.split:
-                for i in range(len(SOURCES)):
-                    xdot += list(self._copy(context, i)["xdot"])
+            xdot = []
+            for r in self._evaluation.Eval(context):
+                xdot += list(r["xdot"])
             derivatives.get_mutable_vector().SetFromVector(np.array(xdot))
 
         def _calc_hub_force(self, context, output):
@@ -611,3 +638,27 @@ def set_periodic_initial_state(tire_system, context):
                           else m.periodic_block(t0=t0, sources=(name,)))
     tire_system.GetMyMutableContextFromRoot(context).SetContinuousState(np.concatenate(blocks))
 """The tire LeafSystem for float (``NonuniformTire_[AutoDiffXd]`` etc. for others)."""
+
+
+def make_tire(vehicle, side="left", *, condition=None, speed=None, **options):
+    """The tire of one corner of a vehicle at its operating point.
+
+    Args:
+        vehicle: :class:`~nibble_drake.params.Vehicle`.
+        side: "left" or "right" (which ``operating`` nonuniformity).
+        condition: "road" or "shop" (default ``vehicle.operating.condition``).
+        speed: m/s (default ``vehicle.operating.speed``).
+        options: passed to :class:`NonuniformTire_` (hub_spin, model, ...).
+
+    The static load is ``suspension.corner_load`` on the road, 0 in the shop.
+    """
+    _check_choice("side", side, ("left", "right"))
+    op = vehicle.operating
+    condition = op.condition if condition is None else condition
+    _check_choice("condition", condition, CONDITIONS)
+    load = vehicle.suspension.corner_load if condition == "road" else 0.0
+    options.setdefault("static_load", load)
+    return NonuniformTire(tire=vehicle.tire, nonuniformity=getattr(op, side),
+                          speed=op.speed if speed is None else speed, condition=condition,
+                          **options)
+

@@ -171,14 +171,24 @@ class SteeringParams:
 # ----------------------------------------------------------------- friction
 @dc.dataclass
 class ThesisFrictionParams:
-    """The thesis's compliant stick-slip friction (ch. 5, eq. 5.6-5.7)."""
+    """The thesis's compliant stick-slip friction (ch. 5, eq. 5.6-5.7).
+
+    Rack-housing: one Jenkins element (stiffness, breakaway). Rack-pinion: a Jenkins
+    element on the steering wheel (eq. 5.11) of stiffness k_mesh2 = (2 pi f_n)^2 I_sw
+    (eq. 5.7), f_n from eq. 5.6 at the tie-rod force amplitude F_TR, which is
+    ``force_amplitude`` ("parameter") or estimated from the tie-rod force ("estimator").
+    """
 
     rack_housing_stiffness: float = 40671.0  # N/m, K_mesh (sticking rack-housing)
     rack_housing_breakaway: float = 44.48  # N, f_r (10 lbf)
     rack_pinion_breakaway: float = 0.452  # N m, f_sc
+    apply_rack_pinion_breakaway: bool = False  # slip the eq. 5.7 element at f_sc?
     empirical_f0_hz: float = 21.286  # Hz, eq. 5.6 prefactor
     empirical_decay_per_lbf: float = 0.0281  # 1/lbf, eq. 5.6 exponent
-    slip_velocity: float = 1e-3  # m/s or rad/s, regularisation of the slip law
+    amplitude_source: str = "estimator"  # "parameter" or "estimator"
+    force_amplitude: float = 66.723  # N, F_TR when amplitude_source is "parameter"
+    estimator_time_constant: float = 0.3  # s, running-mean filters of the estimator
+    smoothing_exponent: float = 8.0  # -, Bouc-Wen n of the smoothed sliders
 
 
 @dc.dataclass
@@ -189,18 +199,20 @@ class IwanFrictionParams:
     breakaway ``breakaway``, slip-density exponent ``chi`` and the share of the
     stiffness in the final macroslip element ``beta``; discretised into
     ``n_elements`` Bouc-Wen-regularised Jenkins elements of exponent
-    ``smoothing_exponent``. Units follow the contact: N/m and N for
-    rack-housing, N m/rad and N m for the column/mesh.
+    ``smoothing_exponent``; ``residual_stiffness`` is a linear spring in parallel
+    (the contact's stiffness left in gross sliding). Units follow the contact:
+    N/m and N for rack_housing, N m/rad and N m for mesh (eq. 5.11 placement).
     """
 
-    location: str = "mesh"  # "mesh", "column" or "rack_housing"
-    stiffness: float = 763.0  # N m/rad (mesh/column) or N/m (rack_housing)
-    breakaway: float = 0.436  # N m or N
+    location: str = "mesh"  # "mesh" (on the steering wheel, eq. 5.11) or "rack_housing"
+    stiffness: float = 763.0  # N m/rad (mesh) or N/m (rack_housing), K_T
+    breakaway: float = 0.436  # N m or N, F_S
     chi: float = 0.31  # -, slip-density exponent (-1 < chi < 1)
     beta: float = 0.0  # -, macroslip share
+    residual_stiffness: float = 0.0  # N m/rad or N/m, parallel linear spring
     n_elements: int = 12  # -
     smoothing_exponent: float = 8.0  # -, Bouc-Wen n
-    rack_housing_stiffness: float = 40671.0  # N/m, linear stuck rack-housing element
+    rack_housing_stiffness: float = 40671.0  # N/m, stuck rack-housing element
     rack_housing_breakaway: float = 44.48  # N
 
 

@@ -92,7 +92,7 @@ _POSITIVE_WORDS = ("mass", "inertia", "stiffness", "radius", "length", "breakawa
 # Leaves that may be zero (an absent element, no nonuniformity, no preload).
 _MAY_BE_ZERO = {
     "tire.aligning_stiffness", "tire.relaxation_length",
-    "steering.other_side_stiffness",
+    "steering.other_side_stiffness", "friction.iwan.residual_stiffness",
     "tire.tangential.k1", "tire.tangential.k2", "tire.radial.k1", "tire.radial.k2",
     "tire.torsional.k1", "tire.torsional.k2",
 }
@@ -204,8 +204,16 @@ def _consistency_errors(v):
             f"steering.rack_travel_per_rev: expected within 10% of 2*pi*pinion_radius "
             f"({circumference:.5f} m), got {st.rack_travel_per_rev} m")
     _choice(errors, "friction.model", fr.model, ("iwan", "thesis", "linear"))
-    _choice(errors, "friction.iwan.location", fr.iwan.location,
-            ("mesh", "column", "rack_housing"))
+    _choice(errors, "friction.iwan.location", fr.iwan.location, ("mesh", "rack_housing"))
+    _choice(errors, "friction.thesis.amplitude_source", fr.thesis.amplitude_source,
+            ("parameter", "estimator"))
+    for key in ("force_amplitude", "estimator_time_constant"):
+        if getattr(fr.thesis, key) <= 0:
+            errors.append(f"friction.thesis.{key}: expected a positive value, got "
+                          f"{getattr(fr.thesis, key)}")
+    if fr.thesis.smoothing_exponent < 1.0:
+        errors.append("friction.thesis.smoothing_exponent: expected >= 1, got "
+                      f"{fr.thesis.smoothing_exponent}")
     _choice(errors, "operating.condition", op.condition, ("road", "shop"))
     if fr.iwan.n_elements < 1:
         errors.append(f"friction.iwan.n_elements: expected >= 1, got {fr.iwan.n_elements}")

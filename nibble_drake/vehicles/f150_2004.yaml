@@ -155,9 +155,20 @@ friction:
     rack_housing_stiffness: 40671.0   # N/m, K_mesh, T5.1
     rack_housing_breakaway: 44.48     # N, f_r, T5.1 (10 lbf)
     rack_pinion_breakaway: 0.452      # N m, f_sc, T5.1
+    # Eq. 5.7 says the element "behaves as if part of a linear system"; with f_sc
+    # applied it slips at the thesis's own 15 lbf check (the wheel torque ~F_TR r_p
+    # = 0.53 N m exceeds 0.452 N m even statically), so by default it is not applied
+    # (docs/decisions.md, Steering). true applies it (smoothed slider).
+    apply_rack_pinion_breakaway: false
     empirical_f0_hz: 21.286           # Hz, eq. 5.6
     empirical_decay_per_lbf: 0.0281   # 1/lbf, eq. 5.6
-    slip_velocity: 0.001              # m/s or rad/s, regularisation (numerical)
+    # F_TR for eq. 5.6/5.7: "estimator" = running first-harmonic amplitude of the
+    # tie-rod force (integrated vehicle); the steering rig passes its shaker
+    # amplitude as "parameter".
+    amplitude_source: estimator       # modelling choice (see comment)
+    force_amplitude: 66.723           # N, 15 lbf: the thesis's check (used with "parameter")
+    estimator_time_constant: 0.3      # s, ~4 periods at 14 Hz (modelling choice)
+    smoothing_exponent: 8.0           # -, Bouc-Wen n of the sliders (presliding-friction.md)
   iwan:
     # Provisional values from presliding-friction.md (3-parameter Iwan fit of
     # eq. 5.6 on a one-degree-of-freedom wheel); the steering issue refits them
@@ -167,6 +178,7 @@ friction:
     breakaway: 0.436           # N m, F_S
     chi: 0.31                  # -
     beta: 0.0                  # -
+    residual_stiffness: 0.0    # N m/rad, parallel linear spring (provisional)
     n_elements: 12             # -
     smoothing_exponent: 8.0    # - (Bouc-Wen n; 0.4-1.5% amplitude error at n = 8)
     rack_housing_stiffness: 40671.0   # N/m, K_mesh, T5.1

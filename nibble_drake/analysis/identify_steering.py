@@ -1,0 +1,213 @@
+"""Identification of the ``iwan`` steering friction against the measured law eq. 5.6.
+
+Model: the full steering (rack + pinion, housing, wheel; :func:`steering_matrices`) in the
+modal-test rig, the rack-housing element stuck (its force stays far below its breakaway in
+the rig; the time-domain check reports it), the Iwan element on the steering wheel (the
+thesis's rack-pinion friction place, eq. 5.11). For a shaker force amplitude F and
+frequency w the first-harmonic balance is exact in the linear parts and uses the
+describing function k_eq(A) of the smoothed Jenkins bank (tabulated from the very element
+law the time-domain systems integrate), A the wheel-angle amplitude:
+
+    theta/F = h31(w) / (1 + k_eq(A) h33(w)),   h = (K - w^2 M + i w C)^-1 without the Iwan,
+
+solved for A on a dense amplitude grid (upper branch). The resonance is the frequency of
+the largest steering-wheel acceleration amplitude w^2 A, as read off in the modal test.
+
+The fit minimises the largest |f_model - f_eq5.6| over the measured range (2-20 lbf) by
+differential evolution (seeded, reproducible) over the Iwan's stiffness, breakaway (kept
+within a factor 2 of the thesis's 0.452 N m), chi, beta and residual stiffness. Rerun:
+
+    python -m nibble_drake.analysis.identify_steering [--json] [--verify]
+
+``--verify`` checks the fitted element in the time domain (the ``backbone`` command's
+method) at a few force levels.
+"""
+
+import argparse
+import dataclasses as dc
+import json
+import math
+import sys
+
+import numpy as np
+
+from nibble_drake.errors import InputError
+from nibble_drake.systems.friction import (
+    bank_complex_stiffness,
+    empirical_resonance_hz,
+    iwan_bank,
+)
+from nibble_drake.systems.steering import steering_matrices
+from nibble_drake.units import LBF_TO_N
+
+FIT_FORCES_LBF = tuple(float(f) for f in range(2, 21, 2))
+BREAKAWAY_BOUNDS_NM = (0.452 / 2, 0.452 * 2)  # the thesis's f_sc within a factor 2
+
+
+def _linear_receptance(vehicle, frequencies_hz, *, rack_housing_stiffness):
+    """h31, h33 of the steering without the Iwan element (rad/N, rad/(N m))."""
+    M, K, C = steering_matrices(vehicle.steering)
+    K = K.copy()
+    rel = np.array([1.0, -1.0, 0.0])
+    K += rack_housing_stiffness * np.outer(rel, rel)
+    w = 2 * math.pi * np.asarray(frequencies_hz, dtype=float)
+    Z = K[None] - w[:, None, None] ** 2 * M[None] + 1j * w[:, None, None] * C[None]
+    H = np.linalg.inv(Z)
+    return H[:, 2, 0], H[:, 2, 2]
+
+
+def df_response(vehicle, force_n, frequencies_hz, *, iwan=None, amplitudes=None):
+    """Describing-function steady response of the rig (upper branch).
+
+    Args:
+        vehicle: the vehicle (steering params and ``friction.iwan`` unless ``iwan``).
+        force_n: shaker force amplitude (N), scalar or array (one curve per force).
+        frequencies_hz: frequency grid (Hz).
+        iwan: an :class:`~nibble_drake.params.IwanFrictionParams` to use instead.
+        amplitudes: wheel-angle amplitude grid (rad) to solve on.
+
+    Returns:
+        (sw_angle_amplitude rad, sw_accel_amplitude rad/s^2), arrays (n_force, n_freq);
+        NaN where no solution lies on the amplitude grid.
+    """
+    iw = vehicle.friction.iwan if iwan is None else iwan
+    if iw.location != "mesh":
+        raise InputError("friction.iwan.location: the identification supports 'mesh' only")
+    f = np.asarray(frequencies_hz, dtype=float)
+    w = 2 * math.pi * f
+    h31, h33 = _linear_receptance(vehicle, f, rack_housing_stiffness=iw.rack_housing_stiffness)
+    A = np.geomspace(1e-7, 0.2, 700) if amplitudes is None else np.asarray(amplitudes)
+    k, fs = iwan_bank(iw)
+    ke = bank_complex_stiffness(A, k, fs, n=iw.smoothing_exponent)
+    need = A[None, :] * np.abs(1 + ke[None, :] * h33[:, None]) / np.abs(h31[:, None])
+    forces = np.atleast_1d(np.asarray(force_n, dtype=float))
+    theta = np.full((forces.size, f.size), np.nan)
+    rows = np.arange(f.size)
+    lA = np.log(A)
+    for m, F in enumerate(forces):
+        d = need - F
+        cross = d[:, :-1] * d[:, 1:] < 0
+        has = cross.any(axis=1)
+        j = cross.shape[1] - 1 - np.argmax(cross[:, ::-1], axis=1)
+        r0, r1 = d[rows, j], d[rows, j + 1]
+        la = lA[j] - r0 * (lA[j + 1] - lA[j]) / (r1 - r0)
+        theta[m] = np.where(has, np.exp(la), np.nan)
+    return theta, w[None, :] ** 2 * theta
+
+
+def _parabolic_peak(f, a):
+    i = int(np.nanargmax(a))
+    if 0 < i < len(a) - 1 and np.all(np.isfinite(a[i - 1:i + 2])):
+        y0, y1, y2 = a[i - 1:i + 2]
+        den = y0 - 2 * y1 + y2
+        if den < 0:
+            return float(f[i] + 0.5 * (y0 - y2) / den * (f[1] - f[0]))
+    return float(f[i])
+
+
+def df_resonance_hz(vehicle, forces_n, *, iwan=None, lo_hz=4.0, hi_hz=30.0, step_hz=0.05):
+    """Describing-function resonance (peak SW acceleration), Hz, per force amplitude (N)."""
+    f = np.arange(lo_hz, hi_hz + step_hz / 2, step_hz)
+    _, acc = df_response(vehicle, forces_n, f, iwan=iwan)
+    return np.array([_parabolic_peak(f, row) for row in acc])
+
+
+def loss_factor(iwan, amplitudes):
+    """Loss factor eta = Im k_eq / Re k_eq of the Iwan contact (bank + residual spring) and
+    the energy it dissipates per cycle, pi Im(k_eq) A^2 (J), at wheel-angle amplitudes (rad).
+    """
+    A = np.asarray(amplitudes, dtype=float)
+    k, fs = iwan_bank(iwan)
+    ke = bank_complex_stiffness(A, k, fs, n=iwan.smoothing_exponent)
+    return ke.imag / ke.real, math.pi * ke.imag * A**2, ke.real
+
+
+def _params_from(x, base):
+    stiffness, log_breakaway, chi, beta, residual = x
+    return dc.replace(base, stiffness=float(stiffness), breakaway=float(math.exp(log_breakaway)),
+                      chi=float(chi), beta=float(beta), residual_stiffness=float(residual))
+
+
+def identify(vehicle, *, forces_lbf=FIT_FORCES_LBF, seed=7, maxiter=60, popsize=12):
+    """Fit the Iwan element to eq. 5.6; returns a dict with the fitted parameters.
+
+    Deterministic for a given seed. Bounds: stiffness 200-3000 N m/rad, breakaway within a
+    factor 2 of 0.452 N m, chi in (-0.95, 0.9), beta in [0, 3], residual 0-900 N m/rad.
+    """
+    from scipy.optimize import differential_evolution
+
+    base = vehicle.friction.iwan
+    forces = np.asarray(forces_lbf, dtype=float)
+    target = empirical_resonance_hz(forces * LBF_TO_N, vehicle.friction.thesis)
+    f_grid = np.arange(4.0, 30.0, 0.1)
+
+    def cost(x):
+        iw = _params_from(x, base)
+        _, acc = df_response(vehicle, forces * LBF_TO_N, f_grid, iwan=iw,
+                             amplitudes=np.geomspace(1e-7, 0.2, 300))
+        if not np.all(np.isfinite(np.nanmax(acc, axis=1))):
+            return 1e3
+        peaks = np.array([_parabolic_peak(f_grid, row) for row in acc])
+        err = np.abs(peaks - target)
+        return float(err.max() + 0.1 * np.sqrt(np.mean(err**2)))
+
+    bounds = [(200.0, 3000.0), tuple(math.log(b) for b in BREAKAWAY_BOUNDS_NM),
+              (-0.95, 0.9), (0.0, 3.0), (0.0, 900.0)]
+    res = differential_evolution(cost, bounds, seed=seed, maxiter=maxiter, popsize=popsize,
+                                 tol=1e-8, polish=False)
+    fitted = _params_from(res.x, base)
+    peaks = df_resonance_hz(vehicle, forces * LBF_TO_N, iwan=fitted)
+    return {
+        "iwan": dc.asdict(fitted),
+        "forces_lbf": forces,
+        "df_resonance_hz": peaks,
+        "empirical_hz": target,
+        "df_max_abs_error_hz": float(np.max(np.abs(peaks - target))),
+        "method": "differential evolution on the describing-function rig, seed "
+                  f"{seed}, peak of SW acceleration",
+    }
+
+
+def main(argv=None):
+    """Rerun the identification; print the fitted values (and optionally verify them)."""
+    ap = argparse.ArgumentParser(prog="python -m nibble_drake.analysis.identify_steering",
+                                 description=__doc__.split("\n\n")[0])
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.add_argument("--verify", action="store_true",
+                    help="check the fit in the time domain at 2, 8, 14, 20 lbf")
+    ap.add_argument("--seed", type=int, default=7)
+    args = ap.parse_args(argv)
+    result = run(seed=args.seed, verify=args.verify)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for k, v in result.items():
+            print(f"{k}: {v}")
+    return 0
+
+
+def run(*, seed=7, verify=False, vehicle=None):
+    """Identification (and optional time-domain check) as a JSON-able dict."""
+    from nibble_drake.vehicle import load_vehicle
+
+    vehicle = load_vehicle() if vehicle is None else vehicle
+    r = identify(vehicle, seed=seed)
+    out = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()}
+    iw = r["iwan"]
+    out["yaml"] = {k: iw[k] for k in ("stiffness", "breakaway", "chi", "beta",
+                                      "residual_stiffness")}
+    if verify:
+        from nibble_drake.analysis.backbone import time_domain_resonance
+
+        fitted = dc.replace(vehicle, friction=dc.replace(
+            vehicle.friction, iwan=dc.replace(vehicle.friction.iwan, **out["yaml"])))
+        check = [2.0, 8.0, 14.0, 20.0]
+        td = [time_domain_resonance(fitted, F * LBF_TO_N, friction_model="iwan")["resonance_hz"]
+              for F in check]
+        emp = empirical_resonance_hz(np.array(check) * LBF_TO_N, vehicle.friction.thesis)
+        out["verify"] = {"force_lbf": check, "time_domain_hz": td, "empirical_hz": emp.tolist()}
+    return out
+
+
+if __name__ == "__main__":
+    sys.exit(main())

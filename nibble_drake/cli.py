@@ -25,6 +25,7 @@ COMMAND_MODULES = [
     "tire_hsu",
     "suspension",
     "runs",
+    "simulate",
 ]
 
 EXIT_BAD_INPUT = 2

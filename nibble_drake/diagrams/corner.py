@@ -36,8 +36,8 @@ import functools
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.multibody.math import SpatialAcceleration_, SpatialVelocity_
 from pydrake.math import RigidTransform_
+from pydrake.multibody.math import SpatialAcceleration_, SpatialVelocity_
 from pydrake.systems.framework import DiagramBuilder, LeafSystem_
 from pydrake.systems.primitives import Linearize
 from pydrake.systems.scalar_conversion import TemplateSystem

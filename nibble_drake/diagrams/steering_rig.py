@@ -226,7 +226,7 @@ def linear_frf(vehicle, frequencies_hz, *, output="sw_angular_acceleration"):
     out = []
     for f in np.atleast_1d(frequencies_hz):
         s = 2j * math.pi * f
-        out.append((C[row] @ np.linalg.solve(s * np.eye(n) - A, B[:, 0]) + D[row, 0]))
+        out.append(C[row] @ np.linalg.solve(s * np.eye(n) - A, B[:, 0]) + D[row, 0])
     return np.array(out)
 
 

@@ -1,0 +1,179 @@
+"""``nibble-drake simulate``: one time-domain run of the corner or front axle."""
+
+import csv
+import dataclasses as dc
+import math
+
+from nibble_drake import units
+from nibble_drake.commands.common import (
+    add_json,
+    add_out,
+    add_vehicle,
+    out_dir,
+    parse_number,
+    vehicle_from_args,
+)
+from nibble_drake.errors import InputError
+from nibble_drake.params import Nonuniformity
+
+
+def add_vehicle_run_options(p, *, speed=True, imbalance=True):
+    """The options shared by simulate and sweep (model, condition, friction, ...)."""
+    if speed:
+        p.add_argument("--speed-mph", default="75", help="vehicle speed, mph (default 75)")
+    if imbalance:
+        p.add_argument("--imbalance-g", default="28",
+                       help="wheel weight on the left rim (at R_H), g (default 28)")
+    p.add_argument("--imbalance-angle-deg", default="0",
+                   help="angle of the left wheel weight, deg (default 0)")
+    p.add_argument("--right-imbalance-g", default="0",
+                   help="axle model: wheel weight on the right rim, g (default 0)")
+    p.add_argument("--right-imbalance-angle-deg", default="0",
+                   help="axle model: angle of the right wheel weight, deg (default 0)")
+    p.add_argument("--model", choices=["corner", "axle"], default="axle",
+                   help="corner: one corner, the rack's far end held by the far side's "
+                        "equivalent stiffness; axle: both corners on one rack (as tested); "
+                        "default axle")
+    p.add_argument("--condition", choices=["road", "shop"], default="road",
+                   help="road (tire on the road) or shop (on jack stands); default road")
+    p.add_argument("--friction", choices=["iwan", "thesis", "linear"], default=None,
+                   help="steering friction model (default: the vehicle file's, iwan)")
+    p.add_argument("--duration-s", default="4", help="simulated time, s (default 4)")
+    p.add_argument("--accuracy", default="1e-5",
+                   help="integrator accuracy (radau3, error-controlled; default 1e-5)")
+    add_vehicle(p)
+    add_json(p)
+    add_out(p)
+
+
+def nonuniformity_from_args(args, imbalance_g):
+    """Per-side Nonuniformity from the options (wheel weights at the rim radius)."""
+    right_g = parse_number(args.right_imbalance_g, "--right-imbalance-g", minimum=0.0,
+                           maximum=5000.0)
+    return {
+        "left": Nonuniformity(rim_mass=units.g_to_kg(imbalance_g), rim_angle=units.deg_to_rad(
+            parse_number(args.imbalance_angle_deg, "--imbalance-angle-deg"))),
+        "right": Nonuniformity(rim_mass=units.g_to_kg(right_g), rim_angle=units.deg_to_rad(
+            parse_number(args.right_imbalance_angle_deg, "--right-imbalance-angle-deg"))),
+    }
+
+
+def run_options(args):
+    """Duration and accuracy options, checked."""
+    duration = parse_number(args.duration_s, "--duration-s", positive=True, maximum=600.0)
+    accuracy = parse_number(args.accuracy, "--accuracy", positive=True, maximum=0.1)
+    return duration, accuracy
+
+
+def _write_outputs(run, directory):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from nibble_drake.analysis.signals import psd
+
+    files = []
+    scalars = run.scalar_channels()
+    path = directory / "time_histories.csv"
+    tmp = path.with_suffix(".csv.tmp")
+    with open(tmp, "w", newline="") as f:
+        w = csv.writer(f)
+        names = list(scalars)
+        w.writerow(["time_s", *names])
+        for i, t in enumerate(run.time):
+            w.writerow([repr(float(t)), *(repr(float(scalars[n][i])) for n in names)])
+    tmp.replace(path)
+    files.append(str(path))
+    t = run.time
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    axes[0].plot(t, units.rad_to_deg(scalars["sw_angular_acceleration"]), lw=0.8)
+    axes[0].axhline(400, color="r", ls="--", lw=0.8)
+    axes[0].axhline(-400, color="r", ls="--", lw=0.8, label="400 deg/s^2")
+    axes[0].set_ylabel("SW accel (deg/s^2)")
+    axes[0].legend(loc="upper right")
+    for s in run.model.sides:
+        axes[1].plot(t, scalars[f"tie_rod_force_{s}"], lw=0.8, label=s)
+        axes[2].plot(t, scalars[f"hub_force_x_{s}"] - scalars[f"hub_force_x_{s}"].mean(),
+                     lw=0.8, label=f"Fx {s}")
+    axes[1].set_ylabel("tie-rod force (N)")
+    axes[1].legend(loc="upper right")
+    axes[2].set_ylabel("hub Fx - mean (N)")
+    axes[2].set_xlabel("time (s)")
+    for a in axes:
+        a.axvline(run.settle_s, color="k", lw=0.5, alpha=0.5)
+        a.grid(alpha=0.3)
+    fig.suptitle(f"{run.summary['model']} at {run.summary['speed_mph']:.1f} mph "
+                 f"({run.summary['friction']} friction)")
+    fig.tight_layout()
+    p = directory / "time_histories.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    files.append(str(p))
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for name, label in (("sw_angular_acceleration", "SW accel ((deg/s^2)^2/Hz)"),):
+        f, pxx = psd(t, units.rad_to_deg(scalars[name]), settle_s=run.settle_s,
+                     resolution_hz=max(0.25, 1.0 / (t[-1] - run.settle_s)))
+        ax.semilogy(f, pxx, label=label)
+    ax.axvline(run.wheel_hz, color="k", ls=":", label="wheel order 1")
+    ax.set_xlim(0, 50)
+    ax.set_xlabel("frequency (Hz)")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    p = directory / "psd.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    files.append(str(p))
+    return files
+
+
+def _simulate(args):
+    import sys
+
+    from nibble_drake.analysis.vehicle_run import simulate_vehicle
+
+    vehicle = vehicle_from_args(args)
+    speed_mph = parse_number(args.speed_mph, "--speed-mph", minimum=0.0, maximum=200.0)
+    imbalance_g = parse_number(args.imbalance_g, "--imbalance-g", minimum=0.0, maximum=5000.0)
+    duration, accuracy = run_options(args)
+    directory = out_dir(args)
+    nu = nonuniformity_from_args(args, imbalance_g)
+    base = vehicle.operating
+    nu = {s: dc.replace(getattr(base, s), rim_mass=n.rim_mass, rim_angle=n.rim_angle)
+          for s, n in nu.items()}
+
+    def progress(t):
+        sys.stderr.write(f"simulate: {t:.2f} / {duration:g} s simulated\n")
+
+    run = simulate_vehicle(vehicle, model=args.model, speed=units.mph_to_mps(speed_mph),
+                           condition=args.condition, friction=args.friction,
+                           nonuniformity=nu, duration=duration, accuracy=accuracy,
+                           progress=progress)
+    s = run.summary
+    if directory is not None:
+        s["files"] = _write_outputs(run, directory)
+    verdict = "ABOVE" if s["above_threshold"] else "below"
+    human = (f"{s['model']} at {s['speed_mph']:.1f} mph (wheel {s['wheel_hz']:.2f} Hz), "
+             f"{imbalance_g:g} g, {s['condition']}, {s['friction']} friction:\n"
+             f"  order-1 steering-wheel acceleration {s['sw_accel_order1_dps2']:.0f} deg/s^2 "
+             f"({verdict} the {s['threshold_dps2']:.0f} deg/s^2 'barely acceptable' line)\n"
+             f"  tie-rod force order 1 {s['tie_rod_force_order1_N']:.1f} N; hub T1H "
+             f"{s['t1h_N']:.1f} N, R1H {s['r1h_N']:.1f} N; dominant "
+             f"{s['dominant_frequency_hz']:.2f} Hz; wall {s['wall_time_s']:.1f} s")
+    if not math.isfinite(s["sw_accel_order1_dps2"]):
+        raise InputError("non-finite result")
+    return s, human
+
+
+def register(sub):
+    """Add ``simulate``."""
+    p = sub.add_parser(
+        "simulate", help="time-domain run of the corner or front axle at one speed",
+        description="Simulate the integrated vehicle model (tire, suspension plant, "
+                    "steering, friction in one Diagram, one error-controlled integrator) at "
+                    "constant speed with wheel weights on the rims, and report the order-1 "
+                    "steering-wheel acceleration against the 400 deg/s^2 threshold. --out "
+                    "writes time histories (CSV), time plots and the PSD.")
+    add_vehicle_run_options(p)
+    p.set_defaults(handler=_simulate)

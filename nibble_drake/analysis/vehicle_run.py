@@ -75,7 +75,7 @@ PER_SIDE = ("tie_rod_force", "hub_force", "toe_angle", "wheel_angle", "knuckle_y
 def simulate_vehicle(vehicle, *, model="corner", speed=None, condition=None, friction=None,
                      nonuniformity=None, duration=4.0, settle_s=None, accuracy=1e-5,
                      scheme="radau3", sample_rate_hz=1000.0, max_wall_s=3600.0,
-                     progress=None):
+                     progress=None, force_variation=None):
     """Simulate the corner or front axle at constant speed; fit the wheel orders.
 
     Args:
@@ -90,6 +90,8 @@ def simulate_vehicle(vehicle, *, model="corner", speed=None, condition=None, fri
         accuracy: integrator accuracy; scheme: integration scheme.
         sample_rate_hz: logging rate (the DAQ's).
         progress: optional callable(t_sim) called as the run advances.
+        force_variation: dict side -> HsuResults (measured force variation
+            instead of the tire), see ``build_vehicle_model``.
 
     Returns:
         :class:`VehicleRun`.
@@ -99,7 +101,8 @@ def simulate_vehicle(vehicle, *, model="corner", speed=None, condition=None, fri
     if not duration > 0:
         raise InputError(f"--duration-s: expected > 0, got {duration}")
     vm = build_vehicle_model(vehicle, sides=MODELS[model], speed=speed, condition=condition,
-                             friction=friction, nonuniformity=nonuniformity)
+                             friction=friction, nonuniformity=nonuniformity,
+                             force_variation=force_variation)
     wheel_hz = vm.wheel_hz
     if settle_s is None:
         settle_s = max(0.5 * duration, 0.0)

@@ -15,10 +15,10 @@ through named ports::
 thesis's quarter-car case) or the front axle (``("left", "right")``, both tie
 rods on one rack; see :mod:`nibble_drake.diagrams.front_axle`). In the
 one-corner model the rack's other end is held by the documented equivalent of
-the far side: a spring ``steering.other_side_stiffness`` equal to the static
-rack stiffness of the mirrored corner (tie rod in series with the knuckle's
-toe restraint), computed by :func:`far_side_rack_stiffness` when the vehicle
-file leaves it at 0.
+the far side (:func:`far_side_equivalent`): a spring
+``steering.other_side_stiffness`` equal to the static rack stiffness of the
+mirrored corner (tie rod in series with the knuckle's toe restraint, computed
+when the vehicle file leaves it at 0) and the far tie rod's static load.
 
 Exported outputs are named after the Appendix D channels (SI units):
 ``sw_angular_acceleration`` (rad/s^2), ``sw_angular_rate``,
@@ -39,10 +39,11 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform_
 from pydrake.multibody.math import SpatialAcceleration_, SpatialVelocity_
 from pydrake.systems.framework import DiagramBuilder, LeafSystem_
-from pydrake.systems.primitives import Linearize
+from pydrake.systems.primitives import Adder, ConstantVectorSource, Linearize
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from nibble_drake.errors import InputError
+from nibble_drake.systems.force_variation import ForceVariationSource
 from nibble_drake.systems.friction import add_steering_friction
 from nibble_drake.systems.steering import Steering
 from nibble_drake.systems.suspension import add_suspension, default_static_wheel_load
@@ -182,7 +183,8 @@ class VehicleModel:
         plant_ctx = self.plant.GetMyMutableContextFromRoot(ctx)
         self.suspension.set_curb_state(plant_ctx)
         for tire in self.tires.values():
-            set_periodic_initial_state(tire, ctx)
+            if isinstance(tire, NonuniformTire):  # not an HSU force-variation source
+                set_periodic_initial_state(tire, ctx)
         return ctx
 
     def output_names(self):
@@ -191,14 +193,17 @@ class VehicleModel:
                 for i in range(self.diagram.num_output_ports())]
 
 
-def far_side_rack_stiffness(vehicle, *, condition="road"):
-    """N/m: static rack stiffness of one corner seen from the rack.
+def far_side_equivalent(vehicle, *, condition="road"):
+    """The far side of the rack, as seen from it: (stiffness N/m, preload N).
 
-    The rack force per unit rack displacement with the knuckle free to find
-    its new static equilibrium (the tie rod in series with the toe restraint
-    of the lateral tire force and the suspension), from the DC gain of the
-    linearised corner with the tie rod's inner end driven. This is the
-    documented equivalent of the rack's far side in the one-corner model.
+    The one-corner model holds the rack's far end by the mirrored corner's
+    static behaviour: its rack stiffness (rack force per unit rack
+    displacement with the knuckle free to find its new static equilibrium:
+    the tie rod in series with the toe restraint of the lateral tire force and
+    the suspension), from the DC gain of the linearised corner with the tie
+    rod's inner end driven; and its static tie-rod load on the rack at curb,
+    which by symmetry cancels the near side's, so that the curb is a static
+    equilibrium with the rack centred, as on the truck.
     """
     builder = DiagramBuilder()
     model = add_suspension(builder, vehicle, sides=("left",), include_tread_ring_mass=True,
@@ -211,16 +216,23 @@ def far_side_rack_stiffness(vehicle, *, condition="road"):
     model.set_curb_state(model.plant.GetMyMutableContextFromRoot(ctx))
     diagram.GetInputPort("hub_force").FixValue(ctx, np.zeros(2))
     diagram.GetInputPort("rack_state").FixValue(ctx, np.zeros(2))
+    preload = float(diagram.GetOutputPort("rack_force").Eval(ctx)[0])
     lin = Linearize(diagram, ctx, input_port_index=diagram.GetInputPort("rack_state").get_index(),
                     output_port_index=diagram.GetOutputPort("rack_force").get_index(),
                     equilibrium_check_tolerance=np.inf)
     A, B, C, D = lin.A(), lin.B(), lin.C(), lin.D()
     dc_gain = D - C @ np.linalg.solve(A, B)
-    return float(-dc_gain[0, 0])  # rack force opposes rack displacement
+    return float(-dc_gain[0, 0]), -preload  # the far side pulls the other way
+
+
+def far_side_rack_stiffness(vehicle, *, condition="road"):
+    """N/m: the far side's static rack stiffness (see :func:`far_side_equivalent`)."""
+    return far_side_equivalent(vehicle, condition=condition)[0]
 
 
 def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
-                        friction=None, nonuniformity=None, split_contributions=False):
+                        friction=None, nonuniformity=None, split_contributions=False,
+                        force_variation=None):
     """Build the integrated corner / front-axle Diagram.
 
     Args:
@@ -235,6 +247,10 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
         nonuniformity: dict side -> :class:`~nibble_drake.params.Nonuniformity`;
             default ``vehicle.operating.left/right``.
         split_contributions: tire outputs split by nonuniformity source.
+        force_variation: dict side -> :class:`~nibble_drake.params.HsuResults`:
+            drive that side with measured HSU force variation (a
+            :class:`~nibble_drake.systems.force_variation.ForceVariationSource`
+            with the tire's ports) instead of the rigid-ring tire.
 
     Returns:
         :class:`VehicleModel`.
@@ -251,10 +267,12 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
     if nonuniformity is None:
         nonuniformity = {s: getattr(op, s) for s in sides}
     road = condition == "road"
-    if len(sides) == 1 and vehicle.steering.other_side_stiffness == 0.0:
-        k_far = far_side_rack_stiffness(vehicle, condition=condition)
-        vehicle = dc.replace(vehicle, steering=dc.replace(
-            vehicle.steering, other_side_stiffness=k_far))
+    far_preload = 0.0
+    if len(sides) == 1:
+        k_far, far_preload = far_side_equivalent(vehicle, condition=condition)
+        if vehicle.steering.other_side_stiffness == 0.0:
+            vehicle = dc.replace(vehicle, steering=dc.replace(
+                vehicle.steering, other_side_stiffness=k_far))
 
     builder = DiagramBuilder()
     # The tread ring is a body of the tire system; the knuckle carries the rest.
@@ -265,10 +283,16 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
     omega = speed / vehicle.tire.rolling_radius
     tires = {}
     for side in sides:
-        tire = builder.AddNamedSystem(f"tire_{side}", NonuniformTire(
-            tire=vehicle.tire, nonuniformity=nonuniformity[side], speed=speed,
-            condition=condition, static_load=hub_load if road else 0.0,
-            split_contributions=split_contributions))
+        if force_variation is not None and side in force_variation:
+            tire = builder.AddNamedSystem(f"tire_{side}", ForceVariationSource(
+                hsu=force_variation[side], speed=speed,
+                rolling_radius=vehicle.tire.rolling_radius,
+                static_load=hub_load if road else 0.0))
+        else:
+            tire = builder.AddNamedSystem(f"tire_{side}", NonuniformTire(
+                tire=vehicle.tire, nonuniformity=nonuniformity[side], speed=speed,
+                condition=condition, static_load=hub_load if road else 0.0,
+                split_contributions=split_contributions))
         builder.Connect(loads.GetOutputPort(f"{side}_hub_state"), tire.GetInputPort("hub_state"))
         builder.Connect(tire.GetOutputPort("hub_force"), loads.GetInputPort(f"{side}_hub_force"))
         tires[side] = tire
@@ -286,7 +310,15 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
                     builder.ExportOutput(tire.GetOutputPort(port), f"{port}_{side}")
 
     steering = builder.AddNamedSystem("steering", Steering(params=vehicle.steering))
-    builder.Connect(loads.GetOutputPort("rack_force"), steering.GetInputPort("tie_rod_force"))
+    if len(sides) == 1:  # the far tie rod's static load (its dynamic part: the spring)
+        far = builder.AddNamedSystem("far_side_preload", ConstantVectorSource([far_preload]))
+        rack_in = builder.AddNamedSystem("rack_forces", Adder(2, 1))
+        builder.Connect(loads.GetOutputPort("rack_force"), rack_in.get_input_port(0))
+        builder.Connect(far.get_output_port(), rack_in.get_input_port(1))
+        builder.Connect(rack_in.get_output_port(), steering.GetInputPort("tie_rod_force"))
+    else:
+        builder.Connect(loads.GetOutputPort("rack_force"),
+                        steering.GetInputPort("tie_rod_force"))
     builder.Connect(steering.GetOutputPort("rack_state"), loads.GetInputPort("rack_state"))
     friction_model = vehicle.friction.model if friction is None else friction
     fric = add_steering_friction(builder, steering, vehicle, model=friction_model,

@@ -144,3 +144,106 @@ class SequentialCoSimulation:
     def output(self, module, name):
         """The current value of a module's output port."""
         return self._output(module, name)
+
+
+# ------------------------------------------------ the thesis's corner scheme
+def _export_all(builder, system, *, inputs=(), outputs=()):
+    for name in inputs:
+        builder.ExportInput(system.GetInputPort(name), name)
+    for name in outputs:
+        builder.ExportOutput(system.GetOutputPort(name), name)
+
+
+def build_corner_cosim(vehicle, *, exchange_rate_hz=250.0, speed=None, condition=None,
+                       friction=None, nonuniformity=None, simulator_config=None):
+    """The thesis's three-step co-simulation of one corner, from the same subsystems.
+
+    Modules, in the order they move each interval (thesis fig. 6.2): the tire
+    (hub held at the suspension's last state), the suspension plant with its
+    loads system (tire force of this interval, rack held), the steering with
+    its friction (tie-rod force of this interval). Same parameters, initial
+    state and far-side rack equivalent as
+    :func:`nibble_drake.diagrams.corner.build_corner`.
+
+    Returns:
+        (SequentialCoSimulation, handles dict) with the tire, suspension model
+        and steering system, for setting initial states and reading outputs.
+    """
+    import dataclasses as dc
+
+    from pydrake.systems.framework import DiagramBuilder
+
+    from nibble_drake.diagrams.corner import far_side_equivalent
+    from nibble_drake.systems.friction import add_steering_friction
+    from nibble_drake.systems.steering import Steering
+    from nibble_drake.systems.suspension import add_suspension, default_static_wheel_load
+    from nibble_drake.systems.tire import NonuniformTire
+
+    op = vehicle.operating
+    speed = op.speed if speed is None else float(speed)
+    condition = op.condition if condition is None else condition
+    road = condition == "road"
+    nu = (nonuniformity or {}).get("left", op.left)
+    k_far, far_preload = far_side_equivalent(vehicle, condition=condition)
+    if vehicle.steering.other_side_stiffness == 0.0:
+        vehicle = dc.replace(vehicle, steering=dc.replace(
+            vehicle.steering, other_side_stiffness=k_far))
+    hub_load = default_static_wheel_load(vehicle, include_tread_ring_mass=False)
+
+    b = DiagramBuilder()
+    tire = b.AddNamedSystem("tire_left", NonuniformTire(
+        tire=vehicle.tire, nonuniformity=nu, speed=speed, condition=condition,
+        static_load=hub_load if road else 0.0))
+    _export_all(b, tire, inputs=("hub_state",), outputs=("hub_force",))
+    tire_module = b.Build()
+
+    b = DiagramBuilder()
+    susp = add_suspension(b, vehicle, sides=("left",), include_tread_ring_mass=False,
+                          static_wheel_load=0.0 if road else hub_load, lateral_force=road)
+    loads = susp.loads
+    b.ExportInput(loads.GetInputPort("left_hub_force"), "hub_force")
+    b.ExportInput(loads.GetInputPort("rack_state"), "rack_state")
+    b.ExportOutput(loads.GetOutputPort("left_hub_state"), "hub_state")
+    from pydrake.systems.primitives import Adder, ConstantVectorSource
+
+    far = b.AddSystem(ConstantVectorSource([far_preload]))
+    total = b.AddSystem(Adder(2, 1))
+    b.Connect(loads.GetOutputPort("rack_force"), total.get_input_port(0))
+    b.Connect(far.get_output_port(), total.get_input_port(1))
+    b.ExportOutput(total.get_output_port(), "rack_force")
+    b.ExportOutput(loads.GetOutputPort("left_tie_rod_force"), "tie_rod_force_left")
+    suspension_module = b.Build()
+
+    b = DiagramBuilder()
+    steering = b.AddNamedSystem("steering", Steering(params=vehicle.steering))
+    fr_model = vehicle.friction.model if friction is None else friction
+    b.ExportInput(steering.GetInputPort("tie_rod_force"), "tie_rod_force")
+    if fr_model == "thesis" and vehicle.friction.thesis.amplitude_source == "estimator":
+        raise ValueError("co-simulation: the thesis friction's amplitude estimator needs "
+                         "the tie-rod force inside the steering module; use "
+                         "amplitude_source: parameter")
+    add_steering_friction(b, steering, vehicle, model=fr_model)
+    for name in ("rack_state", "sw_angular_acceleration", "sw_angular_rate"):
+        b.ExportOutput(steering.GetOutputPort(name), name)
+    steering_module = b.Build()
+
+    cs = SequentialCoSimulation(
+        modules=[Module("tire", tire_module), Module("suspension", suspension_module),
+                 Module("steering", steering_module)],
+        links=[Link("suspension", "hub_state", "tire", "hub_state"),
+               Link("tire", "hub_force", "suspension", "hub_force"),
+               Link("steering", "rack_state", "suspension", "rack_state"),
+               Link("suspension", "rack_force", "steering", "tie_rod_force")],
+        exchange_rate_hz=exchange_rate_hz, simulator_config=simulator_config)
+    return cs, {"tire": tire, "suspension": susp, "steering": steering,
+                "tire_module": tire_module, "suspension_module": suspension_module}
+
+
+def initialize_corner_cosim(cs, handles):
+    """Consistent initial state (curb, periodic tire), then fix the exchanged inputs."""
+    from nibble_drake.systems.tire import set_periodic_initial_state
+
+    susp = handles["suspension"]
+    susp.set_curb_state(susp.plant.GetMyMutableContextFromRoot(cs.context("suspension")))
+    set_periodic_initial_state(handles["tire"], cs.context("tire"))
+    cs.initialize()

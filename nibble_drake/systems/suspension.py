@@ -486,7 +486,10 @@ def SuspensionLoads_(T):
         @staticmethod
         def _point(R, p, w, v, r_B):
             r = R @ r_B
-            return p + r, v + np.cross(w, r)
+            # w x r written out: np.cross costs more than the rest of this system.
+            wxr = np.array([w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2],
+                            w[0] * r[1] - w[1] * r[0]])
+            return p + r, v + wxr
 
         def _toe(self, R, c):
             a = c["S"] @ (R @ c["spin_axis_K"])  # corner frame

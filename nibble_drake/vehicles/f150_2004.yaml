@@ -102,6 +102,9 @@ suspension:
   uca_bushing_axial_damping: 4560.0       # N s/m, C_uca, T4.2
   lca_bushing_axial_damping: 9015.0       # N s/m, C_lca, T4.2
   bushing_radial_to_axial_ratio: 30.0     # -, ch. 4 ("about 30 times stiffer radially")
+  # The thesis models only the axial slide (App. C); issue 5 asks for the radial
+  # compliance too: stiffness and damping = ratio x axial (same loss factor).
+  radial_bushing_compliance: true         # -, issue 5 (thesis: false, axial only)
   tie_rod_stiffness: 650000.0  # N/m, K_tr, T4.2 (~700000 in other literature)
   # Not tabulated: a light structural damping of a steel rod (zeta ~ 1% of the
   # tie-rod/knuckle toe mode). The suspension issue may revise it.
@@ -119,6 +122,14 @@ suspension:
   # front tire (public specifications of the 5.4 L SuperCrew 4x4).
   corner_load: 6960.0          # N, public-figure estimate (see comment)
   wheel_travel_range: 0.05     # m, +-50 mm for kinematic reports (issue 5)
+  # Curb ride height: the thesis gives no arm angles (its T4.1 ball joints are
+  # 453.5 mm apart at zero angles, not 484). Chosen where the zero-toe tie-rod
+  # joint distance equals the T4.2 free length 0.3482 m (thesis: toe 0 at curb
+  # with only a few-lbf tie-rod bias); docs/decisions.md "Suspension".
+  curb_lca_angle: -0.0539      # rad, derived (tie-rod rule, see comment)
+  # Not in the thesis: half the 2004 F-150 front track (~1.70 m, public spec)
+  # minus the curb wheel-centre offset 0.44 m from the lower-arm pivot axis.
+  corner_lateral_offset: 0.41  # m, assumed (see comment); geometry-only
 
 steering:
   # T5.1 lists M_r = 60 kg "with axle" under K&C and 5.38 kg under "other

@@ -24,6 +24,7 @@ COMMAND_MODULES = [
     "vehicle",
     "runs",
     "suspension",
+    "tire_hsu",
 ]
 
 EXIT_BAD_INPUT = 2

@@ -72,3 +72,17 @@ def hanging_case(*, seconds, deaf=False):
         signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
     time.sleep(seconds)
     return {"slept_s": float(seconds)}
+
+
+def oscillator_response(*, params, scale=1.0):
+    """A 1-DOF oscillator's resonance from a parameter dict ``{"m", "k", "c", "f"}`` (SI).
+
+    Returns ``{"fn_hz", "q", "peak_accel"}`` times ``scale``: natural frequency (Hz),
+    resonant magnification and the peak acceleration amplitude f / m * Q (m/s^2). The shape
+    of a sensitivity case function (parameters as one dict of vehicle-file names).
+    """
+    m, k, c = params["m"], params["k"], params["c"]
+    wn = math.sqrt(k / m)
+    q = math.sqrt(k * m) / c
+    return {"fn_hz": scale * wn / (2 * math.pi), "q": scale * q,
+            "peak_accel": scale * params["f"] / m * q}

@@ -279,3 +279,35 @@ def test_driver_bad_input_is_one_line_exit_2(tmp_path):
                         "--json"], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and p.stdout == ""
     assert len(p.stderr.strip().splitlines()) == 1 and "nope" in p.stderr
+
+
+def test_absurd_stiffness_drake_case_fails_clearly_in_bounded_time():
+    """A real Drake simulation crawling on an explicit integrator is stopped by the
+    wall-clock monitor; the case is recorded as failed with the reason, the sane case runs."""
+    drake = "nibble_drake.analysis.standin_cases:drake_oscillator_case"
+    cases = [Case.of({"stiffness_n_m": 1e4}), Case.of({"stiffness_n_m": 1e14})]
+    study = Study("stiff", drake, cases, fixed={"integrator": "runge_kutta3", "budget_s": 1.0,
+                                                  "accuracy": 1e-8})
+    t0 = time.monotonic()
+    outcome = run_study(study, SerialExecutor())
+    assert time.monotonic() - t0 < 10
+    sane, absurd = outcome.records
+    assert sane["status"] == "done"
+    # Drake's error-controlled integrator reproduces the analytic steady-state amplitude.
+    assert sane["result"]["x_amplitude_m"] == pytest.approx(sane["result"]["x_analytic_m"],
+                                                            rel=1e-3)
+    assert absurd["status"] == "failed" and "wall-clock budget of 1 s exceeded" in \
+        absurd["error"]
+
+
+def test_stuck_case_ends_in_bounded_time_on_dask():
+    pytest.importorskip("distributed")
+    cases = [Case.of({"seconds": s, "deaf": True}) for s in (0.1, 60.0, 0.2)]
+    executor = make_executor("dask", 2)
+    t0 = time.monotonic()
+    try:
+        outcome = run_study(Study("hang", HANG, cases), executor, timeout_s=1.0)
+    finally:
+        executor.close()
+    assert time.monotonic() - t0 < 30
+    assert [r["status"] for r in outcome.records] == ["done", "timeout", "done"]

@@ -86,3 +86,52 @@ def oscillator_response(*, params, scale=1.0):
     q = math.sqrt(k * m) / c
     return {"fn_hz": scale * wn / (2 * math.pi), "q": scale * q,
             "peak_accel": scale * params["f"] / m * q}
+
+
+def drake_oscillator_case(*, stiffness_n_m, mass_kg=1.0, damping_n_s_m=20.0, force_n=1.0,
+                          frequency_hz=14.0, periods=60, integrator="radau3", accuracy=1e-6,
+                          budget_s=None):
+    """A Drake simulation as a case: a forced mass-spring-damper, first-harmonic amplitude.
+
+    ``Sine`` force -> ``LinearSystem`` (x'' = (f - c x' - k x) / m), run with
+    ``SimulatorConfig`` (``integrator``, ``accuracy``) for ``periods`` forcing periods; the
+    displacement amplitude is fitted on the last 20 periods. ``budget_s`` installs
+    :func:`~nibble_drake.analysis.sweep.wall_clock_monitor`, so an absurdly stiff system on
+    an explicit integrator fails with a clear message in bounded time.
+
+    Returns ``{"x_amplitude_m", "x_analytic_m"}``.
+    """
+    from pydrake.systems.analysis import (
+        ApplySimulatorConfig,
+        Simulator,
+        SimulatorConfig,
+    )
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import LinearSystem, LogVectorOutput, Sine
+
+    from nibble_drake.analysis.sweep import wall_clock_monitor
+
+    w = 2 * math.pi * frequency_hz
+    builder = DiagramBuilder()
+    a = np.array([[0.0, 1.0], [-stiffness_n_m / mass_kg, -damping_n_s_m / mass_kg]])
+    plant = builder.AddSystem(LinearSystem(a, np.array([[0.0], [1.0 / mass_kg]]),
+                                           np.eye(2), np.zeros((2, 1))))
+    source = builder.AddSystem(Sine([force_n], [w], [0.0]))
+    builder.Connect(source.get_output_port(0), plant.get_input_port())
+    period = 1.0 / frequency_hz
+    logger = LogVectorOutput(plant.get_output_port(), builder, publish_period=period / 40)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme=integrator, accuracy=accuracy,
+                                         max_step_size=period / 10), simulator)
+    if budget_s is not None:
+        simulator.set_monitor(wall_clock_monitor(budget_s))
+    simulator.AdvanceTo(periods * period)
+    log = logger.FindLog(simulator.get_context())
+    t, x = log.sample_times(), log.data()[0]
+    tail = t >= (periods - 20) * period - 1e-9
+    t, x = t[tail][:800], x[tail][:800]
+    amplitude = 2 * abs(np.mean(x * np.exp(-1j * w * t)))
+    k_dyn = stiffness_n_m - mass_kg * w**2
+    analytic = force_n / math.hypot(k_dyn, damping_n_s_m * w)
+    return {"x_amplitude_m": float(amplitude), "x_analytic_m": float(analytic)}

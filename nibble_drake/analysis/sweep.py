@@ -289,7 +289,8 @@ def run_case(case_function, params, fixed, timeout_s=None):
     ``"failed"`` (any exception, including non-finite outputs) or ``"timeout"``. In the
     main thread of a process (serial and process executors) a SIGALRM timer stops Python
     code that overruns ``timeout_s``; the process/Dask executors also enforce the
-    timeout from outside by killing the worker.
+    timeout from outside by killing the worker. A case that returns after ``timeout_s``
+    is a timeout too, so every executor gives the same verdict.
     """
     start = time.perf_counter()
     status, result, error = STATUS_DONE, None, None
@@ -306,8 +307,12 @@ def run_case(case_function, params, fixed, timeout_s=None):
         error = f"{kind}{first}"
     finally:
         disarm()
+    wall = time.perf_counter() - start
+    if status == STATUS_DONE and timeout_s is not None and wall > timeout_s:
+        # Same verdict on every executor, also where no alarm could stop the case.
+        status, error = STATUS_TIMEOUT, f"case took {wall:.3g} s, over its {timeout_s:g} s timeout"
     return {"status": status, "result": result if status == STATUS_DONE else None,
-            "error": error, "wall_time_s": time.perf_counter() - start}
+            "error": error, "wall_time_s": wall}
 
 
 def _timeout_record(timeout_s, elapsed):
@@ -493,10 +498,21 @@ class DaskExecutor:
             for _, fut in pending.values():
                 fut.cancel()
 
+    def _running(self):
+        """``{task key: worker address}`` of the tasks executing now (not just queued)."""
+        try:
+            per_worker = self.client.run(_executing_keys, on_error="ignore")
+        except Exception:  # noqa: BLE001 - an old distributed or a worker mid-restart
+            per_worker = self.client.processing()
+        return {key: w for w, keys in per_worker.items()
+                if isinstance(keys, list | tuple | set) for key in keys}
+
     def _reap_late(self, pending, started, timeout_s, limit):
         now = time.monotonic()
-        processing = self.client.processing()  # worker -> keys it is running
-        running = {key: w for w, keys in processing.items() for key in keys}
+        if now - started.get("__polled__", -math.inf) < 1.0:
+            return
+        started["__polled__"] = now
+        running = self._running()
         for key in running:
             started.setdefault(key, now)
         restart = set()
@@ -514,6 +530,11 @@ class DaskExecutor:
         self.client.close()
         if self._cluster is not None:
             self._cluster.close()
+
+
+def _executing_keys(dask_worker):
+    # Runs on each worker (client.run passes the worker as ``dask_worker``).
+    return [str(ts.key) for ts in dask_worker.state.executing]
 
 
 def _run_case_dask(case_function, params, fixed, timeout_s):

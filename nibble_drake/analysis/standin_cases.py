@@ -135,3 +135,12 @@ def drake_oscillator_case(*, stiffness_n_m, mass_kg=1.0, damping_n_s_m=20.0, for
     k_dyn = stiffness_n_m - mass_kg * w**2
     analytic = force_n / math.hypot(k_dyn, damping_n_s_m * w)
     return {"x_amplitude_m": float(amplitude), "x_analytic_m": float(analytic)}
+
+
+def two_dof_peak(*, tire, imbalance_g, imbalance_phase_rad, speeds_mph, **kw):
+    """One tire of a population: the peak of :func:`two_dof_response`'s ``a2_m_s2`` over
+    ``speeds_mph``. Returns ``{"peak_a2_m_s2", "speed_of_peak_mph"}``."""
+    values = [two_dof_response(speed_mph=float(s), imbalance_g=imbalance_g, **kw)["a2_m_s2"]
+              for s in speeds_mph]
+    i = int(np.argmax(values))
+    return {"peak_a2_m_s2": float(values[i]), "speed_of_peak_mph": float(speeds_mph[i])}

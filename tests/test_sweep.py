@@ -311,3 +311,15 @@ def test_stuck_case_ends_in_bounded_time_on_dask():
         executor.close()
     assert time.monotonic() - t0 < 30
     assert [r["status"] for r in outcome.records] == ["done", "timeout", "done"]
+
+
+def test_a_directory_in_use_is_refused(tmp_path):
+    study = Study("s", TWO_DOF, product_cases({"speed_mph": [70.0], "imbalance_g": [20.0]}))
+    first = ResultStore(tmp_path / "L").open(study)
+    try:
+        with pytest.raises(InputError, match="in use by another running study"):
+            ResultStore(tmp_path / "L").open(study, resume=True)
+    finally:
+        first.close()
+    assert run_study(study, SerialExecutor(), ResultStore(tmp_path / "L"), resume=True).computed \
+        == 1

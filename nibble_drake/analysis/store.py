@@ -1,0 +1,183 @@
+"""The result store: ``study.json`` manifest, ``cases/<id>.json`` per case, ``results.csv``.
+
+Every write is atomic (temporary file in the same directory, fsync, ``os.replace``), so a
+run killed at any moment leaves only complete files. Format and resume rules:
+``docs/studies.md``.
+"""
+
+import contextlib
+import csv
+import io
+import json
+import math
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from nibble_drake.analysis.cases import _to_json
+from nibble_drake.errors import InputError
+
+
+def _atomic_write_text(path, text):
+    """Write ``text`` to ``path`` atomically: temporary file in the same dir, fsync, replace."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+class ResultStore:
+    """A directory of results: ``study.json``, ``cases/<id>.json``, ``results.csv``.
+
+    Open it with :meth:`open` (new study) or ``open(study, resume=True)``. Each finished
+    case is written at once and atomically, so a killed run leaves only complete files.
+    """
+
+    def __init__(self, directory, *, option="--out"):
+        self.dir = Path(directory)
+        self.option = option
+        self.cases_dir = self.dir / "cases"
+        self._lock_file = None
+
+    @property
+    def manifest_path(self):
+        return self.dir / "study.json"
+
+    def read_manifest(self):
+        """The stored manifest dict, or None when there is none."""
+        if not self.manifest_path.exists():
+            return None
+        try:
+            return json.loads(self.manifest_path.read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise InputError(f"{self.option} {self.dir}: unreadable study.json ({e})") from None
+
+    def open(self, study, *, resume=False):
+        """Prepare the directory for ``study``.
+
+        New (``resume=False``): the directory must not already hold a study. Resume: it
+        must hold this study's manifest (same name, case function, fixed arguments, cases,
+        meta and code hash), otherwise :class:`InputError` says which entry differs.
+        """
+        stored = self.read_manifest()
+        wanted = study.manifest()
+        if resume:
+            if stored is None:
+                raise InputError(f"{self.option} {self.dir}: no study.json, nothing to resume")
+            diff = [k for k in sorted(set(wanted) | set(stored))
+                    if k != "created_utc" and stored.get(k) != wanted.get(k)]
+            if diff:
+                details = "; ".join(f"{k}: stored {stored.get(k)!r}, now {wanted.get(k)!r}"
+                                    for k in diff[:3])
+                raise InputError(f"{self.option} {self.dir}: holds a different study "
+                                 f"({details})")
+        else:
+            if stored is not None:
+                raise InputError(f"{self.option} {self.dir}: already holds a study "
+                                 f"({stored.get('name')!r}); use --resume {self.dir} to "
+                                 "finish it or choose another directory")
+            try:
+                self.cases_dir.mkdir(parents=True, exist_ok=True)
+            except OSError as e:
+                raise InputError(f"{self.option} {self.dir}: cannot create ({e.strerror})") \
+                    from None
+            wanted["created_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+            _atomic_write_text(self.manifest_path, json.dumps(wanted, indent=2) + "\n")
+        self.cases_dir.mkdir(parents=True, exist_ok=True)
+        self._lock()
+        for leftover in self.cases_dir.glob(".*.tmp"):
+            with contextlib.suppress(OSError):
+                leftover.unlink()
+        return self
+
+    def _lock(self):
+        """Hold an exclusive ``flock`` on ``DIR/.lock`` (released on close or process death),
+        so two runs never write the same directory."""
+        if self._lock_file is not None:
+            return
+        f = open(self.dir / ".lock", "a+")  # noqa: SIM115 - held until close()
+        try:
+            import fcntl
+
+            fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except ImportError:  # no fcntl (Windows): no lock
+            pass
+        except OSError:
+            f.close()
+            raise InputError(f"{self.option} {self.dir}: in use by another running study") \
+                from None
+        self._lock_file = f
+
+    def close(self):
+        """Release the directory lock."""
+        if self._lock_file is not None:
+            self._lock_file.close()
+            self._lock_file = None
+
+    def path(self, case):
+        return self.cases_dir / f"{case.id}.json"
+
+    def write(self, case, record):
+        """Write one case's record atomically; returns the stored dict."""
+        stored = {"id": case.id, "params": case.to_json(), **record,
+                  "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+        if not math.isfinite(stored.get("wall_time_s", 0.0)):
+            stored["wall_time_s"] = None
+        _atomic_write_text(self.path(case), json.dumps(stored, allow_nan=False) + "\n")
+        return stored
+
+    def read(self, case):
+        """The stored record of ``case``, or None if it has none (or it is unreadable)."""
+        p = self.path(case)
+        try:
+            return json.loads(p.read_text())
+        except (OSError, json.JSONDecodeError):
+            return None
+
+    def records(self, cases):
+        """Stored records for ``cases`` (None where missing), in order."""
+        return [self.read(c) for c in cases]
+
+    def write_csv(self, cases, path=None):
+        """Write ``results.csv`` (one row per case: id, status, parameters, outputs, error).
+
+        Floats are written with ``repr`` so they read back exactly; list-valued outputs are
+        left out of the CSV (they are in the JSON files). Returns the path.
+        """
+        path = Path(path) if path is not None else self.dir / "results.csv"
+        records = self.records(cases)
+        pnames, rnames = [], []
+        for c in cases:
+            pnames += [k for k in c.params if k not in pnames]
+        for r in records:
+            for k, v in ((r or {}).get("result") or {}).items():
+                if k not in rnames and not isinstance(v, list):
+                    rnames.append(k)
+
+        def cell(v):
+            if isinstance(v, list | tuple):
+                return json.dumps(_to_json(v))
+            return repr(v) if isinstance(v, float) else ("" if v is None else v)
+
+        rows = []
+        for c, r in zip(cases, records, strict=True):
+            r = r or {"status": "missing"}
+            res = r.get("result") or {}
+            rows.append([c.id, r.get("status"), *(cell(c.params.get(k)) for k in pnames),
+                         *(cell(res.get(k)) for k in rnames), cell(r.get("wall_time_s")),
+                         r.get("error") or ""])
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        writer.writerow(["case_id", "status", *pnames, *rnames, "wall_time_s", "error"])
+        writer.writerows(rows)
+        _atomic_write_text(path, buf.getvalue())
+        return path

@@ -124,3 +124,23 @@ def plot_distribution(peaks, threshold, path, *, label="peak response"):
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def peak_over_speeds(*, speed_case, response, speeds_mph, fixed=None, tire=None, **nonuniformity):
+    """Case function of a population: one tire's speed sweep and its peak ``response``.
+
+    ``speed_case`` (``"module:function"``) is called at every speed with the tire's
+    ``nonuniformity`` keywords and ``fixed``. Returns ``{"peak", "speed_of_peak_mph"}``.
+    """
+    from nibble_drake.analysis.cases import import_function
+    from nibble_drake.errors import SimulationError
+
+    fn = import_function(speed_case)
+    values = []
+    for s in speeds_mph:
+        value = float(fn(speed_mph=float(s), **nonuniformity, **(fixed or {}))[response])
+        if not math.isfinite(value):
+            raise SimulationError(f"tire {tire}: non-finite {response} at {s:g} mph")
+        values.append(value)
+    i = int(np.argmax(values))
+    return {"peak": values[i], "speed_of_peak_mph": float(speeds_mph[i])}

@@ -144,3 +144,36 @@ def two_dof_peak(*, tire, imbalance_g, imbalance_phase_rad, speeds_mph, **kw):
               for s in speeds_mph]
     i = int(np.argmax(values))
     return {"peak_a2_m_s2": float(values[i]), "speed_of_peak_mph": float(speeds_mph[i])}
+
+
+def torsional_response(*, speed_mph, imbalance_g, imbalance_phase_rad=0.0, runout_m=0.0,
+                       runout_phase_rad=0.0, tire_radius_m=0.387, imbalance_radius_m=0.23,
+                       radial_stiffness_n_m=3.0e5, lever_arm_m=0.09, j1_kg_m2=2.0,
+                       j2_kg_m2=0.06, k1_n_m_rad=48900.0, k2_n_m_rad=451.0,
+                       c1_n_m_s_rad=60.0, c2_n_m_s_rad=0.5, sleep_s=0.0, vehicle_yaml=None):
+    """Stand-in for the vehicle's speed case: a 2-DOF torsional chain, steering wheel last.
+
+    NOT the vehicle model: a knuckle/rack inertia ``j1`` on a stiff steer-axis spring ``k1``
+    and a steering-wheel inertia ``j2`` (0.06 kg m^2, the F-150's) on a column spring
+    ``k2`` tuned to 13.8 Hz, so the response peaks near 75 mph like the thesis's truck.
+    The first-order force on the wheel is the imbalance's m r w^2 plus the run-out's
+    ``radial_stiffness * runout`` (phasors at their phases), acting on ``lever_arm_m``.
+    ``vehicle_yaml`` is accepted and ignored (the vehicle model's calling shape).
+
+    Returns ``{"wheel_frequency_hz", "sw_accel_deg_s2", "sw_phase_rad"}``: the steering
+    wheel's first-order angular acceleration amplitude (deg/s^2) and phase.
+    """
+    if sleep_s:
+        time.sleep(sleep_s)
+    omega = speed_mph * MPH / tire_radius_m
+    force = (imbalance_g * GRAM * imbalance_radius_m * omega**2 * np.exp(1j * imbalance_phase_rad)
+             + radial_stiffness_n_m * runout_m * np.exp(1j * runout_phase_rad))
+    m = np.diag([j1_kg_m2, j2_kg_m2])
+    k = np.array([[k1_n_m_rad + k2_n_m_rad, -k2_n_m_rad], [-k2_n_m_rad, k2_n_m_rad]])
+    c = np.array([[c1_n_m_s_rad + c2_n_m_s_rad, -c2_n_m_s_rad],
+                  [-c2_n_m_s_rad, c2_n_m_s_rad]])
+    x = np.linalg.solve(k - omega**2 * m + 1j * omega * c,
+                        np.array([force * lever_arm_m, 0.0]))
+    return {"wheel_frequency_hz": omega / (2 * math.pi),
+            "sw_accel_deg_s2": float(omega**2 * abs(x[1]) * 180.0 / math.pi),
+            "sw_phase_rad": float(np.angle(x[1]))}

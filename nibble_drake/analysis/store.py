@@ -19,15 +19,20 @@ from nibble_drake.analysis.cases import _to_json
 from nibble_drake.errors import InputError
 
 
-def _atomic_write_text(path, text):
-    """Write ``text`` to ``path`` atomically: temporary file in the same dir, fsync, replace."""
+def _atomic_write_text(path, text, *, fsync=True):
+    """Write ``text`` to ``path`` atomically: temporary file in the same dir, replace.
+
+    ``os.replace`` makes the file appear complete or not at all for any process death;
+    ``fsync`` also makes it survive a host crash or power loss.
+    """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
             f.flush()
-            os.fsync(f.fileno())
+            if fsync:
+                os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -42,8 +47,12 @@ class ResultStore:
     case is written at once and atomically, so a killed run leaves only complete files.
     """
 
-    def __init__(self, directory, *, option="--out"):
+    def __init__(self, directory, *, option="--out", fsync_cases=False):
+        """``fsync_cases``: also fsync each case file (about 4 ms each here). Off by default:
+        a case file garbled by a host crash (not a process kill) is unreadable JSON and is
+        simply run again on resume; the manifest is always fsynced."""
         self.dir = Path(directory)
+        self.fsync_cases = fsync_cases
         self.option = option
         self.cases_dir = self.dir / "cases"
         self._lock_file = None
@@ -132,16 +141,19 @@ class ResultStore:
                   "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
         if not math.isfinite(stored.get("wall_time_s", 0.0)):
             stored["wall_time_s"] = None
-        _atomic_write_text(self.path(case), json.dumps(stored, allow_nan=False) + "\n")
+        _atomic_write_text(self.path(case), json.dumps(stored, allow_nan=False) + "\n",
+                           fsync=self.fsync_cases)
         return stored
 
     def read(self, case):
         """The stored record of ``case``, or None if it has none (or it is unreadable)."""
         p = self.path(case)
         try:
-            return json.loads(p.read_text())
-        except (OSError, json.JSONDecodeError):
+            record = json.loads(p.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
             return None
+        ok = isinstance(record, dict) and record.get("id") == case.id and "status" in record
+        return record if ok else None
 
     def records(self, cases):
         """Stored records for ``cases`` (None where missing), in order."""

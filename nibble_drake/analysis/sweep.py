@@ -17,7 +17,9 @@ address is given). Results arrive as cases finish.
 via a temporary file and ``os.replace``) plus a ``study.json`` manifest and an on-demand
 ``results.csv`` summary; see ``docs/studies.md`` for the format and the resume rules.
 
-:func:`run_study` ties them together and returns the records in case order.
+:func:`run_study` ties them together and returns the records in case order. The pieces live
+in :mod:`~nibble_drake.analysis.cases`, :mod:`~nibble_drake.analysis.executors` and
+:mod:`~nibble_drake.analysis.store` and are re-exported here.
 
 Run ``python -m nibble_drake.analysis.sweep --help`` for a generic driver that sweeps any
 importable case function over a product grid.

@@ -323,3 +323,16 @@ def test_a_directory_in_use_is_refused(tmp_path):
         first.close()
     assert run_study(study, SerialExecutor(), ResultStore(tmp_path / "L"), resume=True).computed \
         == 1
+
+
+def test_a_crashing_case_is_pinned_on_itself_and_the_others_complete():
+    crash = "nibble_drake.analysis.standin_cases:crashing_case"
+    cases = [Case.of({"value": float(i), "crash": i == 2}) for i in range(6)]
+    pool = ProcessExecutor(2)
+    try:
+        outcome = run_study(Study("crash", crash, cases), pool)
+    finally:
+        pool.close()
+    assert [r["status"] for r in outcome.records] == ["done"] * 2 + ["failed"] + ["done"] * 3
+    assert "worker process died" in outcome.records[2]["error"]
+    assert [r["result"]["value"] for r in outcome.records if r["result"]] == [0, 1, 3, 4, 5]

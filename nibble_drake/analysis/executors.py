@@ -5,6 +5,7 @@ Each yields ``(case, record)`` as cases finish; a record is ``{"status", "result
 See :mod:`nibble_drake.analysis.sweep` and ``docs/studies.md``.
 """
 
+import collections
 import math
 import signal
 import threading
@@ -158,44 +159,69 @@ class ProcessExecutor:
         pool.shutdown(wait=False, cancel_futures=True)
 
     def run(self, study, cases, *, timeout_s=None) -> Iterator:
-        """Yield ``(case, record)`` as cases finish (not in case order)."""
+        """Yield ``(case, record)`` as cases finish (not in case order).
+
+        A worker that dies (a crash in C++, out of memory) breaks the whole pool, and every
+        case in flight fails with it. Those cases are then rerun one at a time in a new
+        pool; a case that kills its worker when running alone is recorded as failed, the
+        others run normally. So a crash is pinned on the case that causes it.
+        """
         fixed = dict(study.fixed)
-        todo = list(reversed(list(cases)))
-        inflight = {}  # future -> (case, start time)
+        todo = collections.deque(cases)
+        suspects = collections.deque()  # in flight when a worker died: rerun alone
+        inflight = {}  # future -> (case, start time, running alone)
         pool = self._pool or self._new_pool()
         limit = None if timeout_s is None else timeout_s + KILL_GRACE_S
+
+        def submit(case, alone):
+            fut = pool.submit(run_case, study.case_function, case.params, fixed, timeout_s)
+            inflight[fut] = (case, time.monotonic(), alone)
+
+        def restart():
+            nonlocal pool
+            self._kill_pool()
+            pool = self._new_pool()
+
         try:
-            while todo or inflight:
-                while todo and len(inflight) < self.jobs:
-                    case = todo.pop()
-                    fut = pool.submit(run_case, study.case_function, case.params, fixed,
-                                      timeout_s)
-                    inflight[fut] = (case, time.monotonic())
+            while todo or suspects or inflight:
+                if suspects:
+                    if not inflight:
+                        submit(suspects.popleft(), True)
+                else:
+                    while todo and len(inflight) < self.jobs:
+                        submit(todo.popleft(), self.jobs == 1)
                 done, _ = futures.wait(list(inflight), timeout=0.2,
                                        return_when=futures.FIRST_COMPLETED)
+                broken = False
                 for fut in done:
-                    case, start = inflight.pop(fut)
+                    case, start, alone = inflight.pop(fut)
                     try:
                         record = fut.result()
                     except futures.process.BrokenProcessPool:
+                        broken = True
+                        if not alone:
+                            suspects.append(case)
+                            continue
                         record = {"status": STATUS_FAILED, "result": None,
-                                  "error": "worker process died (crash or out of memory)",
+                                  "error": "the worker process died running this case "
+                                           "(a crash or out of memory)",
                                   "wall_time_s": time.monotonic() - start}
-                        self._kill_pool()
-                        pool = self._new_pool()
-                        todo.extend(c for c, _ in inflight.values())
-                        inflight.clear()
                     yield case, record
+                if broken:
+                    suspects.extend(c for c, _, _ in inflight.values())
+                    inflight.clear()
+                    restart()
+                    continue
                 now = time.monotonic()
-                late = [f for f, (_, s) in inflight.items() if limit and now - s > limit]
+                late = [f for f, (_, s, _) in inflight.items() if limit and now - s > limit]
                 if late:
                     for fut in late:
-                        case, start = inflight.pop(fut)
+                        case, start, _ = inflight.pop(fut)
                         yield case, _timeout_record(timeout_s, now - start)
-                    self._kill_pool()
-                    pool = self._new_pool()
-                    todo.extend(c for c, _ in inflight.values())
+                    # The others in flight die with the pool: back to the front of the queue.
+                    todo.extendleft(c for c, _, _ in reversed(list(inflight.values())))
                     inflight.clear()
+                    restart()
         finally:
             if inflight:  # the consumer stopped early or an error occurred
                 self._kill_pool()

@@ -177,3 +177,11 @@ def torsional_response(*, speed_mph, imbalance_g, imbalance_phase_rad=0.0, runou
     return {"wheel_frequency_hz": omega / (2 * math.pi),
             "sw_accel_deg_s2": float(omega**2 * abs(x[1]) * 180.0 / math.pi),
             "sw_phase_rad": float(np.angle(x[1]))}
+
+
+def crashing_case(*, value, crash=False):
+    """Returns ``{"value": value}``, or kills its own process (``crash=True``) like a
+    segfault in compiled code would."""
+    if crash:
+        os._exit(3)
+    return {"value": float(value)}

@@ -112,3 +112,45 @@ def test_study_runner_gives_the_same_variations_as_direct_calls():
         for key in d.base:
             for a, b in ((d.low, s.low), (d.high, s.high), (d.base, s.base)):
                 assert a[key] == pytest.approx(b[key], rel=1e-14)
+
+
+def resonance(speed, fn_mph=75.3, zeta=0.05):
+    r = speed / fn_mph
+    return 100.0 * r**2 / math.sqrt((1 - r**2) ** 2 + (2 * zeta * r) ** 2)
+
+
+def test_speed_sweep_metrics_refine_the_peak_between_grid_points():
+    from scipy.optimize import minimize_scalar
+
+    from nibble_drake.analysis.sensitivity import speed_sweep_metrics
+
+    speeds = np.arange(60.0, 86.0, 1.0)
+    values = [resonance(s) for s in speeds]
+    m = speed_sweep_metrics(speeds, values, frequencies_hz=speeds * 0.184)
+    true = minimize_scalar(lambda s: -resonance(s), bounds=(70, 80), method="bounded",
+                           options={"xatol": 1e-9})
+    assert not m["on_edge"]
+    assert abs(m["critical_speed_mph"] - true.x) < 0.05  # the grid alone is 0.3 mph off
+    assert m["peak"] == pytest.approx(-true.fun, rel=5e-3)
+    assert m["resonance_frequency_hz"] == pytest.approx(0.184 * m["critical_speed_mph"])
+    edge = speed_sweep_metrics(speeds[:10], values[:10])
+    assert edge["on_edge"] and edge["critical_speed_mph"] == 69.0
+
+
+def test_variations_by_vehicle_file_name():
+    from nibble_drake.analysis.sensitivity import vehicle_parameters, vehicle_with
+    from nibble_drake.vehicle import get_parameter, load_vehicle
+
+    truck = load_vehicle()
+    base = vehicle_parameters(truck, ["steering.sw_inertia", "steering.torsion_bar_stiffness"])
+    assert base["steering.sw_inertia"] == pytest.approx(0.06)
+
+    def sw_mode_hz(params):
+        v = vehicle_with(truck, params)
+        k = get_parameter(v, "steering.torsion_bar_stiffness")
+        return {"f_hz": math.sqrt(k / get_parameter(v, "steering.sw_inertia")) / (2 * math.pi)}
+
+    vs = finite_variations(sw_mode_hz, base, list(base), 10.0)
+    assert vs[0].change_pct("f_hz")[1] == pytest.approx(100 * (1 / math.sqrt(1.1) - 1))
+    with pytest.raises(InputError, match="steering.sw_inertja"):
+        vehicle_parameters(truck, ["steering.sw_inertja"])

@@ -332,3 +332,70 @@ def _call_with_params(*, params_json, case_function, fixed):
     from nibble_drake.analysis.sweep import import_function
 
     return import_function(case_function)(params=json.loads(params_json), **fixed)
+
+
+# --------------------------------------------------------------------------------------
+# Speed-sweep responses and vehicle-file parameters
+
+
+def speed_sweep_metrics(speeds_mph, values, *, frequencies_hz=None):
+    """Peak, critical speed and resonance frequency of a speed-sweep response.
+
+    The maximum of ``values`` on the grid is refined by the parabola through it and its
+    two neighbours (an interior maximum), so the metrics vary smoothly with parameters
+    and finite differences of them are meaningful. ``frequencies_hz`` (the excitation
+    frequency at each speed, e.g. the wheel frequency) gives the resonance frequency by
+    linear interpolation at the critical speed.
+
+    Returns ``{"peak", "critical_speed_mph", "resonance_frequency_hz", "on_edge"}``;
+    ``on_edge`` is True when the maximum is at an end of the grid (not refined).
+    """
+    s = np.asarray(speeds_mph, dtype=float)
+    v = np.asarray(values, dtype=float)
+    if s.shape != v.shape or s.size < 1:
+        raise InputError("speed sweep: speeds and values must have the same nonzero length")
+    if not np.all(np.isfinite(v)):
+        raise SimulationError("speed sweep: non-finite response values")
+    if s.size > 1 and not np.all(np.diff(s) > 0):
+        raise InputError("speed sweep: speeds must increase")
+    i = int(np.argmax(v))
+    on_edge = i == 0 or i == s.size - 1
+    peak, crit = float(v[i]), float(s[i])
+    if not on_edge:
+        x0, x1, x2 = s[i - 1:i + 2]
+        y0, y1, y2 = v[i - 1:i + 2]
+        # Vertex of the parabola through the three points (nonuniform spacing allowed).
+        d0, d2 = (y1 - y0) / (x1 - x0), (y2 - y1) / (x2 - x1)
+        curv = (d2 - d0) / (x2 - x0)  # half the second derivative
+        if curv < 0:
+            crit = float((x0 + x1) / 2 - d0 / (2 * curv))
+            crit = min(max(crit, float(x0)), float(x2))
+            peak = float(y0 + d0 * (crit - x0) + curv * (crit - x0) * (crit - x1))
+    freq = None
+    if frequencies_hz is not None:
+        f = np.asarray(frequencies_hz, dtype=float)
+        freq = float(np.interp(crit, s, f))
+    return {"peak": peak, "critical_speed_mph": crit, "resonance_frequency_hz": freq,
+            "on_edge": bool(on_edge)}
+
+
+def vehicle_parameters(vehicle, names):
+    """``{name: value}`` of numeric vehicle-file parameters (dotted names, SI values)."""
+    from nibble_drake.vehicle import get_parameter
+
+    out = {}
+    for n in names:
+        value = get_parameter(vehicle, n)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise InputError(f"parameter '{n}': not a number (got {type(value).__name__})")
+        out[n] = float(value)
+    return out
+
+
+def vehicle_with(vehicle, params):
+    """A copy of ``vehicle`` with each ``{dotted name: value}`` replaced (validated)."""
+    from nibble_drake.vehicle import with_parameter
+
+    for n, value in params.items():
+        vehicle = with_parameter(vehicle, n, float(value))
+    return vehicle

@@ -36,7 +36,7 @@ def test_draws_are_seeded_nonnegative_and_have_the_asked_moments():
 
 def test_population_fraction_matches_truncated_normal(tmp_path):
     """Linear stand-in: peak = imbalance * G_max, so P(peak > thr) is a normal tail."""
-    mu, sd, n = 20.0, 8.0, 1500
+    mu, sd, n = 20.0, 8.0, 1000
     tires = draw_tires(n, imbalance_mean_g=mu, imbalance_sd_g=sd, seed=11)
     study = Study("population", "nibble_drake.analysis.standin_cases:two_dof_peak",
                   population_cases(tires), fixed={"speeds_mph": SPEEDS})

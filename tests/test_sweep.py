@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from nibble_drake.analysis import standin_cases
 from nibble_drake.analysis.sweep import (
@@ -64,6 +66,18 @@ def test_case_id_is_canonical_and_hashable():
         Study("s", TWO_DOF, [a, b])
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.dictionaries(st.text(min_size=1, max_size=8),
+                       st.one_of(st.floats(allow_nan=False, allow_infinity=False),
+                                 st.integers(-10**6, 10**6), st.booleans(),
+                                 st.text(max_size=8)), max_size=6))
+def test_case_ids_survive_json_and_key_order(params):
+    case = Case.of(params)
+    back = Case.of(json.loads(json.dumps(case.to_json())))
+    assert back == case and back.id == case.id
+    assert Case.of(dict(reversed(list(params.items())))).id == case.id
+
+
 def test_product_cases_order_first_axis_slowest():
     cases = product_cases({"a": [1.0, 2.0], "b": [10.0, 20.0, 30.0]})
     assert [(c.params["a"], c.params["b"]) for c in cases] == [
@@ -112,16 +126,20 @@ def test_serial_and_process_pool_agree(tmp_path):
     assert [r["params"] for r in par.records] == [c.to_json() for c in study.cases]
 
 
-def test_dask_local_cluster_agrees_with_serial(tmp_path):
+@pytest.fixture(scope="module")
+def dask_executor():
+    """One two-worker LocalCluster for this module's Dask tests."""
     pytest.importorskip("distributed")
+    executor = make_executor("dask", 2)
+    yield executor
+    executor.close()
+
+
+def test_dask_local_cluster_agrees_with_serial(tmp_path, dask_executor):
     study = sweep_study()
     serial = run_study(study, SerialExecutor())
-    executor = make_executor("dask", 2)
-    try:
-        assert len(executor.client.scheduler_info()["workers"]) == 2
-        outcome = run_study(study, executor, ResultStore(tmp_path / "d"))
-    finally:
-        executor.close()
+    assert len(dask_executor.client.scheduler_info()["workers"]) == 2
+    outcome = run_study(study, dask_executor, ResultStore(tmp_path / "d"))
     assert outcome.computed == 104 and not outcome.failed
     assert_same_results(serial.results(), outcome.results())
 
@@ -300,16 +318,11 @@ def test_absurd_stiffness_drake_case_fails_clearly_in_bounded_time():
         absurd["error"]
 
 
-def test_stuck_case_ends_in_bounded_time_on_dask():
-    pytest.importorskip("distributed")
+def test_stuck_case_ends_in_bounded_time_on_dask(dask_executor):
     cases = [Case.of({"seconds": s, "deaf": True}) for s in (0.1, 60.0, 0.2)]
-    executor = make_executor("dask", 2)
     t0 = time.monotonic()
-    try:
-        outcome = run_study(Study("hang", HANG, cases), executor, timeout_s=1.0)
-    finally:
-        executor.close()
-    assert time.monotonic() - t0 < 30
+    outcome = run_study(Study("hang", HANG, cases), dask_executor, timeout_s=1.0)
+    assert time.monotonic() - t0 < 20
     assert [r["status"] for r in outcome.records] == ["done", "timeout", "done"]
 
 

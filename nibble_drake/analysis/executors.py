@@ -127,9 +127,10 @@ class SerialExecutor:
 class ProcessExecutor:
     """A local pool of ``jobs`` worker processes (``spawn`` context by default).
 
-    At most ``jobs`` cases are in flight, so a case's start is known and its timeout is
-    enforced: past ``timeout_s + KILL_GRACE_S`` the pool's processes are killed, the case
-    is recorded as a timeout and the other in-flight cases are resubmitted to a new pool.
+    With a timeout, at most ``jobs`` cases are in flight, so a case's start is known and
+    its timeout is enforced: past ``timeout_s + KILL_GRACE_S`` the pool's processes are
+    killed, the case is recorded as a timeout and the other in-flight cases are resubmitted
+    to a new pool.
     """
 
     kind = "process"
@@ -172,6 +173,9 @@ class ProcessExecutor:
         inflight = {}  # future -> (case, start time, running alone)
         pool = self._pool or self._new_pool()
         limit = None if timeout_s is None else timeout_s + KILL_GRACE_S
+        # Without a timeout, keep a second case queued per worker (no idle gap between
+        # cases); with one, only running cases are in flight, so a start time is known.
+        depth = self.jobs if limit else 2 * self.jobs
 
         def submit(case, alone):
             fut = pool.submit(run_case, study.case_function, case.params, fixed, timeout_s)
@@ -188,8 +192,8 @@ class ProcessExecutor:
                     if not inflight:
                         submit(suspects.popleft(), True)
                 else:
-                    while todo and len(inflight) < self.jobs:
-                        submit(todo.popleft(), self.jobs == 1)
+                    while todo and len(inflight) < depth:
+                        submit(todo.popleft(), False)
                 done, _ = futures.wait(list(inflight), timeout=0.2,
                                        return_when=futures.FIRST_COMPLETED)
                 broken = False
@@ -271,7 +275,8 @@ class DaskExecutor:
         import distributed
 
         fixed = dict(study.fixed)
-        fixed_future = self.client.scatter(fixed, broadcast=True) if fixed else {}
+        # One future for the whole dict (scattering a dict would scatter each value).
+        fixed_future = self.client.scatter([fixed], broadcast=True)[0] if fixed else {}
         pending = {}
         for case in cases:
             fut = self.client.submit(_run_case_dask, study.case_function, case.params,

@@ -40,6 +40,11 @@ def _atomic_write_text(path, text, *, fsync=True):
         raise
 
 
+def _short(value, n=60):
+    text = repr(value)
+    return text if len(text) <= n else text[:n - 3] + "..."
+
+
 class ResultStore:
     """A directory of results: ``study.json``, ``cases/<id>.json``, ``results.csv``.
 
@@ -70,12 +75,12 @@ class ResultStore:
         except (OSError, json.JSONDecodeError) as e:
             raise InputError(f"{self.option} {self.dir}: unreadable study.json ({e})") from None
 
-    def open(self, study, *, resume=False):
-        """Prepare the directory for ``study``.
+    def check(self, study, *, resume=False):
+        """Raise :class:`InputError` unless ``study`` may be started (new) or resumed here.
 
-        New (``resume=False``): the directory must not already hold a study. Resume: it
-        must hold this study's manifest (same name, case function, fixed arguments, cases,
-        meta and code hash), otherwise :class:`InputError` says which entry differs.
+        New: the directory must not already hold a study. Resume: it must hold this
+        study's manifest (same name, case function, fixed arguments, cases, meta and code
+        hash); the error names the entries that differ. Returns the manifest to write.
         """
         stored = self.read_manifest()
         wanted = study.manifest()
@@ -85,24 +90,33 @@ class ResultStore:
             diff = [k for k in sorted(set(wanted) | set(stored))
                     if k != "created_utc" and stored.get(k) != wanted.get(k)]
             if diff:
-                details = "; ".join(f"{k}: stored {stored.get(k)!r}, now {wanted.get(k)!r}"
-                                    for k in diff[:3])
+                details = "; ".join(f"{k}: stored {_short(stored.get(k))}, now "
+                                    f"{_short(wanted.get(k))}" for k in diff[:3])
                 raise InputError(f"{self.option} {self.dir}: holds a different study "
                                  f"({details})")
-        else:
-            if stored is not None:
-                raise InputError(f"{self.option} {self.dir}: already holds a study "
-                                 f"({stored.get('name')!r}); use --resume {self.dir} to "
-                                 "finish it or choose another directory")
-            try:
-                self.cases_dir.mkdir(parents=True, exist_ok=True)
-            except OSError as e:
-                raise InputError(f"{self.option} {self.dir}: cannot create ({e.strerror})") \
-                    from None
+        elif stored is not None:
+            raise InputError(f"{self.option} {self.dir}: already holds a study "
+                             f"({stored.get('name')!r}); use --resume {self.dir} to "
+                             "finish it or choose another directory")
+        return wanted
+
+    def open(self, study, *, resume=False):
+        """Prepare the directory for ``study`` (see :meth:`check`) and lock it."""
+        self.check(study, resume=resume)
+        try:
+            self.cases_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise InputError(f"{self.option} {self.dir}: cannot create ({e.strerror})") \
+                from None
+        self._lock()
+        try:
+            wanted = self.check(study, resume=resume)  # again, now that we hold the lock
+        except InputError:
+            self.close()
+            raise
+        if not resume:
             wanted["created_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
             _atomic_write_text(self.manifest_path, json.dumps(wanted, indent=2) + "\n")
-        self.cases_dir.mkdir(parents=True, exist_ok=True)
-        self._lock()
         for leftover in self.cases_dir.glob(".*.tmp"):
             with contextlib.suppress(OSError):
                 leftover.unlink()

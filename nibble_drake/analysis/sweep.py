@@ -117,29 +117,39 @@ def run_study(study, executor=None, store=None, *, progress=None, resume=False,
     records = {}
     if store is not None:
         store.open(study, resume=resume)
-        if resume:
-            for case in study.cases:
-                rec = store.read(case)
-                if rec is not None and (rec["status"] == STATUS_DONE or not rerun_failed):
-                    records[case.id] = rec
-    todo = [c for c in study.cases if c.id not in records]
-    total = len(study.cases)
-    if progress:
-        progress(len(records), total)
-    computed = 0
-    for case, record in executor.run(study, todo, timeout_s=timeout_s):
-        if store is not None:
-            records[case.id] = store.write(case, record)
-        else:
-            records[case.id] = {"id": case.id, "params": case.to_json(), **record}
-        computed += 1
+    try:
+        if store is not None and resume:
+            records = _stored_records(study, store, rerun_failed)
+        todo = [c for c in study.cases if c.id not in records]
+        total = len(study.cases)
         if progress:
             progress(len(records), total)
-    if store is not None:
-        store.write_csv(study.cases)
-        store.close()
+        computed = 0
+        for case, record in executor.run(study, todo, timeout_s=timeout_s):
+            if store is not None:
+                records[case.id] = store.write(case, record)
+            else:
+                records[case.id] = {"id": case.id, "params": case.to_json(), **record}
+            computed += 1
+            if progress:
+                progress(len(records), total)
+        if store is not None:
+            store.write_csv(study.cases)
+    finally:
+        if store is not None:
+            store.close()
     ordered = [records[c.id] for c in study.cases]
     return StudyOutcome(ordered, computed, time.perf_counter() - start)
+
+
+def _stored_records(study, store, rerun_failed):
+    """``{case id: record}`` of the stored cases that a resume keeps."""
+    records = {}
+    for case in study.cases:
+        rec = store.read(case)
+        if rec is not None and (rec["status"] == STATUS_DONE or not rerun_failed):
+            records[case.id] = rec
+    return records
 
 
 def stderr_progress(label, *, stream=None, min_interval_s=1.0, quiet_for_s=2.0):
@@ -240,7 +250,14 @@ def run_study_from_args(study, args, *, label=None):
     store = None
     if directory is not None:
         store = ResultStore(directory, option="--resume" if args.resume else "--out")
-    executor = make_executor(args.executor, args.jobs, args.scheduler)
+        store.check(study, resume=args.resume is not None)  # before starting any cluster
+    missing = len(study.cases)
+    if store is not None and args.resume is not None:
+        missing -= len(_stored_records(study, store, args.rerun_failed))
+    if missing == 0 and args.executor == "dask":  # nothing to run: start no cluster
+        executor = SerialExecutor()
+    else:  # (a process pool starts its workers only when a case is submitted)
+        executor = make_executor(args.executor, args.jobs, args.scheduler)
     try:
         return run_study(study, executor, store, resume=args.resume is not None,
                          rerun_failed=args.rerun_failed, timeout_s=args.case_timeout_s,

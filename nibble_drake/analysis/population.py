@@ -101,7 +101,7 @@ def summarize(peaks, threshold, *, percentiles=PERCENTILES):
             "max": float(peaks.max())}
 
 
-def plot_distribution(peaks, threshold, path, *, label="peak response"):
+def plot_distribution(peaks, threshold, path, *, label="peak response", title=None):
     """Histogram and empirical CDF of the peak responses with the threshold; returns path."""
     import matplotlib
 
@@ -120,6 +120,8 @@ def plot_distribution(peaks, threshold, path, *, label="peak response"):
     above = float(np.mean(peaks > threshold))
     ax1.set_title(f"{peaks.size} tires, {100 * above:.1f} % above threshold")
     ax2.legend(loc="lower right")
+    if title:
+        fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -58,7 +58,8 @@ def _run(args):
     if directory is not None:
         payload["plots"].append(str(plot_distribution(
             peaks, threshold, Path(directory) / "population.png",
-            label="peak order-1 steering-wheel acceleration (deg/s^2)")))
+            label="peak order-1 steering-wheel acceleration (deg/s^2)",
+            title=f"model: {model.name}")))
     pct = ", ".join(f"{k} {v:.0f}" for k, v in summary["percentiles"].items())
     human = (f"{model.name}: {summary['n']} tires, "
              f"{100 * summary['fraction_above_threshold']:.1f} % above {threshold:g} deg/s^2; "

@@ -51,7 +51,7 @@ def _peaks(records, speeds, imbalances, key):
     return peaks
 
 
-def _plot(records, speeds, imbalances, key, path):
+def _plot(records, speeds, imbalances, key, path, *, title):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -67,6 +67,7 @@ def _plot(records, speeds, imbalances, key, path):
     ax.set_xlabel("speed (mph)")
     ax.set_ylabel("order-1 steering-wheel acceleration (deg/s^2)")
     ax.legend(title="imbalance")
+    ax.set_title(title)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -98,7 +99,8 @@ def _run(args):
                "out": directory, "plots": []}
     if directory is not None:
         payload["plots"].append(_plot(records, speeds, imbalances, model.response,
-                                      Path(directory) / "sweep.png"))
+                                      Path(directory) / "sweep.png",
+                                      title=f"model: {model.name}"))
     lines = [f"{model.name}: {payload['n_done']}/{payload['n_cases']} cases done "
              f"({payload['n_computed']} computed now, {payload['n_failed']} failed)"]
     lines += [f"  {p['imbalance_g']:g} g: peak {p['peak']:.1f} deg/s^2 at "

@@ -122,3 +122,12 @@ def test_sweep_refuses_to_resume_a_different_grid(tmp_path):
     assert main([*SWEEP, "--out", str(out), "--json"]) == 0
     assert main(["sweep", "--model", "standin-2dof", "--speeds-mph", "60:80:1",
                  "--imbalance-g", "10:40:10", "--resume", str(out), "--json"]) == 2
+
+
+def test_long_sweep_reports_progress_with_eta_on_stderr_only():
+    p = cli("sweep", "--model", "standin-2dof", "--speeds-mph", "60:85:1", "--imbalance-g",
+            "10,20,30", "--standin-delay-s", "0.04", "--json")
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["n_done"] == 78  # stdout: exactly one JSON object
+    progress = [line for line in p.stderr.splitlines() if line.startswith("sweep: ")]
+    assert progress and "ETA" in progress[0] and progress[-1].endswith("done")

@@ -10,6 +10,7 @@ import math
 import signal
 import threading
 import time
+import uuid
 from collections.abc import Iterator, Mapping
 from concurrent import futures
 
@@ -278,9 +279,12 @@ class DaskExecutor:
         # One future for the whole dict (scattering a dict would scatter each value).
         fixed_future = self.client.scatter([fixed], broadcast=True)[0] if fixed else {}
         pending = {}
+        # Unique keys: Dask would otherwise hand back a result held under the same key
+        # from another study (or an earlier run) with the same case id.
+        run_token = uuid.uuid4().hex[:8]
         for case in cases:
             fut = self.client.submit(_run_case_dask, study.case_function, case.params,
-                                     fixed_future, timeout_s, key=f"case-{case.id}",
+                                     fixed_future, timeout_s, key=f"case-{case.id}-{run_token}",
                                      pure=False)
             pending[fut.key] = (case, fut)
         seq = distributed.as_completed([f for _, f in pending.values()])

@@ -25,6 +25,8 @@ COMMAND_MODULES = [
     "runs",
     "suspension",
     "tire_hsu",
+    "sweep",
+    "population",
 ]
 
 EXIT_BAD_INPUT = 2

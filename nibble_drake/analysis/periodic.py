@@ -1,0 +1,432 @@
+"""Periodic steady state of a time-periodic Drake Diagram without simulating the transient.
+
+**Shooting.** For a system with period T (e.g. one wheel revolution), the flow map over
+one period ``P(x) = x(t0 + T; x(t0) = x)`` has the periodic orbit as a fixed point.
+Newton's method solves ``P(x) - x = 0`` with the monodromy matrix ``M = dP/dx``:
+
+- ``method="autodiff"``: one run of ``Simulator_[AutoDiffXd]`` on ``system.ToAutoDiffXd()``
+  with the state seeded by ``InitializeAutoDiff`` gives ``P(x)`` and ``M`` together
+  (derivatives of the integrator's own steps, so exact for the discrete flow);
+- ``method="differences"``: forward (or central) differences of ``P``, one extra run
+  per state, each state perturbed in proportion to its own scale (states of very
+  different size are fine).
+
+The step solves ``(M - I) dx = -(P(x) - x)`` in the least-squares sense (a cyclic
+coordinate with multiplier 1 makes ``M - I`` singular), followed by a backtracking
+line search on the scaled residual, so slowly decaying modes (multipliers near 1,
+which make a plain simulation slow) are removed in one step rather than waited out.
+The eigenvalues of ``M`` at the solution are the Floquet multipliers: the orbit is
+asymptotically stable when all lie inside the unit circle.
+
+**First harmonic.** :func:`orbit_harmonic` samples a named output over one period of
+the converged orbit with the same integrator and takes its Fourier coefficient.
+
+**Describing functions.** :func:`describing_function` gives the equivalent stiffness
+and damping of a scalar (possibly hysteretic) force law under ``x = A sin(theta)``
+from numerical Fourier coefficients; :func:`jenkins_describing_function` is the closed
+form for a Jenkins element (spring k in series with a slider of slip force f).
+"""
+
+import dataclasses as dc
+import math
+import time
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd, InitializeAutoDiff
+from pydrake.systems.analysis import (
+    ApplySimulatorConfig,
+    Simulator,
+    Simulator_,
+    SimulatorConfig,
+)
+
+from nibble_drake.analysis.ports import eval_selected_output, select_port
+
+
+def default_simulator_config(period):
+    """runge_kutta5, accuracy 1e-9, at least 16 steps per period.
+
+    Shooting needs a tight, smooth flow map, which a 5th-order explicit scheme gives
+    cheaply on non-stiff systems (on the forced Duffing test radau3 at the same
+    accuracy was about 40 times slower, and 150 times slower under AutoDiff). Pass
+    ``SimulatorConfig(integration_scheme="radau3", ...)`` for stiff Diagrams.
+    """
+    return SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-9,
+                           max_step_size=period / 16.0, use_error_control=True)
+
+
+@dc.dataclass
+class PeriodicOrbit:
+    """A periodic orbit found by shooting.
+
+    Attributes:
+        x0: continuous state at ``t0`` on the orbit.
+        t0: start time of the period, s.
+        period: T, s.
+        monodromy: dP/dx at x0 (n x n).
+        floquet_multipliers: eigenvalues of the monodromy, by decreasing modulus.
+        converged: residual below tolerance.
+        iterations: Newton iterations taken.
+        residual_history: scaled max-norm residual ``max |P(x)-x| / scale`` per iterate.
+        simulations: one-period runs used (AutoDiff runs counted as one each).
+        method: "autodiff" or "differences".
+        wall_time_s: time spent.
+        state_scales: the scales the residual was measured in.
+    """
+
+    x0: np.ndarray
+    t0: float
+    period: float
+    monodromy: np.ndarray
+    floquet_multipliers: np.ndarray
+    converged: bool
+    iterations: int
+    residual_history: list
+    simulations: int
+    method: str
+    wall_time_s: float
+    state_scales: np.ndarray
+
+    @property
+    def spectral_radius(self):
+        """Largest Floquet multiplier modulus (< 1: asymptotically stable)."""
+        return float(np.max(np.abs(self.floquet_multipliers))) if self.x0.size else 0.0
+
+    @property
+    def stable(self):
+        return self.spectral_radius < 1.0
+
+    def floquet_exponents(self):
+        """``log(mu) / T``, 1/s (principal branch)."""
+        return np.log(self.floquet_multipliers.astype(complex)) / self.period
+
+    def to_dict(self):
+        return {
+            "converged": self.converged, "iterations": self.iterations,
+            "residual_history": [float(r) for r in self.residual_history],
+            "simulations": self.simulations, "method": self.method,
+            "period_s": self.period, "wall_time_s": self.wall_time_s,
+            "spectral_radius": self.spectral_radius, "stable": self.stable,
+            "floquet_multipliers": [{"real": float(m.real), "imag": float(m.imag),
+                                     "abs": float(abs(m))}
+                                    for m in self.floquet_multipliers],
+        }
+
+
+class _Flow:
+    """One-period flow map of a system from a context's time, parameters and inputs."""
+
+    def __init__(self, system, context, period, config, autodiff_system):
+        self.system, self.context, self.period = system, context, float(period)
+        self.t0 = context.get_time()
+        self.config = config
+        self._ctx = context.Clone()
+        self._sim = Simulator(system, self._ctx)
+        ApplySimulatorConfig(config, self._sim)
+        self._ad = autodiff_system
+        self._ad_sim = None
+        self.runs = 0
+
+    def value(self, x):
+        self._ctx.SetTimeStateAndParametersFrom(self.context)
+        self._ctx.SetContinuousState(x)
+        self._sim.Initialize()
+        self._sim.AdvanceTo(self.t0 + self.period)
+        self.runs += 1
+        return self._ctx.get_continuous_state_vector().CopyToVector()
+
+    def value_and_jacobian_autodiff(self, x):
+        if self._ad_sim is None:
+            if self._ad is None:
+                self._ad = self.system.ToAutoDiffXd()
+            self._ad_ctx = self._ad.CreateDefaultContext()
+            self._ad_sim = Simulator_[AutoDiffXd](self._ad, self._ad_ctx)
+            ApplySimulatorConfig(self.config, self._ad_sim)
+        ctx = self._ad_ctx
+        ctx.SetTimeStateAndParametersFrom(self.context)
+        self._ad.FixInputPortsFrom(self.system, self.context, ctx)
+        ctx.SetContinuousState(InitializeAutoDiff(np.asarray(x, dtype=float)).ravel())
+        self._ad_sim.Initialize()
+        self._ad_sim.AdvanceTo(self.t0 + self.period)
+        self.runs += 1
+        xt = ctx.get_continuous_state_vector().CopyToVector()
+        n = xt.size
+        val = np.array([v.value() for v in xt])
+        jac = np.zeros((n, n))
+        for i, v in enumerate(xt):
+            d = np.asarray(v.derivatives(), dtype=float)
+            jac[i, : d.size] = d
+        return val, jac
+
+    def jacobian_differences(self, x, px, scales, rel_step, central):
+        n = x.size
+        jac = np.zeros((n, n))
+        for j in range(n):
+            h = rel_step * max(abs(x[j]), scales[j])
+            xp = x.copy()
+            xp[j] += h
+            if central:
+                xm = x.copy()
+                xm[j] -= h
+                jac[:, j] = (self.value(xp) - self.value(xm)) / (2 * h)
+            else:
+                jac[:, j] = (self.value(xp) - px) / h
+        return jac
+
+
+def periodic_steady_state(system, context, *, period, method="autodiff", x_guess=None,
+                          simulator_config=None, tolerance=1e-7, max_iterations=25,
+                          state_scales=None, fd_relative_step=1e-5, fd_central=False,
+                          autodiff_system=None, settle_periods=0):
+    """Find the periodic orbit of a T-periodic system by Newton shooting.
+
+    Args:
+        system: a System<double> whose dynamics are periodic in time with ``period``.
+        context: its context: t0 = context time, parameters, fixed inputs, and the
+            initial guess of the state (unless ``x_guess``).
+        period: T, s.
+        method: ``"autodiff"`` or ``"differences"`` for the monodromy matrix.
+        simulator_config: integrator for the one-period runs
+            (default :func:`default_simulator_config`).
+        tolerance: on ``max_i |P(x)_i - x_i| / scale_i``.
+        state_scales: typical size of each state (default: from the first period,
+            ``max(|x|, |P(x)|)`` per state, floored at 1e-6 of the largest).
+        fd_relative_step: difference step relative to ``max(|x_j|, scale_j)``.
+        settle_periods: plain simulation periods before Newton (for a better guess on
+            strongly nonlinear systems).
+
+    Returns:
+        :class:`PeriodicOrbit`.
+    """
+    if method not in ("autodiff", "differences"):
+        raise ValueError(f"method must be 'autodiff' or 'differences', not '{method}'")
+    if not period > 0:
+        raise ValueError("period must be > 0")
+    start = time.perf_counter()
+    config = simulator_config or default_simulator_config(period)
+    flow = _Flow(system, context, period, config, autodiff_system)
+    x = (np.asarray(x_guess, dtype=float).copy() if x_guess is not None
+         else context.get_continuous_state_vector().CopyToVector())
+    n = x.size
+    for _ in range(int(settle_periods)):
+        x = flow.value(x)
+
+    def evaluate(xv, with_jacobian):
+        if method == "autodiff" and with_jacobian:
+            return flow.value_and_jacobian_autodiff(xv)
+        return flow.value(xv), None
+
+    px, jac = evaluate(x, True)
+    if state_scales is None:
+        s = np.maximum(np.abs(x), np.abs(px))
+        scales = np.maximum(s, 1e-6 * (s.max() if s.size and s.max() > 0 else 1.0))
+    else:
+        scales = np.asarray(state_scales, dtype=float)
+        if scales.shape != x.shape or np.any(scales <= 0):
+            raise ValueError(f"state_scales must be {n} positive values")
+    if jac is None:
+        jac = flow.jacobian_differences(x, px, scales, fd_relative_step, fd_central)
+
+    def norm(r):
+        return float(np.max(np.abs(r) / scales)) if r.size else 0.0
+
+    history = []
+    converged = False
+    iterations = 0
+    while True:
+        r = px - x
+        history.append(norm(r))
+        if history[-1] <= tolerance:
+            converged = True
+            break
+        if iterations >= max_iterations:
+            break
+        iterations += 1
+        dx = np.linalg.lstsq((jac - np.eye(n)) / scales[:, None] * scales[None, :],
+                             -r / scales, rcond=None)[0] * scales
+        alpha = 1.0
+        while True:
+            x_try = x + alpha * dx
+            px_try, jac_try = evaluate(x_try, True)
+            if norm(px_try - x_try) < (1.0 - 1e-4 * alpha) * history[-1] or alpha < 1 / 64:
+                break
+            alpha *= 0.5
+        x, px = x_try, px_try
+        jac = (jac_try if jac_try is not None
+               else flow.jacobian_differences(x, px, scales, fd_relative_step, fd_central))
+    mults = np.linalg.eigvals(jac) if n else np.zeros(0, dtype=complex)
+    mults = mults[np.argsort(-np.abs(mults))]
+    return PeriodicOrbit(x0=x, t0=flow.t0, period=float(period), monodromy=jac,
+                         floquet_multipliers=mults, converged=converged,
+                         iterations=iterations, residual_history=history,
+                         simulations=flow.runs, method=method,
+                         wall_time_s=time.perf_counter() - start, state_scales=scales)
+
+
+# --------------------------------------------------------------------------- harmonics
+@dc.dataclass
+class Harmonic:
+    """One harmonic of a periodic signal: ``y(t) ~ mean + amplitude cos(k w (t - t0) + phase)``.
+
+    Attributes:
+        amplitude: in the output's units.
+        phase_deg: degrees, relative to ``t0``.
+        mean: the average over the period.
+        order: k.
+        times, values: the samples used (over exactly one period).
+    """
+
+    amplitude: float
+    phase_deg: float
+    mean: float
+    order: int
+    times: np.ndarray
+    values: np.ndarray
+
+    def to_dict(self):
+        return {"amplitude": self.amplitude, "phase_deg": self.phase_deg,
+                "mean": self.mean, "order": self.order}
+
+
+def orbit_harmonic(system, context, orbit, output, *, order=1, n_samples=128,
+                   simulator_config=None):
+    """First (or ``order``-th) harmonic of a named scalar output over a periodic orbit.
+
+    The orbit is re-simulated for one period from ``orbit.x0`` at ``orbit.t0`` with the
+    same kind of integrator, sampling the output at ``n_samples`` equally spaced times.
+
+    Args:
+        system, context: as given to :func:`periodic_steady_state`.
+        orbit: the :class:`PeriodicOrbit`.
+        output: output name with component, e.g. ``"sw_accel"`` or ``"state[0]"``.
+    """
+    sel = select_port(system, output, kind="output")
+    if len(sel.components) != 1:
+        raise ValueError(f"output '{output}' has {len(sel.components)} components; "
+                         "select one with [i]")
+    ctx = context.Clone()
+    ctx.SetTime(orbit.t0)
+    ctx.SetContinuousState(orbit.x0)
+    sim = Simulator(system, ctx)
+    ApplySimulatorConfig(simulator_config or default_simulator_config(orbit.period), sim)
+    sim.Initialize()
+    times = orbit.t0 + orbit.period * np.arange(n_samples) / n_samples
+    values = np.empty(n_samples)
+    for k, t in enumerate(times):
+        sim.AdvanceTo(t)
+        values[k] = float(eval_selected_output(system, ctx, sel)[0])
+    return _fourier(times, values, orbit.t0, order)
+
+
+def _fourier(times, values, t0, order):
+    n = values.size
+    theta = 2.0 * np.pi * order * np.arange(n) / n
+    c = 2.0 / n * np.sum(values * np.exp(-1j * theta))
+    return Harmonic(amplitude=float(abs(c)), phase_deg=float(np.degrees(np.angle(c))),
+                    mean=float(values.mean()), order=int(order), times=times,
+                    values=values)
+
+
+def harmonic_fit(times, values, *, frequency_hz, order=1):
+    """Least-squares fit of ``mean + a cos(k w t) + b sin(k w t)`` to samples.
+
+    Use it on an integer number of periods of a settled tail. Returns
+    ``(amplitude, phase_deg, mean)`` with ``y ~ mean + amplitude cos(k w t + phase)``.
+    """
+    t = np.asarray(times, dtype=float)
+    y = np.asarray(values, dtype=float)
+    w = 2.0 * np.pi * frequency_hz * order
+    basis = np.column_stack([np.ones_like(t), np.cos(w * t), np.sin(w * t)])
+    mean, a, b = np.linalg.lstsq(basis, y, rcond=None)[0]
+    c = complex(a, -b)
+    return float(abs(c)), float(np.degrees(np.angle(c))), float(mean)
+
+
+# --------------------------------------------------------------------------- describing fns
+@dc.dataclass
+class DescribingFunction:
+    """Equivalent linear element of a force law under ``x = A sin(theta)``.
+
+    ``F(theta) ~ k_eq A sin(theta) + d cos(theta)`` (first harmonic).
+
+    Attributes:
+        amplitude: A (m or rad).
+        stiffness: k_eq, N/m (or N m/rad).
+        quadrature_force: d, N (positive for a dissipative element).
+        dissipation_per_cycle: ``pi A d``, J.
+    """
+
+    amplitude: float
+    stiffness: float
+    quadrature_force: float
+
+    @property
+    def dissipation_per_cycle(self):
+        return math.pi * self.amplitude * self.quadrature_force
+
+    def damping(self, omega):
+        """Equivalent viscous damping ``c_eq = d / (omega A)`` at ``omega`` rad/s."""
+        return self.quadrature_force / (omega * self.amplitude)
+
+
+def describing_function(force_law, amplitude, *, n_samples=4096, warmup_cycles=1):
+    """Describing function of a scalar force law from numerical Fourier coefficients.
+
+    Args:
+        force_law: callable mapping displacement samples ``x`` (a 1-D array starting at
+            0 and rising, ``x = A sin(theta)`` over whole cycles) to the force samples;
+            a hysteretic law processes them in order from its virgin state.
+        amplitude: A > 0.
+        n_samples: samples per cycle.
+        warmup_cycles: cycles discarded before the analysed one (settles the loop).
+
+    Returns:
+        :class:`DescribingFunction`.
+    """
+    if not amplitude > 0:
+        raise ValueError("amplitude must be > 0")
+    cycles = int(warmup_cycles) + 1
+    theta = 2.0 * np.pi * np.arange(cycles * n_samples + 1) / n_samples
+    force = np.asarray(force_law(amplitude * np.sin(theta)), dtype=float)
+    if force.shape != theta.shape:
+        raise ValueError("force_law must return one force per displacement sample")
+    th, f = theta[-n_samples - 1:-1], force[-n_samples - 1:-1]
+    a1 = 2.0 / n_samples * np.sum(f * np.sin(th))
+    b1 = 2.0 / n_samples * np.sum(f * np.cos(th))
+    return DescribingFunction(amplitude=float(amplitude), stiffness=float(a1 / amplitude),
+                              quadrature_force=float(b1))
+
+
+def jenkins_force_law(stiffness, slip_force):
+    """Force law of a Jenkins element (exact stop operator), for :func:`describing_function`.
+
+    The spring force follows ``k dx`` and is clipped to ``[-f, f]`` (slider slips).
+    """
+
+    def law(x):
+        x = np.asarray(x, dtype=float)
+        out = np.empty_like(x)
+        f_prev, x_prev = 0.0, 0.0
+        for i, xi in enumerate(x):
+            f_prev = min(max(f_prev + stiffness * (xi - x_prev), -slip_force), slip_force)
+            x_prev = xi
+            out[i] = f_prev
+        return out
+
+    return law
+
+
+def jenkins_describing_function(amplitude, stiffness, slip_force):
+    """Closed-form describing function of a Jenkins element (docs/analysis.md).
+
+    With ``delta = f/k``: for ``A <= delta`` the element is stuck (``k_eq = k``, ``d = 0``);
+    otherwise ``k_eq = (k/pi)(theta - sin(2 theta)/2)`` with ``cos(theta) = 1 - 2 delta/A``
+    and ``d = 4 f (A - delta) / (pi A)``.
+    """
+    delta = slip_force / stiffness
+    if amplitude <= delta:
+        return DescribingFunction(float(amplitude), float(stiffness), 0.0)
+    th = math.acos(1.0 - 2.0 * delta / amplitude)
+    k_eq = stiffness / math.pi * (th - 0.5 * math.sin(2.0 * th))
+    d = 4.0 * slip_force * (amplitude - delta) / (math.pi * amplitude)
+    return DescribingFunction(float(amplitude), float(k_eq), float(d))

@@ -14,6 +14,7 @@ Closed forms for the chain (m1 = m2 = m, k1 = k2 = k, C = beta K):
 import math
 
 import numpy as np
+from pydrake.math import cos
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import PrismaticJoint, PrismaticSpring, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder, LeafSystem_
@@ -112,7 +113,7 @@ def Duffing_(T):
             m, c, k, k3, F0, omega = self._args
             x, v = context.get_continuous_state_vector().CopyToVector()
             u = self.get_input_port(0).Eval(context)
-            f = F0 * np.cos(omega * context.get_time()) + u[0] + 0.5 * u[1]
+            f = F0 * cos(omega * context.get_time()) + u[0] + 0.5 * u[1]
             return (f - c * v - k * x - k3 * x * x * x) / m
 
         def DoCalcTimeDerivatives(self, context, derivatives):

@@ -1,0 +1,176 @@
+"""analysis.periodic: shooting on forced oscillators, Floquet multipliers, describing functions."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+import scipy.linalg
+from analysis_systems import Duffing
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LinearSystem, Sine
+
+from nibble_drake.analysis.periodic import (
+    describing_function,
+    harmonic_fit,
+    jenkins_describing_function,
+    jenkins_force_law,
+    orbit_harmonic,
+    periodic_steady_state,
+)
+
+WN, ZETA, F0, FREQ = 2 * math.pi * 2.5, 0.002, 3.0, 3.1  # rad/s, -, N, Hz
+
+
+def _forced_linear(filter_gain=None):
+    """Sine(F0, 2 pi FREQ) -> unit-mass oscillator; optionally -> a high-gain lag
+    ``y' = -20 y + G x`` (a state 1e9 times larger than the oscillator's)."""
+    b = DiagramBuilder()
+    A = np.array([[0.0, 1.0], [-WN * WN, -2 * ZETA * WN]])
+    osc = b.AddSystem(LinearSystem(A=A, B=[[0.0], [1.0]], C=np.eye(2), D=np.zeros((2, 1))))
+    osc.set_name("oscillator")
+    sine = b.AddSystem(Sine(np.array([F0]), np.array([2 * math.pi * FREQ]), np.array([0.0])))
+    b.Connect(sine.get_output_port(0), osc.get_input_port())
+    b.ExportOutput(osc.get_output_port(), "state")
+    if filter_gain is not None:
+        lag = b.AddSystem(LinearSystem(A=[[-20.0]], B=[[filter_gain, 0.0]], C=[[1.0]],
+                                       D=[[0.0, 0.0]]))
+        lag.set_name("lag")
+        b.Connect(osc.get_output_port(), lag.get_input_port())
+    return b.Build(), A
+
+
+def _analytic_linear_x0():
+    w = 2 * math.pi * FREQ
+    H = 1.0 / (WN * WN - w * w + 2j * ZETA * WN * w)
+    # Forcing F0 sin(wt) = Im(F0 e^{jwt}):  x = Im(H F0 e^{jwt}).
+    return np.array([F0 * H.imag, F0 * (1j * w * H).imag]), abs(H) * F0
+
+
+@pytest.mark.parametrize("method", ["autodiff", "differences"])
+def test_shooting_forced_linear_oscillator_matches_analytic(method):
+    d, A = _forced_linear()
+    ctx = d.CreateDefaultContext()
+    T = 1.0 / FREQ
+    orbit = periodic_steady_state(d, ctx, period=T, method=method)
+    x0, amp = _analytic_linear_x0()
+    assert orbit.converged
+    np.testing.assert_allclose(orbit.x0, x0, rtol=1e-6, atol=1e-9 * abs(x0).max())
+    # Lightly damped: plain simulation would decay by only |mu| = 0.99 per period.
+    mu_exact = np.linalg.eigvals(scipy.linalg.expm(A * T))
+    np.testing.assert_allclose(np.sort_complex(orbit.floquet_multipliers),
+                               np.sort_complex(mu_exact), rtol=1e-5, atol=1e-6)
+    assert 0.98 < orbit.spectral_radius < 1.0 and orbit.stable
+    assert orbit.iterations <= 2  # linear flow map: one Newton step (+1 for FD noise)
+    h = orbit_harmonic(d, ctx, orbit, "state[0]")
+    assert h.amplitude == pytest.approx(amp, rel=1e-6)
+    assert set(orbit.to_dict()) >= {"converged", "floquet_multipliers", "spectral_radius"}
+
+
+def test_difference_monodromy_handles_states_of_very_different_scale():
+    d, _ = _forced_linear(filter_gain=1e9)
+    ctx = d.CreateDefaultContext()
+    ad = periodic_steady_state(d, ctx, period=1.0 / FREQ, method="autodiff")
+    fd = periodic_steady_state(d, ctx, period=1.0 / FREQ, method="differences")
+    assert ad.converged and fd.converged
+    assert abs(ad.x0).max() / abs(ad.x0).min() > 1e6  # scales really differ
+    np.testing.assert_allclose(fd.x0, ad.x0, rtol=1e-6)
+    np.testing.assert_allclose(np.sort(np.abs(fd.floquet_multipliers)),
+                               np.sort(np.abs(ad.floquet_multipliers)), rtol=1e-4)
+    assert np.min(np.abs(ad.floquet_multipliers)) == pytest.approx(
+        math.exp(-20.0 / FREQ), rel=1e-5)
+
+
+def _duffing():
+    w = 2 * math.pi * 3.0
+    b = DiagramBuilder()
+    du = b.AddSystem(Duffing(1.0, 0.4, (2 * math.pi * 2.5) ** 2, 2e5, 10.0, w))
+    du.set_name("duffing")
+    b.ExportInput(du.get_input_port(0), "force")
+    b.ExportOutput(du.GetOutputPort("state"), "state")
+    b.ExportOutput(du.GetOutputPort("accel"), "accel")
+    d = b.Build()
+    ctx = d.CreateDefaultContext()
+    d.get_input_port(0).FixValue(ctx, [0.0, 0.0])
+    return d, ctx, 2 * math.pi / w
+
+
+def test_shooting_duffing_matches_long_simulation(capsys):
+    d, ctx, T = _duffing()
+    t_start = time.perf_counter()
+    orbit = periodic_steady_state(d, ctx, period=T, method="autodiff")
+    h = orbit_harmonic(d, ctx, orbit, "state[0]")
+    t_shoot = time.perf_counter() - t_start
+    assert orbit.converged and orbit.iterations > 1  # nonlinear: several Newton steps
+    assert orbit.stable and np.all(np.abs(orbit.floquet_multipliers) < 1.0)
+    # Reference: plain simulation from rest until the transient (|mu|^n) is ~1e-4.
+    t_start = time.perf_counter()
+    sim = Simulator(d, ctx.Clone())
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-9,
+                                         max_step_size=T / 16), sim)
+    n_settle = 140
+    sim.AdvanceTo(n_settle * T)
+    times = n_settle * T + T * np.arange(4 * 64) / 64
+    x = []
+    for t in times:
+        sim.AdvanceTo(t)
+        x.append(sim.get_context().get_continuous_state_vector().GetAtIndex(0))
+    amp, phase, _ = harmonic_fit(times, x, frequency_hz=1 / T)
+    t_time = time.perf_counter() - t_start
+    assert h.amplitude == pytest.approx(amp, rel=0.005)
+    dphi = (h.phase_deg - phase + 180) % 360 - 180
+    assert abs(dphi) < 0.5
+    fd = periodic_steady_state(d, ctx, period=T, method="differences")
+    np.testing.assert_allclose(fd.x0, orbit.x0, rtol=1e-5)
+    with capsys.disabled():
+        print(f"\n[periodic] Duffing: shooting {t_shoot * 1e3:.0f} ms "
+              f"({orbit.simulations} AutoDiff periods, {orbit.iterations} Newton steps) vs "
+              f"time domain {t_time * 1e3:.0f} ms ({n_settle + 4} periods): "
+              f"speed-up x{t_time / t_shoot:.1f}; rho = {orbit.spectral_radius:.4f}")
+
+
+def test_shooting_rejects_bad_arguments():
+    d, ctx, T = _duffing()
+    with pytest.raises(ValueError, match="method"):
+        periodic_steady_state(d, ctx, period=T, method="guess")
+    with pytest.raises(ValueError, match="period"):
+        periodic_steady_state(d, ctx, period=0.0)
+    with pytest.raises(ValueError, match="state_scales"):
+        periodic_steady_state(d, ctx, period=T, state_scales=[1.0])
+
+
+# ----------------------------------------------------------------- describing functions
+@pytest.mark.parametrize("ratio", [0.5, 1.0, 1.3, 2.0, 5.0, 40.0])
+def test_jenkins_describing_function_numeric_matches_closed_form(ratio):
+    k, f = 1073.0, 0.46
+    delta = f / k
+    A = ratio * delta
+    num = describing_function(jenkins_force_law(k, f), A, n_samples=8192)
+    cf = jenkins_describing_function(A, k, f)
+    assert num.stiffness == pytest.approx(cf.stiffness, rel=2e-3)
+    assert num.quadrature_force == pytest.approx(cf.quadrature_force, rel=2e-3, abs=1e-6 * f)
+    if ratio <= 1.0:
+        assert cf.stiffness == k and cf.quadrature_force == 0.0
+    if ratio == 2.0:  # cos(theta) = 0: k_eq = k/2, d = 2 f / pi
+        assert cf.stiffness == pytest.approx(k / 2, rel=1e-12)
+        assert cf.quadrature_force == pytest.approx(2 * f / math.pi, rel=1e-12)
+    # Dissipation per cycle is the area of the hysteresis loop: 4 f (A - delta).
+    assert cf.dissipation_per_cycle == pytest.approx(4 * f * max(A - delta, 0.0), rel=1e-12)
+    assert cf.damping(2 * math.pi * 14) == pytest.approx(
+        cf.quadrature_force / (2 * math.pi * 14 * A))
+
+
+def test_describing_function_of_a_linear_spring_is_the_spring():
+    df = describing_function(lambda x: 250.0 * x, 0.01)
+    assert df.stiffness == pytest.approx(250.0, rel=1e-12)
+    assert abs(df.quadrature_force) < 1e-12
+
+
+def test_harmonic_fit_recovers_a_known_signal():
+    t = np.linspace(0.0, 2.0, 400, endpoint=False)
+    y = 0.3 + 1.7 * np.cos(2 * math.pi * 5.0 * t + 0.4) + 0.2 * np.cos(2 * math.pi * 10 * t)
+    amp, phase, mean = harmonic_fit(t, y, frequency_hz=5.0)
+    assert amp == pytest.approx(1.7, rel=1e-12)
+    assert phase == pytest.approx(math.degrees(0.4), rel=1e-12)
+    assert mean == pytest.approx(0.3, rel=1e-12)

@@ -27,7 +27,9 @@ from nibble_drake.analysis.linear import (
     linearize,
     mac,
     modes,
+    multibody_coordinates,
     plot_campbell,
+    state_groups_matching,
     track_modes,
 )
 from nibble_drake.analysis.periodic import harmonic_fit
@@ -242,6 +244,7 @@ def _analytic_chain_frf(freqs, beta=BETA):
     return np.array(out)
 
 
+@pytest.mark.filterwarnings("ignore::scipy.signal.BadCoefficients")
 def test_frf_matches_analytic_and_scipy():
     lin = _chain_lin()
     freqs = np.arange(0.5, 20.0, 0.05)
@@ -350,3 +353,42 @@ def test_mode_animation_writes_standalone_html(tmp_path):
     with pytest.raises(ValueError, match="position entries"):
         animate_mode_html(diagram=d, context=ctx, plant=plant, meshcat=meshcat,
                           mode_shape=res.modes[0].shape, path=tmp_path / "x.html")
+
+
+def test_nested_diagram_state_names_and_multibody_helpers():
+    inner, plant = chain_multibody()
+    inner.set_name("corner")
+    b = DiagramBuilder()
+    b.AddSystem(inner)
+    lag = b.AddSystem(LinearSystem(A=[[-5.0]], B=np.zeros((1, 1)), C=[[1.0]], D=[[0.0]]))
+    lag.set_name("lag")
+    b.ExportInput(inner.GetInputPort("actuation"), "actuation")
+    b.ExportInput(lag.get_input_port(), "lag_in")
+    b.ExportOutput(inner.GetOutputPort("state"), "state")
+    d = b.Build()
+    ctx = d.CreateDefaultContext()
+    d.GetInputPort("actuation").FixValue(ctx, [0.0, 0.0])
+    d.GetInputPort("lag_in").FixValue(ctx, [0.0])
+    lin = linearize(d, ctx, output_ports=["corner/plant/state[1]"])
+    assert lin.state_names == ("corner/plant.slide1_x", "corner/plant.slide2_x",
+                               "corner/plant.slide1_v", "corner/plant.slide2_v", "lag.x0")
+    P, V = multibody_coordinates(lin, plant, path="corner/plant")
+    assert (P, V) == ([0, 1], [2, 3])
+    groups = state_groups_matching(lin.state_names, {"base": ["slide1"], "tip": ["slide2"],
+                                                     "filter": ["lag"]})
+    assert groups == {"base": [0, 2], "tip": [1, 3], "filter": [4]}
+    mass = plant.CalcMassMatrix(plant.GetMyContextFromRoot(ctx))
+    res = modes(lin, mass_matrix=mass, position_indices=P, velocity_indices=V,
+                state_groups=groups)
+    wn, _ = chain_closed_form()
+    np.testing.assert_allclose([m.undamped_frequency_hz * 2 * math.pi for m in res.modes],
+                               wn, rtol=1e-9)
+    assert res.real_poles[0].eigenvalue == pytest.approx(-5.0)
+    assert res.real_poles[0].dominant_coordinate == "lag.x0"
+    # Joint coordinates: q2 is the stretch of the tip spring, so the strain split
+    # differs from the absolute-coordinate one, but both shares still sum to one.
+    for m in res.modes:
+        assert sum(m.energy_fractions.values()) == pytest.approx(1.0, abs=1e-12)
+        assert m.energy_fractions["filter"] == 0.0
+    with pytest.raises(ValueError, match="no subsystem"):
+        multibody_coordinates(lin, plant)

@@ -12,6 +12,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LinearSystem, Sine
 
 from nibble_drake.analysis.periodic import (
+    dahl_describing_function,
+    dahl_force_law,
     describing_function,
     harmonic_fit,
     jenkins_describing_function,
@@ -159,6 +161,16 @@ def test_jenkins_describing_function_numeric_matches_closed_form(ratio):
     assert cf.dissipation_per_cycle == pytest.approx(4 * f * max(A - delta, 0.0), rel=1e-12)
     assert cf.damping(2 * math.pi * 14) == pytest.approx(
         cf.quadrature_force / (2 * math.pi * 14 * A))
+
+
+@pytest.mark.parametrize("s", [0.5, 1.0, 2.0, 5.0, 20.0])
+def test_dahl_describing_function_numeric_matches_closed_form(s):
+    sigma, fc = 726.0, 0.38  # N m/rad, N m (the notes' Dahl fit)
+    A = s * fc / sigma
+    num = describing_function(dahl_force_law(sigma, fc), A, warmup_cycles=4)
+    cf = dahl_describing_function(A, sigma, fc)
+    assert num.stiffness == pytest.approx(cf.stiffness, rel=1e-3)
+    assert num.quadrature_force == pytest.approx(cf.quadrature_force, rel=1e-3)
 
 
 def test_describing_function_of_a_linear_spring_is_the_spring():

@@ -346,6 +346,48 @@ def default_state_groups(state_names):
     return groups
 
 
+def state_groups_matching(state_names, patterns):
+    """Group states by substrings of their names.
+
+    Args:
+        state_names: e.g. ``lin.state_names``.
+        patterns: group name -> list of substrings; a state joins the first group one
+            of whose substrings occurs in its name.
+
+    Returns:
+        group -> state indices (groups with no state are kept, empty).
+    """
+    groups = {g: [] for g in patterns}
+    for i, name in enumerate(state_names):
+        for g, subs in patterns.items():
+            if any(sub in name for sub in subs):
+                groups[g].append(i)
+                break
+    return groups
+
+
+def multibody_coordinates(lin, plant, *, path="plant"):
+    """Indices of a continuous MultibodyPlant's q and v in a :class:`LinearModel`'s state.
+
+    Args:
+        lin: the linear model of a Diagram holding the plant.
+        plant: the MultibodyPlant (gives nq and nv; q' = v needs nq == nv).
+        path: the plant's subsystem path in ``lin.state_layout``.
+
+    Returns:
+        (position_indices, velocity_indices), for :func:`modes`.
+    """
+    if path not in lin.state_layout:
+        raise ValueError(f"no subsystem '{path}' with state; have "
+                         f"{', '.join(lin.state_layout)}")
+    idx = lin.state_layout[path]
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    if nq != nv:
+        raise ValueError("the plant has nq != nv (quaternion or ball joints): q' = v does "
+                         "not hold; analyse A without a mass matrix")
+    return list(idx[:nq]), list(idx[nq:nq + nv])
+
+
 def _normalise(vec):
     k = int(np.argmax(np.abs(vec)))
     return vec / vec[k] if abs(vec[k]) > 0 else vec
@@ -777,5 +819,6 @@ def plot_campbell(path, *, speeds, mode_frequencies_vs_speed, wheel_hz_of_speed,
 __all__ = [
     "Crossing", "FrequencyResponse", "LinearModel", "Mode", "ModalResult", "ModeTrack",
     "PortSelection", "RealPole", "campbell", "default_state_groups", "frf", "frf_matrix",
-    "frf_units", "linearize", "mac", "modes", "plot_campbell", "track_modes",
+    "frf_units", "linearize", "mac", "modes", "multibody_coordinates", "plot_campbell",
+    "state_groups_matching", "track_modes",
 ]

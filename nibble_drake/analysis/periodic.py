@@ -430,3 +430,40 @@ def jenkins_describing_function(amplitude, stiffness, slip_force):
     k_eq = stiffness / math.pi * (th - 0.5 * math.sin(2.0 * th))
     d = 4.0 * slip_force * (amplitude - delta) / (math.pi * amplitude)
     return DescribingFunction(float(amplitude), float(k_eq), float(d))
+
+
+def dahl_force_law(stiffness, coulomb_force):
+    """Force law of a Dahl element (exponent 1), exact per monotonic sample step.
+
+    ``dF/dx = sigma (1 - sgn(dx) F / Fc)``: along a step of sign s the force relaxes
+    exponentially towards ``s Fc`` with length ``Fc / sigma``.
+    """
+    sigma, fc = float(stiffness), float(coulomb_force)
+
+    def law(x):
+        x = np.asarray(x, dtype=float)
+        out = np.empty_like(x)
+        f_prev, x_prev = 0.0, 0.0
+        for i, xi in enumerate(x):
+            dx = xi - x_prev
+            target = math.copysign(fc, dx) if dx != 0 else f_prev
+            f_prev = target + (f_prev - target) * math.exp(-sigma * abs(dx) / fc)
+            x_prev = xi
+            out[i] = f_prev
+        return out
+
+    return law
+
+
+def dahl_describing_function(amplitude, stiffness, coulomb_force):
+    """Closed-form describing function of a Dahl element (docs/analysis.md).
+
+    With ``s = sigma A / Fc``: ``k_eq = 2 sigma I1(s) / (s cosh s)`` and
+    ``d = (4 Fc / pi)(1 - tanh(s) / s)``.
+    """
+    from scipy.special import i1
+
+    s = stiffness * amplitude / coulomb_force
+    k_eq = 2.0 * stiffness * float(i1(s)) / (s * math.cosh(s))
+    d = 4.0 * coulomb_force / math.pi * (1.0 - math.tanh(s) / s)
+    return DescribingFunction(float(amplitude), float(k_eq), float(d))

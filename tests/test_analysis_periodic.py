@@ -125,11 +125,20 @@ def test_shooting_duffing_matches_long_simulation(capsys):
     assert abs(dphi) < 0.5
     fd = periodic_steady_state(d, ctx, period=T, method="differences")
     np.testing.assert_allclose(fd.x0, orbit.x0, rtol=1e-5)
+    t_start = time.perf_counter()
+    br = periodic_steady_state(d, ctx, period=T, method="autodiff", update="broyden")
+    t_broyden = time.perf_counter() - t_start
+    assert br.converged and br.autodiff_simulations == 2
+    np.testing.assert_allclose(br.x0, orbit.x0, rtol=1e-6)
+    np.testing.assert_allclose(br.floquet_multipliers, orbit.floquet_multipliers, rtol=1e-6)
     with capsys.disabled():
         print(f"\n[periodic] Duffing: shooting {t_shoot * 1e3:.0f} ms "
-              f"({orbit.simulations} AutoDiff periods, {orbit.iterations} Newton steps) vs "
+              f"({orbit.autodiff_simulations} AutoDiff periods, {orbit.iterations} Newton "
+              f"steps) vs "
               f"time domain {t_time * 1e3:.0f} ms ({n_settle + 4} periods): "
-              f"speed-up x{t_time / t_shoot:.1f}; rho = {orbit.spectral_radius:.4f}")
+              f"speed-up x{t_time / t_shoot:.1f}; Broyden {t_broyden * 1e3:.0f} ms "
+              f"({br.simulations} + {br.autodiff_simulations} AutoDiff periods, "
+              f"x{t_time / t_broyden:.1f}); rho = {orbit.spectral_radius:.4f}")
 
 
 def test_shooting_rejects_bad_arguments():
@@ -138,6 +147,8 @@ def test_shooting_rejects_bad_arguments():
         periodic_steady_state(d, ctx, period=T, method="guess")
     with pytest.raises(ValueError, match="period"):
         periodic_steady_state(d, ctx, period=0.0)
+    with pytest.raises(ValueError, match="update"):
+        periodic_steady_state(d, ctx, period=T, update="secant")
     with pytest.raises(ValueError, match="state_scales"):
         periodic_steady_state(d, ctx, period=T, state_scales=[1.0])
 

@@ -68,7 +68,8 @@ class PeriodicOrbit:
         converged: residual below tolerance.
         iterations: Newton iterations taken.
         residual_history: scaled max-norm residual ``max |P(x)-x| / scale`` per iterate.
-        simulations: one-period runs used (AutoDiff runs counted as one each).
+        simulations: one-period runs in double precision.
+        autodiff_simulations: one-period runs in AutoDiffXd (monodromy included).
         method: "autodiff" or "differences".
         wall_time_s: time spent.
         state_scales: the scales the residual was measured in.
@@ -83,6 +84,7 @@ class PeriodicOrbit:
     iterations: int
     residual_history: list
     simulations: int
+    autodiff_simulations: int
     method: str
     wall_time_s: float
     state_scales: np.ndarray
@@ -104,7 +106,8 @@ class PeriodicOrbit:
         return {
             "converged": self.converged, "iterations": self.iterations,
             "residual_history": [float(r) for r in self.residual_history],
-            "simulations": self.simulations, "method": self.method,
+            "simulations": self.simulations,
+            "autodiff_simulations": self.autodiff_simulations, "method": self.method,
             "period_s": self.period, "wall_time_s": self.wall_time_s,
             "spectral_radius": self.spectral_radius, "stable": self.stable,
             "floquet_multipliers": [{"real": float(m.real), "imag": float(m.imag),
@@ -126,6 +129,7 @@ class _Flow:
         self._ad = autodiff_system
         self._ad_sim = None
         self.runs = 0
+        self.ad_runs = 0
 
     def value(self, x):
         self._ctx.SetTimeStateAndParametersFrom(self.context)
@@ -148,7 +152,7 @@ class _Flow:
         ctx.SetContinuousState(InitializeAutoDiff(np.asarray(x, dtype=float)).ravel())
         self._ad_sim.Initialize()
         self._ad_sim.AdvanceTo(self.t0 + self.period)
-        self.runs += 1
+        self.ad_runs += 1
         xt = ctx.get_continuous_state_vector().CopyToVector()
         n = xt.size
         val = np.array([v.value() for v in xt])
@@ -177,7 +181,7 @@ class _Flow:
 def periodic_steady_state(system, context, *, period, method="autodiff", x_guess=None,
                           simulator_config=None, tolerance=1e-7, max_iterations=25,
                           state_scales=None, fd_relative_step=1e-5, fd_central=False,
-                          autodiff_system=None, settle_periods=0):
+                          autodiff_system=None, settle_periods=0, update="newton"):
     """Find the periodic orbit of a T-periodic system by Newton shooting.
 
     Args:
@@ -194,12 +198,18 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
         fd_relative_step: difference step relative to ``max(|x_j|, scale_j)``.
         settle_periods: plain simulation periods before Newton (for a better guess on
             strongly nonlinear systems).
+        update: ``"newton"`` (exact monodromy at every iterate) or ``"broyden"`` (exact
+            monodromy at the first and last iterate only, rank-one updates between, the
+            line-search runs in plain double precision): fewer AutoDiff or
+            difference runs when the Jacobian is costly.
 
     Returns:
         :class:`PeriodicOrbit`.
     """
     if method not in ("autodiff", "differences"):
         raise ValueError(f"method must be 'autodiff' or 'differences', not '{method}'")
+    if update not in ("newton", "broyden"):
+        raise ValueError(f"update must be 'newton' or 'broyden', not '{update}'")
     if not period > 0:
         raise ValueError("period must be > 0")
     start = time.perf_counter()
@@ -230,9 +240,22 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
     def norm(r):
         return float(np.max(np.abs(r) / scales)) if r.size else 0.0
 
+    def exact_jacobian(xv, pxv, jac_known):
+        if jac_known is not None:
+            return jac_known
+        if method == "autodiff":
+            return flow.value_and_jacobian_autodiff(xv)[1]
+        return flow.jacobian_differences(xv, pxv, scales, fd_relative_step, fd_central)
+
+    # G: Jacobian of the residual P(x) - x in scaled coordinates, S^-1 (M - I) S.
+    def scaled_residual_jacobian(monodromy):
+        return (monodromy - np.eye(n)) / scales[:, None] * scales[None, :]
+
+    G = scaled_residual_jacobian(jac)
     history = []
     converged = False
     iterations = 0
+    jac_is_exact = True
     while True:
         r = px - x
         history.append(norm(r))
@@ -242,24 +265,32 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
         if iterations >= max_iterations:
             break
         iterations += 1
-        dx = np.linalg.lstsq((jac - np.eye(n)) / scales[:, None] * scales[None, :],
-                             -r / scales, rcond=None)[0] * scales
+        dx = np.linalg.lstsq(G, -r / scales, rcond=None)[0] * scales
         alpha = 1.0
         while True:
             x_try = x + alpha * dx
-            px_try, jac_try = evaluate(x_try, True)
+            px_try, jac_try = evaluate(x_try, update == "newton")
             if norm(px_try - x_try) < (1.0 - 1e-4 * alpha) * history[-1] or alpha < 1 / 64:
                 break
             alpha *= 0.5
+        if update == "newton":
+            jac = exact_jacobian(x_try, px_try, jac_try)
+            G = scaled_residual_jacobian(jac)
+        else:  # Broyden's rank-one update of G from the accepted step
+            step = (x_try - x) / scales
+            dr = ((px_try - x_try) - r) / scales
+            G = G + np.outer(dr - G @ step, step) / max(float(step @ step), 1e-300)
+            jac_is_exact = False
         x, px = x_try, px_try
-        jac = (jac_try if jac_try is not None
-               else flow.jacobian_differences(x, px, scales, fd_relative_step, fd_central))
+    if not jac_is_exact:  # Floquet multipliers from the exact monodromy at the orbit
+        jac = exact_jacobian(x, px, None)
     mults = np.linalg.eigvals(jac) if n else np.zeros(0, dtype=complex)
     mults = mults[np.argsort(-np.abs(mults))]
     return PeriodicOrbit(x0=x, t0=flow.t0, period=float(period), monodromy=jac,
                          floquet_multipliers=mults, converged=converged,
                          iterations=iterations, residual_history=history,
-                         simulations=flow.runs, method=method,
+                         simulations=flow.runs, autodiff_simulations=flow.ad_runs,
+                         method=method,
                          wall_time_s=time.perf_counter() - start, state_scales=scales)
 
 

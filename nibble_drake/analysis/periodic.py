@@ -48,7 +48,7 @@ def default_simulator_config(period):
 
     Shooting needs a tight, smooth flow map, which a 5th-order explicit scheme gives
     cheaply on non-stiff systems (on the forced Duffing test radau3 at the same
-    accuracy was about 40 times slower, and 150 times slower under AutoDiff). Pass
+    accuracy was 25-30 times slower, and 60-100 times slower under AutoDiff). Pass
     ``SimulatorConfig(integration_scheme="radau3", ...)`` for stiff Diagrams.
     """
     return SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-9,

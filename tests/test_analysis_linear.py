@@ -102,6 +102,23 @@ def test_multibody_linearisation_both_methods_and_state_names():
     assert lad.C.shape == (4, 4) and lad.B.shape == (4, 1)
 
 
+def test_matches_drakes_own_linearize_on_a_multibody_diagram():
+    from pydrake.systems.primitives import Linearize
+
+    d, _ = chain_multibody()
+    ctx = d.CreateDefaultContext()
+    ctx.SetContinuousState([0.01, -0.02, 0.0, 0.0])  # springs stretched: not at rest
+    d.get_input_port(0).FixValue(ctx, [0.3, -0.1])
+    ours = linearize(d, ctx, input_ports=["actuation"], output_ports=["state"])
+    ref = Linearize(d, ctx, input_port_index=d.GetInputPort("actuation").get_index(),
+                    output_port_index=d.GetOutputPort("state").get_index(),
+                    equilibrium_check_tolerance=np.inf)
+    for a, b in ((ours.A, ref.A()), (ours.B, ref.B()), (ours.C, ref.C()), (ours.D, ref.D())):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match="not an equilibrium"):
+        linearize(d, ctx, equilibrium_check_tolerance=1e-6)
+
+
 def test_port_selection_errors_name_the_port():
     d = _duffing_diagram()
     ctx = d.CreateDefaultContext()

@@ -126,7 +126,8 @@ def _input_groups(system, inputs, context):
 
 
 def linearize(system, context, *, input_ports=(), output_ports=(), method="autodiff",
-              autodiff_system=None, relative_step=1e-6, step=None, units=None):
+              autodiff_system=None, relative_step=1e-6, step=None, units=None,
+              equilibrium_check_tolerance=np.inf):
     """Linearise ``system`` about ``context`` between named ports.
 
     Args:
@@ -142,6 +143,8 @@ def linearize(system, context, *, input_ports=(), output_ports=(), method="autod
         relative_step: central-difference step relative to ``max(|z|, 1)``.
         step: optional explicit steps, one per state then per input component.
         units: optional signal name -> unit string, kept for FRF labels.
+        equilibrium_check_tolerance: raise if ``max |xdot0|`` exceeds it (default inf:
+            no check, as for moving states such as a spinning wheel).
 
     Returns:
         A :class:`LinearModel`.
@@ -165,6 +168,10 @@ def linearize(system, context, *, input_ports=(), output_ports=(), method="autod
     y0 = np.concatenate([np.asarray(eval_selected_output(system, context, s), dtype=float)
                          for s in outputs]) if outputs else np.zeros(0)
     xdot0 = system.EvalTimeDerivatives(context).CopyToVector()
+    if xdot0.size and np.max(np.abs(xdot0)) > equilibrium_check_tolerance:
+        worst = int(np.argmax(np.abs(xdot0)))
+        raise ValueError(f"not an equilibrium: d/dt {state_names[worst]} = {xdot0[worst]:.3g} "
+                         f"exceeds equilibrium_check_tolerance={equilibrium_check_tolerance:g}")
     n = x0.size
     if method == "autodiff":
         J_f, J_g = _jacobians_autodiff(system, context, groups, outputs, x0, u0,

@@ -73,6 +73,7 @@ class PeriodicOrbit:
         method: "autodiff" or "differences".
         wall_time_s: time spent.
         state_scales: the scales the residual was measured in.
+        simulator_config: the integrator settings used (reused by :func:`orbit_harmonic`).
     """
 
     x0: np.ndarray
@@ -88,6 +89,7 @@ class PeriodicOrbit:
     method: str
     wall_time_s: float
     state_scales: np.ndarray
+    simulator_config: object = None
 
     @property
     def spectral_radius(self):
@@ -187,7 +189,9 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
     Args:
         system: a System<double> whose dynamics are periodic in time with ``period``.
         context: its context: t0 = context time, parameters, fixed inputs, and the
-            initial guess of the state (unless ``x_guess``).
+            initial guess of the state (unless ``x_guess``). Only the continuous state
+            is solved for; discrete and abstract state restart from the context's
+            values every period.
         period: T, s.
         method: ``"autodiff"`` or ``"differences"`` for the monodromy matrix.
         simulator_config: integrator for the one-period runs
@@ -291,7 +295,8 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
                          iterations=iterations, residual_history=history,
                          simulations=flow.runs, autodiff_simulations=flow.ad_runs,
                          method=method,
-                         wall_time_s=time.perf_counter() - start, state_scales=scales)
+                         wall_time_s=time.perf_counter() - start, state_scales=scales,
+                         simulator_config=config)
 
 
 # --------------------------------------------------------------------------- harmonics
@@ -324,7 +329,8 @@ def orbit_harmonic(system, context, orbit, output, *, order=1, n_samples=128,
     """First (or ``order``-th) harmonic of a named scalar output over a periodic orbit.
 
     The orbit is re-simulated for one period from ``orbit.x0`` at ``orbit.t0`` with the
-    same kind of integrator, sampling the output at ``n_samples`` equally spaced times.
+    integrator settings the orbit was found with (unless ``simulator_config`` is given),
+    sampling the output at ``n_samples`` equally spaced times.
 
     Args:
         system, context: as given to :func:`periodic_steady_state`.
@@ -339,7 +345,9 @@ def orbit_harmonic(system, context, orbit, output, *, order=1, n_samples=128,
     ctx.SetTime(orbit.t0)
     ctx.SetContinuousState(orbit.x0)
     sim = Simulator(system, ctx)
-    ApplySimulatorConfig(simulator_config or default_simulator_config(orbit.period), sim)
+    config = simulator_config or orbit.simulator_config or default_simulator_config(
+        orbit.period)
+    ApplySimulatorConfig(config, sim)
     sim.Initialize()
     times = orbit.t0 + orbit.period * np.arange(n_samples) / n_samples
     values = np.empty(n_samples)

@@ -11,10 +11,13 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LinearSystem, Sine
 
+from nibble_drake.analysis.linear import linearize
 from nibble_drake.analysis.periodic import (
+    cubic_spring_describing_function,
     dahl_describing_function,
     dahl_force_law,
     describing_function,
+    harmonic_balance,
     harmonic_fit,
     jenkins_describing_function,
     jenkins_force_law,
@@ -84,10 +87,13 @@ def test_difference_monodromy_handles_states_of_very_different_scale():
         math.exp(-20.0 / FREQ), rel=1e-5)
 
 
-def _duffing():
-    w = 2 * math.pi * 3.0
+DUFF_M, DUFF_C, DUFF_K = 1.0, 0.4, (2 * math.pi * 2.5) ** 2
+
+
+def _duffing(k3=2e5, freq_hz=3.0):
+    w = 2 * math.pi * freq_hz
     b = DiagramBuilder()
-    du = b.AddSystem(Duffing(1.0, 0.4, (2 * math.pi * 2.5) ** 2, 2e5, 10.0, w))
+    du = b.AddSystem(Duffing(DUFF_M, DUFF_C, DUFF_K, k3, 10.0, w))
     du.set_name("duffing")
     b.ExportInput(du.get_input_port(0), "force")
     b.ExportOutput(du.GetOutputPort("state"), "state")
@@ -197,3 +203,75 @@ def test_harmonic_fit_recovers_a_known_signal():
     assert amp == pytest.approx(1.7, rel=1e-12)
     assert phase == pytest.approx(math.degrees(0.4), rel=1e-12)
     assert mean == pytest.approx(0.3, rel=1e-12)
+
+
+# ----------------------------------------------------------------- harmonic balance
+def _duffing_linear_part():
+    """The Duffing's linear part with two force inputs (excitation, element) and x out."""
+    sys = LinearSystem(A=[[0, 1], [-DUFF_K / DUFF_M, -DUFF_C / DUFF_M]],
+                       B=[[0, 0], [1 / DUFF_M, 1 / DUFF_M]], C=[[1, 0]], D=[[0, 0]])
+    ctx = sys.CreateDefaultContext()
+    sys.get_input_port().FixValue(ctx, [0.0, 0.0])
+    return linearize(sys, ctx, input_ports=["u0"], output_ports=["y0"])
+
+
+def _hb(k3, freq_hz):
+    # The element's force -k3 x^3 enters like the excitation, so the element input
+    # carries -F_element: harmonic_balance's sign convention.
+    return harmonic_balance(
+        _duffing_linear_part(), excitation_input="u0[0]", element_input="u0[1]",
+        element_output="y0", response_output="y0", frequency_hz=freq_hz,
+        excitation_amplitude=10.0,
+        element_describing_function=lambda a: cubic_spring_describing_function(a, k3))
+
+
+def test_harmonic_balance_of_a_mild_duffing_matches_shooting():
+    k3, f = 2e3, 2.0
+    sols = _hb(k3, f)
+    assert len(sols) == 1 and sols[0].stable_branch
+    d, ctx, T = _duffing(k3, f)
+    orbit = periodic_steady_state(d, ctx, period=T)
+    amp = orbit_harmonic(d, ctx, orbit, "state[0]").amplitude
+    assert sols[0].response_amplitude == pytest.approx(amp, rel=0.002)
+    # With no nonlinearity, harmonic balance is the linear FRF exactly ...
+    lin_sol = _hb(0.0, f)[0]
+    w = 2 * math.pi * f
+    h = 10.0 / (DUFF_K - DUFF_M * w * w + 1j * DUFF_C * w)
+    assert lin_sol.response_amplitude == pytest.approx(abs(h), rel=1e-9)
+    # ... and the cubic term matters here (> 10 % change), so the match above is a test.
+    assert abs(amp / abs(h) - 1) > 0.10
+
+
+def test_harmonic_balance_finds_all_three_duffing_branches():
+    k3, f = 1e3, 3.0
+    sols = _hb(k3, f)
+    assert [s.stable_branch for s in sols] == [True, False, True]
+    d, ctx, T = _duffing(k3, f)
+    orbit = periodic_steady_state(d, ctx, period=T)  # from rest: the small branch
+    amp = orbit_harmonic(d, ctx, orbit, "state[0]").amplitude
+    assert sols[0].response_amplitude == pytest.approx(amp, rel=0.002)
+
+
+def test_cubic_describing_function_numeric_matches_closed_form():
+    df = describing_function(lambda x: 3e4 * x ** 3, 0.02)
+    assert df.stiffness == pytest.approx(cubic_spring_describing_function(0.02, 3e4).stiffness,
+                                         rel=1e-9)
+
+
+def test_shooting_from_rest_reaches_the_resonant_branch_of_a_hardening_duffing():
+    # Above the linear resonance the first periods from rest mislead Newton (it
+    # stalls near a local minimum of the residual); the fallback to plain periods
+    # must still reach the large-amplitude stable orbit.
+    k3, f = 2e4, 3.3
+    d, ctx, T = _duffing(k3, f)
+    orbit = periodic_steady_state(d, ctx, period=T)
+    assert orbit.converged and orbit.stable and orbit.fallback_periods > 0
+    amp = orbit_harmonic(d, ctx, orbit, "state[0]").amplitude
+    hb = [s for s in _hb(k3, f) if s.stable_branch]
+    assert amp == pytest.approx(hb[-1].response_amplitude, rel=0.02)  # HB: 1st harmonic only
+    # The same orbit from a guess on it (x = A cos(phase), v = -w A sin(phase)).
+    y = hb[-1].response
+    guess = [y.real, -2 * math.pi * f * y.imag]
+    again = periodic_steady_state(d, ctx, period=T, x_guess=guess)
+    assert again.converged and again.fallback_periods == 0
+    np.testing.assert_allclose(again.x0, orbit.x0, rtol=1e-6)

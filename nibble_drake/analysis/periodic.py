@@ -12,9 +12,13 @@ Newton's method solves ``P(x) - x = 0`` with the monodromy matrix ``M = dP/dx``:
   different size are fine).
 
 The step solves ``(M - I) dx = -(P(x) - x)`` in the least-squares sense (a cyclic
-coordinate with multiplier 1 makes ``M - I`` singular), followed by a backtracking
-line search on the scaled residual, so slowly decaying modes (multipliers near 1,
-which make a plain simulation slow) are removed in one step rather than waited out.
+coordinate with multiplier 1 makes ``M - I`` singular), limited to a trust region and
+followed by a backtracking line search on the scaled residual, so slowly decaying modes
+(multipliers near 1, which make a plain simulation slow) are removed in one step rather
+than waited out. Where Newton gives no descent (far from the orbit of a strongly
+nonlinear system, or stalled at a local minimum of the residual) plain simulation is
+taken instead (1, 2, 4, ... periods while no real progress is made), and a trial run
+whose state runs away is abandoned by a simulator monitor.
 The eigenvalues of ``M`` at the solution are the Floquet multipliers: the orbit is
 asymptotically stable when all lie inside the unit circle.
 
@@ -39,8 +43,10 @@ from pydrake.systems.analysis import (
     Simulator_,
     SimulatorConfig,
 )
+from pydrake.systems.framework import EventStatus
 
 from nibble_drake.analysis.ports import eval_selected_output, select_port
+from nibble_drake.errors import SimulationError
 
 
 def default_simulator_config(period):
@@ -68,6 +74,8 @@ class PeriodicOrbit:
         converged: residual below tolerance.
         iterations: Newton iterations taken.
         residual_history: scaled max-norm residual ``max |P(x)-x| / scale`` per iterate.
+        fallback_periods: periods of plain simulation taken where Newton gave no
+            descent (1, 2, 4, ... for consecutive such iterations).
         simulations: one-period runs in double precision.
         autodiff_simulations: one-period runs in AutoDiffXd (monodromy included).
         method: "autodiff" or "differences".
@@ -84,6 +92,7 @@ class PeriodicOrbit:
     converged: bool
     iterations: int
     residual_history: list
+    fallback_periods: int
     simulations: int
     autodiff_simulations: int
     method: str
@@ -108,6 +117,7 @@ class PeriodicOrbit:
         return {
             "converged": self.converged, "iterations": self.iterations,
             "residual_history": [float(r) for r in self.residual_history],
+            "fallback_periods": self.fallback_periods,
             "simulations": self.simulations,
             "autodiff_simulations": self.autodiff_simulations, "method": self.method,
             "period_s": self.period, "wall_time_s": self.wall_time_s,
@@ -121,17 +131,33 @@ class PeriodicOrbit:
 class _Flow:
     """One-period flow map of a system from a context's time, parameters and inputs."""
 
-    def __init__(self, system, context, period, config, autodiff_system):
+    def __init__(self, system, context, period, config, autodiff_system, blowup_factor):
         self.system, self.context, self.period = system, context, float(period)
         self.t0 = context.get_time()
         self.config = config
         self._ctx = context.Clone()
         self._sim = Simulator(system, self._ctx)
         ApplySimulatorConfig(config, self._sim)
+        self._sim.set_monitor(self._monitor)
         self._ad = autodiff_system
         self._ad_sim = None
         self.runs = 0
         self.ad_runs = 0
+        self.blowup_factor = float(blowup_factor)
+        self.bound = None  # per-state bound on |x| during a run (None: no check)
+
+    def _monitor(self, context):
+        if self.bound is None:
+            return EventStatus.Succeeded()
+        x = context.get_continuous_state_vector().CopyToVector()
+        if x.dtype == object:
+            x = np.array([v.value() for v in x])
+        if not np.all(np.isfinite(x)) or np.any(np.abs(x) > self.bound):
+            return EventStatus.Failed(self.system, "state left the bound of a shooting run")
+        return EventStatus.Succeeded()
+
+    def set_bound(self, x, scales):
+        self.bound = self.blowup_factor * (np.abs(x) + scales) if scales is not None else None
 
     def value(self, x):
         self._ctx.SetTimeStateAndParametersFrom(self.context)
@@ -148,6 +174,7 @@ class _Flow:
             self._ad_ctx = self._ad.CreateDefaultContext()
             self._ad_sim = Simulator_[AutoDiffXd](self._ad, self._ad_ctx)
             ApplySimulatorConfig(self.config, self._ad_sim)
+            self._ad_sim.set_monitor(self._monitor)
         ctx = self._ad_ctx
         ctx.SetTimeStateAndParametersFrom(self.context)
         self._ad.FixInputPortsFrom(self.system, self.context, ctx)
@@ -183,7 +210,8 @@ class _Flow:
 def periodic_steady_state(system, context, *, period, method="autodiff", x_guess=None,
                           simulator_config=None, tolerance=1e-7, max_iterations=25,
                           state_scales=None, fd_relative_step=1e-5, fd_central=False,
-                          autodiff_system=None, settle_periods=0, update="newton"):
+                          autodiff_system=None, settle_periods=0, update="newton",
+                          max_step_growth=10.0, blowup_factor=1e3):
     """Find the periodic orbit of a T-periodic system by Newton shooting.
 
     Args:
@@ -206,6 +234,14 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
             monodromy at the first and last iterate only, rank-one updates between, the
             line-search runs in plain double precision): fewer AutoDiff or
             difference runs when the Jacobian is costly.
+        max_step_growth: a Newton step changes no state by more than this times
+            ``max(|x_i|, scale_i)`` (a trust region against wild first steps).
+        blowup_factor: a trial run is abandoned (and the step halved) when a state
+            exceeds this times ``|x_i| + scale_i`` of its start, so a diverging trial
+            cannot stall the integrator.
+
+    Raises:
+        SimulationError: the one-period run from the initial guess itself failed.
 
     Returns:
         :class:`PeriodicOrbit`.
@@ -218,7 +254,7 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
         raise ValueError("period must be > 0")
     start = time.perf_counter()
     config = simulator_config or default_simulator_config(period)
-    flow = _Flow(system, context, period, config, autodiff_system)
+    flow = _Flow(system, context, period, config, autodiff_system, blowup_factor)
     x = (np.asarray(x_guess, dtype=float).copy() if x_guess is not None
          else context.get_continuous_state_vector().CopyToVector())
     n = x.size
@@ -230,7 +266,11 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
             return flow.value_and_jacobian_autodiff(xv)
         return flow.value(xv), None
 
-    px, jac = evaluate(x, True)
+    try:
+        px, jac = evaluate(x, True)
+    except RuntimeError as exc:
+        raise SimulationError(f"shooting: the first period from the initial guess failed: "
+                              f"{exc}") from exc
     if state_scales is None:
         s = np.maximum(np.abs(x), np.abs(px))
         scales = np.maximum(s, 1e-6 * (s.max() if s.size and s.max() > 0 else 1.0))
@@ -260,6 +300,9 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
     converged = False
     iterations = 0
     jac_is_exact = True
+    simulation_steps = 0
+    fallback_streak = 0
+    fallback_level = math.inf
     while True:
         r = px - x
         history.append(norm(r))
@@ -270,13 +313,45 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
             break
         iterations += 1
         dx = np.linalg.lstsq(G, -r / scales, rcond=None)[0] * scales
+        growth = float(np.max(np.abs(dx) / np.maximum(np.abs(x), scales)))
+        if growth > max_step_growth:
+            dx *= max_step_growth / growth
+        merit = float(np.linalg.norm(r / scales))
         alpha = 1.0
         while True:
             x_try = x + alpha * dx
-            px_try, jac_try = evaluate(x_try, update == "newton")
-            if norm(px_try - x_try) < (1.0 - 1e-4 * alpha) * history[-1] or alpha < 1 / 64:
+            flow.set_bound(x_try, scales)
+            try:
+                px_try, jac_try = evaluate(x_try, update == "newton")
+                m_try = float(np.linalg.norm((px_try - x_try) / scales))
+            except RuntimeError:  # the trial diverged (monitor) or the integrator failed
+                px_try, jac_try, m_try = None, None, math.inf
+            if m_try < (1.0 - 1e-4 * alpha) * merit:
                 break
             alpha *= 0.5
+            if alpha < 1 / 8:
+                # Newton gives no descent here (far from the orbit of a strongly
+                # nonlinear system): take one period of plain simulation instead,
+                # x <- P(x), which contracts towards a stable orbit.
+                # Failures without real progress in between (Newton stalled near a
+                # local minimum of the residual) double the periods simulated.
+                x_try, px_try, jac_try = px, None, None
+                flow.set_bound(None, None)
+                try:
+                    for _ in range(2 ** fallback_streak - 1):
+                        x_try = flow.value(x_try)
+                    px_try, jac_try = evaluate(x_try, update == "newton")
+                except RuntimeError:
+                    px_try = None
+                simulation_steps += 2 ** fallback_streak
+                fallback_streak += 1
+                fallback_level = history[-1]
+                break
+        flow.set_bound(None, None)
+        if px_try is not None and norm(px_try - x_try) < 0.5 * fallback_level:
+            fallback_streak = 0  # real progress since the last fallback
+        if px_try is None:
+            break  # no usable step: report as not converged
         if update == "newton":
             jac = exact_jacobian(x_try, px_try, jac_try)
             G = scaled_residual_jacobian(jac)
@@ -286,6 +361,10 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
             G = G + np.outer(dr - G @ step, step) / max(float(step @ step), 1e-300)
             jac_is_exact = False
         x, px = x_try, px_try
+        if state_scales is None:  # scales follow the orbit's size as it is found
+            new_scales = np.maximum(scales, np.abs(x))
+            G = G * scales[:, None] / new_scales[:, None] / scales[None, :] * new_scales[None, :]
+            scales = new_scales
     if not jac_is_exact:  # Floquet multipliers from the exact monodromy at the orbit
         jac = exact_jacobian(x, px, None)
     mults = np.linalg.eigvals(jac) if n else np.zeros(0, dtype=complex)
@@ -293,6 +372,7 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
     return PeriodicOrbit(x0=x, t0=flow.t0, period=float(period), monodromy=jac,
                          floquet_multipliers=mults, converged=converged,
                          iterations=iterations, residual_history=history,
+                         fallback_periods=simulation_steps,
                          simulations=flow.runs, autodiff_simulations=flow.ad_runs,
                          method=method,
                          wall_time_s=time.perf_counter() - start, state_scales=scales,
@@ -506,3 +586,95 @@ def dahl_describing_function(amplitude, stiffness, coulomb_force):
     k_eq = 2.0 * stiffness * float(i1(s)) / (s * math.cosh(s))
     d = 4.0 * coulomb_force / math.pi * (1.0 - math.tanh(s) / s)
     return DescribingFunction(float(amplitude), float(k_eq), float(d))
+
+
+def cubic_spring_describing_function(amplitude, cubic_stiffness):
+    """Describing function of ``F = k3 x^3``: ``k_eq = 3 k3 A^2 / 4``, no quadrature."""
+    return DescribingFunction(float(amplitude), 0.75 * cubic_stiffness * amplitude ** 2, 0.0)
+
+
+# --------------------------------------------------------------------------- harmonic balance
+@dc.dataclass
+class HarmonicBalanceSolution:
+    """One single-harmonic solution with one describing-function element.
+
+    Attributes:
+        element_amplitude: A, amplitude of the element's displacement (m or rad).
+        element: the element's :class:`DescribingFunction` at A.
+        response: complex amplitude of the response output (``y ~ Re(Y e^{jwt})``).
+        element_displacement: complex amplitude X of the element displacement.
+        stable_branch: True where ``A - |X(A)|`` crosses zero upwards (the usual
+            stable branch of a softening/hardening response; a heuristic, not a proof).
+    """
+
+    element_amplitude: float
+    element: DescribingFunction
+    response: complex
+    element_displacement: complex
+    stable_branch: bool
+
+    @property
+    def response_amplitude(self):
+        return abs(self.response)
+
+
+def harmonic_balance(lin, *, excitation_input, element_input, element_output,
+                     response_output, frequency_hz, excitation_amplitude,
+                     element_describing_function, amplitude_range=(1e-9, 1.0), n_grid=400):
+    """First-harmonic balance of a linear model closed by one nonlinear element.
+
+    ``lin`` is the linear part with the element removed. The element sees the
+    displacement ``x`` at ``element_output`` and pushes back on the structure through
+    ``element_input`` with ``-F_element``; under ``x = A sin`` its first harmonic is
+    ``F_element = (k_eq(A) + j d(A)/A) X``. With ``H_..`` the FRFs of ``lin`` at
+    ``w = 2 pi frequency_hz`` and P the excitation amplitude:
+
+        X = H_xp P / (1 + H_xe (k_eq + j d/A)),    Y = H_yp P - H_ye (k_eq + j d/A) X
+
+    and the solutions are the roots of ``A = |X(A)|``, bracketed on a logarithmic grid
+    over ``amplitude_range`` and refined by Brent's method. Several roots (a multivalued
+    response, e.g. a Duffing jump region) are all returned.
+
+    Args:
+        lin: :class:`~nibble_drake.analysis.linear.LinearModel`.
+        excitation_input, element_input: input names of the excitation and of the force
+            the element applies (same sign convention as the excitation).
+        element_output, response_output: output names.
+        element_describing_function: callable A -> :class:`DescribingFunction`.
+
+    Returns:
+        list of :class:`HarmonicBalanceSolution`, by increasing amplitude.
+    """
+    from scipy.optimize import brentq
+
+    from nibble_drake.analysis.linear import frf_matrix
+
+    ip, ie = lin.input_index(excitation_input), lin.input_index(element_input)
+    ox, oy = lin.output_index(element_output), lin.output_index(response_output)
+    H = frf_matrix(lin.A, lin.B[:, [ip, ie]], lin.C[[ox, oy], :],
+                   lin.D[np.ix_([ox, oy], [ip, ie])], [frequency_hz])[0]
+    (h_xp, h_xe), (h_yp, h_ye) = H
+    p = float(excitation_amplitude)
+
+    def x_of(a):
+        df = element_describing_function(a)
+        z = df.stiffness + 1j * df.quadrature_force / a
+        return h_xp * p / (1.0 + h_xe * z), z, df
+
+    def g(a):
+        return a - abs(x_of(a)[0])
+
+    lo, hi = amplitude_range
+    grid = np.geomspace(lo, hi, n_grid)
+    vals = np.array([g(a) for a in grid])
+    out = []
+    for k in range(n_grid - 1):
+        if vals[k] == 0.0 or vals[k] * vals[k + 1] < 0:
+            a = grid[k] if vals[k] == 0.0 else brentq(
+                g, grid[k], grid[k + 1], xtol=1e-14 * grid[k + 1], rtol=1e-12)
+            x, z, df = x_of(a)
+            out.append(HarmonicBalanceSolution(
+                element_amplitude=float(a), element=df,
+                response=complex(h_yp * p - h_ye * z * x), element_displacement=complex(x),
+                stable_branch=bool(vals[k + 1] > vals[k])))
+    return out

@@ -275,3 +275,25 @@ def test_shooting_from_rest_reaches_the_resonant_branch_of_a_hardening_duffing()
     again = periodic_steady_state(d, ctx, period=T, x_guess=guess)
     assert again.converged and again.fallback_periods == 0
     np.testing.assert_allclose(again.x0, orbit.x0, rtol=1e-6)
+
+
+def test_continuation_step_reuses_the_previous_orbit_and_monodromy(capsys):
+    d1, ctx1, T1 = _duffing(2e5, 3.0)
+    first = periodic_steady_state(d1, ctx1, period=T1)
+    d2, ctx2, T2 = _duffing(2e5, 3.1)
+    t_start = time.perf_counter()
+    step = periodic_steady_state(d2, ctx2, period=T2, x_guess=first.x0,
+                                 initial_monodromy=first.monodromy, update="broyden",
+                                 compute_floquet=False)
+    t_step = time.perf_counter() - t_start
+    t_start = time.perf_counter()
+    full = periodic_steady_state(d2, ctx2, period=T2)
+    t_full = time.perf_counter() - t_start
+    assert step.converged and step.autodiff_simulations == 0 and not step.monodromy_exact
+    assert full.monodromy_exact
+    np.testing.assert_allclose(step.x0, full.x0, rtol=1e-6)
+    # The Broyden estimate of the multipliers is rough but in the right place.
+    assert step.spectral_radius == pytest.approx(full.spectral_radius, rel=0.1)
+    with capsys.disabled():
+        print(f"\n[periodic] continuation step {t_step * 1e3:.0f} ms "
+              f"({step.simulations} double periods) vs cold start {t_full * 1e3:.0f} ms")

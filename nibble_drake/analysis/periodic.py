@@ -69,7 +69,7 @@ class PeriodicOrbit:
         x0: continuous state at ``t0`` on the orbit.
         t0: start time of the period, s.
         period: T, s.
-        monodromy: dP/dx at x0 (n x n).
+        monodromy: dP/dx at x0 (n x n); an estimate when ``monodromy_exact`` is False.
         floquet_multipliers: eigenvalues of the monodromy, by decreasing modulus.
         converged: residual below tolerance.
         iterations: Newton iterations taken.
@@ -93,6 +93,7 @@ class PeriodicOrbit:
     iterations: int
     residual_history: list
     fallback_periods: int
+    monodromy_exact: bool
     simulations: int
     autodiff_simulations: int
     method: str
@@ -118,6 +119,7 @@ class PeriodicOrbit:
             "converged": self.converged, "iterations": self.iterations,
             "residual_history": [float(r) for r in self.residual_history],
             "fallback_periods": self.fallback_periods,
+            "monodromy_exact": self.monodromy_exact,
             "simulations": self.simulations,
             "autodiff_simulations": self.autodiff_simulations, "method": self.method,
             "period_s": self.period, "wall_time_s": self.wall_time_s,
@@ -211,7 +213,8 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
                           simulator_config=None, tolerance=1e-7, max_iterations=25,
                           state_scales=None, fd_relative_step=1e-5, fd_central=False,
                           autodiff_system=None, settle_periods=0, update="newton",
-                          max_step_growth=10.0, blowup_factor=1e3):
+                          max_step_growth=10.0, blowup_factor=1e3, initial_monodromy=None,
+                          compute_floquet=True):
     """Find the periodic orbit of a T-periodic system by Newton shooting.
 
     Args:
@@ -240,6 +243,14 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
             exceeds this times ``|x_i| + scale_i`` of its start, so a diverging trial
             cannot stall the integrator.
 
+        initial_monodromy: a monodromy estimate to start from (e.g. the previous
+            point's in a sweep) instead of computing one at the guess; with
+            ``update="broyden"`` and ``compute_floquet=False`` no AutoDiff or
+            difference run is made at all (the cheapest continuation step).
+        compute_floquet: compute the exact monodromy at the solution when the last
+            Jacobian is only an estimate (Broyden); if False, ``monodromy`` and the
+            multipliers are the estimate's (then ``monodromy_exact`` is False).
+
     Raises:
         SimulationError: the one-period run from the initial guess itself failed.
 
@@ -266,8 +277,13 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
             return flow.value_and_jacobian_autodiff(xv)
         return flow.value(xv), None
 
+    have_jac = initial_monodromy is not None
+    if have_jac:
+        jac0 = np.asarray(initial_monodromy, dtype=float)
+        if jac0.shape != (n, n):
+            raise ValueError(f"initial_monodromy must be {n} x {n}")
     try:
-        px, jac = evaluate(x, True)
+        px, jac = evaluate(x, not have_jac)
     except RuntimeError as exc:
         raise SimulationError(f"shooting: the first period from the initial guess failed: "
                               f"{exc}") from exc
@@ -278,7 +294,10 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
         scales = np.asarray(state_scales, dtype=float)
         if scales.shape != x.shape or np.any(scales <= 0):
             raise ValueError(f"state_scales must be {n} positive values")
-    if jac is None:
+    jac_is_exact = True
+    if have_jac:
+        jac, jac_is_exact = jac0, False
+    elif jac is None:
         jac = flow.jacobian_differences(x, px, scales, fd_relative_step, fd_central)
 
     def norm(r):
@@ -299,7 +318,6 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
     history = []
     converged = False
     iterations = 0
-    jac_is_exact = True
     simulation_steps = 0
     fallback_streak = 0
     fallback_level = math.inf
@@ -355,6 +373,7 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
         if update == "newton":
             jac = exact_jacobian(x_try, px_try, jac_try)
             G = scaled_residual_jacobian(jac)
+            jac_is_exact = True
         else:  # Broyden's rank-one update of G from the accepted step
             step = (x_try - x) / scales
             dr = ((px_try - x_try) - r) / scales
@@ -365,14 +384,18 @@ def periodic_steady_state(system, context, *, period, method="autodiff", x_guess
             new_scales = np.maximum(scales, np.abs(x))
             G = G * scales[:, None] / new_scales[:, None] / scales[None, :] * new_scales[None, :]
             scales = new_scales
-    if not jac_is_exact:  # Floquet multipliers from the exact monodromy at the orbit
-        jac = exact_jacobian(x, px, None)
+    if not jac_is_exact:
+        if compute_floquet:  # Floquet multipliers from the exact monodromy at the orbit
+            jac = exact_jacobian(x, px, None)
+            jac_is_exact = True
+        else:  # the Broyden estimate, back in unscaled coordinates
+            jac = G * scales[:, None] / scales[None, :] + np.eye(n)
     mults = np.linalg.eigvals(jac) if n else np.zeros(0, dtype=complex)
     mults = mults[np.argsort(-np.abs(mults))]
     return PeriodicOrbit(x0=x, t0=flow.t0, period=float(period), monodromy=jac,
                          floquet_multipliers=mults, converged=converged,
                          iterations=iterations, residual_history=history,
-                         fallback_periods=simulation_steps,
+                         fallback_periods=simulation_steps, monodromy_exact=jac_is_exact,
                          simulations=flow.runs, autodiff_simulations=flow.ad_runs,
                          method=method,
                          wall_time_s=time.perf_counter() - start, state_scales=scales,

@@ -14,7 +14,7 @@ point, and port names (see :mod:`nibble_drake.analysis.ports` for the name synta
   damping ratios, shapes, per-group energy fractions, labels, penalty-mode flags.
 - :func:`mac` and :func:`track_modes` follow a mode across a parameter.
 - :func:`frf` evaluates ``H(jw) = C (jwI - A)^-1 B + D`` with batched solves.
-- :func:`campbell` finds where mode frequencies cross engine/wheel order lines;
+- :func:`campbell` finds where mode frequencies cross the wheel-order lines;
   :func:`plot_campbell` draws the diagram.
 
 Units: SI throughout; frequencies in Hz at the interfaces, rad/s inside.

@@ -26,6 +26,11 @@ COMMAND_MODULES = [
     "suspension",
     "runs",
     "simulate",
+    "runs",
+    "suspension",
+    "tire_hsu",
+    "sweep",
+    "population",
 ]
 
 EXIT_BAD_INPUT = 2

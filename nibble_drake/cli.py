@@ -26,9 +26,6 @@ COMMAND_MODULES = [
     "suspension",
     "runs",
     "simulate",
-    "runs",
-    "suspension",
-    "tire_hsu",
     "sweep",
     "population",
 ]

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from nibble_drake import units
 from nibble_drake.analysis.signals import dominant_frequency, order_amplitudes
@@ -117,6 +117,10 @@ def simulate_vehicle(vehicle, *, model="corner", speed=None, condition=None, fri
     names = list(LOGGED) + [f"{n}_{s}" for s in vm.sides for n in PER_SIDE]
     period = 1.0 / sample_rate_hz
     loggers = {n: LogVectorOutput(inner.GetOutputPort(n), builder, period) for n in names}
+    for i in range(vm.diagram.num_input_ports()):  # external forces: zero
+        port = vm.diagram.get_input_port(i)
+        src = builder.AddSystem(ConstantVectorSource(np.zeros(port.size())))
+        builder.Connect(src.get_output_port(), inner.get_input_port(i))
     root = builder.Build()
     sim = make_simulator(root, config=simulator_config(accuracy=accuracy, scheme=scheme,
                                                        max_step_size=period))

@@ -20,6 +20,10 @@ the far side (:func:`far_side_equivalent`): a spring
 mirrored corner (tie rod in series with the knuckle's toe restraint, computed
 when the vehicle file leaves it at 0) and the far tie rod's static load.
 
+Exported inputs (external forces, zero in a normal run; for FRFs):
+``hub_force_input_{side}`` ([Fx, Fz] N on the hub, added to the tire's) and
+``rack_force_input`` (N on the rack along +x_rack).
+
 Exported outputs are named after the Appendix D channels (SI units):
 ``sw_angular_acceleration`` (rad/s^2), ``sw_angular_rate``,
 ``pinion_angular_rate`` (rad/s), ``tie_rod_force_{side}`` (N, tension +),
@@ -173,9 +177,19 @@ class VehicleModel:
     vehicle: object
 
     def default_context(self):
-        """A context at the consistent initial state: curb, tire periodic, rack centred."""
+        """A context at the consistent initial state: curb, tire periodic, rack centred,
+        the external force inputs fixed at zero."""
         ctx = self.diagram.CreateDefaultContext()
+        self.fix_inputs(ctx)
         self.set_initial_state(ctx)
+        return ctx
+
+    def fix_inputs(self, ctx):
+        """Fix the exported external-force inputs (``hub_force_input_{side}``,
+        ``rack_force_input``) of a root context at zero."""
+        for i in range(self.diagram.num_input_ports()):
+            port = self.diagram.get_input_port(i)
+            port.FixValue(ctx, np.zeros(port.size()))
         return ctx
 
     def set_initial_state(self, ctx):
@@ -294,7 +308,10 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
                 condition=condition, static_load=hub_load if road else 0.0,
                 split_contributions=split_contributions))
         builder.Connect(loads.GetOutputPort(f"{side}_hub_state"), tire.GetInputPort("hub_state"))
-        builder.Connect(tire.GetOutputPort("hub_force"), loads.GetInputPort(f"{side}_hub_force"))
+        hub_sum = builder.AddNamedSystem(f"hub_force_sum_{side}", Adder(2, 2))
+        builder.Connect(tire.GetOutputPort("hub_force"), hub_sum.get_input_port(0))
+        builder.ExportInput(hub_sum.get_input_port(1), f"hub_force_input_{side}")
+        builder.Connect(hub_sum.get_output_port(), loads.GetInputPort(f"{side}_hub_force"))
         tires[side] = tire
         wheel = builder.AddNamedSystem(f"wheel_angle_{side}", WheelAngle(omega=omega))
         builder.ExportOutput(wheel.get_output_port(), f"wheel_angle_{side}")
@@ -310,15 +327,14 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
                     builder.ExportOutput(tire.GetOutputPort(port), f"{port}_{side}")
 
     steering = builder.AddNamedSystem("steering", Steering(params=vehicle.steering))
-    if len(sides) == 1:  # the far tie rod's static load (its dynamic part: the spring)
-        far = builder.AddNamedSystem("far_side_preload", ConstantVectorSource([far_preload]))
-        rack_in = builder.AddNamedSystem("rack_forces", Adder(2, 1))
-        builder.Connect(loads.GetOutputPort("rack_force"), rack_in.get_input_port(0))
-        builder.Connect(far.get_output_port(), rack_in.get_input_port(1))
-        builder.Connect(rack_in.get_output_port(), steering.GetInputPort("tie_rod_force"))
-    else:
-        builder.Connect(loads.GetOutputPort("rack_force"),
-                        steering.GetInputPort("tie_rod_force"))
+    # Net rack force: the tie rods, the far side's static load (one corner) and
+    # the exported ``rack_force_input`` (an external force on the rack, N).
+    rack_in = builder.AddNamedSystem("rack_forces", Adder(3, 1))
+    far = builder.AddNamedSystem("far_side_preload", ConstantVectorSource([far_preload]))
+    builder.Connect(loads.GetOutputPort("rack_force"), rack_in.get_input_port(0))
+    builder.Connect(far.get_output_port(), rack_in.get_input_port(1))
+    builder.ExportInput(rack_in.get_input_port(2), "rack_force_input")
+    builder.Connect(rack_in.get_output_port(), steering.GetInputPort("tie_rod_force"))
     builder.Connect(steering.GetOutputPort("rack_state"), loads.GetInputPort("rack_state"))
     friction_model = vehicle.friction.model if friction is None else friction
     fric = add_steering_friction(builder, steering, vehicle, model=friction_model,

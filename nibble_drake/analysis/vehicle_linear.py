@@ -1,0 +1,815 @@
+"""Linear and periodic analysis of the integrated vehicle (corner / front axle).
+
+The vehicle Diagram (:func:`~nibble_drake.diagrams.corner.build_vehicle_model`) is
+linearised by AutoDiffXd through every subsystem (tire, suspension plant, steering,
+friction) at straight running: uniform tires (no nonuniformity, so the Diagram is
+time-invariant), curb configuration, rack centred, friction elements unloaded.
+
+**Friction.** The linearisation is done on the ``linear`` friction build (each contact a
+stuck spring whose state z is its elastic deflection, force ``k z``, ``z' = v``: the
+small-amplitude state of the Iwan bank and of the rack-housing Jenkins element, whose
+stuck stiffnesses are the same). At a finite amplitude each contact is replaced by its
+describing function: the complex stiffness ``K(a) = k_eq + j d/a`` of the vehicle's
+nonlinear element (the Iwan bank / Jenkins element with its Bouc-Wen smoothing,
+:func:`~nibble_drake.systems.friction.bank_complex_stiffness`) at the contact's
+displacement amplitude a. In state space this is the exact substitution
+``k z -> k_eq z + c_eq z'`` with ``c_eq = Im K / omega`` (the force enters the model
+only through ``k z``, so ``d xdot / dF = A[:, z] / k``). FRFs use ``K`` at each
+frequency; modes use ``c_eq`` at a reference frequency (the wheel frequency).
+
+**Order-1 response** (:func:`order1_response`). A nonuniformity acts on the linear
+model as its blocked hub force (the hub held; for a wheel weight m at R_H exactly the
+rotating force ``m R_H Omega^2``) injected at ``hub_force_input_{side}``, the input
+that adds to the tire's hub force, so the tire's own dynamic stiffness against hub
+motion stays in the model. ``method="linear"`` uses the friction stuck or at given
+amplitudes; ``method="periodic"`` is first-harmonic balance: the friction amplitudes
+are iterated until each contact's describing function is evaluated at the amplitude
+the response produces.
+
+Units: SI inside; phasors ``y(t) = Re(Y e^{j Omega t})``, t = 0 the wheel-angle origin.
+"""
+
+import dataclasses as dc
+import math
+import time
+import warnings
+
+import numpy as np
+
+from nibble_drake import units
+from nibble_drake.analysis.linear import (
+    LinearModel,
+    ModalResult,
+    campbell,
+    frf_units,
+    linearize,
+    mac,
+    modes,
+    track_modes,
+)
+from nibble_drake.errors import InputError, SimulationError
+from nibble_drake.params import Nonuniformity
+from nibble_drake.systems.friction import bank_complex_stiffness, iwan_bank
+from nibble_drake.systems.steering import steering_matrices
+from nibble_drake.systems.tire import RingModel
+
+MODELS = {"corner": ("left",), "axle": ("left", "right")}
+GROUPS = ("tire", "suspension", "steering", "friction")
+CONTACTS = ("rack_pinion", "rack_housing")
+CONTACT_UNITS = {"rack_pinion": "rad", "rack_housing": "m"}
+
+# Named inputs: name -> (exported port with component, unit). "{s}" is the side.
+INPUTS = {
+    "hub_fore_aft_force": ("hub_force_input_{s}[0]", "N"),
+    "hub_vertical_force": ("hub_force_input_{s}[1]", "N"),
+    "tie_rod_force": ("rack_force_input", "N"),
+    "shaker_force": ("rack_force_input", "N"),
+}
+"""The FRF inputs. ``tie_rod_force`` and ``shaker_force`` are both the external force on
+the rack along +x_rack: the Appendix D shaker pushes on the outer tie-rod end along the
+tie rod, and the (axially stiff) tie rod carries it to the rack; its small direct share
+into the knuckle is neglected (docs/analysis.md)."""
+
+OUTPUTS = {
+    "sw_accel": ("sw_angular_acceleration", "rad/s^2"),
+    "sw_rate": ("sw_angular_rate", "rad/s"),
+    "pinion_rate": ("pinion_angular_rate", "rad/s"),
+    "tie_rod_force": ("tie_rod_force_{s}", "N"),
+    "rack_acceleration": ("rack_acceleration", "m/s^2"),
+    "rack_housing_acceleration": ("rack_housing_acceleration", "m/s^2"),
+    "rack_force": ("rack_force", "N"),
+    "knuckle_yaw_rate": ("knuckle_yaw_rate_{s}", "rad/s"),
+    "toe_angle": ("toe_angle_{s}", "rad"),
+    "hub_force_x": ("hub_force_{s}[0]", "N"),
+    "hub_force_z": ("hub_force_{s}[1]", "N"),
+    "uca_acceleration_x": ("uca_acceleration_{s}[0]", "m/s^2"),
+    "lca_acceleration_x": ("lca_acceleration_{s}[0]", "m/s^2"),
+}
+"""The FRF outputs (SI). Per-side ones carry a ``_right`` suffix for the right side."""
+
+STEERING_LABELS = {"x_rack": "rack axial", "y_housing": "rack-housing axial",
+                   "theta_sw": "steering-wheel torsion"}
+TIRE_LABELS = {"x_T": "tread-ring fore-aft", "z_T": "tread-ring vertical",
+               "phi_T": "tread-ring rotation", "phi_H": "hub (rim) rotation"}
+PLANT_LABELS = (("lca_pivot", "lower-arm rotation (wheel hop)"),
+                ("uca_pivot", "upper-arm rotation"),
+                ("lca_slide", "lower-arm bushing axial"),
+                ("uca_slide", "upper-arm bushing axial"),
+                ("lca_radial", "lower-arm bushing radial"),
+                ("uca_radial", "upper-arm bushing radial"),
+                ("lower_ball_joint_qx", "knuckle roll"),
+                ("lower_ball_joint_qy", "knuckle pitch (fore-aft)"),
+                ("lower_ball_joint_qz", "knuckle steer (kingpin yaw)"))
+
+
+def _side_name(name, side):
+    return name if side == "left" else f"{name}_{side}"
+
+
+# --------------------------------------------------------------------- friction contacts
+@dc.dataclass
+class FrictionContact:
+    """One friction contact of the steering in the linear model.
+
+    Attributes:
+        name: "rack_pinion" (on the steering-wheel angle, rad) or "rack_housing" (on the
+            rack-housing relative displacement, m).
+        state_index: index of its deflection state z in the linear model.
+        stuck_stiffness: k of the stuck spring in the linearised build (N m/rad or N/m).
+        stiffness, slip_force: the vehicle's nonlinear element (Jenkins elements; an
+            infinite slip force is a linear spring).
+        smoothing_exponent: Bouc-Wen exponent of the elements (None: exact Jenkins).
+        unit: "rad" or "m".
+    """
+
+    name: str
+    state_index: int
+    stuck_stiffness: float
+    stiffness: np.ndarray
+    slip_force: np.ndarray
+    smoothing_exponent: float | None
+    unit: str
+
+    def complex_stiffness(self, amplitude):
+        """Describing function K(a) (complex, N/m or N m/rad); the stuck value at a = 0."""
+        a = float(amplitude)
+        if not a > 0:
+            return complex(np.sum(self.stiffness))
+        return complex(bank_complex_stiffness(a, self.stiffness, self.slip_force,
+                                              self.smoothing_exponent))
+
+
+def _friction_banks(vehicle, model):
+    """The nonlinear elements of each contact: name -> (k, f, n); and the linear build's
+    friction parameters (a vehicle whose ``linear`` springs are the stuck stiffnesses)."""
+    fr = vehicle.friction
+    iw = fr.iwan
+    if model == "linear":
+        rp = (np.array([iw.stiffness + iw.residual_stiffness]), np.array([math.inf]), None)
+        rh = (np.array([iw.rack_housing_stiffness]), np.array([math.inf]), None)
+        return {"rack_pinion": rp, "rack_housing": rh}, vehicle
+    if model != "iwan":
+        raise InputError(f"--friction: the linear/periodic analysis supports iwan and linear, "
+                         f"got {model!r}")
+    n = iw.smoothing_exponent
+    k, f = iwan_bank(iw)
+    rh = (np.array([iw.rack_housing_stiffness]), np.array([iw.rack_housing_breakaway]), n)
+    if iw.location == "rack_housing":  # the Iwan bank replaces the rack-housing element
+        lin_vehicle = dc.replace(vehicle, friction=dc.replace(fr, iwan=dc.replace(
+            iw, rack_housing_stiffness=float(np.sum(k)), stiffness=0.0,
+            residual_stiffness=0.0)))
+        return {"rack_housing": (k, f, n)}, lin_vehicle
+    return {"rack_pinion": (k, f, n), "rack_housing": rh}, vehicle
+
+
+# ------------------------------------------------------------------------ the model
+@dc.dataclass
+class VehicleLinearModel:
+    """The linearised vehicle with friction contacts that can take describing functions.
+
+    Attributes:
+        base: :class:`~nibble_drake.analysis.linear.LinearModel` of the stuck-friction
+            model; inputs/outputs carry the names of :data:`INPUTS` / :data:`OUTPUTS`.
+        contacts: name -> :class:`FrictionContact`.
+        amplitudes: contact name -> displacement amplitude (0: stuck).
+        reference_frequency_hz: frequency at which ``c_eq = Im K / omega`` is taken for
+            the real state-space model (modes); the wheel frequency by default.
+        speed: m/s. wheel_hz: Hz. model: corner|axle. sides: tuple.
+        mass_matrix, position_indices, velocity_indices: generalized coordinates with mass
+            (plant, tire, steering) for the energy fractions.
+        coordinate_names, coordinate_groups, coordinate_labels: per coordinate.
+        maxwell: list of (state index, branch stiffness) of the tire's Maxwell forces.
+    """
+
+    base: LinearModel
+    contacts: dict
+    amplitudes: dict
+    reference_frequency_hz: float
+    speed: float
+    wheel_hz: float
+    model: str
+    sides: tuple
+    friction_model: str
+    mass_matrix: np.ndarray
+    position_indices: np.ndarray
+    velocity_indices: np.ndarray
+    coordinate_names: list
+    coordinate_groups: list
+    coordinate_labels: list
+    maxwell: list
+    state_groups: dict
+    build_time_s: float = 0.0
+
+    # ------------------------------------------------------------ friction substitution
+    def with_amplitudes(self, amplitudes, *, reference_frequency_hz=None):
+        """A copy with the contacts at ``amplitudes`` (name -> amplitude, missing = kept)."""
+        amps = dict(self.amplitudes)
+        for name, a in dict(amplitudes or {}).items():
+            if name not in self.contacts:
+                raise InputError(f"friction amplitude: unknown contact {name!r}; have "
+                                 f"{', '.join(self.contacts)}")
+            if not (math.isfinite(float(a)) and float(a) >= 0):
+                raise InputError(f"friction amplitude {name}: expected >= 0, got {a}")
+            amps[name] = float(a)
+        f_ref = (self.reference_frequency_hz if reference_frequency_hz is None
+                 else float(reference_frequency_hz))
+        return dc.replace(self, amplitudes=amps, reference_frequency_hz=f_ref)
+
+    def contact_stiffness(self, frequency_hz):
+        """name -> complex stiffness of each contact at its amplitude (rate independent)."""
+        return {n: c.complex_stiffness(self.amplitudes.get(n, 0.0))
+                for n, c in self.contacts.items()}
+
+    def matrices(self, frequency_hz=None, *, complex_stiffness=None):
+        """(A, B, C, D) with each contact's force ``k_eq z + c_eq z'``.
+
+        ``c_eq = Im K / (2 pi frequency_hz)`` (default the reference frequency).
+        """
+        lin = self.base
+        A, B, C, D = (lin.A.copy(), lin.B.copy(), lin.C.copy(), lin.D.copy())
+        f = self.reference_frequency_hz if frequency_hz is None else float(frequency_hz)
+        w = 2 * math.pi * max(f, 1e-9)
+        ks = complex_stiffness or self.contact_stiffness(f)
+        for name, c in self.contacts.items():
+            i = c.state_index
+            K = ks[name]
+            b_f = lin.A[:, i] / c.stuck_stiffness  # d xdot / d F
+            d_f = lin.C[:, i] / c.stuck_stiffness  # d y / d F
+            c_eq = K.imag / w
+            row_x = (K.real - c.stuck_stiffness) * np.eye(A.shape[0])[i] + c_eq * lin.A[i]
+            row_u = c_eq * lin.B[i]
+            A += np.outer(b_f, row_x)
+            B += np.outer(b_f, row_u)
+            C += np.outer(d_f, row_x)
+            D += np.outer(d_f, row_u)
+        return A, B, C, D
+
+    def linear_model(self, frequency_hz=None):
+        """The real :class:`LinearModel` with the friction at its amplitudes."""
+        A, B, C, D = self.matrices(frequency_hz)
+        return dc.replace(self.base, A=A, B=B, C=C, D=D)
+
+    # ------------------------------------------------------------------------ FRF
+    def response_matrix(self, frequencies_hz, inputs=None, outputs=None):
+        """Complex H[k, out, in] with the exact complex contact stiffness at each frequency.
+
+        Also returns the state responses X[k, state, in]."""
+        lin = self.base
+        ji = [lin.input_index(n) for n in (inputs or lin.input_names)]
+        io = [lin.output_index(n) for n in (outputs or lin.output_names)]
+        freqs = np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
+        H = np.empty((freqs.size, len(io), len(ji)), dtype=complex)
+        X = np.empty((freqs.size, lin.A.shape[0], len(ji)), dtype=complex)
+        n = lin.A.shape[0]
+        for k, f in enumerate(freqs):
+            A, B, C, D = self.matrices(f)
+            xk = np.linalg.solve(2j * math.pi * f * np.eye(n) - A, B[:, ji])
+            X[k] = xk
+            H[k] = C[io] @ xk + D[np.ix_(io, ji)]
+        return H, X
+
+    def frf(self, input, output, frequencies_hz):
+        """:class:`~nibble_drake.analysis.linear.FrequencyResponse` of one channel."""
+        from nibble_drake.analysis.linear import FrequencyResponse
+
+        lin = self.base
+        if input not in lin.input_names:
+            raise InputError(f"--input: expected one of {', '.join(lin.input_names)}, got "
+                             f"{input!r}")
+        if output not in lin.output_names:
+            raise InputError(f"--output: expected one of {', '.join(lin.output_names)}, got "
+                             f"{output!r}")
+        H, _ = self.response_matrix(frequencies_hz, [input], [output])
+        return FrequencyResponse(
+            frequencies_hz=np.atleast_1d(np.asarray(frequencies_hz, dtype=float)),
+            response=H[:, 0, 0], units=frf_units(lin.units.get(input, ""),
+                                                 lin.units.get(output, "")),
+            input_name=input, output_name=output)
+
+    # ---------------------------------------------------------------------- modes
+    def modes(self, *, penalty_hz=150.0):
+        """Modes with per-subsystem kinetic/strain energy fractions and labels.
+
+        Energies of a mode shape (complex, amplitude-free): kinetic
+        ``Re(conj(v_i) (M v)_i)/4`` per generalized coordinate with mass (plant,
+        tire, steering), strain ``Re(conj(q_i) (K q)_i)/4`` with ``K = -M A[v, q]``
+        (symmetric part), plus the tire's Maxwell branches ``|F|^2 / (4 k)`` and the
+        friction contacts ``k_eq |z|^2 / 4``. The label is the coordinate carrying the
+        largest kinetic energy (where the inertia moves; a friction contact is a
+        spring and never names a mode); ``dominant_group`` is its subsystem. Modes above
+        ``penalty_hz`` (undamped) are flagged as loop-closure penalty modes (the
+        suspension loop is closed by a stiff bushing, drake-idioms.md).
+        """
+        lin = self.linear_model()
+        res = modes(lin, state_groups=self.state_groups, penalty_hz=penalty_hz)
+        M = self.mass_matrix
+        P, V = self.position_indices, self.velocity_indices
+        K = -M @ lin.A[np.ix_(V, P)]
+        K = 0.5 * (K + K.T)
+        ks = self.contact_stiffness(self.reference_frequency_hz)
+        for m in res.modes:
+            phi = m.shape
+            q, v = phi[P], phi[V]
+            kin = 0.25 * np.real(np.conj(v) * (M @ v))
+            strain = 0.25 * np.real(np.conj(q) * (K @ q))
+            kin_g = {g: 0.0 for g in GROUPS}
+            str_g = {g: 0.0 for g in GROUPS}
+            for j, g in enumerate(self.coordinate_groups):
+                kin_g[g] += float(kin[j])
+                str_g[g] += float(strain[j])
+            for i, kb in self.maxwell:
+                str_g["tire"] += 0.25 * abs(phi[i]) ** 2 / kb
+            for name, c in self.contacts.items():
+                str_g["friction"] += 0.25 * ks[name].real * abs(phi[c.state_index]) ** 2
+            tk, ts = sum(kin_g.values()), sum(str_g.values())
+            tot = tk + ts
+            m.kinetic_fractions = {g: (kin_g[g] / tk if tk > 0 else 0.0) for g in GROUPS}
+            m.strain_fractions = {g: (str_g[g] / ts if ts != 0 else 0.0) for g in GROUPS}
+            m.energy_fractions = {g: ((kin_g[g] + str_g[g]) / tot if tot != 0 else 0.0)
+                                  for g in GROUPS}
+            j = int(np.argmax(kin))
+            m.coordinate_fractions = {self.coordinate_names[i]: float(kin[i] / tk)
+                                      for i in range(kin.size)} if tk > 0 else {}
+            m.dominant_group = self.coordinate_groups[j]
+            m.dominant_coordinate = self.coordinate_names[j]
+            m.label = self.coordinate_labels[j]
+        return res
+
+    def state_coordinates(self):
+        """Indices of the mass-carrying generalized positions (for MAC tracking)."""
+        return self.position_indices
+
+
+def _side_of(name):
+    return "right" if "right" in name else "left"
+
+
+def _coordinates(vm, lin):
+    """Mass matrix and coordinate bookkeeping over plant, tire and steering."""
+    layout = lin.state_layout
+    names = lin.state_names
+    P, V, blocks, cnames, cgroups, clabels = [], [], [], [], [], []
+    # plant (q' = v holds: nq == nv for the revolute, prismatic and RPY ball joints)
+    plant = vm.plant
+    idx = layout["plant"]
+    nq = plant.num_positions()
+    from nibble_drake.analysis.linear import multibody_coordinates
+
+    pq, pv = multibody_coordinates(lin, plant)
+    plant_ctx = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(plant_ctx, lin.x0[idx])
+    blocks.append(np.asarray(plant.CalcMassMatrix(plant_ctx)))
+    P += pq
+    V += pv
+    for i in pq:
+        nm = names[i].split(".", 1)[-1]
+        cnames.append(names[i])
+        cgroups.append("suspension")
+        side = "right " if "right" in nm else ""
+        label = next((lab for key, lab in PLANT_LABELS if key in nm), nm)
+        clabels.append(side + label)
+    maxwell = []
+    for side, tire in vm.tires.items():
+        key = f"tire_{side}"
+        idx = layout[key]
+        rm = tire.model
+        n = rm.n
+        S = np.asarray(rm.S)  # 4 x n
+        ring = rm.ring
+        Mp = np.diag([ring.ring_mass, ring.ring_mass, ring.ring_inertia,
+                      ring.hub_inertia + rm.nu.rim_mass * ring.rim_radius ** 2])
+        blocks.append(S.T @ Mp @ S)
+        P += list(idx[:n])
+        V += list(idx[n:2 * n])
+        for j, cn in enumerate(rm.coordinate_names):
+            cnames.append(f"{key}.{cn}")
+            cgroups.append("tire")
+            clabels.append(("right " if side == "right" else "") + TIRE_LABELS[cn])
+        branches = [ring.kx1, ring.kx2, ring.kz1, ring.kz2, ring.kt1, ring.kt2]
+        for j, kb in enumerate(branches):
+            if kb > 0:
+                maxwell.append((idx[2 * n + j], kb))
+    idx = layout["steering"]
+    Ms, _, _ = steering_matrices(vm.steering._params)
+    blocks.append(Ms)
+    P += list(idx[:3])
+    V += list(idx[3:6])
+    for cn in ("x_rack", "y_housing", "theta_sw"):
+        cnames.append(f"steering.{cn}")
+        cgroups.append("steering")
+        clabels.append(STEERING_LABELS[cn])
+    nt = sum(b.shape[0] for b in blocks)
+    M = np.zeros((nt, nt))
+    o = 0
+    for b in blocks:
+        M[o:o + b.shape[0], o:o + b.shape[0]] = b
+        o += b.shape[0]
+    del nq
+    return M, np.array(P), np.array(V), cnames, cgroups, clabels, maxwell
+
+
+def _state_groups(lin):
+    groups = {g: [] for g in GROUPS}
+    for key, idx in lin.state_layout.items():
+        if key.startswith("tire"):
+            g = "tire"
+        elif key == "plant":
+            g = "suspension"
+        elif key == "steering":
+            g = "steering"
+        else:
+            g = "friction"
+        groups[g] += list(idx)
+    return groups
+
+
+def _uniform(sides):
+    return {s: Nonuniformity() for s in sides}
+
+
+def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, friction="stuck",
+                      friction_model=None, method="autodiff", reference_frequency_hz=None):
+    """Linearise the corner or front axle at straight running.
+
+    Args:
+        vehicle: :class:`~nibble_drake.params.Vehicle`.
+        model: "corner" or "axle".
+        speed: m/s (default the operating speed).
+        condition: "road" or "shop" (default the operating condition).
+        friction: "stuck" (small-amplitude state) or a mapping contact name ->
+            displacement amplitude (``rack_pinion`` rad, ``rack_housing`` m) at which
+            each contact takes its describing function.
+        friction_model: the nonlinear friction whose describing functions are used:
+            "iwan" or "linear" (default the vehicle file's).
+        method: "autodiff" (AutoDiffXd through every system) or "differences".
+        reference_frequency_hz: where c_eq is taken for the modes (default wheel Hz).
+
+    Returns:
+        :class:`VehicleLinearModel`.
+    """
+    from nibble_drake.diagrams.corner import build_vehicle_model
+
+    if model not in MODELS:
+        raise InputError(f"--model: expected corner or axle, got {model!r}")
+    sides = MODELS[model]
+    fm = vehicle.friction.model if friction_model is None else friction_model
+    banks, lin_vehicle = _friction_banks(vehicle, fm)
+    start = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a zero-stiffness stuck contact
+        vm = build_vehicle_model(lin_vehicle, sides=sides, speed=speed, condition=condition,
+                                 friction="linear", nonuniformity=_uniform(sides))
+    ctx = vm.default_context()
+    in_ports, in_names, units_ = [], [], {}
+    for name, (port, unit) in INPUTS.items():
+        for s in sides:
+            if "{s}" not in port and s != sides[0]:
+                continue
+            in_ports.append(port.format(s=s))
+            in_names.append(_side_name(name, s) if "{s}" in port else name)
+            units_[in_names[-1]] = unit
+    out_ports, out_names = [], []
+    for name, (port, unit) in OUTPUTS.items():
+        for s in sides:
+            if "{s}" not in port and s != sides[0]:
+                continue
+            out_ports.append(port.format(s=s))
+            out_names.append(_side_name(name, s) if "{s}" in port else name)
+            units_[out_names[-1]] = unit
+    try:
+        lin = linearize(vm.diagram, ctx, input_ports=in_ports, output_ports=out_ports,
+                        method=method)
+    except ValueError as e:
+        raise SimulationError(f"linearisation failed: {e}") from None
+    lin = dc.replace(lin, input_names=tuple(in_names), output_names=tuple(out_names),
+                     units=units_)
+    contacts = {}
+    for name, (k, f, n) in banks.items():
+        key = f"{name}_friction"
+        i = lin.state_layout[key][0]
+        k_stuck = float(np.sum(k))
+        contacts[name] = FrictionContact(name=name, state_index=int(i),
+                                         stuck_stiffness=k_stuck, stiffness=k, slip_force=f,
+                                         smoothing_exponent=n, unit=CONTACT_UNITS[name])
+    M, P, V, cn, cg, cl, maxwell = _coordinates(vm, lin)
+    vlm = VehicleLinearModel(
+        base=lin, contacts=contacts, amplitudes={n: 0.0 for n in contacts},
+        reference_frequency_hz=(vm.wheel_hz if reference_frequency_hz is None
+                                else float(reference_frequency_hz)),
+        speed=vm.speed, wheel_hz=vm.wheel_hz, model=model, sides=sides, friction_model=fm,
+        mass_matrix=M, position_indices=P, velocity_indices=V, coordinate_names=cn,
+        coordinate_groups=cg, coordinate_labels=cl, maxwell=maxwell,
+        state_groups=_state_groups(lin), build_time_s=time.perf_counter() - start)
+    vlm._vehicle_model = vm  # noqa: SLF001 - kept for the blocked forces / animation
+    if friction == "stuck" or friction is None:
+        return vlm
+    if isinstance(friction, dict):
+        return vlm.with_amplitudes(friction)
+    raise InputError(f"friction: expected 'stuck' or a mapping contact -> amplitude, got "
+                     f"{friction!r}")
+
+
+# ------------------------------------------------------------------ excitation
+def blocked_hub_force(vm, side, nonuniformity, *, samples=32):
+    """First-harmonic blocked hub force [Fx, Fz] phasors (N) of one side's nonuniformity.
+
+    The tire of the vehicle model with ``nonuniformity`` and its hub held, in its
+    periodic steady state (the time-invariant twin of
+    :meth:`~nibble_drake.systems.tire.RingModel.periodic_block`), sampled over one
+    wheel period; ``F(t) = Re(F_hat e^{j Omega t})``. For a wheel weight alone this is
+    exactly ``m R_H Omega^2 [j, -1] e^{j angle}`` (tested).
+    """
+    base = vm.tires[side].model
+    rm = RingModel(ring=base.ring, nonuniformity=nonuniformity, speed=base.speed,
+                   condition=base.condition, hub_spin=base.hub_spin,
+                   static_load=base.static_load, time_variant=False)
+    if rm.omega <= 0:
+        return np.zeros(2, dtype=complex)
+    period = 2 * math.pi / rm.omega
+    ts = period * np.arange(samples) / samples
+    forces = []
+    for t in ts:
+        x = rm.periodic_block(t0=float(t))
+        f = rm.evaluate(float(t), [float(v) for v in x], None, with_hub=False)["hub_force"]
+        forces.append([float(f[0]), float(f[1]) - rm.static_load])
+    forces = np.array(forces)
+    return 2.0 / samples * np.sum(forces * np.exp(-1j * rm.omega * ts)[:, None], axis=0)
+
+
+def excitation_vector(vlm, nonuniformity):
+    """Input phasor vector u (over ``vlm.base.input_names``) of the blocked hub forces."""
+    vm = vlm._vehicle_model  # noqa: SLF001
+    u = np.zeros(len(vlm.base.input_names), dtype=complex)
+    for side in vlm.sides:
+        nu = nonuniformity.get(side) if nonuniformity else None
+        if nu is None:
+            continue
+        f = blocked_hub_force(vm, side, nu)
+        u[vlm.base.input_index(_side_name("hub_fore_aft_force", side))] += f[0]
+        u[vlm.base.input_index(_side_name("hub_vertical_force", side))] += f[1]
+    return u
+
+
+# ------------------------------------------------------------- harmonic balance
+def _respond(vlm, u, frequency_hz):
+    A, B, C, D = vlm.matrices(frequency_hz)
+    n = A.shape[0]
+    x = np.linalg.solve(2j * math.pi * frequency_hz * np.eye(n) - A, B @ u)
+    return x, C @ x + D @ u
+
+
+def solve_friction_amplitudes(vlm, u, frequency_hz, *, tol=1e-8, max_iter=200):
+    """Self-consistent first-harmonic friction amplitudes (harmonic balance).
+
+    Solves ``a_c = |X_z,c(a)|`` for every contact c, X the state phasor of the linear
+    model whose contacts carry their describing functions at ``a``, by Newton on
+    ``log a`` (finite-difference Jacobian) from the stuck response, falling back to a
+    damped fixed-point iteration.
+
+    Returns:
+        (model at the solution, info dict with ``amplitudes``, ``iterations``,
+        ``residual``, ``converged``).
+    """
+    names = list(vlm.contacts)
+    idx = [vlm.contacts[n].state_index for n in names]
+
+    def amps_of(model):
+        x, _ = _respond(model, u, frequency_hz)
+        return np.array([abs(x[i]) for i in idx])
+
+    def g(la):
+        model = vlm.with_amplitudes(dict(zip(names, np.exp(la), strict=True)),
+                                    reference_frequency_hz=frequency_hz)
+        return np.log(np.maximum(amps_of(model), 1e-300)) - la
+
+    a0 = amps_of(vlm.with_amplitudes({n: 0.0 for n in names},
+                                     reference_frequency_hz=frequency_hz))
+    if not np.all(a0 > 0):
+        return vlm.with_amplitudes({n: 0.0 for n in names},
+                                   reference_frequency_hz=frequency_hz), {
+            "amplitudes": dict.fromkeys(names, 0.0), "iterations": 0, "residual": 0.0,
+            "converged": True}
+    la = np.log(a0)
+    r = g(la)
+    it = 0
+    for it in range(1, max_iter + 1):
+        if np.max(np.abs(r)) < tol:
+            break
+        J = np.empty((la.size, la.size))
+        h = 1e-6
+        for j in range(la.size):
+            e = np.zeros(la.size)
+            e[j] = h
+            J[:, j] = (g(la + e) - r) / h
+        try:
+            step = np.linalg.solve(J, -r)
+        except np.linalg.LinAlgError:
+            step = 0.5 * r
+        step = np.clip(step, -1.0, 1.0)
+        lam = 1.0
+        while lam > 1e-3:
+            r_new = g(la + lam * step)
+            if np.max(np.abs(r_new)) < np.max(np.abs(r)):
+                break
+            lam *= 0.5
+        else:  # no Newton descent: damped fixed point
+            r_new = g(la + 0.5 * r)
+            step, lam = 0.5 * r, 1.0
+        la = la + lam * step
+        r = r_new
+    amps = dict(zip(names, np.exp(la).tolist(), strict=True))
+    model = vlm.with_amplitudes(amps, reference_frequency_hz=frequency_hz)
+    res = float(np.max(np.abs(r)))
+    return model, {"amplitudes": amps, "iterations": it, "residual": res,
+                   "converged": bool(res < max(tol, 1e-6))}
+
+
+def _summary(vlm, u, frequency_hz):
+    x, y = _respond(vlm, u, frequency_hz)
+    lin = vlm.base
+    left = vlm.sides[0]
+
+    def out(name):
+        return y[lin.output_index(name)]
+
+    def hub(side, comp):
+        # The tire's hub force = its response to the hub motion + the blocked force.
+        name = _side_name("hub_force_x" if comp == 0 else "hub_force_z", side)
+        inp = _side_name("hub_fore_aft_force" if comp == 0 else "hub_vertical_force", side)
+        return out(name) + u[lin.input_index(inp)]
+
+    sw = out("sw_accel")
+    res = {
+        "sw_accel_order1_dps2": units.rad_to_deg(abs(sw)),
+        "sw_accel_order1_phase_deg": float(np.degrees(np.angle(sw))),
+        "tie_rod_force_order1_N": float(abs(out("tie_rod_force"))),
+        "t1h_N": float(abs(hub(left, 0))),
+        "r1h_N": float(abs(hub(left, 1))),
+        "rack_force_order1_N": float(abs(out("rack_force"))),
+    }
+    for side in vlm.sides:
+        res[f"tie_rod_force_order1_{side}_N"] = float(abs(out(_side_name("tie_rod_force",
+                                                                          side))))
+    return res, x, y
+
+
+def order1_response(vehicle, *, model="corner", speed=None, nonuniformity=None,
+                    friction="stuck", friction_model=None, method="linear", condition=None,
+                    linear_model=None):
+    """Order-1 (wheel-frequency) steady response to the tire nonuniformity, no transient.
+
+    Args:
+        vehicle: :class:`~nibble_drake.params.Vehicle`.
+        model: "corner" or "axle". speed: m/s (default the operating speed).
+        nonuniformity: side -> :class:`~nibble_drake.params.Nonuniformity` (default the
+            vehicle's operating ones).
+        friction: method "linear" only: "stuck" or contact -> amplitude.
+        friction_model: "iwan" or "linear" (default the vehicle file's).
+        method: "linear" (FRF at the wheel frequency times the blocked hub forces) or
+            "periodic" (first-harmonic balance with the friction's describing functions,
+            amplitudes iterated to self-consistency).
+        linear_model: a :class:`VehicleLinearModel` to reuse (same speed and model).
+
+    Returns:
+        dict with ``sw_accel_order1_dps2``, ``tie_rod_force_order1_N`` (and per side),
+        ``t1h_N``, ``r1h_N``, ``rack_force_order1_N``, ``friction_amplitudes``,
+        ``wheel_hz``, ``speed_mph``, ``method``, ``wall_time_s`` (+ harmonic-balance info).
+    """
+    if method not in ("linear", "periodic"):
+        raise InputError(f"--method: expected linear or periodic, got {method!r}")
+    start = time.perf_counter()
+    vlm = linear_model or linearize_vehicle(vehicle, model=model, speed=speed,
+                                            condition=condition, friction_model=friction_model)
+    if nonuniformity is None:
+        nonuniformity = {s: getattr(vehicle.operating, s) for s in vlm.sides}
+    u = excitation_vector(vlm, nonuniformity)
+    f = vlm.wheel_hz
+    info = {}
+    if method == "periodic":
+        vlm, info = solve_friction_amplitudes(vlm, u, f)
+        if not info["converged"]:
+            raise SimulationError(f"harmonic balance did not converge at "
+                                  f"{units.mps_to_mph(vlm.speed):.1f} mph (residual "
+                                  f"{info['residual']:.2g})")
+    else:
+        if isinstance(friction, dict):
+            vlm = vlm.with_amplitudes(friction)
+        elif friction not in ("stuck", None):
+            raise InputError(f"friction: expected 'stuck' or contact -> amplitude, got "
+                             f"{friction!r}")
+        vlm = vlm.with_amplitudes({}, reference_frequency_hz=f)
+    res, x, _ = _summary(vlm, u, f)
+    res.update({
+        "speed_mph": units.mps_to_mph(vlm.speed), "wheel_hz": f, "model": vlm.model,
+        "method": method, "friction": vlm.friction_model,
+        "friction_amplitudes": {n: float(abs(x[c.state_index]))
+                                for n, c in vlm.contacts.items()},
+        "friction_amplitude_units": {n: c.unit for n, c in vlm.contacts.items()},
+        "wall_time_s": time.perf_counter() - start,
+    })
+    if info:
+        res["harmonic_balance"] = {k: v for k, v in info.items() if k != "amplitudes"}
+        mults = quasi_floquet_multipliers(vlm)
+        res["floquet_multipliers_abs_max"] = float(np.max(np.abs(mults)))
+    return res
+
+
+def quasi_floquet_multipliers(vlm):
+    """``exp(lambda T)`` of the describing-function model over one wheel period T.
+
+    The Floquet multipliers of the orbit in the quasi-linear (describing-function)
+    approximation: inside the unit circle = the harmonic-balance orbit is stable.
+    Zero eigenvalues (constant offsets of the friction states) give multipliers 1.
+    """
+    lam = np.linalg.eigvals(vlm.linear_model().A)
+    T = 1.0 / vlm.wheel_hz if vlm.wheel_hz > 0 else 0.0
+    mult = np.exp(lam * T)
+    return mult[np.abs(lam) > 1e-6]
+
+
+# --------------------------------------------------------------------- operating friction
+def operating_friction_model(vehicle, *, model="corner", speed=None, nonuniformity=None,
+                             condition=None, friction_model=None):
+    """The linear model with the friction at the self-consistent amplitudes of the
+    operating nonuniformity at ``speed`` (e.g. the 28 g case), and the HB info."""
+    vlm = linearize_vehicle(vehicle, model=model, speed=speed, condition=condition,
+                            friction_model=friction_model)
+    if nonuniformity is None:
+        nonuniformity = {s: getattr(vehicle.operating, s) for s in vlm.sides}
+    u = excitation_vector(vlm, nonuniformity)
+    return solve_friction_amplitudes(vlm, u, vlm.wheel_hz)
+
+
+# ------------------------------------------------------------------------ Campbell
+STEERING_LABEL = "steering-wheel torsion"
+
+
+def steering_mode(result: ModalResult, *, low_hz=5.0, high_hz=30.0):
+    """The non-penalty mode labelled steering-wheel torsion (lowest in the band)."""
+    for m in result.physical():
+        if m.label == STEERING_LABEL and low_hz <= m.frequency_hz <= high_hz:
+            return m
+    raise SimulationError(f"no mode labelled '{STEERING_LABEL}' between {low_hz:g} and "
+                          f"{high_hz:g} Hz")
+
+
+def campbell_vehicle(vehicle, *, speeds, model="corner", friction="stuck", condition=None,
+                     friction_model=None, orders=(1, 2), progress=None):
+    """Mode frequencies against speed, tracked by MAC, and their order-line crossings.
+
+    Args:
+        speeds: m/s, increasing (at least two).
+        friction: "stuck" or "operating" (the self-consistent amplitudes of the
+            vehicle's operating nonuniformity at each speed).
+
+    Returns:
+        dict with ``speeds_mps``, ``wheel_hz``, ``tracks`` (label -> frequencies, MAC to
+        the previous speed), ``crossings`` (list of dicts with ``mode``, ``order``,
+        ``speed_mph``, ``frequency_hz``) and ``min_mac``.
+    """
+    speeds = np.asarray(speeds, dtype=float)
+    if speeds.ndim != 1 or speeds.size < 2 or np.any(np.diff(speeds) <= 0):
+        raise InputError("--speeds-mph: expected at least two increasing speeds")
+    if friction not in ("stuck", "operating"):
+        raise InputError(f"--friction-state: expected stuck or operating, got {friction!r}")
+    sets, wheel = [], []
+    coords = None
+    for k, v in enumerate(speeds):
+        if friction == "operating" and v > 0:
+            vlm, _ = operating_friction_model(vehicle, model=model, speed=float(v),
+                                              condition=condition,
+                                              friction_model=friction_model)
+        else:
+            vlm = linearize_vehicle(vehicle, model=model, speed=float(v), condition=condition,
+                                    friction_model=friction_model)
+        res = vlm.modes()
+        sets.append(res.physical())
+        wheel.append(vlm.wheel_hz)
+        coords = vlm.position_indices
+        if progress is not None:
+            progress(k + 1, speeds.size)
+    tracks = {}
+    first = sets[0]
+    for m in first:
+        name = m.label
+        if name in tracks:
+            name = f"{name} ({m.frequency_hz:.1f} Hz)"
+        tr = track_modes(sets, first.index(m), coordinates=coords)
+        tracks[name] = tr
+    mode_freqs = {n: tr.frequencies_hz for n, tr in tracks.items()}
+    crossings = campbell(mode_freqs, units.mps_to_mph(speeds), np.asarray(wheel),
+                         orders=orders)
+    return {
+        "speeds_mps": speeds, "wheel_hz": np.asarray(wheel), "tracks": tracks,
+        "crossings": [{"mode": c.mode, "order": c.order, "speed_mph": c.speed,
+                       "frequency_hz": c.frequency_hz} for c in crossings],
+        "min_mac": {n: tr.min_mac for n, tr in tracks.items()},
+    }
+
+
+__all__ = [
+    "CONTACTS", "FrictionContact", "INPUTS", "OUTPUTS", "STEERING_LABEL",
+    "VehicleLinearModel", "blocked_hub_force", "campbell_vehicle", "excitation_vector",
+    "linearize_vehicle", "mac", "operating_friction_model", "order1_response",
+    "quasi_floquet_multipliers", "solve_friction_amplitudes", "steering_mode",
+]

@@ -179,6 +179,11 @@ class VehicleLinearModel:
             (plant, tire, steering) for the energy fractions.
         coordinate_names, coordinate_groups, coordinate_labels: per coordinate.
         maxwell: list of (state index, branch stiffness) of the tire's Maxwell forces.
+        state_groups: subsystem -> state indices.
+        closure_stiffness: the loop-closure bushings' share of the coordinate stiffness
+            (the difference of ``-M A[v, q]`` with and without the bushing's force
+            stiffness), for flagging penalty modes.
+        vehicle_model: the :class:`~nibble_drake.diagrams.corner.VehicleModel` linearised.
     """
 
     base: LinearModel
@@ -198,7 +203,9 @@ class VehicleLinearModel:
     coordinate_labels: list
     maxwell: list
     state_groups: dict
+    closure_stiffness: np.ndarray = None
     build_time_s: float = 0.0
+    vehicle_model: object = dc.field(default=None, repr=False)
 
     # ------------------------------------------------------------ friction substitution
     def with_amplitudes(self, amplitudes, *, reference_frequency_hz=None):
@@ -287,7 +294,7 @@ class VehicleLinearModel:
             input_name=input, output_name=output)
 
     # ---------------------------------------------------------------------- modes
-    def modes(self, *, penalty_hz=150.0):
+    def modes(self, *, penalty_hz=None, penalty_fraction=0.5):
         """Modes with per-subsystem kinetic/strain energy fractions and labels.
 
         Energies of a mode shape (complex, amplitude-free): kinetic
@@ -296,12 +303,15 @@ class VehicleLinearModel:
         (symmetric part), plus the tire's Maxwell branches ``|F|^2 / (4 k)`` and the
         friction contacts ``k_eq |z|^2 / 4``. The label is the coordinate carrying the
         largest kinetic energy (where the inertia moves; a friction contact is a
-        spring and never names a mode); ``dominant_group`` is its subsystem. Modes above
-        ``penalty_hz`` (undamped) are flagged as loop-closure penalty modes (the
-        suspension loop is closed by a stiff bushing, drake-idioms.md).
+        spring and never names a mode); ``dominant_group`` is its subsystem.
+
+        Penalty modes: the suspension's kinematic loop is closed by a stiff bushing
+        (drake-idioms.md); a mode with more than ``penalty_fraction`` of its strain
+        energy in that bushing (``closure_strain_fraction``) is flagged as a
+        loop-closure penalty mode; optionally also every mode above ``penalty_hz``.
         """
         lin = self.linear_model()
-        res = modes(lin, state_groups=self.state_groups, penalty_hz=penalty_hz)
+        res = modes(lin, state_groups=self.state_groups, penalty_hz=None)
         M = self.mass_matrix
         P, V = self.position_indices, self.velocity_indices
         K = -M @ lin.A[np.ix_(V, P)]
@@ -333,6 +343,19 @@ class VehicleLinearModel:
             m.dominant_group = self.coordinate_groups[j]
             m.dominant_coordinate = self.coordinate_names[j]
             m.label = self.coordinate_labels[j]
+            closure = (0.25 * float(np.real(np.conj(q) @ (self.closure_stiffness @ q)))
+                       if self.closure_stiffness is not None else 0.0)
+            m.closure_strain_fraction = closure / ts if ts > 0 else 0.0
+            m.is_penalty, m.penalty_reason = False, ""
+            if m.closure_strain_fraction > penalty_fraction:
+                m.is_penalty = True
+                m.penalty_reason = (f"loop-closure penalty: {m.closure_strain_fraction:.0%} of "
+                                    "the strain energy in the closing bushing")
+            elif penalty_hz is not None and m.undamped_frequency_hz > penalty_hz:
+                m.is_penalty = True
+                m.penalty_reason = (f"above {penalty_hz:g} Hz: outside the model's range "
+                                    f"({m.closure_strain_fraction:.0%} in the closing "
+                                    "bushing)")
         return res
 
     def state_coordinates(self):
@@ -381,7 +404,7 @@ def _coordinates(vm, lin):
         blocks.append(S.T @ Mp @ S)
         P += list(idx[:n])
         V += list(idx[n:2 * n])
-        for j, cn in enumerate(rm.coordinate_names):
+        for cn in rm.coordinate_names:
             cnames.append(f"{key}.{cn}")
             cgroups.append("tire")
             clabels.append(("right " if side == "right" else "") + TIRE_LABELS[cn])
@@ -406,6 +429,17 @@ def _coordinates(vm, lin):
         o += b.shape[0]
     del nq
     return M, np.array(P), np.array(V), cnames, cgroups, clabels, maxwell
+
+
+def _closure_stiffness(vm, ctx, lin, M, P, V, method):
+    """Stiffness matrix of the suspension's loop-closure bushings over the coordinates."""
+    ctx2 = ctx.Clone()
+    plant_ctx = vm.plant.GetMyMutableContextFromRoot(ctx2)
+    for corner in vm.suspension.corners.values():
+        corner.upper_joint_bushing.SetForceStiffnessConstants(plant_ctx, [0.0, 0.0, 0.0])
+    lin2 = linearize(vm.diagram, ctx2, method=method)
+    Kc = -M @ (lin.A - lin2.A)[np.ix_(V, P)]
+    return 0.5 * (Kc + Kc.T)
 
 
 def _state_groups(lin):
@@ -468,6 +502,8 @@ def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, fr
             in_ports.append(port.format(s=s))
             in_names.append(_side_name(name, s) if "{s}" in port else name)
             units_[in_names[-1]] = unit
+    # one column per distinct port component (two names may share one port)
+    unique = list(dict.fromkeys(in_ports))
     out_ports, out_names = [], []
     for name, (port, unit) in OUTPUTS.items():
         for s in sides:
@@ -477,11 +513,13 @@ def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, fr
             out_names.append(_side_name(name, s) if "{s}" in port else name)
             units_[out_names[-1]] = unit
     try:
-        lin = linearize(vm.diagram, ctx, input_ports=in_ports, output_ports=out_ports,
+        lin = linearize(vm.diagram, ctx, input_ports=unique, output_ports=out_ports,
                         method=method)
     except ValueError as e:
         raise SimulationError(f"linearisation failed: {e}") from None
-    lin = dc.replace(lin, input_names=tuple(in_names), output_names=tuple(out_names),
+    cols = [unique.index(p) for p in in_ports]
+    lin = dc.replace(lin, B=lin.B[:, cols], D=lin.D[:, cols], u0=lin.u0[cols],
+                     input_names=tuple(in_names), output_names=tuple(out_names),
                      units=units_)
     contacts = {}
     for name, (k, f, n) in banks.items():
@@ -492,6 +530,7 @@ def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, fr
                                          stuck_stiffness=k_stuck, stiffness=k, slip_force=f,
                                          smoothing_exponent=n, unit=CONTACT_UNITS[name])
     M, P, V, cn, cg, cl, maxwell = _coordinates(vm, lin)
+    K_closure = _closure_stiffness(vm, ctx, lin, M, P, V, method)
     vlm = VehicleLinearModel(
         base=lin, contacts=contacts, amplitudes={n: 0.0 for n in contacts},
         reference_frequency_hz=(vm.wheel_hz if reference_frequency_hz is None
@@ -499,8 +538,8 @@ def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, fr
         speed=vm.speed, wheel_hz=vm.wheel_hz, model=model, sides=sides, friction_model=fm,
         mass_matrix=M, position_indices=P, velocity_indices=V, coordinate_names=cn,
         coordinate_groups=cg, coordinate_labels=cl, maxwell=maxwell,
-        state_groups=_state_groups(lin), build_time_s=time.perf_counter() - start)
-    vlm._vehicle_model = vm  # noqa: SLF001 - kept for the blocked forces / animation
+        state_groups=_state_groups(lin), closure_stiffness=K_closure,
+        build_time_s=time.perf_counter() - start, vehicle_model=vm)
     if friction == "stuck" or friction is None:
         return vlm
     if isinstance(friction, dict):
@@ -538,7 +577,7 @@ def blocked_hub_force(vm, side, nonuniformity, *, samples=32):
 
 def excitation_vector(vlm, nonuniformity):
     """Input phasor vector u (over ``vlm.base.input_names``) of the blocked hub forces."""
-    vm = vlm._vehicle_model  # noqa: SLF001
+    vm = vlm.vehicle_model
     u = np.zeros(len(vlm.base.input_names), dtype=complex)
     for side in vlm.sides:
         nu = nonuniformity.get(side) if nonuniformity else None
@@ -592,7 +631,7 @@ def solve_friction_amplitudes(vlm, u, frequency_hz, *, tol=1e-8, max_iter=200):
     la = np.log(a0)
     r = g(la)
     it = 0
-    for it in range(1, max_iter + 1):
+    for it in range(1, max_iter + 1):  # noqa: B007 - reported
         if np.max(np.abs(r)) < tol:
             break
         J = np.empty((la.size, la.size))

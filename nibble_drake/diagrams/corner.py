@@ -91,7 +91,9 @@ def ArmInstruments_(T):
                         functools.partial(self._calc_arm, i, arm))
                 self.DeclareVectorOutputPort(
                     f"knuckle_yaw_rate_{side}", 1, functools.partial(self._calc_yaw, i),
-                    prerequisites_of_calc={self.all_state_ticket()})
+                    prerequisites_of_calc={
+                        self.input_port_ticket(self._poses.get_index()),
+                        self.input_port_ticket(self._vels.get_index())})
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._corners, converter=converter)

@@ -342,7 +342,7 @@ class VehicleLinearModel:
                                       for i in range(kin.size)} if tk > 0 else {}
             m.dominant_group = self.coordinate_groups[j]
             m.dominant_coordinate = self.coordinate_names[j]
-            m.label = self.coordinate_labels[j]
+            m.label = self._label(j, kin, q)
             closure = (0.25 * float(np.real(np.conj(q) @ (self.closure_stiffness @ q)))
                        if self.closure_stiffness is not None else 0.0)
             m.closure_strain_fraction = closure / ts if ts > 0 else 0.0
@@ -357,6 +357,23 @@ class VehicleLinearModel:
                                     f"({m.closure_strain_fraction:.0%} in the closing "
                                     "bushing)")
         return res
+
+    def _label(self, j, kin, q):
+        """The coordinate label; an axle mode moving both sides' copies of the coordinate
+        about equally is named for both, with the relative sign of the joint coordinates
+        (``L+R`` same sign, ``L-R`` opposite)."""
+        label = self.coordinate_labels[j]
+        name = self.coordinate_names[j]
+        other = (name.replace("right", "left") if "right" in name
+                 else name.replace("left", "right"))
+        if other == name or other not in self.coordinate_names:
+            return label
+        i = self.coordinate_names.index(other)
+        if kin[i] < 0.5 * kin[j]:
+            return label
+        base = label.removeprefix("right ")
+        same = np.real(np.conj(q[j]) * q[i]) > 0
+        return f"{base} L{'+' if same else '-'}R"
 
     def state_coordinates(self):
         """Indices of the mass-carrying generalized positions (for MAC tracking)."""

@@ -1,0 +1,31 @@
+"""Harmonic balance against the time domain with the nonlinear (Iwan) friction on.
+
+Slow (five 4 s time-domain runs of the corner, several minutes each): run with
+``pytest -m slow tests/test_vehicle_periodic_slow.py``. Measured once on the
+provisional Iwan parameters (docs/analysis.md, "Vehicle modes, FRFs and periodic
+response"): time domain 141.9 / 599.7 / 877.x / 1255.1 / 1301.x deg/s^2 at
+60 / 70 / 75 / 80 / 85 mph, harmonic balance within 1 %.
+"""
+
+import pytest
+
+from nibble_drake import units
+from nibble_drake.analysis.vehicle_linear import order1_response
+from nibble_drake.analysis.vehicle_run import simulate_vehicle
+from nibble_drake.vehicle import load_vehicle
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mph", [60.0, 70.0, 75.0, 80.0, 85.0])
+def test_periodic_matches_time_domain_with_iwan_friction(mph):
+    vehicle = load_vehicle()
+    v = units.mph_to_mps(mph)
+    per = order1_response(vehicle, model="corner", speed=v, method="periodic",
+                          friction_model="iwan")
+    run = simulate_vehicle(vehicle, model="corner", speed=v, friction="iwan", duration=4.0)
+    s = run.summary
+    assert per["sw_accel_order1_dps2"] == pytest.approx(s["sw_accel_order1_dps2"], rel=0.05)
+    assert per["tie_rod_force_order1_N"] == pytest.approx(s["tie_rod_force_order1_N"],
+                                                          rel=0.05)
+    assert per["t1h_N"] == pytest.approx(s["t1h_N"], rel=0.05)
+    assert per["wall_time_s"] * 20.0 < s["wall_time_s"]

@@ -87,6 +87,7 @@ def _run_modes(args):
     for m in res.modes:
         d = m.to_dict()
         d["energy_fractions"] = {k: float(v) for k, v in d["energy_fractions"].items()}
+        d["closure_strain_fraction"] = float(m.closure_strain_fraction)
         out_modes.append(d)
     payload = {
         "modes": out_modes, "speed_mph": units.mps_to_mph(speed), "model": args.model,
@@ -248,9 +249,9 @@ def register(sub):
                                    "(--friction-state operating); the stuck steering "
                                    "frequency is reported too.")
     _common(p)
-    p.add_argument("--penalty-hz", type=float, default=150.0,
-                   help="modes above this undamped frequency are flagged as loop-closure "
-                        "penalty modes (default 150)")
+    p.add_argument("--penalty-hz", type=float, default=None,
+                   help="also flag every mode above this undamped frequency, Hz (default: "
+                        "only modes with most strain energy in the loop-closure bushing)")
     p.add_argument("--animate-mode", default=None,
                    help="with --out: write mode_<N>.html, a standalone Meshcat animation "
                         "of mode N")

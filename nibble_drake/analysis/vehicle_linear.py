@@ -54,6 +54,7 @@ from nibble_drake.systems.steering import steering_matrices
 from nibble_drake.systems.tire import RingModel
 
 MODELS = {"corner": ("left",), "axle": ("left", "right")}
+FRICTION_MODELS = ("iwan", "thesis", "linear")
 GROUPS = ("tire", "suspension", "steering", "friction")
 CONTACTS = ("rack_pinion", "rack_housing")
 CONTACT_UNITS = {"rack_pinion": "rad", "rack_housing": "m"}
@@ -719,7 +720,9 @@ def order1_response(vehicle, *, model="corner", speed=None, nonuniformity=None,
         model: "corner" or "axle". speed: m/s (default the operating speed).
         nonuniformity: side -> :class:`~nibble_drake.params.Nonuniformity` (default the
             vehicle's operating ones).
-        friction: method "linear" only: "stuck" or contact -> amplitude.
+        friction: a friction model name ("iwan", "linear"; as for
+            :func:`~nibble_drake.analysis.vehicle_run.simulate_vehicle`), or for method
+            "linear" the friction state: "stuck" or contact -> amplitude.
         friction_model: "iwan" or "linear" (default the vehicle file's).
         method: "linear" (FRF at the wheel frequency times the blocked hub forces) or
             "periodic" (first-harmonic balance with the friction's describing functions,
@@ -733,6 +736,8 @@ def order1_response(vehicle, *, model="corner", speed=None, nonuniformity=None,
     """
     if method not in ("linear", "periodic"):
         raise InputError(f"--method: expected linear or periodic, got {method!r}")
+    if isinstance(friction, str) and friction in FRICTION_MODELS:
+        friction_model, friction = friction, "stuck"  # a model name, as simulate_vehicle's
     start = time.perf_counter()
     vlm = linear_model or linearize_vehicle(vehicle, model=model, speed=speed,
                                             condition=condition, friction_model=friction_model)

@@ -155,16 +155,20 @@ def test_order1_linear_matches_reference_and_periodic_is_self_consistent(vehicle
 
 
 def test_mode_tracking_across_speeds(vehicle):
-    speeds = units.mph_to_mps(np.arange(60.0, 91.0, 5.0))
-    res = vl.campbell_vehicle(vehicle, speeds=speeds, model="corner")
-    tr = res["tracks"][vl.STEERING_LABEL]
-    assert tr.min_mac >= 0.9
-    assert set(tr.labels) == {vl.STEERING_LABEL}
+    """Friction at the 28 g case's amplitude at every speed: the amplitude grows with
+    speed and the two steering modes veer (they exchange character near 63 mph); MAC
+    tracking follows each branch with MAC >= 0.9 between neighbours at 2.5 mph steps."""
+    mph = np.arange(60.0, 75.1, 2.5)
+    speeds = units.mph_to_mps(mph)
+    res = vl.campbell_vehicle(vehicle, speeds=speeds, model="corner", friction="operating")
     for name, track in res["tracks"].items():
         assert track.min_mac >= 0.9, name
+    # at every speed the label rule names one mode steering-wheel torsion
+    for k in range(mph.size):
+        labels = [tr.labels[k] for tr in res["tracks"].values()]
+        assert labels.count(vl.STEERING_LABEL) == 1
     orders = {c["order"] for c in res["crossings"]}
     assert 1 in orders
     for c in res["crossings"]:
-        f_line = c["order"] * np.interp(c["speed_mph"], units.mps_to_mph(speeds),
-                                        res["wheel_hz"])
+        f_line = c["order"] * np.interp(c["speed_mph"], mph, res["wheel_hz"])
         assert c["frequency_hz"] == pytest.approx(f_line, rel=1e-2)

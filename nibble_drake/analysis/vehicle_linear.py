@@ -449,6 +449,22 @@ def _coordinates(vm, lin):
     return M, np.array(P), np.array(V), cnames, cgroups, clabels, maxwell
 
 
+def _select(lin, inputs, outputs):
+    """Keep only the named inputs (columns) and outputs (rows)."""
+    for names, have, kind in ((inputs, lin.input_names, "input"),
+                              (outputs, lin.output_names, "output")):
+        for n in names or ():
+            if n not in have:
+                raise InputError(f"{kind} {n!r}: expected one of {', '.join(have)}")
+    ji = [lin.input_index(n) for n in inputs] if inputs else list(range(len(lin.input_names)))
+    io = ([lin.output_index(n) for n in outputs] if outputs
+          else list(range(len(lin.output_names))))
+    return dc.replace(lin, B=lin.B[:, ji], C=lin.C[io], D=lin.D[np.ix_(io, ji)],
+                      u0=lin.u0[ji], y0=lin.y0[io],
+                      input_names=tuple(lin.input_names[j] for j in ji),
+                      output_names=tuple(lin.output_names[i] for i in io))
+
+
 def _closure_stiffness(vm, ctx, lin, M, P, V, method):
     """Stiffness matrix of the suspension's loop-closure bushings over the coordinates."""
     ctx2 = ctx.Clone()
@@ -480,7 +496,8 @@ def _uniform(sides):
 
 
 def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, friction="stuck",
-                      friction_model=None, method="autodiff", reference_frequency_hz=None):
+                      friction_model=None, method="autodiff", reference_frequency_hz=None,
+                      inputs=None, outputs=None):
     """Linearise the corner or front axle at straight running.
 
     Args:
@@ -495,6 +512,8 @@ def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, fr
             "iwan" or "linear" (default the vehicle file's).
         method: "autodiff" (AutoDiffXd through every system) or "differences".
         reference_frequency_hz: where c_eq is taken for the modes (default wheel Hz).
+        inputs, outputs: optional subsets of the named inputs / outputs to keep (default
+            all of :data:`INPUTS` / :data:`OUTPUTS` for the sides present).
 
     Returns:
         :class:`VehicleLinearModel`.
@@ -539,6 +558,7 @@ def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, fr
     lin = dc.replace(lin, B=lin.B[:, cols], D=lin.D[:, cols], u0=lin.u0[cols],
                      input_names=tuple(in_names), output_names=tuple(out_names),
                      units=units_)
+    lin = _select(lin, inputs, outputs)
     contacts = {}
     for name, (k, f, n) in banks.items():
         key = f"{name}_friction"
@@ -611,6 +631,8 @@ def excitation_vector(vlm, nonuniformity):
 def _respond(vlm, u, frequency_hz):
     A, B, C, D = vlm.matrices(frequency_hz)
     n = A.shape[0]
+    if not frequency_hz > 0:  # standing still: no wheel order (A has zero eigenvalues)
+        return np.zeros(n, dtype=complex), np.zeros(C.shape[0], dtype=complex)
     x = np.linalg.solve(2j * math.pi * frequency_hz * np.eye(n) - A, B @ u)
     return x, C @ x + D @ u
 
@@ -823,10 +845,14 @@ def campbell_vehicle(vehicle, *, speeds, model="corner", friction="stuck", condi
         friction: "stuck" or "operating" (the self-consistent amplitudes of the
             vehicle's operating nonuniformity at each speed).
 
+    Each mode of the first speed is followed by MAC on the mass-carrying coordinates
+    (:func:`~nibble_drake.analysis.linear.track_modes`) and named by its label there; the
+    labels along a track can change where two modes veer and exchange character.
+
     Returns:
-        dict with ``speeds_mps``, ``wheel_hz``, ``tracks`` (label -> frequencies, MAC to
-        the previous speed), ``crossings`` (list of dicts with ``mode``, ``order``,
-        ``speed_mph``, ``frequency_hz``) and ``min_mac``.
+        dict with ``speeds_mps``, ``wheel_hz``, ``tracks`` (name ->
+        :class:`~nibble_drake.analysis.linear.ModeTrack`), ``crossings`` (list of dicts
+        with ``mode``, ``order``, ``speed_mph``, ``frequency_hz``) and ``min_mac``.
     """
     speeds = np.asarray(speeds, dtype=float)
     if speeds.ndim != 1 or speeds.size < 2 or np.any(np.diff(speeds) <= 0):

@@ -216,6 +216,7 @@ def _run_campbell(args):
         "wheel_hz": res["wheel_hz"].tolist(), "friction_state": state, "model": args.model,
         "modes": {n: {"frequencies_hz": tr.frequencies_hz.tolist(),
                       "damping_ratios": tr.damping_ratios.tolist(),
+                      "labels": list(tr.labels), "mac_to_previous": tr.mac_to_previous.tolist(),
                       "min_mac": tr.min_mac} for n, tr in tracks.items()},
     }
     d = out_dir(args)

@@ -172,3 +172,18 @@ def test_mode_tracking_across_speeds(vehicle):
     for c in res["crossings"]:
         f_line = c["order"] * np.interp(c["speed_mph"], mph, res["wheel_hz"])
         assert c["frequency_hz"] == pytest.approx(f_line, rel=1e-2)
+
+
+def test_blocked_force_matches_the_time_domain_hsu_rig(vehicle, stuck):
+    """Tread mass + run-out + stiffness variation + wheel weight: the first-order
+    blocked force equals the full tire simulated on the HSU machine (hub held)."""
+    from nibble_drake.diagrams.hsu_rig import simulate_hsu
+
+    nu = Nonuniformity(rim_mass=0.028, rim_angle=0.3, tread_mass=0.01, tread_angle=1.0,
+                       runout_amplitude=3e-4, runout_angle=0.5, stiffness_variation_1h=0.02)
+    vm = stuck.vehicle_model
+    f = vl.blocked_hub_force(vm, "left", nu)
+    r = simulate_hsu(tire=vehicle.tire, nonuniformity=nu, speed=SPEED,
+                     static_load=vm.tires["left"].model.static_load)
+    assert abs(f[0]) == pytest.approx(r.t1h, rel=2e-3)
+    assert abs(f[1]) == pytest.approx(r.r1h, rel=2e-3)

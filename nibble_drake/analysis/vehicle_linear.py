@@ -587,30 +587,56 @@ def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, fr
 
 
 # ------------------------------------------------------------------ excitation
-def blocked_hub_force(vm, side, nonuniformity, *, samples=32):
+def blocked_hub_force(vm, side, nonuniformity, *, samples=64):
     """First-harmonic blocked hub force [Fx, Fz] phasors (N) of one side's nonuniformity.
 
-    The tire of the vehicle model with ``nonuniformity`` and its hub held, in its
-    periodic steady state (the time-invariant twin of
-    :meth:`~nibble_drake.systems.tire.RingModel.periodic_block`), sampled over one
-    wheel period; ``F(t) = Re(F_hat e^{j Omega t})``. For a wheel weight alone this is
-    exactly ``m R_H Omega^2 [j, -1] e^{j angle}`` (tested).
+    The tire of the vehicle model with ``nonuniformity`` and its hub held (the HSU
+    machine's force), to first order in the nonuniformity: the full (time-variant) tire
+    equations evaluated on the static state give the forcing ``b(t)`` and the direct
+    force ``g(t)``; the tire's Jacobians ``A = df/dx``, ``C = dF/dx`` (central
+    differences, the nonuniformity's mass on the ring, parametric terms averaged) carry
+    the ring's response, ``F_1 = C (j Omega I - A)^-1 b_1 + g_1``.
+    ``F(t) = Re(F_1 e^{j Omega t})``. For a wheel weight alone this is exactly
+    ``m R_H Omega^2 [j, -1] e^{j angle}``; tread mass and run-out match the time-domain
+    HSU rig (tests).
     """
     base = vm.tires[side].model
-    rm = RingModel(ring=base.ring, nonuniformity=nonuniformity, speed=base.speed,
-                   condition=base.condition, hub_spin=base.hub_spin,
-                   static_load=base.static_load, time_variant=False)
+    kw = dict(ring=base.ring, speed=base.speed, condition=base.condition,
+              hub_spin=base.hub_spin, static_load=base.static_load, time_variant=True)
+    rm = RingModel(nonuniformity=nonuniformity, **kw)
+    twin = RingModel(nonuniformity=nonuniformity, **dict(kw, time_variant=False))
     if rm.omega <= 0:
         return np.zeros(2, dtype=complex)
+    nb = rm.block_size
+    W = rm.static_load
     period = 2 * math.pi / rm.omega
+
+    def frozen(t, x):
+        r = twin.evaluate(t, [float(v) for v in x], None, with_hub=False)
+        return (np.array(r["xdot"], dtype=float),
+                np.array([r["hub_force"][0], r["hub_force"][1] - W], dtype=float))
+
+    # Jacobians of the tire with the nonuniformity's mass on the ring, the parametric
+    # (stiffness-variation) part averaged out over four quarter periods.
+    h = 1e-6
+    A = np.zeros((nb, nb))
+    C = np.zeros((2, nb))
+    for t in period * np.arange(4) / 4:
+        for j, e in enumerate(np.eye(nb)):
+            (fp, gp), (fm, gm) = frozen(t, h * e), frozen(t, -h * e)
+            A[:, j] += (fp - fm) / (8 * h)
+            C[:, j] += (gp - gm) / (8 * h)
     ts = period * np.arange(samples) / samples
-    forces = []
+    b, g = [], []
     for t in ts:
-        x = rm.periodic_block(t0=float(t))
-        f = rm.evaluate(float(t), [float(v) for v in x], None, with_hub=False)["hub_force"]
-        forces.append([float(f[0]), float(f[1]) - rm.static_load])
-    forces = np.array(forces)
-    return 2.0 / samples * np.sum(forces * np.exp(-1j * rm.omega * ts)[:, None], axis=0)
+        r = rm.evaluate(float(t), [0.0] * nb, None, with_hub=False)
+        b.append(np.array(r["xdot"], dtype=float))
+        g.append([float(r["hub_force"][0]), float(r["hub_force"][1]) - W])
+    ph = np.exp(-1j * rm.omega * ts)
+    b1 = 2.0 / samples * np.sum(np.array(b) * ph[:, None], axis=0)
+    g1 = 2.0 / samples * np.sum(np.array(g) * ph[:, None], axis=0)
+    x1 = np.linalg.solve(1j * rm.omega * np.eye(nb) - A, b1)
+    return C @ x1 + g1
 
 
 def excitation_vector(vlm, nonuniformity):

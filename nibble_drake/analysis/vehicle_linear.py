@@ -550,10 +550,18 @@ def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, fr
             out_names.append(_side_name(name, s) if "{s}" in port else name)
             units_[out_names[-1]] = unit
     try:
-        lin = linearize(vm.diagram, ctx, input_ports=unique, output_ports=out_ports,
-                        method=method)
+        with warnings.catch_warnings():
+            # ToAutoDiffXd evaluates outputs on NaN-filled scratch contexts; the result
+            # is checked for finiteness below instead.
+            warnings.simplefilter("ignore", RuntimeWarning)
+            lin = linearize(vm.diagram, ctx, input_ports=unique, output_ports=out_ports,
+                            method=method)
     except ValueError as e:
         raise SimulationError(f"linearisation failed: {e}") from None
+    for m in (lin.A, lin.B, lin.C, lin.D):
+        if not np.all(np.isfinite(m)):
+            raise SimulationError("linearisation gave non-finite matrices at "
+                                  f"{units.mps_to_mph(vm.speed):.1f} mph")
     cols = [unique.index(p) for p in in_ports]
     lin = dc.replace(lin, B=lin.B[:, cols], D=lin.D[:, cols], u0=lin.u0[cols],
                      input_names=tuple(in_names), output_names=tuple(out_names),
@@ -568,7 +576,9 @@ def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, fr
                                          stuck_stiffness=k_stuck, stiffness=k, slip_force=f,
                                          smoothing_exponent=n, unit=CONTACT_UNITS[name])
     M, P, V, cn, cg, cl, maxwell = _coordinates(vm, lin)
-    K_closure = _closure_stiffness(vm, ctx, lin, M, P, V, method)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        K_closure = _closure_stiffness(vm, ctx, lin, M, P, V, method)
     vlm = VehicleLinearModel(
         base=lin, contacts=contacts, amplitudes={n: 0.0 for n in contacts},
         reference_frequency_hz=(vm.wheel_hz if reference_frequency_hz is None

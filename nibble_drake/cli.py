@@ -79,7 +79,10 @@ def build_parser():
 def main(argv=None):
     """Entry point of the ``nibble-drake`` console script; returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # usage errors (exit 2, one line) and --help (exit 0)
+        return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
     want_json = getattr(args, "json", False)
     try:
         # Anything a handler (or a library it calls) prints goes to stderr, so

@@ -55,9 +55,7 @@ def test_vehicle_check_good_file(tmp_path, capsys):
 
 
 def test_usage_error_is_one_line(capsys):
-    with pytest.raises(SystemExit) as e:
-        main(["vehicle", "show", "--no-such-option"])
-    assert e.value.code == 2
+    assert main(["vehicle", "show", "--no-such-option"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1
 

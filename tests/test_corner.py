@@ -146,3 +146,22 @@ def test_front_axle_phasing(truck):
                                      nonuniformity=nu).summary
     assert res["opposed"]["rack_force_order1_N"] > 3 * res["in_phase"]["rack_force_order1_N"]
     assert units.mps_to_mph(33.528) == pytest.approx(75.0)
+
+
+def test_sweep_command_contract_on_the_corner(capsys):
+    """sweep --model corner (time domain, two speeds, short runs): the issue-6 keys."""
+    import json
+
+    from nibble_drake.cli import main
+
+    argv = ["sweep", "--model", "corner", "--friction", "linear", "--speeds-mph", "70,75",
+            "--imbalance-g", "28", "--duration-s", "1.0", "--json"]
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["speeds_mph"] == [70.0, 75.0] and out["threshold_dps2"] == 400.0
+    sw = out["sw_accel_order1_dps2"]
+    assert len(sw) == 2 and all(v > 0 for v in sw)
+    assert len(out["tie_rod_force_order1_N"]) == 2
+    assert out["critical_speed_mph"] == [70.0, 75.0][int(np.argmax(sw))]
+    assert out["speeds_above_threshold_mph"] == [s for s, v in zip([70.0, 75.0], sw,
+                                                                      strict=True) if v > 400]

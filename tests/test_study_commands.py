@@ -99,8 +99,10 @@ def test_population_json_keys_and_fraction(tmp_path):
 
 
 @pytest.mark.parametrize("argv,needle", [
-    (["population", "--imbalance-mean-g", "15", "--imbalance-sd-g", "6", "--n", "5"],
-     "--model vehicle"),
+    (["population", "--method", "bogus", "--imbalance-mean-g", "15", "--imbalance-sd-g", "6",
+      "--n", "5"], "--method"),
+    (["sweep", "--model", "corner", "--speeds-mph", "75", "--duration-s", "0"],
+     "--duration-s"),
     (["population", "--model", "standin-2dof", "--imbalance-mean-g", "15",
       "--imbalance-sd-g", "-6", "--n", "5"], "--imbalance-sd-g"),
     (["population", "--model", "standin-2dof", "--imbalance-mean-g", "15",

@@ -27,12 +27,16 @@ class StudyModel:
     speed_case: str
     response: str
     description: str
+    fixed: tuple = ()  # (key, value) pairs passed to every case
 
 
 MODELS = {
-    "vehicle": StudyModel(
-        "vehicle", "nibble_drake.analysis.vehicle_case:speed_case", "sw_accel_deg_s2",
-        "the integrated vehicle model"),
+    "axle": StudyModel(
+        "axle", "nibble_drake.analysis.vehicle_case:speed_case", "sw_accel_deg_s2",
+        "the front axle (both corners on one rack, as tested)", (("model", "axle"),)),
+    "corner": StudyModel(
+        "corner", "nibble_drake.analysis.vehicle_case:speed_case", "sw_accel_deg_s2",
+        "one corner, the rack's far end held by its equivalent", (("model", "corner"),)),
     "standin-2dof": StudyModel(
         "standin-2dof", "nibble_drake.analysis.standin_cases:torsional_response",
         "sw_accel_deg_s2",

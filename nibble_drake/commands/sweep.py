@@ -10,14 +10,40 @@ from nibble_drake.analysis.sweep import (
     run_study_from_args,
     vehicle_hash,
 )
-from nibble_drake.commands.common import add_json, add_vehicle, parse_grid, vehicle_from_args
+from nibble_drake.analysis.vehicle_case import METHODS, check_method
+from nibble_drake.commands.common import (
+    add_json,
+    add_vehicle,
+    parse_grid,
+    parse_number,
+    vehicle_from_args,
+)
 from nibble_drake.errors import InputError
 
 
-def add_model_option(parser):
-    """``--model`` (vehicle, or the stand-in) and the stand-in's hidden delay option."""
-    parser.add_argument("--model", choices=list(MODELS), default="vehicle",
-                        help="; ".join(f"{m.name}: {m.description}" for m in MODELS.values()))
+def add_model_option(parser, *, method_default="time"):
+    """``--model``, ``--method`` and the vehicle-run options; the stand-in's delay option."""
+    parser.add_argument("--model", choices=list(MODELS), default="axle",
+                        help="; ".join(f"{m.name}: {m.description}" for m in MODELS.values())
+                        + " (default axle)")
+    parser.add_argument("--method", choices=list(METHODS), default=method_default,
+                        help="time: time-domain runs (the reference); periodic: periodic "
+                             "steady state with describing functions for the friction; "
+                             f"linear: linearised model (default {method_default})")
+    parser.add_argument("--condition", choices=["road", "shop"], default="road",
+                        help="road or shop (on jack stands); default road")
+    parser.add_argument("--friction", choices=["iwan", "thesis", "linear"], default=None,
+                        help="steering friction model (default: the vehicle file's)")
+    parser.add_argument("--imbalance-angle-deg", default="0",
+                        help="angle of the left wheel weight, deg (default 0)")
+    parser.add_argument("--right-imbalance-g", default="0",
+                        help="axle: wheel weight on the right rim, g (default 0)")
+    parser.add_argument("--right-imbalance-angle-deg", default="0",
+                        help="axle: angle of the right wheel weight, deg (default 0)")
+    parser.add_argument("--duration-s", default="4",
+                        help="time method: simulated time per case, s (default 4)")
+    parser.add_argument("--accuracy", default="1e-5",
+                        help="time method: integrator accuracy (default 1e-5)")
     # Makes stand-in cases slow, for kill-and-resume tests and timing the machinery.
     parser.add_argument("--standin-delay-s", type=float, default=0.0,
                         help=argparse.SUPPRESS)
@@ -28,11 +54,26 @@ def model_fixed(args, model):
     from nibble_drake.vehicle import dump_vehicle
 
     vehicle = vehicle_from_args(args)
-    fixed = {"vehicle_yaml": dump_vehicle(vehicle)}
+    fixed = {"vehicle_yaml": dump_vehicle(vehicle), **dict(model.fixed)}
+    is_vehicle = model.name in ("corner", "axle")
     if args.standin_delay_s:
-        if model.name == "vehicle":
+        if is_vehicle:
             raise InputError("--standin-delay-s: only with --model standin-2dof")
         fixed["sleep_s"] = float(args.standin_delay_s)
+    if is_vehicle:
+        check_method(args.method)
+        fixed.update({
+            "method": args.method, "condition": args.condition, "friction": args.friction,
+            "imbalance_angle_deg": parse_number(args.imbalance_angle_deg,
+                                                "--imbalance-angle-deg"),
+            "right_imbalance_g": parse_number(args.right_imbalance_g, "--right-imbalance-g",
+                                              minimum=0.0, maximum=5000.0),
+            "right_imbalance_angle_deg": parse_number(args.right_imbalance_angle_deg,
+                                                      "--right-imbalance-angle-deg"),
+            "duration_s": parse_number(args.duration_s, "--duration-s", positive=True,
+                                       maximum=600.0),
+            "accuracy": parse_number(args.accuracy, "--accuracy", positive=True, maximum=0.1),
+        })
     return fixed, vehicle_hash(vehicle)
 
 
@@ -64,6 +105,8 @@ def _plot(records, speeds, imbalances, key, path, *, title):
         pts = [(s, table[(g, s)]) for s in speeds if (g, s) in table]
         if pts:
             ax.plot(*zip(*pts, strict=True), marker=".", label=f"{g:g} g")
+    ax.axhline(400.0, color="r", ls="--", lw=1.0,
+               label="400 deg/s^2 (SAE J1060 rating 6, barely acceptable)")
     ax.set_xlabel("speed (mph)")
     ax.set_ylabel("order-1 steering-wheel acceleration (deg/s^2)")
     ax.legend(title="imbalance")
@@ -91,7 +134,35 @@ def _run(args):
     outcome = run_study_from_args(study, args, label="sweep")
     records = outcome.records
     directory = args.resume or args.out
-    payload = {"model": model.name, **outcome.summary(), "response": model.response,
+    threshold = 400.0
+    table = {(r["params"]["imbalance_g"], r["params"]["speed_mph"]): r["result"]
+             for r in records if r["status"] == "done"}
+
+    def series(key):
+        rows = [[(table.get((g, v)) or {}).get(key) for v in speeds] for g in imbalances]
+        return rows[0] if len(imbalances) == 1 else rows
+
+    def critical(row):
+        pts = [(val, v) for val, v in zip(row, speeds, strict=True) if val is not None]
+        return max(pts)[1] if pts else None
+
+    sw = series(model.response)
+    sw_rows = [sw] if len(imbalances) == 1 else sw
+    crit = [critical(row) for row in sw_rows]
+    above = [[v for val, v in zip(row, speeds, strict=True) if val is not None and
+              val > threshold] for row in sw_rows]
+    contract = {
+        "speeds_mph": speeds,
+        "sw_accel_order1_dps2": sw,
+        "tie_rod_force_order1_N": series("tie_rod_force_order1_N")
+        if model.name != "standin-2dof" else None,
+        "critical_speed_mph": crit[0] if len(imbalances) == 1 else crit,
+        "threshold_dps2": threshold,
+        "speeds_above_threshold_mph": above[0] if len(imbalances) == 1 else above,
+        "method": getattr(args, "method", "time"),
+    }
+    payload = {"model": model.name, **contract, **outcome.summary(),
+               "response": model.response,
                "speeds_mph": speeds, "imbalances_g": imbalances,
                "peaks": _peaks(records, speeds, imbalances, model.response),
                "results": [{**r["params"], "status": r["status"], **(r["result"] or {})}
@@ -120,8 +191,9 @@ def register(sub):
                     "See docs/studies.md.")
     p.add_argument("--speeds-mph", required=True, metavar="GRID",
                    help="speeds, start:stop:step (stop included) or a,b,c")
-    p.add_argument("--imbalance-g", required=True, metavar="GRID",
-                   help="tire imbalance masses (g), start:stop:step or a,b,c")
+    p.add_argument("--imbalance-g", default="28", metavar="GRID",
+                   help="left wheel weight(s) at the rim radius (g), start:stop:step or a,b,c "
+                        "(default 28)")
     add_model_option(p)
     add_vehicle(p)
     add_study_options(p)

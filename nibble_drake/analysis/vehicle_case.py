@@ -1,0 +1,90 @@
+"""The vehicle's speed case: one speed and one set of wheel weights -> order-1 responses.
+
+The case function of the ``sweep`` and ``population`` studies
+(:mod:`nibble_drake.analysis.study_models`). Pure function of its keyword
+arguments (the vehicle travels as YAML text), so process pools and Dask
+workers can run it and a resumed study gives identical results.
+
+Methods:
+    ``time``: the integrated Diagram in the time domain
+        (:func:`nibble_drake.analysis.vehicle_run.simulate_vehicle`), the reference.
+    ``linear`` / ``periodic``: the linearised model / the periodic steady state with
+        describing functions for the friction
+        (:func:`nibble_drake.analysis.vehicle_linear.order1_response`).
+"""
+
+import functools
+import importlib.util
+import math
+
+from nibble_drake import units
+from nibble_drake.errors import InputError
+from nibble_drake.params import Nonuniformity
+
+METHODS = ("time", "periodic", "linear")
+
+
+@functools.lru_cache(maxsize=8)
+def _vehicle(vehicle_yaml):
+    from nibble_drake.vehicle import load_vehicle
+
+    return load_vehicle(data=vehicle_yaml)
+
+
+def check_method(method):
+    """Raise InputError unless ``method`` can run in this build."""
+    if method not in METHODS:
+        raise InputError(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
+    if method != "time" and importlib.util.find_spec(
+            "nibble_drake.analysis.vehicle_linear") is None:
+        raise InputError(f"--method {method}: the linear/periodic solver is not in this "
+                         "build; --method time runs the time domain")
+
+
+def speed_case(*, speed_mph, imbalance_g, vehicle_yaml, model="axle", method="time",
+               friction=None, condition="road", duration_s=4.0, accuracy=1e-5,
+               imbalance_angle_deg=0.0, imbalance_phase_rad=None, right_imbalance_g=0.0,
+               right_imbalance_angle_deg=0.0, runout_m=0.0, runout_phase_rad=0.0):
+    """Order-1 responses of the vehicle at one speed with wheel weights on the rims.
+
+    Args:
+        speed_mph: road speed, mph. imbalance_g: left wheel weight at R_H, g.
+        vehicle_yaml: the vehicle as YAML text (merged over the built-in F-150).
+        model: "corner" or "axle". method: "time", "periodic" or "linear".
+        friction: iwan|thesis|linear (default the vehicle file's).
+        condition: road|shop. duration_s, accuracy: time-domain run settings.
+        imbalance_angle_deg / imbalance_phase_rad: angle of the left weight
+            (the phase in rad wins when given, as drawn by population studies).
+        right_imbalance_g, right_imbalance_angle_deg: the right wheel (axle).
+        runout_m, runout_phase_rad: left radial run-out.
+
+    Returns:
+        dict: ``sw_accel_deg_s2`` (= ``sw_accel_order1_dps2``, the study response),
+        ``tie_rod_force_order1_N``, ``t1h_N``, ``r1h_N``, ``wall_time_s``.
+    """
+    check_method(method)
+    vehicle = _vehicle(vehicle_yaml)
+    left_angle = (imbalance_phase_rad if imbalance_phase_rad is not None
+                  else units.deg_to_rad(imbalance_angle_deg))
+    nu = {"left": Nonuniformity(rim_mass=units.g_to_kg(imbalance_g), rim_angle=left_angle,
+                                runout_amplitude=runout_m, runout_angle=runout_phase_rad),
+          "right": Nonuniformity(rim_mass=units.g_to_kg(right_imbalance_g),
+                                 rim_angle=units.deg_to_rad(right_imbalance_angle_deg))}
+    speed = units.mph_to_mps(speed_mph)
+    if method == "time":
+        from nibble_drake.analysis.vehicle_run import simulate_vehicle
+
+        s = simulate_vehicle(vehicle, model=model, speed=speed, condition=condition,
+                             friction=friction, nonuniformity=nu, duration=duration_s,
+                             accuracy=accuracy).summary
+    else:
+        from nibble_drake.analysis.vehicle_linear import order1_response
+
+        s = order1_response(vehicle, model=model, speed=speed, nonuniformity=nu,
+                            friction=friction, method=method, condition=condition)
+    out = {"sw_accel_deg_s2": float(s["sw_accel_order1_dps2"]),
+           "sw_accel_order1_dps2": float(s["sw_accel_order1_dps2"]),
+           "tie_rod_force_order1_N": float(s["tie_rod_force_order1_N"]),
+           "t1h_N": float(s.get("t1h_N", math.nan)), "r1h_N": float(s.get("r1h_N", math.nan)),
+           "wall_time_s": float(s.get("wall_time_s", 0.0))}
+    return out

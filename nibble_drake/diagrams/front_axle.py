@@ -19,7 +19,7 @@ from nibble_drake.diagrams.corner import build_vehicle_model
 
 
 def build_front_axle(vehicle, **kwargs):
-    """Both front corners on one rack; see :func:`~nibble_drake.diagrams.corner.build_vehicle_model`.
+    """Both front corners on one rack (see ``build_vehicle_model`` in ``corner``).
 
     Args:
         vehicle: :class:`~nibble_drake.params.Vehicle`.

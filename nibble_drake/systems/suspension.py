@@ -386,6 +386,10 @@ def add_corner(plant, vehicle, *, side="left", chassis_body=None, include_tread_
 def SuspensionLoads_(T):
     """Loads exchanged between the corner plant(s) and the rest of the car."""
 
+    # Template instantiations resolved once (the lookup costs more than the force).
+    ExtForce = ExternallyAppliedSpatialForce_[T]
+    SpatialForceT = SpatialForce_[T]
+
     def _as_T(x):
         if T is float:
             return np.asarray(x, float)
@@ -606,10 +610,10 @@ def SuspensionLoads_(T):
 
         @staticmethod
         def _force(body_index, p_B, torque_W, force_W):
-            f = ExternallyAppliedSpatialForce_[T]()
+            f = ExtForce()
             f.body_index = BodyIndex(body_index)
             f.p_BoBq_B = _as_T(p_B)
-            f.F_Bq_W = SpatialForce_[T](_as_T(torque_W), _as_T(force_W))
+            f.F_Bq_W = SpatialForceT(_as_T(torque_W), _as_T(force_W))
             return f
 
     return Impl

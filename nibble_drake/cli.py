@@ -22,6 +22,7 @@ from nibble_drake.errors import InputError, SimulationError
 # Modules under nibble_drake.commands; each has register(subparsers).
 COMMAND_MODULES = [
     "vehicle",
+    "steering",
 ]
 
 EXIT_BAD_INPUT = 2

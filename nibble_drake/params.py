@@ -158,8 +158,8 @@ class SteeringParams:
     pinion_inertia: float = 1e-5  # kg m^2, I_p
     pinion_radius: float = 7.957e-3  # m, r_p
     rack_travel_per_rev: float = 0.050  # m, R_t
-    column_mount_stiffness: float = 88.42  # N m/rad, K_b2
-    column_bearing_damping: float = 0.89  # N m s/rad, C_b2
+    column_mount_stiffness: float = 2.0  # N m/rad, K_b2
+    column_bearing_damping: float = 0.0214  # N m s/rad, C_b2 (fitted residual)
     hydraulic_damping: float = 2000.0  # N s/m, C_d (rack-housing)
     torsion_bar_stiffness: float = 203.4  # N m/rad, K_tbar
     assist_rate: float = 108.28  # N/rad, B (rack force per torsion-bar angle)
@@ -189,28 +189,36 @@ class ThesisFrictionParams:
     force_amplitude: float = 66.723  # N, F_TR when amplitude_source is "parameter"
     estimator_time_constant: float = 0.3  # s, running-mean filters of the estimator
     smoothing_exponent: float = 8.0  # -, Bouc-Wen n of the smoothed sliders
+    total_column_damping: float = 0.89  # N m s/rad, T5.1 C_b2 (column damping incl. friction)
 
 
 @dc.dataclass
 class IwanFrictionParams:
-    """Pre-sliding Iwan element (bank of smoothed Jenkins elements).
+    """Pre-sliding Iwan element (a bank of smoothed Jenkins elements).
 
-    Segalman's parameterisation: total stuck stiffness ``stiffness``, macroslip
-    breakaway ``breakaway``, slip-density exponent ``chi`` and the share of the
-    stiffness in the final macroslip element ``beta``; discretised into
-    ``n_elements`` Bouc-Wen-regularised Jenkins elements of exponent
-    ``smoothing_exponent``; ``residual_stiffness`` is a linear spring in parallel
-    (the contact's stiffness left in gross sliding). Units follow the contact:
-    N/m and N for rack_housing, N m/rad and N m for mesh (eq. 5.11 placement).
+    ``form`` "discrete": Jenkins elements of stiffness ``element_stiffness`` slipping at
+    displacements ``element_slip`` (a nonparametric slip density, the pre-sliding core of
+    the Maxwell-slip / GMS model); "segalman": Segalman's four parameters (stuck
+    stiffness ``stiffness``, breakaway ``breakaway``, density exponent ``chi``, macroslip
+    share ``beta``) cut into ``n_elements`` elements. ``residual_stiffness`` is a linear
+    spring in parallel (stiffness left in gross sliding). Elements are Bouc-Wen smoothed
+    (exponent ``smoothing_exponent``), no events. Units follow the contact: N m/rad, rad,
+    N m at "mesh" (the thesis's rack-pinion place, on the steering wheel, eq. 5.11);
+    N/m, m, N at "rack_housing".
     """
 
-    location: str = "mesh"  # "mesh" (on the steering wheel, eq. 5.11) or "rack_housing"
-    stiffness: float = 763.0  # N m/rad (mesh) or N/m (rack_housing), K_T
-    breakaway: float = 0.436  # N m or N, F_S
-    chi: float = 0.31  # -, slip-density exponent (-1 < chi < 1)
-    beta: float = 0.0  # -, macroslip share
-    residual_stiffness: float = 0.0  # N m/rad or N/m, parallel linear spring
-    n_elements: int = 12  # -
+    location: str = "mesh"  # "mesh" or "rack_housing"
+    form: str = "discrete"  # "discrete" or "segalman"
+    element_slip: list[float] = _vec(3e-05, 7.5357e-05, 1.89287e-04, 4.75468e-04,
+                                     1.194322e-03, 3e-03)  # rad (or m)
+    # N m/rad (or N/m), fitted: see the vehicle file
+    element_stiffness: list[float] = _vec(258.53, 76.01, 146.53, 326.84, 169.84, 68.71)
+    residual_stiffness: float = 304.68  # N m/rad or N/m, parallel linear spring
+    stiffness: float = 763.0  # N m/rad or N/m, K_T (segalman)
+    breakaway: float = 0.436  # N m or N, F_S (segalman)
+    chi: float = 0.31  # -, slip-density exponent, -1 < chi < 1 (segalman)
+    beta: float = 0.0  # -, macroslip share (segalman)
+    n_elements: int = 12  # - (segalman)
     smoothing_exponent: float = 8.0  # -, Bouc-Wen n
     rack_housing_stiffness: float = 40671.0  # N/m, stuck rack-housing element
     rack_housing_breakaway: float = 44.48  # N

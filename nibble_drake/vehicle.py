@@ -205,6 +205,14 @@ def _consistency_errors(v):
             f"({circumference:.5f} m), got {st.rack_travel_per_rev} m")
     _choice(errors, "friction.model", fr.model, ("iwan", "thesis", "linear"))
     _choice(errors, "friction.iwan.location", fr.iwan.location, ("mesh", "rack_housing"))
+    _choice(errors, "friction.iwan.form", fr.iwan.form, ("discrete", "segalman"))
+    if len(fr.iwan.element_slip) != len(fr.iwan.element_stiffness):
+        errors.append("friction.iwan.element_stiffness: expected as many values as "
+                      f"friction.iwan.element_slip ({len(fr.iwan.element_slip)})")
+    if any(x <= 0 for x in fr.iwan.element_slip):
+        errors.append("friction.iwan.element_slip: expected positive slip displacements")
+    if any(x < 0 for x in fr.iwan.element_stiffness) or sum(fr.iwan.element_stiffness) <= 0:
+        errors.append("friction.iwan.element_stiffness: expected values >= 0, not all 0")
     _choice(errors, "friction.thesis.amplitude_source", fr.thesis.amplitude_source,
             ("parameter", "estimator"))
     for key in ("force_amplitude", "estimator_time_constant"):

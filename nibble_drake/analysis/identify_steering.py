@@ -14,8 +14,9 @@ solved for A on a dense amplitude grid (upper branch). The resonance is the freq
 the largest steering-wheel acceleration amplitude w^2 A, as read off in the modal test.
 
 The fit minimises the largest |f_model - f_eq5.6| over the measured range (2-20 lbf) by
-differential evolution (seeded, reproducible) over the Iwan's stiffness, breakaway (kept
-within a factor 2 of the thesis's 0.452 N m), chi, beta and residual stiffness. Rerun:
+differential evolution (seeded, reproducible) over the stiffnesses of the discrete Iwan
+element's Jenkins elements (fixed log-spaced slip grid), its residual stiffness and the
+column-bearing viscous damping; the breakaway stays within a factor 2 of 0.452 N m. Rerun:
 
     python -m nibble_drake.analysis.identify_steering [--json] [--verify]
 
@@ -36,6 +37,7 @@ from nibble_drake.systems.friction import (
     bank_complex_stiffness,
     empirical_resonance_hz,
     iwan_bank,
+    iwan_summary,
 )
 from nibble_drake.systems.steering import steering_matrices
 from nibble_drake.units import LBF_TO_N
@@ -122,43 +124,61 @@ def loss_factor(iwan, amplitudes):
     return ke.imag / ke.real, math.pi * ke.imag * A**2, ke.real
 
 
-def _params_from(x, base):
-    stiffness, log_breakaway, chi, beta, residual = x
-    return dc.replace(base, stiffness=float(stiffness), breakaway=float(math.exp(log_breakaway)),
-                      chi=float(chi), beta=float(beta), residual_stiffness=float(residual))
+def _params_from(x, vehicle):
+    """A vehicle with the fitted Iwan element stiffnesses and column-bearing damping."""
+    n = len(vehicle.friction.iwan.element_slip)
+    iw = dc.replace(vehicle.friction.iwan, form="discrete",
+                    element_stiffness=[float(v) for v in x[:n]],
+                    residual_stiffness=float(x[n]))
+    return dc.replace(vehicle, friction=dc.replace(vehicle.friction, iwan=iw),
+                      steering=dc.replace(vehicle.steering, column_bearing_damping=float(x[n + 1])))
 
 
-def identify(vehicle, *, forces_lbf=FIT_FORCES_LBF, seed=7, maxiter=60, popsize=12):
-    """Fit the Iwan element to eq. 5.6; returns a dict with the fitted parameters.
+def identify(vehicle, *, forces_lbf=FIT_FORCES_LBF, seed=3, maxiter=150, popsize=10,
+             workers=1):
+    """Fit the discrete Iwan element to eq. 5.6; returns a dict with the fitted values.
 
-    Deterministic for a given seed. Bounds: stiffness 200-3000 N m/rad, breakaway within a
-    factor 2 of 0.452 N m, chi in (-0.95, 0.9), beta in [0, 3], residual 0-900 N m/rad.
+    Unknowns: the stiffness of each Jenkins element at the vehicle file's slip grid
+    ``friction.iwan.element_slip`` (0-800 N m/rad each), the residual stiffness (0-900 N
+    m/rad) and the column-bearing viscous damping C_b2 (0-0.89 N m s/rad: T5.1's 0.89 is an
+    equivalent viscous value of the column with its friction; with the friction explicit
+    only a residual remains, which the fit finds). The breakaway sum(k_i phi_i) is kept
+    within a factor 2 of the thesis's 0.452 N m by a penalty. Objective: the largest
+    |f_model - f_eq5.6| over the forces plus 0.1 x the RMS error. Deterministic per seed.
     """
     from scipy.optimize import differential_evolution
 
-    base = vehicle.friction.iwan
     forces = np.asarray(forces_lbf, dtype=float)
     target = empirical_resonance_hz(forces * LBF_TO_N, vehicle.friction.thesis)
     f_grid = np.arange(4.0, 30.0, 0.1)
+    slip = np.asarray(vehicle.friction.iwan.element_slip, dtype=float)
+    n = slip.size
 
     def cost(x):
-        iw = _params_from(x, base)
-        _, acc = df_response(vehicle, forces * LBF_TO_N, f_grid, iwan=iw,
+        breakaway = float(np.dot(x[:n], slip))
+        lo, hi = BREAKAWAY_BOUNDS_NM
+        penalty = 10.0 * (max(0.0, lo - breakaway) + max(0.0, breakaway - hi)) / lo
+        v = _params_from(x, vehicle)
+        _, acc = df_response(v, forces * LBF_TO_N, f_grid,
                              amplitudes=np.geomspace(1e-7, 0.2, 300))
         if not np.all(np.isfinite(np.nanmax(acc, axis=1))):
             return 1e3
         peaks = np.array([_parabolic_peak(f_grid, row) for row in acc])
         err = np.abs(peaks - target)
-        return float(err.max() + 0.1 * np.sqrt(np.mean(err**2)))
+        return float(err.max() + 0.1 * np.sqrt(np.mean(err**2)) + penalty)
 
-    bounds = [(200.0, 3000.0), tuple(math.log(b) for b in BREAKAWAY_BOUNDS_NM),
-              (-0.95, 0.9), (0.0, 3.0), (0.0, 900.0)]
+    bounds = [(0.0, 800.0)] * n + [(0.0, 900.0), (0.0, 0.89)]
     res = differential_evolution(cost, bounds, seed=seed, maxiter=maxiter, popsize=popsize,
-                                 tol=1e-8, polish=False)
-    fitted = _params_from(res.x, base)
-    peaks = df_resonance_hz(vehicle, forces * LBF_TO_N, iwan=fitted)
+                                 tol=1e-8, polish=False, workers=workers,
+                                 updating="deferred" if workers != 1 else "immediate")
+    fitted = _params_from(res.x, vehicle)
+    peaks = df_resonance_hz(fitted, forces * LBF_TO_N)
+    summary = iwan_summary(fitted.friction.iwan)
     return {
-        "iwan": dc.asdict(fitted),
+        "iwan": dc.asdict(fitted.friction.iwan),
+        "column_bearing_damping": fitted.steering.column_bearing_damping,
+        "stuck_stiffness_nm_per_rad": summary["stuck_stiffness"],
+        "breakaway_nm": summary["breakaway"],
         "forces_lbf": forces,
         "df_resonance_hz": peaks,
         "empirical_hz": target,
@@ -175,9 +195,10 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--verify", action="store_true",
                     help="check the fit in the time domain at 2, 8, 14, 20 lbf")
-    ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--jobs", type=int, default=1, help="processes for the search")
     args = ap.parse_args(argv)
-    result = run(seed=args.seed, verify=args.verify)
+    result = run(seed=args.seed, verify=args.verify, workers=args.jobs)
     if args.json:
         print(json.dumps(result))
     else:
@@ -186,21 +207,26 @@ def main(argv=None):
     return 0
 
 
-def run(*, seed=7, verify=False, vehicle=None):
+def run(*, seed=3, verify=False, vehicle=None, workers=1):
     """Identification (and optional time-domain check) as a JSON-able dict."""
     from nibble_drake.vehicle import load_vehicle
 
     vehicle = load_vehicle() if vehicle is None else vehicle
-    r = identify(vehicle, seed=seed)
+    r = identify(vehicle, seed=seed, workers=workers)
     out = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()}
     iw = r["iwan"]
-    out["yaml"] = {k: iw[k] for k in ("stiffness", "breakaway", "chi", "beta",
-                                      "residual_stiffness")}
+    out["yaml"] = {"friction.iwan": {k: iw[k] for k in ("element_stiffness",
+                                                        "residual_stiffness")},
+                   "steering": {"column_bearing_damping": r["column_bearing_damping"]}}
     if verify:
         from nibble_drake.analysis.backbone import time_domain_resonance
 
-        fitted = dc.replace(vehicle, friction=dc.replace(
-            vehicle.friction, iwan=dc.replace(vehicle.friction.iwan, **out["yaml"])))
+        fitted = dc.replace(
+            vehicle,
+            friction=dc.replace(vehicle.friction, iwan=dc.replace(
+                vehicle.friction.iwan, **out["yaml"]["friction.iwan"])),
+            steering=dc.replace(vehicle.steering,
+                                column_bearing_damping=r["column_bearing_damping"]))
         check = [2.0, 8.0, 14.0, 20.0]
         td = [time_domain_resonance(fitted, F * LBF_TO_N, friction_model="iwan")["resonance_hz"]
               for F in check]

@@ -194,11 +194,12 @@ def _gain(builder, port, k, name):
 
 
 # ------------------------------------------------------------ linearisation
-def linearize_rig(vehicle, *, friction_model="linear"):
+def linearize_rig(vehicle, *, friction_model="linear", force_amplitude_n=66.723):
     """Small-amplitude linearisation of the rig about rest, friction stuck.
 
     Every friction element linearises to its stuck spring at zero deflection (the smoothed
-    slider's rate is dz/dt = v there), so "iwan" and "linear" give the same model.
+    slider's rate is dz/dt = v there), so "iwan" and "linear" give the same model; "thesis"
+    gives its eq. 5.7 stiffness at ``force_amplitude_n`` (N).
 
     Returns:
         (A, B, C, D, output_names): input the shaker force (N); outputs the exported
@@ -207,7 +208,7 @@ def linearize_rig(vehicle, *, friction_model="linear"):
     from pydrake.systems.primitives import Linearize
 
     rig = build_steering_rig(vehicle, friction_model=friction_model, export_force_input=True,
-                             with_projector=False)
+                             with_projector=False, force_amplitude_n=force_amplitude_n)
     ctx = rig.diagram.CreateDefaultContext()
     rig.diagram.get_input_port(0).FixValue(ctx, [0.0])
     lin = Linearize(rig.diagram, ctx, equilibrium_check_tolerance=1e-6)
@@ -218,26 +219,32 @@ def linearize_rig(vehicle, *, friction_model="linear"):
     return lin.A(), lin.B(), lin.C(), lin.D(), names
 
 
-def linear_frf(vehicle, frequencies_hz, *, output="sw_angular_acceleration"):
+def linear_frf(vehicle, frequencies_hz, *, output="sw_angular_acceleration",
+               friction_model="linear", force_amplitude_n=66.723, linearization=None):
     """Complex FRF of one rig output per unit shaker force (rad/s^2 per N etc.)."""
-    A, B, C, D, names = linearize_rig(vehicle)
+    A, B, C, D, names = linearization or linearize_rig(
+        vehicle, friction_model=friction_model, force_amplitude_n=force_amplitude_n)
     row = names.index(output)
     n = A.shape[0]
     out = []
     for f in np.atleast_1d(frequencies_hz):
         s = 2j * math.pi * f
-        out.append((C[row] @ np.linalg.solve(s * np.eye(n) - A, B[:, 0]) + D[row, 0]))
+        out.append(C[row] @ np.linalg.solve(s * np.eye(n) - A, B[:, 0]) + D[row, 0])
     return np.array(out)
 
 
-def linear_resonance_hz(vehicle, *, output="sw_angular_acceleration", lo=5.0, hi=30.0):
+def linear_resonance_hz(vehicle, *, output="sw_angular_acceleration", lo=5.0, hi=30.0,
+                        friction_model="linear", force_amplitude_n=66.723):
     """Peak frequency (Hz) of |FRF| of ``output`` of the linearised (stuck) rig."""
     from scipy.optimize import minimize_scalar
 
+    lin = linearize_rig(vehicle, friction_model=friction_model,
+                        force_amplitude_n=force_amplitude_n)
     f = np.arange(lo, hi, 0.05)
-    mag = np.abs(linear_frf(vehicle, f, output=output))
+    mag = np.abs(linear_frf(vehicle, f, output=output, linearization=lin))
     i = int(np.argmax(mag))
-    res = minimize_scalar(lambda x: -abs(linear_frf(vehicle, [x], output=output)[0]),
+    res = minimize_scalar(lambda x: -abs(linear_frf(vehicle, [x], output=output,
+                                                    linearization=lin)[0]),
                           bounds=(f[max(i - 1, 0)], f[min(i + 1, f.size - 1)]),
                           method="bounded", options={"xatol": 1e-4})
     return float(res.x)
@@ -248,21 +255,39 @@ def linear_resonance_hz(vehicle, *, output="sw_angular_acceleration", lo=5.0, hi
 class SweepSettings:
     """How each frequency is settled and measured."""
 
-    settle_periods: int = 12  # periods simulated before the first measurement
-    block_periods: int = 6  # periods per measurement block
-    max_blocks: int = 6  # give up settling after this many blocks
-    tolerance: float = 2e-3  # relative change of the SW amplitude between blocks
-    accuracy: float = 1e-5  # integrator accuracy (relative)
-    integrator: str = "radau3"
-    first_settle_periods: int = 40  # from rest, the first frequency settles longer
+    settle_periods: int = 6  # periods simulated before the first measurement
+    block_periods: int = 5  # periods per measurement block
+    max_blocks: int = 8  # give up settling after this many blocks
+    tolerance: float = 3e-3  # relative change of the SW amplitude between blocks
+    accuracy: float = 1e-4  # integrator accuracy (relative)
+    # runge_kutta3 is ~5x faster than radau3 here (measured: 2.7 s vs 14 s for the same
+    # 32 periods, amplitudes within 0.6%); the friction states are not stiff enough at
+    # these amplitudes to need the implicit scheme. radau3 stays selectable.
+    integrator: str = "runge_kutta3"
+    first_settle_periods: int = 25  # from rest, the first frequency settles longer
 
 
 class RigSimulator:
     """A simulator of a built rig that measures steady first harmonics per frequency."""
 
-    def __init__(self, rig: SteeringRig, settings: SweepSettings = None):
+    def __init__(self, rig: SteeringRig, settings: SweepSettings = None, *, vehicle=None,
+                 force_amplitude_n=None):
+        """Args:
+            rig: a rig from :func:`build_steering_rig` (with its shaker and projector).
+            settings: settling and integrator settings.
+            vehicle, force_amplitude_n: given, every frequency of a linear rig ("linear",
+                or "thesis" without its breakaway) starts on its exact linear steady state
+                (from the linearisation), and a nonlinear one starts its first frequency
+                there; otherwise each frequency starts from the previous settled state.
+        """
         self.rig = rig
         self.settings = settings or SweepSettings()
+        self._lin = None
+        if vehicle is not None:
+            self._lin = _LinearStart(vehicle, rig.model, force_amplitude_n)
+            th = vehicle.friction.thesis
+            self._linear_model = rig.model == "linear" or (
+                rig.model == "thesis" and not th.apply_rack_pinion_breakaway)
         self.simulator = Simulator(rig.diagram)
         cfg = SimulatorConfig(integration_scheme=self.settings.integrator,
                               accuracy=self.settings.accuracy,
@@ -292,10 +317,15 @@ class RigSimulator:
         period = 1.0 / frequency_hz
         # Restart time at 0 (the force is 0 there, as at the end of the previous block).
         self.context.SetTime(0.0)
-        self.simulator.Initialize()
         settle = s.settle_periods if self._started else s.first_settle_periods
+        if self._lin is not None and (self._linear_model or not self._started):
+            self._lin.set_state(self.rig, self.context, frequency_hz, amplitude_n)
+            settle = 2 if self._linear_model else settle
         self._started = True
         n = len(CHANNELS)
+        z = self._sub(self.rig.projector).get_mutable_continuous_state_vector()
+        z.SetFromVector(np.zeros(z.size()))
+        self.simulator.Initialize()
         t = settle * period
         self._advance(t)
         prev = None
@@ -324,6 +354,32 @@ class RigSimulator:
             raise SimulationError(f"steering rig: {str(e).splitlines()[0]}") from None
 
 
+class _LinearStart:
+    """Exact steady state of the linearised rig under F sin(2 pi f t), at t = 0."""
+
+    def __init__(self, vehicle, model, force_amplitude_n):
+        from pydrake.systems.primitives import Linearize
+
+        self.rig = build_steering_rig(vehicle, friction_model=model, export_force_input=True,
+                                      with_projector=False, force_amplitude_n=force_amplitude_n)
+        self.ctx = self.rig.diagram.CreateDefaultContext()
+        self.rig.diagram.get_input_port(0).FixValue(self.ctx, [0.0])
+        lin = Linearize(self.rig.diagram, self.ctx, equilibrium_check_tolerance=1e-6)
+        self.A, self.B = lin.A(), lin.B()[:, 0]
+
+    def _systems(self, rig):
+        return [rig.steering] + [rig.friction[k] for k in ("rack_housing", "rack_pinion")
+                                 if rig.friction[k] is not None]
+
+    def set_state(self, rig, context, frequency_hz, amplitude_n):
+        w = 2 * math.pi * frequency_hz
+        X = np.linalg.solve(1j * w * np.eye(self.A.shape[0]) - self.A, self.B) * amplitude_n
+        self.ctx.SetContinuousState(X.imag)  # F sin(wt) = Im(F e^{iwt}), at t = 0
+        for mine, theirs in zip(self._systems(self.rig), self._systems(rig), strict=True):
+            x = mine.GetMyContextFromRoot(self.ctx).get_continuous_state_vector().CopyToVector()
+            theirs.GetMyMutableContextFromRoot(context).SetContinuousState(x)
+
+
 def sweep(vehicle, frequencies_hz, *, force_amplitude_n, friction_model=None,
           settings: SweepSettings = None):
     """Time-domain steady-state sweep (in the order given, warm-started).
@@ -336,7 +392,7 @@ def sweep(vehicle, frequencies_hz, *, force_amplitude_n, friction_model=None,
     rig = build_steering_rig(vehicle, friction_model=friction_model,
                              force_amplitude_n=force_amplitude_n,
                              frequency_hz=float(np.atleast_1d(frequencies_hz)[0]))
-    sim = RigSimulator(rig, settings)
+    sim = RigSimulator(rig, settings, vehicle=vehicle, force_amplitude_n=force_amplitude_n)
     return _run(sim, frequencies_hz, force_amplitude_n)
 
 
@@ -403,3 +459,35 @@ def phase_resonance_hz(frequencies_hz, sw_angle_phase):
 __all__ = ["build_steering_rig", "linearize_rig", "linear_frf", "linear_resonance_hz",
            "sweep", "peak_of", "phase_resonance_hz", "SweepSettings", "RigSimulator",
            "CHANNELS", "steering_matrices"]
+
+
+def _sweep_chunk(a):
+    vehicle, freqs, force, model, settings = a
+    return sweep(vehicle, freqs, force_amplitude_n=force, friction_model=model,
+                 settings=settings)
+
+
+def sweep_parallel(vehicle, frequencies_hz, *, force_amplitude_n, friction_model=None,
+                   settings: SweepSettings = None, jobs=2):
+    """:func:`sweep` split into ``jobs`` contiguous frequency chunks run in processes.
+
+    Each chunk warm-starts itself (its first frequency settles from rest for longer), so
+    the result equals a single sweep to the settling tolerance.
+    """
+    freqs = np.asarray(frequencies_hz, dtype=float)
+    jobs = max(1, min(int(jobs), freqs.size // 8 or 1))
+    if jobs == 1:
+        return sweep(vehicle, freqs, force_amplitude_n=force_amplitude_n,
+                     friction_model=friction_model, settings=settings)
+    from concurrent.futures import ProcessPoolExecutor
+
+    chunks = np.array_split(freqs, jobs)
+    args = [(vehicle, c, force_amplitude_n, friction_model, settings) for c in chunks]
+    with ProcessPoolExecutor(max_workers=jobs) as ex:
+        parts = list(ex.map(_sweep_chunk, args))
+    out = {k: np.concatenate([p[k] for p in parts])
+           for k in ("frequencies_hz", "sw_accel_amplitude", "sw_accel_phase",
+                     "sw_angle_phase", "settled")}
+    out["amplitudes"] = {name: np.concatenate([p["amplitudes"][name] for p in parts])
+                         for name in CHANNELS}
+    return out

@@ -36,6 +36,7 @@ import functools
 import math
 
 import numpy as np
+import pydrake.math as pmath
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
@@ -57,12 +58,15 @@ def smoothed_jenkins_rate(v, z, delta, n):
         n: smoothing exponent (>= 1; n -> inf is the exact Jenkins element).
     """
     r = z / delta
+    # |r| <= 1 on every true trajectory; the clip at 4 only keeps an explicit
+    # integrator's rejected trial steps finite (4^n, not an overflow).
+    r = pmath.max(pmath.min(r, 4.0), -4.0)
     ar = abs(r)
     return v - 0.5 * (abs(v) * ar ** (n - 1.0) * r + v * ar**n)
 
 
 def iwan_elements(p: IwanFrictionParams):
-    """Discretise a Segalman 4-parameter Iwan element into Jenkins elements.
+    """Discretise a Segalman 4-parameter Iwan element (``form: segalman``) into elements.
 
     Slip-displacement density rho(phi) = R phi^chi on (0, phi_max] (stiffness K_c) plus a
     macroslip element of stiffness S = beta K_c at phi_max. K_T = K_c + S; the breakaway
@@ -94,11 +98,27 @@ def iwan_bank(p: IwanFrictionParams):
     Returns:
         (stiffness, slip_force) arrays; the residual spring, if any, is last.
     """
-    k, f = iwan_elements(p)
+    if p.form == "discrete":
+        k = np.asarray(p.element_stiffness, dtype=float)
+        f = k * np.asarray(p.element_slip, dtype=float)
+        keep = k > 0
+        k, f = k[keep], f[keep]
+    elif p.form == "segalman":
+        k, f = iwan_elements(p)
+    else:
+        raise InputError(f"friction.iwan.form: expected discrete or segalman, got {p.form!r}")
     if p.residual_stiffness > 0:
         k = np.append(k, p.residual_stiffness)
         f = np.append(f, math.inf)
     return k, f
+
+
+def iwan_summary(p: IwanFrictionParams):
+    """Stuck stiffness, residual stiffness and breakaway (sum of slip forces) of the element."""
+    k, f = iwan_bank(p)
+    slips = np.isfinite(f)
+    return {"stuck_stiffness": float(np.sum(k)), "residual_stiffness": float(np.sum(k[~slips])),
+            "breakaway": float(np.sum(f[slips]))}
 
 
 def iwan_phi_max(p: IwanFrictionParams):
@@ -269,16 +289,19 @@ def ThesisMeshFriction_(T):
     running mean square s of the deviation (first-order filters of time constant tau):
     F_TR = sqrt(2 s), exact for a settled sinusoid plus a constant preload.
 
+    ``extra_damping`` (N m s/rad) adds a viscous torque (see ``total_column_damping``).
+
     Input ``velocity`` (rad/s, steering-wheel rate), ``tie_rod_force`` (N, estimator only).
-    Outputs: ``force`` (N m, state only), ``tie_rod_force_amplitude`` (N, state only),
+    Outputs: ``force`` (N m, state only unless extra_damping), ``tie_rod_force_amplitude`` (N, state only),
     ``stiffness`` (N m/rad, state only), ``elastic_energy`` (J).
     """
 
     class Impl(LeafSystem_[T]):
         def _construct(self, params: ThesisFrictionParams = None, sw_inertia=0.06,
-                       converter=None):
+                       extra_damping=0.0, converter=None):
             LeafSystem_[T].__init__(self, converter)
             p = params if params is not None else ThesisFrictionParams()
+            self._c = float(extra_damping)
             if p.amplitude_source not in ("parameter", "estimator"):
                 raise InputError("friction.thesis.amplitude_source: expected parameter or "
                                  f"estimator, got {p.amplitude_source!r}")
@@ -290,9 +313,10 @@ def ThesisMeshFriction_(T):
             self._force_in = (self.DeclareVectorInputPort("tie_rod_force", 1)
                               if self._estimate else None)
             xc = {self.xc_ticket()}
+            # The viscous part (if any) reads the velocity input: not state-only then.
             self.DeclareVectorOutputPort(
-                "force", 1, lambda c, o: o.SetAtIndex(0, self._stiffness(c) * self._x(c)[0]),
-                prerequisites_of_calc=xc)
+                "force", 1, self._calc_force,
+                prerequisites_of_calc=xc if self._c == 0.0 else {self.all_sources_ticket()})
             self.DeclareVectorOutputPort(
                 "tie_rod_force_amplitude", 1, lambda c, o: o.SetAtIndex(0, self._amp(c)),
                 prerequisites_of_calc=xc)
@@ -305,10 +329,16 @@ def ThesisMeshFriction_(T):
                 prerequisites_of_calc=xc)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._p, other._sw_inertia, converter=converter)
+            Impl._construct(self, other._p, other._sw_inertia, other._c, converter=converter)
 
         def _x(self, context):
             return context.get_continuous_state_vector().CopyToVector()
+
+        def _calc_force(self, context, output):
+            f = self._stiffness(context) * self._x(context)[0]
+            if self._c != 0.0:
+                f = f + self._c * self._v.Eval(context)[0]
+            output.SetAtIndex(0, f)
 
         def _amp(self, context):
             if not self._estimate:
@@ -379,7 +409,12 @@ def add_steering_friction(builder, steering, vehicle, *, model=None, force_ampli
         if force_amplitude_n is not None:
             th = dc.replace(th, force_amplitude=float(force_amplitude_n),
                             amplitude_source="parameter")
-        rp = ThesisMeshFriction(params=th, sw_inertia=vehicle.steering.sw_inertia)
+        # T5.1's column damping 0.89 N m s/rad is an equivalent viscous value of the column
+        # with its friction; the thesis's element is lossless, so its option keeps that
+        # total: the element adds what the vehicle's (residual) C_b2 lacks.
+        extra = max(0.0, th.total_column_damping - vehicle.steering.column_bearing_damping)
+        rp = ThesisMeshFriction(params=th, sw_inertia=vehicle.steering.sw_inertia,
+                                extra_damping=extra)
     elif model == "iwan":
         rh = JenkinsBank(stiffness=[iw.rack_housing_stiffness],
                          slip_force=[iw.rack_housing_breakaway],
@@ -390,8 +425,8 @@ def add_steering_friction(builder, steering, vehicle, *, model=None, force_ampli
             rh, rp = rp, None
     else:
         rh = JenkinsBank(stiffness=[iw.rack_housing_stiffness], slip_force=[math.inf])
-        rp = JenkinsBank(stiffness=[iw.stiffness + iw.residual_stiffness],
-                         slip_force=[math.inf])
+        k, _ = iwan_bank(iw)
+        rp = JenkinsBank(stiffness=[float(np.sum(k))], slip_force=[math.inf])
     rh.set_name("rack_housing_friction")
     builder.AddSystem(rh)
     builder.Connect(_relative_rate_port(builder, steering), rh.get_input_port(0))

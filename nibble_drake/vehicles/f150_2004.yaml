@@ -134,15 +134,26 @@ steering:
   pinion_inertia: 1.0e-05      # kg m^2, I_p, T5.1
   pinion_radius: 0.007957      # m, r_p, T5.1 K&C (2 pi r_p = 50.0 mm = R_t)
   rack_travel_per_rev: 0.05    # m, R_t, T5.1 K&C
-  column_mount_stiffness: 88.42  # N m/rad, K_b2, T5.1 K&C
-  column_bearing_damping: 0.89   # N m s/rad, C_b2, T5.1 K&C
+  # T5.1: 88.42 (K&C) or 2 (ADAMS). Chosen 2: a column-mount bushing holds the
+  # wheel's rotation only weakly (88 N m/rad would need 88 N m to hold the wheel
+  # 1 rad off centre), and with 2 the thesis's own check holds: eq. 5.7 treats the
+  # wheel as alone on k_mesh2, which is exact only if the other wheel stiffness is
+  # small (K_b2 + K_mesh r_p^2 = 4.6 N m/rad; with 88.42 the 15 lbf peak is 15.4 Hz).
+  column_mount_stiffness: 2.0    # N m/rad, K_b2, T5.1 ADAMS (see comment)
+  # T5.1 K&C 0.89 / ADAMS 0.64 are equivalent viscous values of the column with its
+  # friction. With the friction explicit only a residual viscous part remains:
+  # fitted with the iwan element by `nibble-drake steering-identify` (seed 3).
+  column_bearing_damping: 0.0214 # N m s/rad, C_b2, fitted (see comment)
   hydraulic_damping: 2000.0    # N s/m, C_d, T5.1 K&C
-  # Scrambled rows K_mesh2 / K_tbar / B (T5.1). Provisional reading: K_mesh2 is
-  # "variable" (eq. 5.7), K_tbar = 203.4 (K&C) / 640 (ADAMS), B = 108.28 (K&C)
-  # / 71.2 (ADAMS), 3.67 (other). The steering issue settles it against the
-  # thesis's own checks (13.8 Hz at 15 lbf, eq. 5.6).
-  torsion_bar_stiffness: 203.4 # N m/rad, K_tbar, T5.1 K&C (provisional)
-  assist_rate: 108.28          # N/rad, B, T5.1 K&C (provisional; printed N m/rad)
+  # Scrambled rows K_mesh2 / K_tbar / B (T5.1). Reading: K_mesh2 is the
+  # "variable" eq. 5.7 stiffness (no fixed value), K_tbar = 203.4 (K&C) / 640
+  # (ADAMS), B = 108.28 (K&C) / 71.2 (ADAMS) / 3.67 (other). The thesis's checks
+  # cannot tell the readings apart: the wheel mode sees K_tbar only in series with
+  # the rack path (2.6 N m/rad), so any of 3.67-640 moves the 15 lbf resonance by
+  # < 0.05 Hz (fig. 7.10: "torsion bar +-20%: weak" holds for all). K&C column kept,
+  # like the other K&C values. docs/decisions.md, Steering, has the alternatives.
+  torsion_bar_stiffness: 203.4 # N m/rad, K_tbar, T5.1 K&C (reading, see comment)
+  assist_rate: 108.28          # N/rad, B, T5.1 K&C (printed N m/rad; thesis signs kept)
   column_damping: 0.2          # N m s/rad, C_sc, T5.1 other sources
   torsion_bar_damping: 0.08    # N m s/rad, C_tbar, T5.1 other sources
   # The corner model holds the rack's far end by this spring (the quarter-car
@@ -169,19 +180,32 @@ friction:
     force_amplitude: 66.723           # N, 15 lbf: the thesis's check (used with "parameter")
     estimator_time_constant: 0.3      # s, ~4 periods at 14 Hz (modelling choice)
     smoothing_exponent: 8.0           # -, Bouc-Wen n of the sliders (presliding-friction.md)
+    # T5.1 C_b2 (K&C): an equivalent viscous damping of the column, friction included.
+    # The thesis's element is lossless, so this option keeps the total on the wheel.
+    total_column_damping: 0.89        # N m s/rad, T5.1 K&C C_b2 (see comment)
   iwan:
-    # Provisional values from presliding-friction.md (3-parameter Iwan fit of
-    # eq. 5.6 on a one-degree-of-freedom wheel); the steering issue refits them
-    # on the full steering model and records the command.
-    location: mesh
-    stiffness: 763.0           # N m/rad, K_T
-    breakaway: 0.436           # N m, F_S
-    chi: 0.31                  # -
-    beta: 0.0                  # -
-    residual_stiffness: 0.0    # N m/rad, parallel linear spring (provisional)
-    n_elements: 12             # -
-    smoothing_exponent: 8.0    # - (Bouc-Wen n; 0.4-1.5% amplitude error at n = 8)
-    rack_housing_stiffness: 40671.0   # N/m, K_mesh, T5.1
+    # The physical pre-sliding element, fitted to eq. 5.6 over 2-20 lbf on the full
+    # steering rig (peak SW acceleration) by
+    #   nibble-drake steering-identify --json   (= python -m nibble_drake.analysis.identify_steering)
+    # DF-fit, checked in the time domain by `nibble-drake backbone --friction iwan`.
+    # It sits where the thesis puts f_rp (on the steering wheel, eq. 5.11): only
+    # there can an element stiffen the wheel mode to 21 Hz (the rack path reaches
+    # the wheel through K_mesh r_p^2 = 2.6 N m/rad). See docs/decisions.md, Steering.
+    location: mesh             # modelling choice (see comment)
+    form: discrete             # nonparametric slip density (Maxwell-slip core of GMS)
+    # Log-spaced slip angles geomspace(3e-5, 3e-3, 6) rad: the grid of the fit.
+    element_slip: [3.0e-05, 7.5357e-05, 0.000189287, 0.000475468, 0.001194322, 0.003]
+    # Fitted (steering-identify, seed 3): N m/rad per element.
+    element_stiffness: [258.53, 76.01, 146.53, 326.84, 169.84, 68.71]
+    residual_stiffness: 304.68 # N m/rad, fitted (steering-identify): left in gross sliding
+    # Segalman 4-parameter form (form: segalman), kept for comparison; not the default.
+    stiffness: 763.0           # N m/rad, K_T, presliding-friction.md SDOF fit
+    breakaway: 0.436           # N m, F_S, presliding-friction.md SDOF fit
+    chi: 0.31                  # -, presliding-friction.md SDOF fit
+    beta: 0.0                  # -, presliding-friction.md SDOF fit
+    n_elements: 12             # -, discretisation of the segalman form
+    smoothing_exponent: 8.0    # - (Bouc-Wen n; 0.4-1.5% amplitude error at n = 8, presliding-friction.md)
+    rack_housing_stiffness: 40671.0   # N/m, K_mesh, T5.1 (stuck in the rig: force << f_r)
     rack_housing_breakaway: 44.48     # N, f_r, T5.1
 
 sensors:                       # Appendix D (Ayglon's instrumentation)

@@ -159,7 +159,7 @@ class SteeringParams:
     pinion_radius: float = 7.957e-3  # m, r_p
     rack_travel_per_rev: float = 0.050  # m, R_t
     column_mount_stiffness: float = 2.0  # N m/rad, K_b2
-    column_bearing_damping: float = 0.0214  # N m s/rad, C_b2 (fitted residual)
+    column_bearing_damping: float = 0.3143  # N m s/rad, C_b2 (fitted residual)
     hydraulic_damping: float = 2000.0  # N s/m, C_d (rack-housing)
     torsion_bar_stiffness: float = 203.4  # N m/rad, K_tbar
     assist_rate: float = 108.28  # N/rad, B (rack force per torsion-bar angle)
@@ -209,17 +209,18 @@ class IwanFrictionParams:
 
     location: str = "mesh"  # "mesh" or "rack_housing"
     form: str = "discrete"  # "discrete" or "segalman"
-    element_slip: list[float] = _vec(3e-05, 7.5357e-05, 1.89287e-04, 4.75468e-04,
-                                     1.194322e-03, 3e-03)  # rad (or m)
+    # rad (or m): the log grid geomspace(1e-4, 4e-3, 6) of the fit
+    element_slip: list[float] = _vec(0.0001, 0.000209128, 0.000437345, 0.00091461, 0.0019127,
+                                     0.004)
     # N m/rad (or N/m), fitted: see the vehicle file
-    element_stiffness: list[float] = _vec(258.53, 76.01, 146.53, 326.84, 169.84, 68.71)
-    residual_stiffness: float = 304.68  # N m/rad or N/m, parallel linear spring
+    element_stiffness: list[float] = _vec(463.19, 56.75, 276.26, 143.17, 83.31, 32.14)
+    residual_stiffness: float = 224.61  # N m/rad or N/m, parallel linear spring
     stiffness: float = 763.0  # N m/rad or N/m, K_T (segalman)
     breakaway: float = 0.436  # N m or N, F_S (segalman)
     chi: float = 0.31  # -, slip-density exponent, -1 < chi < 1 (segalman)
     beta: float = 0.0  # -, macroslip share (segalman)
     n_elements: int = 12  # - (segalman)
-    smoothing_exponent: float = 8.0  # -, Bouc-Wen n
+    smoothing_exponent: float = 3.0  # -, Bouc-Wen n
     rack_housing_stiffness: float = 40671.0  # N/m, stuck rack-housing element
     rack_housing_breakaway: float = 44.48  # N
 

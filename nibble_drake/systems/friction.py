@@ -292,7 +292,8 @@ def ThesisMeshFriction_(T):
     ``extra_damping`` (N m s/rad) adds a viscous torque (see ``total_column_damping``).
 
     Input ``velocity`` (rad/s, steering-wheel rate), ``tie_rod_force`` (N, estimator only).
-    Outputs: ``force`` (N m, state only unless extra_damping), ``tie_rod_force_amplitude`` (N, state only),
+    Outputs: ``force`` (N m, state only unless extra_damping),
+    ``tie_rod_force_amplitude`` (N, state only),
     ``stiffness`` (N m/rad, state only), ``elastic_energy`` (J).
     """
 

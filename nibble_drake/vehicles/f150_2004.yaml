@@ -143,7 +143,7 @@ steering:
   # T5.1 K&C 0.89 / ADAMS 0.64 are equivalent viscous values of the column with its
   # friction. With the friction explicit only a residual viscous part remains:
   # fitted with the iwan element by `nibble-drake steering-identify` (seed 3).
-  column_bearing_damping: 0.0214 # N m s/rad, C_b2, fitted (see comment)
+  column_bearing_damping: 0.3143 # N m s/rad, C_b2, fitted (see comment)
   hydraulic_damping: 2000.0    # N s/m, C_d, T5.1 K&C
   # Scrambled rows K_mesh2 / K_tbar / B (T5.1). Reading: K_mesh2 is the
   # "variable" eq. 5.7 stiffness (no fixed value), K_tbar = 203.4 (K&C) / 640
@@ -193,18 +193,20 @@ friction:
     # the wheel through K_mesh r_p^2 = 2.6 N m/rad). See docs/decisions.md, Steering.
     location: mesh             # modelling choice (see comment)
     form: discrete             # nonparametric slip density (Maxwell-slip core of GMS)
-    # Log-spaced slip angles geomspace(3e-5, 3e-3, 6) rad: the grid of the fit.
-    element_slip: [3.0e-05, 7.5357e-05, 0.000189287, 0.000475468, 0.001194322, 0.003]
+    # Log-spaced slip angles geomspace(1e-4, 4e-3, 6) rad: the grid of the fit.
+    element_slip: [0.0001, 0.000209128, 0.000437345, 0.00091461, 0.0019127, 0.004]
     # Fitted (steering-identify, seed 3): N m/rad per element.
-    element_stiffness: [258.53, 76.01, 146.53, 326.84, 169.84, 68.71]
-    residual_stiffness: 304.68 # N m/rad, fitted (steering-identify): left in gross sliding
+    element_stiffness: [463.19, 56.75, 276.26, 143.17, 83.31, 32.14]
+    residual_stiffness: 224.61 # N m/rad, fitted (steering-identify): left in gross sliding
     # Segalman 4-parameter form (form: segalman), kept for comparison; not the default.
     stiffness: 763.0           # N m/rad, K_T, presliding-friction.md SDOF fit
     breakaway: 0.436           # N m, F_S, presliding-friction.md SDOF fit
     chi: 0.31                  # -, presliding-friction.md SDOF fit
     beta: 0.0                  # -, presliding-friction.md SDOF fit
     n_elements: 12             # -, discretisation of the segalman form
-    smoothing_exponent: 8.0    # - (Bouc-Wen n; 0.4-1.5% amplitude error at n = 8, presliding-friction.md)
+    # Bouc-Wen n of the elements. The fit uses the describing function of this very
+    # smoothed element, so n is a model choice: 3 keeps the element law non-stiff.
+    smoothing_exponent: 3.0    # -, modelling choice (see comment)
     rack_housing_stiffness: 40671.0   # N/m, K_mesh, T5.1 (stuck in the rig: force << f_r)
     rack_housing_breakaway: 44.48     # N, f_r, T5.1
 

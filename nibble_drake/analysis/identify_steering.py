@@ -218,6 +218,15 @@ def run(*, seed=3, verify=False, vehicle=None, workers=1):
     out["yaml"] = {"friction.iwan": {k: iw[k] for k in ("element_stiffness",
                                                         "residual_stiffness")},
                    "steering": {"column_bearing_damping": r["column_bearing_damping"]}}
+    fitted_iwan = dc.replace(vehicle.friction.iwan, form="discrete",
+                             element_stiffness=iw["element_stiffness"],
+                             residual_stiffness=iw["residual_stiffness"])
+    amps = np.geomspace(1e-5, 1e-2, 13)
+    eta, energy, k_re = loss_factor(fitted_iwan, amps)
+    out["loss_factor_vs_amplitude"] = {"sw_angle_amplitude_rad": amps.tolist(),
+                                       "loss_factor": eta.tolist(),
+                                       "energy_per_cycle_j": energy.tolist(),
+                                       "secant_stiffness_nm_per_rad": k_re.tolist()}
     if verify:
         from nibble_drake.analysis.backbone import time_domain_resonance
 

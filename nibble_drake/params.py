@@ -198,9 +198,10 @@ class IwanFrictionParams:
 
     ``form`` "discrete": Jenkins elements of stiffness ``element_stiffness`` slipping at
     displacements ``element_slip`` (a nonparametric slip density, the pre-sliding core of
-    the Maxwell-slip / GMS model); "segalman": Segalman's four parameters (stuck
-    stiffness ``stiffness``, breakaway ``breakaway``, density exponent ``chi``, macroslip
-    share ``beta``) cut into ``n_elements`` elements. ``residual_stiffness`` is a linear
+    the Maxwell-slip / GMS model), scaled so that their stiffnesses sum to ``stiffness``
+    and their slip forces to ``breakaway``; "segalman": Segalman's four parameters
+    (``stiffness``, ``breakaway``, density exponent ``chi``, macroslip share ``beta``)
+    cut into ``n_elements`` elements. ``residual_stiffness`` is a linear
     spring in parallel (stiffness left in gross sliding). Elements are Bouc-Wen smoothed
     (exponent ``smoothing_exponent``), no events. Units follow the contact: N m/rad, rad,
     N m at "mesh" (the thesis's rack-pinion place, on the steering wheel, eq. 5.11);
@@ -215,8 +216,8 @@ class IwanFrictionParams:
     # N m/rad (or N/m), fitted: see the vehicle file
     element_stiffness: list[float] = _vec(463.19, 56.75, 276.26, 143.17, 83.31, 32.14)
     residual_stiffness: float = 224.61  # N m/rad or N/m, parallel linear spring
-    stiffness: float = 763.0  # N m/rad or N/m, K_T (segalman)
-    breakaway: float = 0.436  # N m or N, F_S (segalman)
+    stiffness: float = 1054.82  # N m/rad or N/m, K_T: stuck stiffness of the slipping part
+    breakaway: float = 0.59786  # N m or N, F_S: sum of the elements' slip forces
     chi: float = 0.31  # -, slip-density exponent, -1 < chi < 1 (segalman)
     beta: float = 0.0  # -, macroslip share (segalman)
     n_elements: int = 12  # - (segalman)

@@ -126,9 +126,12 @@ def loss_factor(iwan, amplitudes):
 
 def _params_from(x, vehicle):
     """A vehicle with the fitted Iwan element stiffnesses and column-bearing damping."""
-    n = len(vehicle.friction.iwan.element_slip)
+    slip = np.asarray(vehicle.friction.iwan.element_slip, dtype=float)
+    n = slip.size
+    k = np.asarray(x[:n], dtype=float)
     iw = dc.replace(vehicle.friction.iwan, form="discrete",
-                    element_stiffness=[float(v) for v in x[:n]],
+                    element_stiffness=[float(v) for v in k],
+                    stiffness=float(np.sum(k)), breakaway=float(np.dot(k, slip)),
                     residual_stiffness=float(x[n]))
     return dc.replace(vehicle, friction=dc.replace(vehicle.friction, iwan=iw),
                       steering=dc.replace(vehicle.steering, column_bearing_damping=float(x[n + 1])))
@@ -215,11 +218,12 @@ def run(*, seed=3, verify=False, vehicle=None, workers=1):
     r = identify(vehicle, seed=seed, workers=workers)
     out = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()}
     iw = r["iwan"]
-    out["yaml"] = {"friction.iwan": {k: iw[k] for k in ("element_stiffness",
-                                                        "residual_stiffness")},
+    out["yaml"] = {"friction.iwan": {k: iw[k] for k in ("element_stiffness", "stiffness",
+                                                        "breakaway", "residual_stiffness")},
                    "steering": {"column_bearing_damping": r["column_bearing_damping"]}}
     fitted_iwan = dc.replace(vehicle.friction.iwan, form="discrete",
                              element_stiffness=iw["element_stiffness"],
+                             stiffness=iw["stiffness"], breakaway=iw["breakaway"],
                              residual_stiffness=iw["residual_stiffness"])
     amps = np.geomspace(1e-5, 1e-2, 13)
     eta, energy, k_re = loss_factor(fitted_iwan, amps)

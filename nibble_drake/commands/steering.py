@@ -222,8 +222,9 @@ def _identify(args):
     y = r["yaml"]
     lines = ["fitted (paste into the vehicle file):", "friction:", "  iwan:"]
     ks = ", ".join(f"{x:.2f}" for x in y["friction.iwan"]["element_stiffness"])
-    lines += [f"    element_stiffness: [{ks}]",
-              f"    residual_stiffness: {y['friction.iwan']['residual_stiffness']:.2f}"]
+    lines += [f"    element_stiffness: [{ks}]"]
+    lines += [f"    {k}: {y['friction.iwan'][k]:.6g}"
+              for k in ("stiffness", "breakaway", "residual_stiffness")]
     lines += ["steering:"] + [f"  {k}: {v:.6g}" for k, v in y["steering"].items()]
     lines += [f"describing-function max |error| {r['df_max_abs_error_hz']:.3f} Hz"]
     return r, "\n".join(lines)

@@ -99,10 +99,15 @@ def iwan_bank(p: IwanFrictionParams):
         (stiffness, slip_force) arrays; the residual spring, if any, is last.
     """
     if p.form == "discrete":
+        # The lists give the shape of the slip density; ``stiffness`` (sum of the element
+        # stiffnesses) and ``breakaway`` (sum of their slip forces) its magnitude, so
+        # both stay the physical knobs of the element (the fitted file has scale 1).
         k = np.asarray(p.element_stiffness, dtype=float)
-        f = k * np.asarray(p.element_slip, dtype=float)
+        phi = np.asarray(p.element_slip, dtype=float)
+        k = k * (p.stiffness / np.sum(k))
+        phi = phi * (p.breakaway / np.sum(k * phi))
         keep = k > 0
-        k, f = k[keep], f[keep]
+        k, f = k[keep], (k * phi)[keep]
     elif p.form == "segalman":
         k, f = iwan_elements(p)
     else:

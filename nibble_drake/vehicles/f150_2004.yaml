@@ -198,9 +198,11 @@ friction:
     # Fitted (steering-identify, seed 3): N m/rad per element.
     element_stiffness: [463.19, 56.75, 276.26, 143.17, 83.31, 32.14]
     residual_stiffness: 224.61 # N m/rad, fitted (steering-identify): left in gross sliding
-    # Segalman 4-parameter form (form: segalman), kept for comparison; not the default.
-    stiffness: 763.0           # N m/rad, K_T, presliding-friction.md SDOF fit
-    breakaway: 0.436           # N m, F_S, presliding-friction.md SDOF fit
+    # Magnitudes of the element (both forms): the discrete lists are scaled to them.
+    # Fitted values: sum(element_stiffness) and sum(element_stiffness * element_slip).
+    stiffness: 1054.82         # N m/rad, K_T (stuck, slipping part), fitted (steering-identify)
+    breakaway: 0.59786         # N m, F_S (T5.1 f_sc = 0.452: factor 1.32), fitted
+    # Segalman 4-parameter form only (form: segalman), kept for comparison.
     chi: 0.31                  # -, presliding-friction.md SDOF fit
     beta: 0.0                  # -, presliding-friction.md SDOF fit
     n_elements: 12             # -, discretisation of the segalman form

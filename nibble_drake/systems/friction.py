@@ -9,10 +9,11 @@ Two contacts carry friction (thesis eq. 5.8-5.11):
 Three models (``friction.model`` in the vehicle file):
 
 - ``iwan`` (default, physical): a pre-sliding Iwan element at the rack-pinion place: a
-  bank of Bouc-Wen-smoothed Jenkins elements (spring + slider, no events), discretised
-  from Segalman's four parameters (stuck stiffness, breakaway, slip-density exponent chi,
-  macroslip share beta). Its stiffness falls and its hysteresis grows with amplitude, so
-  the resonance softens with force from zero. Rack-housing: one smoothed Jenkins element
+  bank of Bouc-Wen-smoothed Jenkins elements (spring + slider, no events) with a residual
+  spring; the slip density is either discrete (fitted element stiffnesses on a log grid of
+  slip angles, ``form: discrete``, the default) or Segalman's four parameters (``form:
+  segalman``). Its stiffness falls and its hysteresis grows with amplitude, so the
+  resonance softens with force from zero. Rack-housing: one smoothed Jenkins element
   (K_mesh, f_r).
 - ``thesis``: the thesis's compliant friction: at the rack-pinion place a Jenkins element
   whose stiffness is k_mesh2 = (2 pi f_n(F_TR))^2 I_sw (eq. 5.6 + 5.7), F_TR the tie-rod

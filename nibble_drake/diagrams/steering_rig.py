@@ -318,9 +318,11 @@ class RigSimulator:
         # Restart time at 0 (the force is 0 there, as at the end of the previous block).
         self.context.SetTime(0.0)
         settle = s.settle_periods if self._started else s.first_settle_periods
+        block = s.block_periods
         if self._lin is not None and (self._linear_model or not self._started):
             self._lin.set_state(self.rig, self.context, frequency_hz, amplitude_n)
-            settle = 2 if self._linear_model else settle
+            if self._linear_model:  # on its steady state already: short check blocks
+                settle, block = 1, max(2, s.block_periods // 2)
         self._started = True
         n = len(CHANNELS)
         z = self._sub(self.rig.projector).get_mutable_continuous_state_vector()
@@ -332,11 +334,11 @@ class RigSimulator:
         total = settle
         for _ in range(s.max_blocks):
             z0 = self._projector_states()
-            t += s.block_periods * period
+            t += block * period
             self._advance(t)
-            total += s.block_periods
+            total += block
             z1 = self._projector_states()
-            tw = s.block_periods * period
+            tw = block * period
             a = 2.0 * (z1[:n] - z0[:n]) / tw
             b = 2.0 * (z1[n:] - z0[n:]) / tw
             amp = np.hypot(a, b)

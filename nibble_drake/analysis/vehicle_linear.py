@@ -141,26 +141,26 @@ class FrictionContact:
 
 
 def _friction_banks(vehicle, model):
-    """The nonlinear elements of each contact: name -> (k, f, n); and the linear build's
-    friction parameters (a vehicle whose ``linear`` springs are the stuck stiffnesses)."""
-    fr = vehicle.friction
-    iw = fr.iwan
+    """The nonlinear elements of each contact: name -> (k, f, n).
+
+    The linear build's springs (``friction="linear"``) have the stuck stiffnesses of the
+    same elements: ``sum(k)`` of the Iwan bank and ``rack_housing_stiffness``.
+    """
+    iw = vehicle.friction.iwan
+    k, f = iwan_bank(iw)
     if model == "linear":
-        rp = (np.array([iw.stiffness + iw.residual_stiffness]), np.array([math.inf]), None)
-        rh = (np.array([iw.rack_housing_stiffness]), np.array([math.inf]), None)
-        return {"rack_pinion": rp, "rack_housing": rh}, vehicle
+        return {"rack_pinion": (np.array([float(np.sum(k))]), np.array([math.inf]), None),
+                "rack_housing": (np.array([iw.rack_housing_stiffness]), np.array([math.inf]),
+                                 None)}
     if model != "iwan":
         raise InputError(f"--friction: the linear/periodic analysis supports iwan and linear, "
                          f"got {model!r}")
+    if iw.location != "mesh":
+        raise InputError("friction.iwan.location: the linear/periodic analysis supports the "
+                         f"mesh placement (eq. 5.11), got {iw.location!r}")
     n = iw.smoothing_exponent
-    k, f = iwan_bank(iw)
     rh = (np.array([iw.rack_housing_stiffness]), np.array([iw.rack_housing_breakaway]), n)
-    if iw.location == "rack_housing":  # the Iwan bank replaces the rack-housing element
-        lin_vehicle = dc.replace(vehicle, friction=dc.replace(fr, iwan=dc.replace(
-            iw, rack_housing_stiffness=float(np.sum(k)), stiffness=0.0,
-            residual_stiffness=0.0)))
-        return {"rack_housing": (k, f, n)}, lin_vehicle
-    return {"rack_pinion": (k, f, n), "rack_housing": rh}, vehicle
+    return {"rack_pinion": (k, f, n), "rack_housing": rh}
 
 
 # ------------------------------------------------------------------------ the model
@@ -524,12 +524,10 @@ def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, fr
         raise InputError(f"--model: expected corner or axle, got {model!r}")
     sides = MODELS[model]
     fm = vehicle.friction.model if friction_model is None else friction_model
-    banks, lin_vehicle = _friction_banks(vehicle, fm)
+    banks = _friction_banks(vehicle, fm)
     start = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # a zero-stiffness stuck contact
-        vm = build_vehicle_model(lin_vehicle, sides=sides, speed=speed, condition=condition,
-                                 friction="linear", nonuniformity=_uniform(sides))
+    vm = build_vehicle_model(vehicle, sides=sides, speed=speed, condition=condition,
+                             friction="linear", nonuniformity=_uniform(sides))
     ctx = vm.default_context()
     in_ports, in_names, units_ = [], [], {}
     for name, (port, unit) in INPUTS.items():

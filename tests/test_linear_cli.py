@@ -46,7 +46,7 @@ def test_campbell_json_crossings():
     data = json.loads(out)
     assert data["crossings"]
     for c in data["crossings"]:
-        assert set(c) == {"mode", "order", "speed_mph", "frequency_hz"}
+        assert {"mode", "order", "speed_mph", "frequency_hz"} <= set(c)
         assert 60.0 <= c["speed_mph"] <= 90.0
 
 

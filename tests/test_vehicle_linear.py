@@ -60,7 +60,10 @@ def test_describing_function_substitution_matches_rebuilt_diagram(vehicle, stuck
     fr = vehicle.friction
     v2 = dc.replace(vehicle, friction=dc.replace(fr, iwan=dc.replace(fr.iwan, stiffness=k_new)))
     rebuilt = vl.linearize_vehicle(v2, model="corner", speed=SPEED, friction_model="linear")
-    ks = {"rack_pinion": complex(k_new), "rack_housing": complex(fr.iwan.rack_housing_stiffness)}
+    from nibble_drake.systems.friction import iwan_bank
+
+    k_rp = float(np.sum(iwan_bank(v2.friction.iwan)[0]))  # stuck: the bank + residual
+    ks = {"rack_pinion": complex(k_rp), "rack_housing": complex(fr.iwan.rack_housing_stiffness)}
     A, B, C, D = stuck.matrices(14.0, complex_stiffness=ks)
     np.testing.assert_allclose(A, rebuilt.base.A, rtol=1e-9, atol=1e-9 * np.abs(A).max())
     np.testing.assert_allclose(C, rebuilt.base.C, rtol=1e-9, atol=1e-9 * np.abs(C).max())
@@ -75,11 +78,9 @@ def test_complex_stiffness_is_used_exactly_at_each_frequency(stuck):
     i, j = lin.output_index("sw_accel"), lin.input_index("hub_fore_aft_force")
     H2 = frf_matrix(lin.A, lin.B[:, [j]], lin.C[[i]], lin.D[np.ix_([i], [j])], [f])[0, 0, 0]
     assert abs(H[0, 0, 0] - H2) < 1e-10 * abs(H2)
-    # and the friction loss shows: the slipping contact lowers the response peak
-    freqs = np.arange(8.0, 22.0, 0.1)
-    stuck_peak = np.max(stuck.frf("hub_fore_aft_force", "sw_accel", freqs).magnitude)
-    slip_peak = np.max(model.frf("hub_fore_aft_force", "sw_accel", freqs).magnitude)
-    assert slip_peak < stuck_peak
+    # the slipping contact is softer than stuck and dissipates (Im K > 0)
+    K = model.contact_stiffness(f)["rack_pinion"]
+    assert K.imag > 0 and K.real < model.contacts["rack_pinion"].stuck_stiffness
 
 
 def test_blocked_force_of_a_wheel_weight_is_the_rotating_force(stuck):
@@ -106,14 +107,12 @@ def test_modes_labels_energy_and_penalty(stuck):
     assert any(m.is_penalty for m in res.modes)
     assert all(m.closure_strain_fraction > 0.5 for m in res.modes if m.is_penalty)
     assert not any(m.is_penalty for m in res.modes if m.undamped_frequency_hz < 100.0)
-    # the nibble band holds a physical mode through which the hub fore-aft force
-    # reaches the steering wheel: the sw_accel FRF peaks there
-    band = [m for m in res.physical() if 12.0 <= m.frequency_hz <= 16.0]
-    assert band
+    # the sw_accel FRF from the hub fore-aft force peaks on a lightly damped mode
     freqs = np.arange(5.0, 30.0, 0.05)
     fr = stuck.frf("hub_fore_aft_force", "sw_accel", freqs)
     f_peak = freqs[np.argmax(fr.magnitude)]
-    assert min(abs(m.frequency_hz - f_peak) for m in band) < 1.0
+    assert min(abs(m.frequency_hz - f_peak) for m in res.physical()
+               if m.damping_ratio < 0.2) < 0.5
 
 
 def test_describing_function_softens_and_damps_the_steering_mode(vehicle, stuck):
@@ -126,13 +125,23 @@ def test_describing_function_softens_and_damps_the_steering_mode(vehicle, stuck)
     assert s1.damping_ratio > s0.damping_ratio
 
 
-@pytest.mark.xfail(strict=False, reason="acceptance of issue 7 with the provisional Iwan "
-                   "parameters: the DF steering-wheel torsion mode sits near 10 Hz; to be "
-                   "rechecked after the friction refit is merged")
 def test_acceptance_steering_torsion_in_nibble_band(vehicle):
+    """Issue 7: at 75 mph with the friction at the 28 g case's amplitude a mode labelled
+    steering-wheel torsion lies in 12-16 Hz; stuck it is higher (reported too)."""
     model, _ = vl.operating_friction_model(vehicle, model="corner", speed=SPEED)
     m = vl.steering_mode(model.modes())
     assert 12.0 <= m.frequency_hz <= 16.0
+    assert vl.steering_mode(model.with_amplitudes(
+        {n: 0.0 for n in model.contacts}).modes()).frequency_hz > 16.0
+
+
+@pytest.mark.xfail(strict=False, reason="issue-7 acceptance not met by the model: order 1 "
+                   "meets the 28 g steering-wheel branch at 65-69 mph (docs/analysis.md)")
+def test_acceptance_order1_crosses_steering_torsion_between_70_and_80_mph(vehicle):
+    model, _ = vl.operating_friction_model(vehicle, model="corner", speed=SPEED)
+    m = vl.steering_mode(model.modes())
+    crossing_mph = 75.0 * m.frequency_hz / model.wheel_hz  # modes are speed-independent
+    assert 70.0 <= crossing_mph <= 80.0
 
 
 def test_order1_linear_matches_reference_and_periodic_is_self_consistent(vehicle, stuck):

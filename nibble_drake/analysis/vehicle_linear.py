@@ -886,7 +886,8 @@ def campbell_vehicle(vehicle, *, speeds, model="corner", friction="stuck", condi
     Returns:
         dict with ``speeds_mps``, ``wheel_hz``, ``tracks`` (name ->
         :class:`~nibble_drake.analysis.linear.ModeTrack`), ``crossings`` (list of dicts
-        with ``mode``, ``order``, ``speed_mph``, ``frequency_hz``) and ``min_mac``.
+        with ``mode`` (the track's name), ``order``, ``speed_mph``, ``frequency_hz``,
+        ``label_at_crossing``: the track's label at the nearest speed) and ``min_mac``.
     """
     speeds = np.asarray(speeds, dtype=float)
     if speeds.ndim != 1 or speeds.size < 2 or np.any(np.diff(speeds) <= 0):
@@ -923,7 +924,9 @@ def campbell_vehicle(vehicle, *, speeds, model="corner", friction="stuck", condi
     return {
         "speeds_mps": speeds, "wheel_hz": np.asarray(wheel), "tracks": tracks,
         "crossings": [{"mode": c.mode, "order": c.order, "speed_mph": c.speed,
-                       "frequency_hz": c.frequency_hz} for c in crossings],
+                       "frequency_hz": c.frequency_hz,
+                       "label_at_crossing": tracks[c.mode].labels[int(np.argmin(np.abs(
+                           units.mps_to_mph(speeds) - c.speed)))]} for c in crossings],
         "min_mac": {n: tr.min_mac for n, tr in tracks.items()},
     }
 

@@ -14,7 +14,10 @@ from nibble_drake.simulation import advance, make_simulator, simulator_config
 from nibble_drake.vehicle import load_vehicle
 
 SPEED = units.mph_to_mps(75.0)
-FREQS = np.array([6.0, 10.0, 14.0, 18.0, 24.0])  # multiples of 2 Hz: one 0.5 s window
+# Multiples of 2 Hz (one 0.5 s window holds whole periods of all), kept below the
+# lightly damped stuck steering-wheel mode (23.7 Hz, zeta 0.024), whose start-up ringing
+# decays to ~3 % in the 1 s before the window.
+FREQS = np.array([6.0, 10.0, 14.0, 16.0, 20.0])
 AMPLITUDE_N = 20.0
 
 
@@ -50,7 +53,7 @@ def _time_domain(vehicle, *, duration, window):
 def test_frf_matches_time_domain_steady_state():
     """Five sines at once on the rack, linear friction: each harmonic within 3 %."""
     vehicle = load_vehicle()
-    td = _time_domain(vehicle, duration=1.3, window=0.5)
+    td = _time_domain(vehicle, duration=1.5, window=0.5)
     vlm = vl.linearize_vehicle(vehicle, model="corner", speed=SPEED, friction_model="linear")
     for name, out in (("sw_angular_acceleration", "sw_accel"),
                       ("tie_rod_force_left", "tie_rod_force")):

@@ -1,10 +1,10 @@
 """Harmonic balance against the time domain with the nonlinear (Iwan) friction on.
 
-Slow (five 4 s time-domain runs of the corner, several minutes each): run with
-``pytest -m slow tests/test_vehicle_periodic_slow.py``. Measured once on the
-provisional Iwan parameters (docs/analysis.md, "Vehicle modes, FRFs and periodic
-response"): time domain 141.9 / 599.7 / 877.x / 1255.1 / 1301.x deg/s^2 at
-60 / 70 / 75 / 80 / 85 mph, harmonic balance within 1 %.
+Slow (five 4 s time-domain runs of the corner, 6-15 min each on a shared machine): run
+with ``pytest -m slow tests/test_vehicle_periodic_slow.py``. Measured once with the refit
+Iwan element (docs/analysis.md, "The vehicle: ..."): time domain 101.6 / 923.9 / 1292.1 /
+1719.3 / 1936.1 deg/s^2 at 60 / 70 / 75 / 80 / 85 mph; harmonic balance 101.8 / 935.4 /
+1299.0 / 1725.5 / 1943.6 (within 1.2 %).
 """
 
 import pytest

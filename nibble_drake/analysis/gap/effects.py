@@ -114,9 +114,9 @@ class SteeringDissipation(Effect):
     name = "steering_dissipation"
     subsystem = "steering"
     parameters = ("rack_damping_Ns_per_m",)
-    bounds = {"rack_damping_Ns_per_m": (0.0, 8000.0)}
+    bounds = {"rack_damping_Ns_per_m": (0.0, 20000.0)}
     nominal = {"rack_damping_Ns_per_m": 0.0}
-    synth_magnitude = {"rack_damping_Ns_per_m": 2500.0}
+    synth_magnitude = {"rack_damping_Ns_per_m": 6000.0}
 
     def linear(self, core, values):
         core = core.copy()

@@ -1,0 +1,374 @@
+"""Which effect explains the gap, and how far the gap shrinks: fit, hold out, select.
+
+Pipeline (:func:`diagnose`):
+
+1. order features of every usable run (features.py) and the nominal forward
+   model's phasors (forward.py); the per-channel gap and its location (locate.py);
+2. leave-conditions-out cross-validation: the distinct run conditions (test,
+   speed, wheel weights) are ranked by speed and dealt alternately into two
+   folds; each effect's 1-3 parameters are fitted by bounded least squares
+   (:func:`scipy.optimize.least_squares`, parameters scaled to [0, 1], two
+   starts) on one fold and scored on the other, and vice versa, so every run's
+   "after" gap comes from a fit that did not see its condition;
+3. candidates are ranked by held-out gap after times ``1 + PENALTY x
+   parameters``; forward selection adds effects (fitted jointly) while the
+   held-out gap keeps shrinking by at least :data:`MIN_STEP` and the shrink is
+   significant under a bootstrap over runs; "unexplained" when the nominal gap
+   is not significant or nothing shrinks it enough;
+4. gap before / after per channel and overall on the held-out predictions, with
+   bootstrap (over runs) 90 % intervals.
+
+The fit residual of a run and channel is the complex order-1 log ratio,
+weighted by ``1 / sqrt(noise^2 + FIT_FLOOR^2)``, and the order-2 difference
+relative to the order-1 amplitude, weighted likewise.
+"""
+
+import math
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from nibble_drake.analysis.gap.effects import EFFECTS, effect_by_name
+from nibble_drake.analysis.gap.features import run_features
+from nibble_drake.analysis.gap.forward import ForwardModel
+from nibble_drake.analysis.gap.locate import GAP_FLOOR, channel_gaps, locate, log_ratios
+from nibble_drake.errors import InputError
+
+__all__ = ["MIN_SHRINK", "MIN_STEP", "PENALTY", "diagnose"]
+
+PENALTY = 0.02
+"""Relative penalty per fitted parameter on the held-out gap (ranking score)."""
+MIN_SHRINK = 0.3
+"""Smallest held-out shrink fraction for the first effect to be selected."""
+MIN_STEP = 0.25
+"""Smallest further relative shrink of the held-out gap to add another effect."""
+FIT_FLOOR = 0.03
+FIT_FLOOR_2 = 0.01
+BOOTSTRAP = 200
+
+
+def _residual_vector(ratios):
+    res = []
+    for r in ratios:
+        for c in sorted(r):
+            e1, n1, e2, n2 = r[c]
+            w1 = 1.0 / math.hypot(n1, FIT_FLOOR)
+            w2 = 1.0 / math.hypot(n2, FIT_FLOOR_2)
+            res += [e1.real * w1, e1.imag * w1, e2.real * w2, e2.imag * w2]
+    return np.asarray(res)
+
+
+def _sq_gaps(ratios):
+    """Per run: {channel: |e1|^2 + |e2|^2}."""
+    return [{c: abs(v[0]) ** 2 + abs(v[2]) ** 2 for c, v in r.items()} for r in ratios]
+
+
+def _overall(sq, idx=None):
+    idx = range(len(sq)) if idx is None else idx
+    vals = [v for i in idx for v in sq[i].values()]
+    return math.sqrt(float(np.mean(vals))) if vals else 0.0
+
+
+def _per_channel(sq, idx=None):
+    idx = range(len(sq)) if idx is None else idx
+    chans = sorted({c for i in idx for c in sq[i]})
+    return {c: math.sqrt(float(np.mean([sq[i][c] for i in idx if c in sq[i]])))
+            for c in chans}
+
+
+class _Problem:
+    """The runs, their features and the forward model, with fitting helpers."""
+
+    def __init__(self, features, forward):
+        self.features = features
+        self.forward = forward
+        self.mask = [set(f.phasors) for f in features]
+
+    def predictions(self, idx, combo):
+        return [self.forward.predict(self.features[i].run, effects=combo,
+                                     channels=sorted(self.mask[i])) for i in idx]
+
+    def ratios(self, idx, combo):
+        feats = [self.features[i] for i in idx]
+        return log_ratios(feats, self.predictions(idx, combo))
+
+    @staticmethod
+    def combo(effects, x):
+        out, k = [], 0
+        for eff, fixed in effects:
+            vals = dict(fixed)
+            for p in eff.parameters:
+                lo, hi = eff.bounds[p]
+                vals[p] = lo + float(np.clip(x[k], 0, 1)) * (hi - lo)
+                k += 1
+            out.append((eff, vals))
+        return out
+
+    def fit(self, effects, idx, starts):
+        """Fit the parameters of ``effects`` on runs ``idx``; return (x, cost)."""
+        def fun(x):
+            return _residual_vector(self.ratios(idx, self.combo(effects, x)))
+
+        best = None
+        for x0 in starts:
+            try:
+                sol = least_squares(fun, x0, bounds=(0.0, 1.0), diff_step=1e-3,
+                                    max_nfev=40 * (len(x0) + 1), x_scale=1.0)
+            except (ValueError, np.linalg.LinAlgError):
+                continue
+            if best is None or sol.cost < best[1]:
+                best = (sol.x, float(sol.cost))
+        return best
+
+
+def _unit(eff, values):
+    return [(values[p] - eff.bounds[p][0]) / (eff.bounds[p][1] - eff.bounds[p][0])
+            for p in eff.parameters]
+
+
+def _starts(effects, previous=None):
+    """Start vectors: the previous fit (or nominal) then the synth magnitude, mid-bounds."""
+    base, synth, mid = [], [], []
+    for i, eff in enumerate(effects):
+        if previous is not None and i < len(previous):
+            base += list(previous[i])
+            synth += list(previous[i])
+            mid += list(previous[i])
+            continue
+        base += _unit(eff, eff.nominal)
+        synth += _unit(eff, eff.synth_magnitude)
+        mid += [0.5] * len(eff.parameters)
+    starts = [np.clip(np.array(s, dtype=float), 0.0, 1.0) for s in (synth, mid)]
+    starts[0] = np.clip(starts[0] * 0.98 + 0.01, 0, 1)
+    del base
+    return starts
+
+
+def _folds(features):
+    """Leave-conditions-out: conditions ranked by speed, dealt into two folds."""
+    conds = sorted({(f.run.test, round(f.speed_mph or 0.0, 1),
+                     tuple((i.mass_g, i.angle_deg) for i in f.run.imbalance))
+                    for f in features}, key=lambda c: (c[1], c[0], c[2]))
+    if len(conds) < 2:
+        return None
+    fold_of = {c: k % 2 for k, c in enumerate(conds)}
+    folds = [[], []]
+    for i, f in enumerate(features):
+        key = (f.run.test, round(f.speed_mph or 0.0, 1),
+               tuple((m.mass_g, m.angle_deg) for m in f.run.imbalance))
+        folds[fold_of[key]].append(i)
+    return folds
+
+
+def _crossval(problem, effects, folds, previous=None):
+    """Held-out per-run squared gaps (all runs) and the per-fold fitted x."""
+    n = len(problem.features)
+    sq = [None] * n
+    xs = []
+    for k in (0, 1):
+        cal, test = folds[1 - k], folds[k]
+        fitted = problem.fit(effects, cal, _starts([e for e, _ in effects], previous))
+        if fitted is None:
+            return None, None
+        x = fitted[0]
+        xs.append(x)
+        ratios = problem.ratios(test, problem.combo(effects, x))
+        for i, r in zip(test, _sq_gaps(ratios), strict=True):
+            sq[i] = r
+    return sq, xs
+
+
+def _bootstrap(sq_before, sq_after, rng, n=BOOTSTRAP):
+    m = len(sq_before)
+    before, after, shrink = [], [], []
+    for _ in range(n):
+        idx = rng.integers(0, m, m)
+        b, a = _overall(sq_before, idx), _overall(sq_after, idx)
+        before.append(b)
+        after.append(a)
+        shrink.append(1 - a / b if b > 0 else 0.0)
+    return np.array(before), np.array(after), np.array(shrink)
+
+
+def _interval(x):
+    return [round(float(np.percentile(x, 5)), 4), round(float(np.percentile(x, 95)), 4)]
+
+
+def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
+             progress=None, max_effects=3):
+    """Diagnose the gap between the nominal model and measured runs.
+
+    Args:
+        runs: loaded :class:`~nibble_drake.analysis.gap.runs.Run` objects.
+        vehicle: the nominal :class:`~nibble_drake.params.Vehicle`.
+        effects: effect names to consider (default: the whole library).
+        forward: a :class:`ForwardModel` to reuse (its linearisation cache).
+        settle_s: seconds discarded at the start of each record.
+        seed: bootstrap seed.
+        progress: optional callable(str) for progress lines.
+        max_effects: most effects forward selection may combine.
+
+    Returns:
+        dict with the keys of the ``diagnose`` command (location, gap_before,
+        ranking, effects, gap_after, shrink_fraction) plus details.
+    """
+    say = progress or (lambda _msg: None)
+    names = list(EFFECTS) if not effects else list(effects)
+    library = [effect_by_name(nm) for nm in names]
+    forward = forward or ForwardModel(vehicle)
+    features, skipped = [], []
+    for run in runs:
+        f = run_features(run, vehicle, settle_s=settle_s)
+        (features.append(f) if f is not None else skipped.append(run.name))
+    if len(features) < 2:
+        raise InputError(f"runs: expected at least 2 road/shop runs with a left-wheel weight "
+                         f"and modelled channels, got {len(features)}")
+    problem = _Problem(features, forward)
+    all_idx = list(range(len(features)))
+    say(f"diagnose: {len(features)} runs, nominal model")
+    ratios0 = problem.ratios(all_idx, [])
+    sq0 = _sq_gaps(ratios0)
+    location = locate(ratios0, features)
+    gap_before = {**_per_channel(sq0), "overall": _overall(sq0)}
+    folds = _folds(features)
+    warnings = [f"skipped run {nm} (modal, no left-wheel weight, or right-wheel weight)"
+                for nm in skipped]
+    if folds is None:
+        warnings.append("one condition only: held-out scores are in-sample")
+        folds = [all_idx, all_idx]
+    rng = np.random.default_rng(seed)
+    ranking, cv = [], {}
+    for eff in library:
+        say(f"diagnose: fitting {eff.name}")
+        sq, xs = _crossval(problem, [(eff, {})], folds)
+        if sq is None:
+            continue
+        after = _overall(sq)
+        cv[eff.name] = (sq, xs)
+        ranking.append({"effect": eff.name, "n_parameters": len(eff.parameters),
+                        "heldout_gap_after": after,
+                        "shrink_fraction": 1 - after / gap_before["overall"]
+                        if gap_before["overall"] > 0 else 0.0,
+                        "score": after * (1 + PENALTY * len(eff.parameters))})
+    ranking.sort(key=lambda r: r["score"])
+    _, sig = channel_gaps(ratios0)
+    significant_gap = any(sig.values())
+
+    def significant(sq_old, sq_new, step):
+        _, _, shr = _bootstrap(sq_old, sq_new, rng)
+        return float(np.mean(shr > step * 0.5)) >= 0.95
+
+    selected, sq_sel, x_prev = [], sq0, None
+    if significant_gap and ranking:
+        top = ranking[0]
+        sq_top = cv[top["effect"]][0]
+        if top["shrink_fraction"] >= MIN_SHRINK and significant(sq0, sq_top, MIN_SHRINK):
+            selected = [EFFECTS[top["effect"]]]
+            sq_sel = sq_top
+            x_prev = [np.mean(cv[top["effect"]][1], axis=0)]
+    while selected and len(selected) < max_effects and \
+            _overall(sq_sel) > GAP_FLOOR:
+        best = None
+        grid_used = any(e.grid is not None for e in selected)
+        for r in ranking[:6]:
+            eff = EFFECTS[r["effect"]]
+            if eff in selected or (grid_used and eff.grid is not None):
+                continue
+            say(f"diagnose: trying {'+'.join(e.name for e in selected)}+{eff.name}")
+            combo = [(e, {}) for e in selected] + [(eff, {})]
+            sq, xs = _crossval(problem, combo, folds, previous=x_prev)
+            if sq is None:
+                continue
+            if best is None or _overall(sq) < _overall(best[1]):
+                best = (eff, sq, xs)
+        if best is None:
+            break
+        eff, sq, xs = best
+        if _overall(sq) < (1 - MIN_STEP) * _overall(sq_sel) and \
+                significant(sq_sel, sq, MIN_STEP):
+            selected.append(eff)
+            sq_sel = sq
+            x_mean = np.mean(xs, axis=0)
+            x_prev, k = [], 0
+            for e in selected:
+                x_prev.append(x_mean[k:k + len(e.parameters)])
+                k += len(e.parameters)
+        else:
+            break
+    # Parameters: fit of the selected set on all runs.
+    fitted = {}
+    if selected:
+        combo = [(e, {}) for e in selected]
+        res = problem.fit(combo, all_idx, _starts(selected, x_prev))
+        if res is not None:
+            for e, vals in problem.combo(combo, res[0]):
+                fitted[e.name] = {p: vals[p] for p in e.parameters}
+    for r in ranking:
+        xs = cv[r["effect"]][1]
+        eff = EFFECTS[r["effect"]]
+        r["parameters"] = {p: vals[p] for p in eff.parameters
+                           for _, vals in [problem.combo([(eff, {})], np.mean(xs, axis=0))[0]]}
+        if r["effect"] in fitted and len(selected) == 1:
+            r["parameters"] = fitted[r["effect"]]
+    b, a, s = _bootstrap(sq0, sq_sel, rng)
+    gap_after = {**_per_channel(sq_sel), "overall": _overall(sq_sel)}
+    shrink = 1 - gap_after["overall"] / gap_before["overall"] if gap_before["overall"] else 0.0
+    gaps = _effect_gaps(problem, selected, fitted, features) if selected else []
+    if selected:
+        top = selected[0]
+        departs = [k for k, v in location.get("links", {}).items() if v > GAP_FLOOR]
+        location["path_subsystem"] = location["subsystem"]
+        if top.subsystem != location["subsystem"] and (departs or top.subsystem == "tire"):
+            location["subsystem"] = top.subsystem
+        location["gaps"] = gaps
+    result = {
+        "location": location,
+        "gap_before": _rounded(gap_before),
+        "ranking": [{k: (round(v, 5) if isinstance(v, float) else v) for k, v in r.items()}
+                    for r in ranking],
+        "effects": [e.name for e in selected] or ["unexplained"],
+        "parameters": fitted,
+        "gap_after": _rounded(gap_after),
+        "shrink_fraction": round(shrink, 4) if selected else 0.0,
+        "uncertainty": {"gap_before_90": _interval(b), "gap_after_90": _interval(a),
+                        "shrink_fraction_90": _interval(s), "bootstrap": BOOTSTRAP,
+                        "over": "runs"},
+        "significant_gap": significant_gap,
+        "runs": [f.name for f in features],
+        "folds": [[features[i].name for i in fold] for fold in folds],
+        "warnings": warnings,
+    }
+    if not selected:
+        result["gap_after"] = result["gap_before"]
+    result["_internal"] = {"features": features, "problem": problem, "selected": selected,
+                           "fitted": fitted}
+    return result
+
+
+def _rounded(d):
+    return {k: round(float(v), 5) for k, v in d.items()}
+
+
+def _effect_gaps(problem, selected, fitted, features):
+    """Where each selected effect acts: channels and speeds where removing it changes the
+    prediction by more than the gap floor."""
+    full = [(e, fitted.get(e.name, e.synth_magnitude)) for e in selected]
+    idx = list(range(len(features)))
+    pred_full = problem.predictions(idx, full)
+    out = []
+    for k, eff in enumerate(selected):
+        rest = full[:k] + full[k + 1:]
+        pred_rest = problem.predictions(idx, rest)
+        chans, speeds = {}, set()
+        for i, (pf, pr) in enumerate(zip(pred_full, pred_rest, strict=True)):
+            for c in pf:
+                a, b = pf[c][1], pr[c][1]
+                d = abs(np.log(a / b)) if abs(a) > 0 and abs(b) > 0 else 0.0
+                d2 = abs(pf[c][2] - pr[c][2]) / max(abs(a), 1e-30)
+                if max(d, d2) > GAP_FLOOR:
+                    chans[c] = max(chans.get(c, 0.0), max(d, d2))
+                    speeds.add(round(features[i].speed_mph, 2))
+        out.append({"effect": eff.name, "subsystem": eff.subsystem,
+                    "channels": sorted(chans, key=lambda c: -chans[c]),
+                    "speeds_mph": sorted(speeds)})
+    return out

@@ -1,0 +1,223 @@
+"""Synthetic measured runs from a withheld truth, in the documented run format.
+
+The truth is the nominal vehicle with one effect of the library (or ``"none"``,
+or an effect outside the library: :data:`OUTSIDE`), plus nuisance the
+diagnosis must tolerate:
+
+* parameter scatter: a few percent on the steering masses, the steering
+  stiffnesses/dampings and the tire's force transmission (applied to the
+  linearised model: exact for the linear steering, a gain for the tire);
+* per-channel sensor gain scatter (1 %), sensor noise (SensorParams rms),
+  constant offsets;
+* speed jitter: the true speed differs from the logged ``speed_mph`` by up to
+  0.4 mph and wanders slowly (the wheel-angle channel records the true angle).
+
+Signals are order-1/2 sinusoids in the true wheel angle from the fast forward
+model, sampled at 1 kHz, written by :func:`~nibble_drake.analysis.gap.runs.write_run`
+in the units of the issue (deg/s^2, deg/s, N, m/s^2, rad). The truth goes only
+to a separate key file (``truth.json``).
+"""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from nibble_drake.analysis.gap.effects import EFFECTS, add_force
+from nibble_drake.analysis.gap.forward import MODEL_OUTPUTS, ForwardModel
+from nibble_drake.analysis.gap.runs import Imbalance, Run, write_run
+from nibble_drake.errors import InputError
+from nibble_drake.params import SensorParams
+from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
+
+__all__ = ["DEFAULT_RUNS", "OUTSIDE", "parse_runs", "synth_runs", "write_synth"]
+
+DEFAULT_RUNS = "12"
+UNITS_OUT = {"sw_angular_acceleration": "deg/s^2", "sw_angular_rate": "deg/s",
+             "pinion_angular_rate": "deg/s", "knuckle_yaw_rate": "deg/s",
+             "wheel_angle_left": "rad"}
+
+
+class DaqDelay:
+    """Outside the library: a DAQ time delay ``delay_s`` on every channel (pure phase lag)."""
+
+    name = "daq_delay"
+    subsystem = "sensor"
+    synth_magnitude = {"delay_s": 0.006}
+
+    def post(self, phasors, values, *, run=None, wheel_hz=None):
+        tau = values["delay_s"]
+        return {c: {k: v * np.exp(-2j * np.pi * k * wheel_hz * tau) for k, v in d.items()}
+                for c, d in phasors.items()}
+
+
+class ExcitationError:
+    """Outside the library: an unrecorded imbalance of the tire in phase with the weights:
+    every channel scaled by one complex factor ``scale`` at ``phase_deg``."""
+
+    name = "excitation_error"
+    subsystem = "tire"
+    synth_magnitude = {"scale": 1.5, "phase_deg": 20.0}
+
+    def post(self, phasors, values, *, run=None, wheel_hz=None):
+        g = values["scale"] * np.exp(1j * math.radians(values["phase_deg"]))
+        return {c: {1: d[1] * g, 2: d[2]} for c, d in phasors.items()}
+
+
+OUTSIDE = {"daq_delay": DaqDelay(), "excitation_error": ExcitationError()}
+"""Truth effects outside the library (for diagnose-check: should come out 'unexplained')."""
+
+
+def parse_runs(spec):
+    """``--runs``: an integer N (N road runs, 50-80 mph, two weight sets) or a comma list
+    of ``TEST:SPEED_MPH:MASS_G:ANGLE_DEG`` items."""
+    spec = str(spec).strip()
+    if spec.isdigit():
+        n = int(spec)
+        if n < 2:
+            raise InputError(f"--runs: expected at least 2 runs, got {n}")
+        first = (n + 1) // 2
+        out = [("road", float(s), 28.0, 0.0) for s in np.linspace(50, 80, first)]
+        out += [("road", float(s), 20.0, 120.0) for s in np.linspace(52.5, 77.5, n - first)]
+        return out
+    out = []
+    for item in spec.split(","):
+        parts = item.strip().split(":")
+        if len(parts) != 4 or parts[0] not in ("road", "shop"):
+            raise InputError(f"--runs: expected N or TEST:SPEED_MPH:MASS_G:ANGLE_DEG items "
+                             f"(TEST road|shop), got {item!r}")
+        try:
+            speed, mass, angle = (float(p) for p in parts[1:])
+        except ValueError:
+            raise InputError(f"--runs: expected numbers in {item!r}") from None
+        if not 5 <= speed <= 120 or mass <= 0:
+            raise InputError(f"--runs: expected speed 5-120 mph and mass > 0 g in {item!r}")
+        out.append((parts[0], speed, mass, angle))
+    return out
+
+
+def _scatter_hook(rng, scale):
+    """A core -> core function applying parameter scatter to the linearised model."""
+    e = {k: rng.normal(0.0, scale) for k in ("rack_m", "sw_m", "k_tbar", "c_d", "tire")}
+
+    def hook(core):
+        core = core.copy()
+        p = core.vehicle.steering
+        n = core.A.shape[0]
+        x, th = core.state("steering.x0"), core.state("steering.x2")
+        vx, w = core.state("steering.x3"), core.state("steering.x5")
+        rp = p.pinion_radius
+        # torsion-bar stiffness and hydraulic damping scatter
+        dk = e["k_tbar"] * p.torsion_bar_stiffness
+        g_sw = np.zeros(n)
+        g_sw[th] -= dk
+        g_sw[x] += dk / rp
+        add_force(core, "sw", g_sw)
+        g_r = np.zeros(n)
+        g_r[th] += dk / rp
+        g_r[x] -= dk / rp**2
+        g_r[vx] -= e["c_d"] * p.hydraulic_damping
+        add_force(core, "rack", g_r)
+        for key, row, out in (("rack_m", vx, "rack_acceleration"),
+                              ("sw_m", w, "sw_angular_acceleration")):
+            s = 1.0 / (1.0 + e[key])
+            o = core.output(out)
+            core.A[row] *= s
+            core.B[row] *= s
+            core.C[o] *= s
+            core.D[o] *= s
+        core.B[:, :2] *= 1.0 + e["tire"]
+        core.D[:, :2] *= 1.0 + e["tire"]
+        return core
+
+    return hook, e
+
+
+def _truth_effect(name):
+    if name == "none":
+        return None
+    if name in EFFECTS:
+        return EFFECTS[name]
+    if name in OUTSIDE:
+        return OUTSIDE[name]
+    raise InputError(f"--effect: expected none, one of {', '.join(EFFECTS)} or "
+                     f"{', '.join(OUTSIDE)}, got {name!r}")
+
+
+def truth_values(effect, magnitude):
+    """Effect parameter values at ``magnitude`` (0: nominal, 1: the typical visible size)."""
+    if effect is None:
+        return {}
+    nominal = getattr(effect, "nominal", {k: 0.0 for k in effect.synth_magnitude})
+    if effect.name == "excitation_error":
+        nominal = {"scale": 1.0, "phase_deg": 0.0}
+    vals = {}
+    for k, v in effect.synth_magnitude.items():
+        x = nominal.get(k, 0.0) + magnitude * (v - nominal.get(k, 0.0))
+        if hasattr(effect, "bounds") and k in effect.bounds:
+            x = float(np.clip(x, *effect.bounds[k]))
+        vals[k] = x
+    return vals
+
+
+def synth_runs(*, effect="none", magnitude=1.0, seed=0, runs=DEFAULT_RUNS, vehicle,
+               forward=None, duration_s=3.0, sample_rate_hz=1000.0, scatter=0.03,
+               truth_values_override=None):
+    """Synthetic runs and their truth.
+
+    Returns:
+        (list of :class:`Run`, truth dict).
+    """
+    rng = np.random.default_rng(seed)
+    eff = _truth_effect(effect)
+    values = truth_values_override or truth_values(eff, magnitude)
+    forward = forward or ForwardModel(vehicle)
+    hook, scatter_draw = _scatter_hook(rng, scatter)
+    sensors = vehicle.sensors if hasattr(vehicle, "sensors") else SensorParams()
+    gain_scatter = {c: 1.0 + rng.normal(0.0, 0.01) for c in MODEL_OUTPUTS}
+    out = []
+    for k, (test, speed, mass, angle) in enumerate(parse_runs(runs)):
+        true_speed = speed + rng.uniform(-0.4, 0.4)
+        meta = Run(name=f"run{k:02d}", test=test, sample_rate_hz=sample_rate_hz,
+                   time=np.arange(2.0), channels={}, speed_mph=true_speed,
+                   imbalance=[Imbalance("left", mass, angle)])
+        wheel_hz = meta.speed_mps / (2 * math.pi * vehicle.tire.rolling_radius)
+        meta.wheel_hz_measured = wheel_hz
+        lib_effects = [(eff, values)] if eff is not None and effect in EFFECTS else []
+        pred = forward.predict(meta, effects=lib_effects, core_hook=hook)
+        if eff is not None and effect in OUTSIDE:
+            pred = eff.post(pred, values, wheel_hz=wheel_hz)
+        t = np.arange(int(duration_s * sample_rate_hz)) / sample_rate_hz
+        wander_phase = rng.uniform(0, 2 * math.pi)
+        freq = wheel_hz * (1.0 + 0.003 * np.sin(2 * math.pi * 0.4 * t + wander_phase))
+        theta = 2 * math.pi * np.cumsum(freq) / sample_rate_hz
+        theta -= theta[0]
+        channels = {"wheel_angle_left": theta}
+        for c in MODEL_OUTPUTS:
+            p1, p2 = pred[c][1], pred[c][2]
+            noise = sensor_model(CHANNEL_SENSORS[c], sensors)[3]
+            y = gain_scatter[c] * (np.real(p1 * np.exp(1j * theta))
+                                   + np.real(p2 * np.exp(2j * theta)))
+            y += rng.normal(0.0, noise, t.size) + rng.normal(0.0, 0.05 * noise + 1e-9)
+            channels[c] = y
+        units = {c: UNITS_OUT.get(c, "m/s^2" if "acceleration" in c else "N")
+                 for c in channels}
+        out.append(Run(name=f"run{k:02d}", test=test, sample_rate_hz=sample_rate_hz, time=t,
+                       channels=channels, units=units, speed_mph=round(speed, 3),
+                       imbalance=[Imbalance("left", mass, angle)],
+                       notes="synthetic (nibble-drake synth-measured)"))
+    truth = {"effect": effect, "parameters": values, "magnitude": magnitude, "seed": seed,
+             "subsystem": "none" if eff is None else eff.subsystem,
+             "in_library": effect in EFFECTS, "scatter": scatter_draw}
+    return out, truth
+
+
+def write_synth(runs, truth, out):
+    """Write runs (NAME.json + NAME.csv) and ``truth.json`` (the key) into ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [str(write_run(r, out / r.name)) for r in runs]
+    (out / "truth.json").write_text(json.dumps(truth, indent=2, default=float) + "\n")
+    return paths
+

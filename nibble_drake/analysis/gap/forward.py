@@ -153,6 +153,30 @@ class ForwardModel:
         self.vehicle = vehicle
         self.sensors = sensors if sensors is not None else getattr(vehicle, "sensors", None)
         self._cache = {}
+        self._sensor_cache = {}
+        self._frf_cache = {}
+
+    def sensor_response(self, kind, params, freq_hz):
+        """Cached complex sensor response (see sensors.frequency_response)."""
+        key = (kind, None if params is None else dc.astuple(params), float(freq_hz))
+        h = self._sensor_cache.get(key)
+        if h is None:
+            h = complex(frequency_response(kind, params, [freq_hz])[0])
+            if len(self._sensor_cache) > 200000:
+                self._sensor_cache.clear()
+            self._sensor_cache[key] = h
+        return h
+
+    def _frf(self, core, freq_hz, cached):
+        if not cached:
+            return core.frf(freq_hz)
+        key = (id(core), float(freq_hz))
+        H = self._frf_cache.get(key)
+        if H is None:
+            if len(self._frf_cache) > 100000:
+                self._frf_cache.clear()
+            H = self._frf_cache[key] = core.frf(freq_hz)
+        return H
 
     # ------------------------------------------------------------ linearise
     def core(self, speed_mph, condition, vehicle=None):
@@ -191,10 +215,13 @@ class ForwardModel:
         wheel_hz = getattr(run, "wheel_hz_measured", None)
         exc = excitation_of(run, vehicle, wheel_hz=wheel_hz)
         core = self.core(run.speed_mph, condition, vehicle)
+        cached = core_hook is None
         if core_hook is not None:
             core = core_hook(core)
         for eff, values in effects:
-            core = eff.linear(core, values)
+            changed = eff.linear(core, values)
+            cached = cached and changed is core
+            core = changed
         exc_forces = dict(exc.hub_force)
         for eff, values in effects:
             exc_forces = eff.excitation(exc_forces, values, run=run, wheel_hz=exc.wheel_hz)
@@ -207,7 +234,7 @@ class ForwardModel:
                 for c in names:
                     out[c][order] = 0j
                 continue
-            H = core.frf(f)
+            H = self._frf(core, f, cached)
             y = H[:, :2] @ force
             for c in names:
                 row = core.channel_row(c)
@@ -218,7 +245,7 @@ class ForwardModel:
         for c in names:
             kind = CHANNEL_SENSORS[c]
             for order in (1, 2):
-                h = complex(frequency_response(kind, sensor_params, [order * exc.wheel_hz])[0])
+                h = self.sensor_response(kind, sensor_params, order * exc.wheel_hz)
                 out[c][order] *= h
         for eff, values in effects:
             out = eff.post(out, values, run=run)

@@ -30,6 +30,7 @@ from nibble_drake.analysis.gap.runs import Imbalance, Run, write_run
 from nibble_drake.errors import InputError
 from nibble_drake.params import SensorParams
 from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
+from nibble_drake.units import MPH_TO_MPS
 
 __all__ = ["DEFAULT_RUNS", "OUTSIDE", "parse_runs", "synth_runs", "write_synth"]
 
@@ -180,9 +181,9 @@ def synth_runs(*, effect="none", magnitude=1.0, seed=0, runs=DEFAULT_RUNS, vehic
     for k, (test, speed, mass, angle) in enumerate(parse_runs(runs)):
         true_speed = speed + rng.uniform(-0.4, 0.4)
         meta = Run(name=f"run{k:02d}", test=test, sample_rate_hz=sample_rate_hz,
-                   time=np.arange(2.0), channels={}, speed_mph=true_speed,
+                   time=np.arange(2.0), channels={}, speed_mph=speed,
                    imbalance=[Imbalance("left", mass, angle)])
-        wheel_hz = meta.speed_mps / (2 * math.pi * vehicle.tire.rolling_radius)
+        wheel_hz = true_speed * MPH_TO_MPS / (2 * math.pi * vehicle.tire.rolling_radius)
         meta.wheel_hz_measured = wheel_hz
         lib_effects = [(eff, values)] if eff is not None and effect in EFFECTS else []
         pred = forward.predict(meta, effects=lib_effects, core_hook=hook)

@@ -1,0 +1,140 @@
+"""Blind check of the diagnosis on synthetic cases whose truth it never sees.
+
+Cases cycle through the library's effects, a ``"none"`` control and effects
+outside the library (:data:`~nibble_drake.analysis.gap.synth.OUTSIDE`), with
+a random magnitude (0.7-1.3 x the typical visible size), weight angle and
+nuisance per case. Each case's runs are written to disk in the documented
+format, read back with the format's loader, and diagnosed; only then is the
+truth compared.
+
+Scores: ``accuracy`` (the named effects equal the truth's effect, or
+``["unexplained"]`` for none/outside cases), ``location_accuracy`` (subsystem
+right, over cases with an effect), ``false_alarm_rate`` (none controls given an
+effect), ``unexplained_recall`` (outside cases called unexplained),
+``median_shrink_fraction`` (library cases), ``confusion`` (truth -> named).
+"""
+
+import os
+import tempfile
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from nibble_drake.analysis.gap.effects import EFFECTS
+from nibble_drake.analysis.gap.synth import OUTSIDE
+
+__all__ = ["case_list", "diagnose_check", "run_case"]
+
+_STATE = {}
+
+
+def case_list(n, seed):
+    """The ``n`` case descriptions (effect, magnitude, seed) for a check seed."""
+    cycle = list(EFFECTS) + ["none", "outside"]
+    rng = np.random.default_rng(seed)
+    outside = list(OUTSIDE)
+    cases = []
+    k_out = 0
+    for i in range(n):
+        name = cycle[i % len(cycle)]
+        if name == "outside":
+            name = outside[k_out % len(outside)]
+            k_out += 1
+        cases.append({"effect": name, "magnitude": float(rng.uniform(0.7, 1.3)),
+                      "seed": int(rng.integers(0, 2**31 - 1)),
+                      "angle_deg": float(rng.uniform(0, 360))})
+    return cases
+
+
+def _forward(vehicle):
+    from nibble_drake.analysis.gap.forward import ForwardModel
+
+    key = repr(vehicle)
+    if _STATE.get("key") != key:
+        _STATE["key"] = key
+        _STATE["forward"] = ForwardModel(vehicle)
+    return _STATE["forward"]
+
+
+def run_case(case, vehicle, runs_spec="12"):
+    """Synthesise, write, reload and diagnose one case; return the scored record."""
+    from nibble_drake.analysis.gap.diagnose import diagnose
+    from nibble_drake.analysis.gap.runs import load_runs
+    from nibble_drake.analysis.gap.synth import parse_runs, synth_runs, write_synth
+
+    forward = _forward(vehicle)
+    spec = ",".join(f"{t}:{s:g}:{m:g}:{(a + case['angle_deg']) % 360:g}"
+                    for t, s, m, a in parse_runs(runs_spec))
+    runs, truth = synth_runs(effect=case["effect"], magnitude=case["magnitude"],
+                             seed=case["seed"], runs=spec, vehicle=vehicle, forward=forward)
+    with tempfile.TemporaryDirectory(prefix="nibble-check-") as tmp:
+        write_synth(runs, truth, tmp)
+        os.remove(os.path.join(tmp, "truth.json"))  # blind: the key is not even on disk
+        loaded = load_runs(tmp)
+        result = diagnose(loaded, vehicle=vehicle, forward=forward, seed=case["seed"])
+    result.pop("_internal", None)
+    return {"truth": case["effect"], "truth_subsystem": truth["subsystem"],
+            "in_library": truth["in_library"], "magnitude": case["magnitude"],
+            "named": result["effects"], "subsystem": result["location"]["subsystem"],
+            "shrink_fraction": result["shrink_fraction"],
+            "gap_before": result["gap_before"]["overall"],
+            "gap_after": result["gap_after"]["overall"]}
+
+
+def _worker(args):
+    case, vehicle, spec = args
+    return run_case(case, vehicle, spec)
+
+
+def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progress=None):
+    """Run the blind check; return the score dict (and ``"cases"``: the per-case records)."""
+    say = progress or (lambda _m: None)
+    todo = case_list(cases, seed)
+    workers = workers or min(2, os.cpu_count() or 1)
+    records = []
+    if workers > 1:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for k, rec in enumerate(pool.map(_worker, [(c, vehicle, runs_spec) for c in todo])):
+                records.append(rec)
+                say(f"diagnose-check: case {k + 1}/{len(todo)} {rec['truth']} -> "
+                    f"{','.join(rec['named'])}")
+    else:
+        for k, c in enumerate(todo):
+            rec = run_case(c, vehicle, runs_spec)
+            records.append(rec)
+            say(f"diagnose-check: case {k + 1}/{len(todo)} {rec['truth']} -> "
+                f"{','.join(rec['named'])}")
+    return score(records)
+
+
+def score(records):
+    """The check's scores from per-case records."""
+    def correct(r):
+        if r["in_library"]:
+            return r["named"] == [r["truth"]]
+        return r["named"] == ["unexplained"]
+
+    with_effect = [r for r in records if r["truth"] != "none"]
+    none = [r for r in records if r["truth"] == "none"]
+    outside = [r for r in records if r["truth"] != "none" and not r["in_library"]]
+    library = [r for r in records if r["in_library"]]
+    confusion = {}
+    for r in records:
+        row = confusion.setdefault(r["truth"], {})
+        key = "+".join(r["named"])
+        row[key] = row.get(key, 0) + 1
+
+    def frac(items, pred):
+        return float(np.mean([pred(r) for r in items])) if items else None
+
+    return {
+        "accuracy": frac(records, correct),
+        "location_accuracy": frac(with_effect, lambda r: r["subsystem"] == r["truth_subsystem"]),
+        "false_alarm_rate": frac(none, lambda r: r["named"] != ["unexplained"]),
+        "unexplained_recall": frac(outside, lambda r: r["named"] == ["unexplained"]),
+        "median_shrink_fraction": float(np.median([r["shrink_fraction"] for r in library]))
+        if library else None,
+        "confusion": confusion,
+        "n_cases": len(records),
+        "cases": records,
+    }

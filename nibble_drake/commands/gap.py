@@ -1,0 +1,135 @@
+"""``nibble-drake synth-measured | diagnose | diagnose-check``: the sim-to-real gap.
+
+``synth-measured`` writes synthetic measured runs (docs/measured-data.md) from a
+withheld truth (the key goes to ``DIR/truth.json`` only); ``diagnose`` locates
+the gap between the nominal model and measured runs, names the effect(s) that
+explain it on held-out conditions and says how far the gap shrinks;
+``diagnose-check`` runs the diagnosis blind on synthetic cases and scores it.
+"""
+
+from nibble_drake.analysis.gap.effects import EFFECTS
+from nibble_drake.commands.common import (
+    add_json,
+    add_out,
+    add_vehicle,
+    out_dir,
+    parse_number,
+    vehicle_from_args,
+)
+from nibble_drake.errors import InputError
+
+
+def _synth(args):
+    from nibble_drake.analysis.gap.synth import synth_runs, write_synth
+
+    magnitude = parse_number(args.magnitude, "--magnitude", minimum=0.0)
+    seed = int(parse_number(args.seed, "--seed", minimum=0))
+    vehicle = vehicle_from_args(args)
+    out = out_dir(args)
+    if out is None:
+        raise InputError("--out: expected a directory for the runs")
+    runs, truth = synth_runs(effect=args.effect, magnitude=magnitude, seed=seed,
+                             runs=args.runs, vehicle=vehicle)
+    paths = write_synth(runs, truth, out)
+    result = {"runs": paths, "count": len(paths), "key": str(out / "truth.json")}
+    return result, f"wrote {len(paths)} runs to {out} (truth in {out / 'truth.json'})"
+
+
+def _diagnose(args):
+    import os
+    import sys
+
+    from nibble_drake.analysis.gap.diagnose import diagnose
+    from nibble_drake.analysis.gap.runs import load_runs
+
+    vehicle = vehicle_from_args(args)
+    for name in args.effects or ():
+        if name not in EFFECTS:
+            raise InputError(f"--effects: unknown effect {name!r} (expected one of "
+                             f"{', '.join(EFFECTS)})")
+    out = out_dir(args)
+    runs = load_runs(args.paths)
+    quiet = os.environ.get("NIBBLE_DRAKE_QUIET") == "1"
+    result = diagnose(runs, vehicle=vehicle, effects=args.effects,
+                      progress=None if quiet else lambda m: sys.stderr.write(m + "\n"))
+    internal = result.pop("_internal")
+    if out is not None:
+        from nibble_drake.analysis.gap.report import write_report
+
+        result["report"] = write_report(out, result, internal)
+    loc = result["location"]
+    text = [f"location: {loc['subsystem']} ({', '.join(loc['channels'][:4])}; speeds "
+            f"{loc.get('speeds_mph')})",
+            f"gap before (overall): {result['gap_before']['overall']:.3f}",
+            f"effects: {', '.join(result['effects'])}",
+            f"gap after (held-out, overall): {result['gap_after']['overall']:.3f}, "
+            f"shrink {result['shrink_fraction']:.2f}"]
+    for r in result["ranking"][:5]:
+        text.append(f"  {r['effect']:26s} held-out gap {r['heldout_gap_after']:.3f} "
+                    f"shrink {r['shrink_fraction']:.2f}")
+    return result, "\n".join(text)
+
+
+def _check(args):
+    import sys
+
+    from nibble_drake.analysis.gap.check import diagnose_check
+
+    n = int(parse_number(args.cases, "--cases", minimum=1))
+    seed = int(parse_number(args.seed, "--seed", minimum=0))
+    workers = int(parse_number(args.workers, "--workers", minimum=1))
+    vehicle = vehicle_from_args(args)
+
+    def say(msg):
+        sys.stderr.write(msg + "\n")
+
+    result = diagnose_check(cases=n, seed=seed, vehicle=vehicle, workers=workers,
+                            runs_spec=args.runs, progress=say)
+    text = "\n".join(f"{k}: {v:.3f}" if isinstance(v, float) else f"{k}: {v}"
+                     for k, v in result.items() if k not in ("cases", "confusion"))
+    return result, text
+
+
+def register(sub):
+    """Add ``synth-measured``, ``diagnose`` and ``diagnose-check``."""
+    from nibble_drake.analysis.gap.synth import DEFAULT_RUNS, OUTSIDE
+
+    p = sub.add_parser("synth-measured", help="synthetic measured runs from a withheld truth",
+                       description="Write runs in the nibble-run/1 format from the nominal "
+                                   "vehicle with one effect plus nuisance; the truth goes "
+                                   "only to DIR/truth.json.")
+    p.add_argument("--effect", required=True,
+                   help=f"none, {', '.join(EFFECTS)} (library) or {', '.join(OUTSIDE)}")
+    p.add_argument("--magnitude", default="1", help="0 nominal .. 1 typical size (default 1)")
+    p.add_argument("--seed", required=True, help="random seed (integer >= 0)")
+    p.add_argument("--runs", default=DEFAULT_RUNS,
+                   help="N road runs 50-80 mph, or TEST:SPEED_MPH:MASS_G:ANGLE_DEG,...")
+    add_vehicle(p)
+    add_out(p)
+    add_json(p)
+    p.set_defaults(handler=_synth)
+
+    d = sub.add_parser("diagnose", help="where/which/how far: the sim-to-real gap",
+                       description="Compare measured runs (files or directories) with the "
+                                   "nominal model, locate the gap, fit candidate effects on "
+                                   "calibration conditions and score them on held-out ones.")
+    d.add_argument("paths", metavar="RUN_OR_DIR", nargs="+")
+    d.add_argument("--effects", nargs="+", metavar="NAME", default=None,
+                   help=f"effects to consider (default all: {', '.join(EFFECTS)})")
+    add_vehicle(d)
+    add_out(d)
+    add_json(d)
+    d.set_defaults(handler=_diagnose)
+
+    c = sub.add_parser("diagnose-check", help="blind check of diagnose on synthetic cases",
+                       description="Generate cases (each library effect, none controls, "
+                                   "effects outside the library), diagnose them blind, score.")
+    c.add_argument("--cases", required=True, help="number of cases")
+    c.add_argument("--seed", required=True, help="random seed")
+    c.add_argument("--workers", default="2", help="processes (default 2)")
+    c.add_argument("--runs", default=DEFAULT_RUNS, help="runs per case (as synth-measured)")
+    add_vehicle(c)
+    add_json(c)
+    c.set_defaults(handler=_check)
+
+

@@ -111,7 +111,7 @@ def score(records):
     """The check's scores from per-case records."""
     def correct(r):
         if r["in_library"]:
-            return r["named"] == [r["truth"]]
+            return sorted(r["named"]) == sorted(r["truth"].split("+"))
         return r["named"] == ["unexplained"]
 
     with_effect = [r for r in records if r["truth"] != "none"]

@@ -45,6 +45,9 @@ MIN_STEP = 0.25
 FIT_FLOOR = 0.03
 FIT_FLOOR_2 = 0.01
 BOOTSTRAP = 200
+RESIDUAL_LIMIT = GAP_FLOOR
+"""Largest held-out gap left after the selection for it to count as the explanation;
+above it the selection is reported as ``partial_effects`` and the gap as unexplained."""
 
 
 def _residual_vector(ratios):
@@ -295,6 +298,10 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
                 k += len(e.parameters)
         else:
             break
+    partial = []
+    if selected and _overall(sq_sel) > RESIDUAL_LIMIT:
+        # what is left is itself a gap: the selection explains part of it only
+        partial = [e.name for e in selected]
     # Parameters: fit of the selected set on all runs.
     fitted = {}
     if selected:
@@ -326,7 +333,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         "gap_before": _rounded(gap_before),
         "ranking": [{k: (round(v, 5) if isinstance(v, float) else v) for k, v in r.items()}
                     for r in ranking],
-        "effects": [e.name for e in selected] or ["unexplained"],
+        "effects": ([e.name for e in selected] if not partial else []) or ["unexplained"],
+        "partial_effects": partial,
         "parameters": fitted,
         "gap_after": _rounded(gap_after),
         "shrink_fraction": round(shrink, 4) if selected else 0.0,
@@ -359,16 +367,25 @@ def _effect_gaps(problem, selected, fitted, features):
     for k, eff in enumerate(selected):
         rest = full[:k] + full[k + 1:]
         pred_rest = problem.predictions(idx, rest)
-        chans, speeds = {}, set()
+        chans, per_run = {}, {}
         for i, (pf, pr) in enumerate(zip(pred_full, pred_rest, strict=True)):
             for c in pf:
                 a, b = pf[c][1], pr[c][1]
                 d = abs(np.log(a / b)) if abs(a) > 0 and abs(b) > 0 else 0.0
                 d2 = abs(pf[c][2] - pr[c][2]) / max(abs(a), 1e-30)
-                if max(d, d2) > GAP_FLOOR:
-                    chans[c] = max(chans.get(c, 0.0), max(d, d2))
-                    speeds.add(round(features[i].speed_mph, 2))
-        out.append({"effect": eff.name, "subsystem": eff.subsystem,
-                    "channels": sorted(chans, key=lambda c: -chans[c]),
-                    "speeds_mph": sorted(speeds)})
+                size = max(d, d2)
+                chans[c] = max(chans.get(c, 0.0), size)
+                per_run.setdefault(c, {})[i] = size
+        ranked = [c for c in sorted(chans, key=lambda c: -chans[c]) if chans[c] > GAP_FLOOR]
+        entry = {"effect": eff.name, "subsystem": eff.subsystem, "channels": ranked}
+        if ranked:
+            top = per_run[ranked[0]]
+            peak = max(top.values())
+            keep = sorted(i for i, v in top.items() if v >= 0.5 * peak)
+            entry["speeds_mph"] = sorted({round(features[i].speed_mph, 2) for i in keep})
+            entry["peak_speed_mph"] = round(features[max(top, key=top.get)].speed_mph, 2)
+            entry["band_hz"] = [round(min(features[i].wheel_hz for i in keep), 3),
+                                round(max(features[i].wheel_hz for i in keep), 3)]
+            entry["all_speeds"] = len(keep) == len(features)
+        out.append(entry)
     return out

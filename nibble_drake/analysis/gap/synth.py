@@ -45,7 +45,7 @@ class DaqDelay:
 
     name = "daq_delay"
     subsystem = "sensor"
-    synth_magnitude = {"delay_s": 0.006}
+    synth_magnitude = {"delay_s": 0.010}
 
     def post(self, phasors, values, *, run=None, wheel_hz=None):
         tau = values["delay_s"]
@@ -135,15 +135,20 @@ def _scatter_hook(rng, scale):
     return hook, e
 
 
-def _truth_effect(name):
+def _truth_effects(name):
+    """The truth's effects: ``"none"``, one name, or names joined by ``+``."""
     if name == "none":
-        return None
-    if name in EFFECTS:
-        return EFFECTS[name]
-    if name in OUTSIDE:
-        return OUTSIDE[name]
-    raise InputError(f"--effect: expected none, one of {', '.join(EFFECTS)} or "
-                     f"{', '.join(OUTSIDE)}, got {name!r}")
+        return []
+    out = []
+    for part in str(name).split("+"):
+        if part in EFFECTS:
+            out.append(EFFECTS[part])
+        elif part in OUTSIDE:
+            out.append(OUTSIDE[part])
+        else:
+            raise InputError(f"--effect: expected none, one of {', '.join(EFFECTS)} or "
+                             f"{', '.join(OUTSIDE)} (or names joined by +), got {part!r}")
+    return out
 
 
 def truth_values(effect, magnitude):
@@ -171,8 +176,9 @@ def synth_runs(*, effect="none", magnitude=1.0, seed=0, runs=DEFAULT_RUNS, vehic
         (list of :class:`Run`, truth dict).
     """
     rng = np.random.default_rng(seed)
-    eff = _truth_effect(effect)
-    values = truth_values_override or truth_values(eff, magnitude)
+    effs = _truth_effects(effect)
+    values = {e.name: (truth_values_override or {}).get(e.name) or truth_values(e, magnitude)
+              for e in effs}
     forward = forward or ForwardModel(vehicle)
     hook, scatter_draw = _scatter_hook(rng, scatter)
     sensors = vehicle.sensors if hasattr(vehicle, "sensors") else SensorParams()
@@ -185,10 +191,11 @@ def synth_runs(*, effect="none", magnitude=1.0, seed=0, runs=DEFAULT_RUNS, vehic
                    imbalance=[Imbalance("left", mass, angle)])
         wheel_hz = true_speed * MPH_TO_MPS / (2 * math.pi * vehicle.tire.rolling_radius)
         meta.wheel_hz_measured = wheel_hz
-        lib_effects = [(eff, values)] if eff is not None and effect in EFFECTS else []
+        lib_effects = [(e, values[e.name]) for e in effs if e.name in EFFECTS]
         pred = forward.predict(meta, effects=lib_effects, core_hook=hook)
-        if eff is not None and effect in OUTSIDE:
-            pred = eff.post(pred, values, wheel_hz=wheel_hz)
+        for e in effs:
+            if e.name in OUTSIDE:
+                pred = e.post(pred, values[e.name], wheel_hz=wheel_hz)
         t = np.arange(int(duration_s * sample_rate_hz)) / sample_rate_hz
         wander_phase = rng.uniform(0, 2 * math.pi)
         freq = wheel_hz * (1.0 + 0.003 * np.sin(2 * math.pi * 0.4 * t + wander_phase))
@@ -208,9 +215,12 @@ def synth_runs(*, effect="none", magnitude=1.0, seed=0, runs=DEFAULT_RUNS, vehic
                        channels=channels, units=units, speed_mph=round(speed, 3),
                        imbalance=[Imbalance("left", mass, angle)],
                        notes="synthetic (nibble-drake synth-measured)"))
-    truth = {"effect": effect, "parameters": values, "magnitude": magnitude, "seed": seed,
-             "subsystem": "none" if eff is None else eff.subsystem,
-             "in_library": effect in EFFECTS, "scatter": scatter_draw}
+    truth = {"effect": effect, "effects": [e.name for e in effs], "parameters": values,
+             "magnitude": magnitude, "seed": seed,
+             "subsystem": effs[0].subsystem if effs else "none",
+             "subsystems": [e.subsystem for e in effs],
+             "in_library": all(e.name in EFFECTS for e in effs) and bool(effs),
+             "scatter": scatter_draw}
     return out, truth
 
 

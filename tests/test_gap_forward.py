@@ -1,0 +1,139 @@
+"""Fast forward model and effect library of the gap diagnosis (analysis/gap)."""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+import pytest
+
+from nibble_drake.analysis.gap.effects import EFFECTS, DriverHands, PreslidingFriction
+from nibble_drake.analysis.gap.forward import ForwardModel, excitation_of, linearise_core
+from nibble_drake.analysis.gap.runs import Imbalance, Run
+from nibble_drake.analysis.signals import order_amplitudes
+from nibble_drake.errors import InputError
+from nibble_drake.units import MPH_TO_MPS
+from nibble_drake.vehicle import load_vehicle
+
+SPEED = 70.0  # mph
+
+
+@pytest.fixture(scope="module")
+def vehicle():
+    return load_vehicle()
+
+
+@pytest.fixture(scope="module")
+def core(vehicle):
+    return linearise_core(vehicle, speed=SPEED * MPH_TO_MPS, condition="road")
+
+
+def _meta(speed=SPEED, mass=28.0, angle=0.0, wheel="left"):
+    return Run(name="m", test="road", sample_rate_hz=1000.0, time=np.arange(2.0), channels={},
+               speed_mph=speed, imbalance=[Imbalance(wheel, mass, angle)])
+
+
+def _frf(core, freqs):
+    return np.array([core.frf(f) for f in freqs])
+
+
+def test_wheel_weight_phasor_matches_the_tire_rim_force(vehicle):
+    """excitation_of's phasors = order fit of the tire model's rim force formula."""
+    run = _meta(mass=40.0, angle=75.0)
+    exc = excitation_of(run, vehicle)
+    om = 2 * math.pi * exc.wheel_hz
+    t = np.arange(0, 2.0, 1e-3)
+    theta = om * t
+    m, rh, a = 0.040, vehicle.tire.rim_radius, math.radians(75.0)
+    fx = -m * rh * om**2 * np.sin(theta + a)  # tire.py: fw_x, fw_z at steady spin
+    fz = -m * rh * om**2 * np.cos(theta + a)
+    for k, sig in enumerate((fx, fz)):
+        fit = order_amplitudes(t, sig, wheel_angle=theta, orders=(1,))
+        assert fit[1].phasor == pytest.approx(exc.hub_force[1][k], rel=1e-6)
+
+
+def test_right_wheel_weight_refused_by_the_corner_model(vehicle):
+    with pytest.raises(InputError, match="right wheel"):
+        excitation_of(_meta(wheel="right"), vehicle)
+
+
+def test_driver_hands_equals_the_column_parameters(vehicle, core):
+    """Hands = added SW inertia, SW-to-ground stiffness and damping: exactly the same model
+    as the vehicle with sw_inertia, column_mount_stiffness and column_bearing_damping raised
+    (an independent path through the Drake build and linearisation)."""
+    vals = {"inertia_kgm2": 0.03, "stiffness_Nm_per_rad": 50.0, "damping_Nms_per_rad": 0.5}
+    mod = DriverHands().linear(core, vals)
+    st = vehicle.steering
+    v2 = dc.replace(vehicle, steering=dc.replace(
+        st, sw_inertia=st.sw_inertia + 0.03,
+        column_mount_stiffness=st.column_mount_stiffness + 50.0,
+        column_bearing_damping=st.column_bearing_damping + 0.5))
+    ref = linearise_core(v2, speed=SPEED * MPH_TO_MPS, condition="road")
+    freqs = (9.0, 13.5, 17.0)
+    H1, H2 = _frf(mod, freqs)[:, :, :2], _frf(ref, freqs)[:, :, :2]
+    assert np.abs(H1 - H2).max() <= 1e-6 * np.abs(H2).max()
+    assert np.abs(H1 - _frf(core, freqs)[:, :, :2]).max() > 1e-2 * np.abs(H2).max()
+
+
+def test_presliding_stiffness_scale_equals_a_softer_stuck_contact(vehicle, core):
+    s = 0.4
+    mod = PreslidingFriction().linear(core, {"stiffness_scale": s, "loss_factor": 0.0})
+    iw = vehicle.friction.iwan
+    total = iw.stiffness + iw.residual_stiffness
+    v2 = dc.replace(vehicle, friction=dc.replace(vehicle.friction, iwan=dc.replace(
+        iw, stiffness=s * total - iw.residual_stiffness)))
+    ref = linearise_core(v2, speed=SPEED * MPH_TO_MPS, condition="road")
+    freqs = (10.0, 14.0)
+    H1, H2 = _frf(mod, freqs)[:, :, :2], _frf(ref, freqs)[:, :, :2]
+    assert np.abs(H1 - H2).max() <= 1e-6 * np.abs(H2).max()
+
+
+def test_nominal_values_reproduce_the_nominal_model(vehicle):
+    fm = ForwardModel(vehicle)
+    run = _meta()
+    base = fm.predict(run)
+    for name, eff in EFFECTS.items():
+        if name == "chassis_mode":
+            continue  # its "nominal" is a stiff, heavy chassis: close, not equal
+        pred = fm.predict(run, effects=[(eff, dict(eff.nominal))])
+        for c in base:
+            assert pred[c][1] == pytest.approx(base[c][1], rel=1e-9, abs=1e-12), (name, c)
+
+
+def test_steering_dissipation_damps_most_at_resonance(vehicle):
+    """Added rack damping lowers the SW acceleration most near the nibble resonance."""
+    fm = ForwardModel(vehicle)
+    eff = EFFECTS["steering_dissipation"]
+    speeds = np.arange(50.0, 86.0, 5.0)
+    base = np.array([abs(fm.predict(_meta(s))["sw_angular_acceleration"][1]) for s in speeds])
+    damped = np.array([abs(fm.predict(_meta(s), effects=[(eff, {"rack_damping_Ns_per_m":
+                                                                   5000.0})])
+                           ["sw_angular_acceleration"][1]) for s in speeds])
+    ratio = damped / base
+    assert np.all(ratio < 1.0)
+    assert np.argmin(ratio) == pytest.approx(np.argmax(base / speeds**2), abs=1)
+
+
+def test_strain_gauge_gain_scales_only_the_tie_rod(vehicle):
+    fm = ForwardModel(vehicle)
+    base = fm.predict(_meta())
+    pred = fm.predict(_meta(), effects=[(EFFECTS["strain_gauge_gain"], {"gain": 2.0})])
+    for c in base:
+        want = 2.0 if c == "tie_rod_force_left" else 1.0
+        assert pred[c][1] == pytest.approx(want * base[c][1], rel=1e-12)
+
+
+@pytest.mark.slow
+def test_forward_model_matches_the_time_domain(vehicle):
+    """Order-1 SW acceleration and tie-rod force: linear FRF vs Drake time domain
+    (simulate_vehicle, linear friction, 28 g left rim weight at 75 mph)."""
+    from nibble_drake.analysis.vehicle_run import simulate_vehicle
+    from nibble_drake.params import Nonuniformity
+
+    run = simulate_vehicle(vehicle, model="corner", speed=75 * MPH_TO_MPS, condition="road",
+                           friction="linear", duration=3.0, settle_s=2.0,
+                           nonuniformity={"left": Nonuniformity(rim_mass=0.028)})
+    pred = ForwardModel(vehicle).predict(_meta(75.0))
+    sens = np.abs(pred["sw_angular_acceleration"][1])
+    assert math.degrees(sens) == pytest.approx(run.summary["sw_accel_order1_dps2"], rel=0.05)
+    assert abs(pred["tie_rod_force_left"][1]) == pytest.approx(
+        run.summary["tie_rod_force_order1_N"], rel=0.05)

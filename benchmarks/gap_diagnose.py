@@ -1,0 +1,41 @@
+"""Benchmark: wall time of a 12-run diagnosis from a cold start (issue 9: < 2 min, 2 cores).
+
+    /work/venv/bin/python benchmarks/gap_diagnose.py [--effect NAME] [--seed S]
+
+Synthesises 12 runs (synth-measured), then times ``diagnose`` in a fresh
+ForwardModel (every linearisation built inside the timed part).
+"""
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from nibble_drake.analysis.gap.diagnose import diagnose  # noqa: E402
+from nibble_drake.analysis.gap.runs import load_runs  # noqa: E402
+from nibble_drake.analysis.gap.synth import synth_runs, write_synth  # noqa: E402
+from nibble_drake.vehicle import load_vehicle  # noqa: E402
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--effect", default="steering_dissipation+strain_gauge_gain")
+    ap.add_argument("--seed", type=int, default=11)
+    args = ap.parse_args()
+    vehicle = load_vehicle()
+    runs, _ = synth_runs(effect=args.effect, seed=args.seed, runs="12", vehicle=vehicle)
+    with tempfile.TemporaryDirectory() as tmp:
+        write_synth(runs, {}, tmp)
+        t0 = time.perf_counter()
+        loaded = load_runs(tmp)
+        res = diagnose(loaded, vehicle=vehicle)
+        wall = time.perf_counter() - t0
+    print(f"12-run diagnosis: {wall:.1f} s wall; effects {res['effects']}, "
+          f"shrink {res['shrink_fraction']:.3f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -121,3 +121,20 @@ def test_diagnose_needs_usable_runs(tmp_path, vehicle, forward):
     runs = _write_hand_runs(tmp_path, forward, [], speeds=(60.0,), seed=1)
     with pytest.raises(InputError, match="at least 2"):
         diagnose(runs, vehicle=vehicle, forward=forward)
+
+
+@pytest.mark.slow
+def test_time_domain_runs_of_the_nominal_vehicle_show_no_gap(tmp_path, vehicle, forward):
+    """The pipeline on Drake time-domain data (sensors + noise): the nominal vehicle
+    with stuck friction is what the model is, so no significant gap and no effect."""
+    from nibble_drake.analysis.gap.runs import write_run
+    from nibble_drake.analysis.gap.synth import time_domain_runs
+
+    runs = time_domain_runs(vehicle=vehicle, speeds_mph=(62.0, 72.0, 80.0), duration_s=2.5,
+                            settle_s=1.5, seed=2)
+    for r in runs:
+        write_run(r, tmp_path / r.name)
+    res = diagnose(load_runs(tmp_path), vehicle=vehicle, forward=forward)
+    assert res["effects"] == ["unexplained"]
+    assert res["gap_before"]["sw_angular_acceleration"] < 0.05
+    assert res["gap_before"]["tie_rod_force_left"] < 0.05

@@ -32,7 +32,8 @@ from nibble_drake.params import SensorParams
 from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
 from nibble_drake.units import MPH_TO_MPS
 
-__all__ = ["DEFAULT_RUNS", "OUTSIDE", "parse_runs", "synth_runs", "write_synth"]
+__all__ = ["DEFAULT_RUNS", "OUTSIDE", "parse_runs", "synth_runs", "time_domain_runs",
+           "write_synth"]
 
 DEFAULT_RUNS = "12"
 UNITS_OUT = {"sw_angular_acceleration": "deg/s^2", "sw_angular_rate": "deg/s",
@@ -232,3 +233,52 @@ def write_synth(runs, truth, out):
     (out / "truth.json").write_text(json.dumps(truth, indent=2, default=float) + "\n")
     return paths
 
+
+
+_TD_NAMES = {"uca_acceleration_x_left": "uca_acceleration_x",
+             "uca_acceleration_y_left": "uca_acceleration_y",
+             "lca_acceleration_x_left": "lca_acceleration_x",
+             "lca_acceleration_y_left": "lca_acceleration_y",
+             "knuckle_yaw_rate_left": "knuckle_yaw_rate"}
+
+
+def time_domain_runs(*, vehicle, speeds_mph, mass_g=28.0, angle_deg=0.0, friction="linear",
+                     duration_s=2.5, settle_s=1.5, seed=0, accuracy=1e-5):
+    """Slow: measured-like runs from the Drake time domain (the nominal vehicle itself).
+
+    Each run is :func:`~nibble_drake.analysis.vehicle_run.simulate_vehicle` (one corner,
+    wheel weight ``mass_g`` at ``angle_deg`` on the left rim) logged at 1 kHz, every
+    channel passed through its sensor model with noise
+    (:func:`~nibble_drake.systems.sensors.apply_sensor`), the first ``settle_s`` cut.
+    """
+    from nibble_drake.analysis.vehicle_run import simulate_vehicle
+    from nibble_drake.params import Nonuniformity
+    from nibble_drake.systems.sensors import apply_sensor
+
+    rng = np.random.default_rng(seed)
+    sensors = vehicle.sensors
+    out = []
+    for k, speed in enumerate(speeds_mph):
+        nu = Nonuniformity(rim_mass=mass_g * 1e-3, rim_angle=math.radians(angle_deg))
+        sim = simulate_vehicle(vehicle, model="corner", speed=speed * MPH_TO_MPS,
+                               condition="road", friction=friction, duration=duration_s,
+                               settle_s=settle_s, accuracy=accuracy,
+                               nonuniformity={"left": nu})
+        raw = sim.scalar_channels()
+        t = np.asarray(sim.time)
+        keep = t >= t[0] + settle_s
+        channels = {"wheel_angle_left": np.asarray(raw["wheel_angle_left"])[keep]}
+        for name, y in raw.items():
+            c = _TD_NAMES.get(name, name)
+            if c not in MODEL_OUTPUTS:
+                continue
+            meas = apply_sensor(t, y, CHANNEL_SENSORS[c], sensors, rng)
+            channels[c] = meas[keep]
+        tt = t[keep] - t[keep][0]
+        units = {c: UNITS_OUT.get(c, "m/s^2" if "acceleration" in c else "N")
+                 for c in channels}
+        out.append(Run(name=f"td{k:02d}", test="road", sample_rate_hz=1.0 / np.mean(np.diff(tt)),
+                       time=tt, channels=channels, units=units, speed_mph=float(speed),
+                       imbalance=[Imbalance("left", mass_g, angle_deg)],
+                       notes=f"synthetic, Drake time domain, friction {friction}"))
+    return out

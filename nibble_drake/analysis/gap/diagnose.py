@@ -130,20 +130,18 @@ def _unit(eff, values):
 
 
 def _starts(effects, previous=None):
-    """Start vectors: the previous fit (or nominal) then the synth magnitude, mid-bounds."""
-    base, synth, mid = [], [], []
+    """Start vectors (unit scale): the synth magnitude and mid-bounds; the parameters of
+    effects fitted before (``previous``) start at their fitted values in both."""
+    synth, mid = [], []
     for i, eff in enumerate(effects):
         if previous is not None and i < len(previous):
-            base += list(previous[i])
             synth += list(previous[i])
             mid += list(previous[i])
             continue
-        base += _unit(eff, eff.nominal)
         synth += _unit(eff, eff.synth_magnitude)
         mid += [0.5] * len(eff.parameters)
     starts = [np.clip(np.array(s, dtype=float), 0.0, 1.0) for s in (synth, mid)]
     starts[0] = np.clip(starts[0] * 0.98 + 0.01, 0, 1)
-    del base
     return starts
 
 

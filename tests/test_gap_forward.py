@@ -137,3 +137,26 @@ def test_forward_model_matches_the_time_domain(vehicle):
     assert math.degrees(sens) == pytest.approx(run.summary["sw_accel_order1_dps2"], rel=0.05)
     assert abs(pred["tie_rod_force_left"][1]) == pytest.approx(
         run.summary["tie_rod_force_order1_N"], rel=0.05)
+
+
+def test_resonance_from_a_speed_series_is_the_steering_mode(vehicle, core):
+    """Peak of SW acceleration per unit centrifugal force over a speed series = the
+    lightly damped ~14 Hz steering mode of the linearised corner."""
+    from nibble_drake.analysis.gap.features import RunFeatures
+    from nibble_drake.analysis.gap.locate import resonance
+
+    fm = ForwardModel(vehicle)
+    feats, preds = [], []
+    for s in np.arange(55.0, 90.0, 2.5):
+        run = _meta(s)
+        p = fm.predict(run)
+        wheel = excitation_of(run, vehicle).wheel_hz
+        feats.append(RunFeatures(run=run, wheel_hz=wheel, phasors=p, noise={}))
+        preds.append(p)
+    res = resonance(feats, preds)
+    ev = np.linalg.eigvals(core.A)
+    ev = ev[(ev.imag > 0) & (np.abs(ev) / (2 * np.pi) > 12) & (np.abs(ev) / (2 * np.pi) < 17)
+            & (-ev.real / np.abs(ev) < 0.2)]
+    assert ev.size == 1
+    assert res["simulated_hz"] == pytest.approx(abs(ev[0]) / (2 * np.pi), abs=0.3)
+    assert res["measured_hz"] == res["simulated_hz"]

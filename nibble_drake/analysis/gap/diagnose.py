@@ -31,7 +31,13 @@ from scipy.optimize import least_squares
 from nibble_drake.analysis.gap.effects import EFFECTS, effect_by_name
 from nibble_drake.analysis.gap.features import run_features
 from nibble_drake.analysis.gap.forward import ForwardModel
-from nibble_drake.analysis.gap.locate import GAP_FLOOR, channel_gaps, locate, log_ratios
+from nibble_drake.analysis.gap.locate import (
+    GAP_FLOOR,
+    channel_gaps,
+    locate,
+    log_ratios,
+    resonance,
+)
 from nibble_drake.errors import InputError
 
 __all__ = ["MIN_SHRINK", "MIN_STEP", "PENALTY", "diagnose"]
@@ -230,6 +236,7 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
     ratios0 = problem.ratios(all_idx, [])
     sq0 = _sq_gaps(ratios0)
     location = locate(ratios0, features)
+    location["resonance"] = resonance(features, problem.predictions(all_idx, []))
     gap_before = {**_per_channel(sq0), "overall": _overall(sq0)}
     folds = _folds(features)
     warnings = [f"skipped run {nm} (modal, no left-wheel weight, or right-wheel weight)"

@@ -132,6 +132,34 @@ def _sensor_layer(ratios, speeds_wheel_hz):
     return "sensor"
 
 
+def resonance(features, predictions, channel="sw_angular_acceleration"):
+    """Measured and simulated resonance (Hz) from a speed series: the wheel frequency at
+    the peak of ``|order 1| / (m R_H Omega^2)`` over the runs, refined by a parabola
+    through the peak and its neighbours; None when the peak is at an end of the series."""
+    rows = [(f.wheel_hz, f.phasors[channel][1], p[channel][1],
+             sum(i.mass_g for i in f.run.imbalance) * f.wheel_hz**2)
+            for f, p in zip(features, predictions, strict=True)
+            if channel in f.phasors and channel in p]
+    if len(rows) < 3:
+        return None
+    rows.sort(key=lambda r: r[0])
+    hz = np.array([r[0] for r in rows])
+    out = {"channel": channel}
+    for key, k in (("measured_hz", 1), ("simulated_hz", 2)):
+        y = np.array([abs(r[k]) / r[3] for r in rows])
+        i = int(np.argmax(y))
+        if i in (0, len(y) - 1):
+            out[key] = None
+            continue
+        x0, x1, x2 = hz[i - 1:i + 2]
+        y0, y1, y2 = y[i - 1:i + 2]
+        den = (x0 - x1) * (x0 - x2) * (x1 - x2)
+        a = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / den
+        b = (x2**2 * (y0 - y1) + x1**2 * (y2 - y0) + x0**2 * (y1 - y2)) / den
+        out[key] = round(float(-b / (2 * a)), 3) if a < 0 else round(float(x1), 3)
+    return out
+
+
 def locate(ratios, features):
     """The location of the gap: a dict ``{"subsystem", "channels", "speeds_mph",
     "band_hz", "links", "significant"}``; ``"subsystem": "none"`` without a gap."""

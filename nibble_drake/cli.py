@@ -30,6 +30,7 @@ COMMAND_MODULES = [
     "population",
     "steering",
     "linear",
+    "gap",
 ]
 
 EXIT_BAD_INPUT = 2

@@ -32,7 +32,7 @@ def test_rig_time_history_matches_oracle_to_1e4(truck, freq):
     """15 lbf sine on the tie rod from rest, linear friction: rack, wheel angle, SW accel."""
     dur, amp = 0.4, 66.723
     rig = rig_sine_response(truck, amplitude_n=amp, frequency_hz=freq, duration_s=dur,
-                            accuracy=1e-10)
+                            accuracy=1e-7)
     orc = sine_response(linear_case(truck), amplitude_n=amp, frequency_hz=freq,
                         duration_s=dur, t_eval=rig["t"])
     for key in ("x", "y", "theta_sw", "sw_angular_acceleration"):

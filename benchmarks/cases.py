@@ -1,0 +1,249 @@
+"""The benchmark cases. Each is a function(quick) -> dict of JSON-able results.
+
+Every case measures its baseline in the same call, so the figures that matter are
+ratios (wall per simulated second, error ratios, wall-time ratios), not absolute
+timings of this machine. Peak memory is measured by the runner (one process per case).
+"""
+
+import importlib.util
+import math
+import time
+
+import numpy as np
+
+from nibble_drake.analysis.signals import order_amplitudes
+from nibble_drake.analysis.vehicle_run import simulate_vehicle
+from nibble_drake.vehicle import load_vehicle
+
+LADDER = (1e-3, 1e-4, 1e-5, 1e-6)
+REFERENCE_ACCURACY = 1e-7
+ORDER1_TOLERANCE = 0.01  # relative order-1 error that sets the accuracy
+
+
+def _setup(quick):
+    """Ladder/coupling run length (s), settle time (s) and accuracies."""
+    if quick:
+        return {"duration": 0.3, "settle": 0.1, "ladder": (1e-3, 1e-4), "ref": 1e-5,
+                "main_duration": 0.3}
+    return {"duration": 1.0, "settle": 0.4, "ladder": LADDER, "ref": REFERENCE_ACCURACY,
+            "main_duration": 4.0}
+
+
+def _run_summary(run):
+    s = run.summary
+    integ = s["integrator"]
+    return {"accuracy": integ["accuracy"], "wall_s": s["wall_time_s"],
+            "steps": integ["steps"], "derivative_evaluations": integ["derivative_evaluations"],
+            "sw_accel_order1_dps2": s["sw_accel_order1_dps2"],
+            "tie_rod_force_order1_N": s["tie_rod_force_order1_N"]}
+
+
+def _derivative_cost_s(vehicle, *, n=200):
+    """Wall time (s) of one derivative evaluation of the corner diagram at its curb state."""
+    from nibble_drake.diagrams.corner import build_vehicle_model
+
+    vm = build_vehicle_model(vehicle, sides=("left",))
+    ctx = vm.default_context()
+    deriv = vm.diagram.AllocateTimeDerivatives()
+    xc = ctx.get_mutable_continuous_state_vector()
+    x0 = xc.CopyToVector()
+    vm.diagram.CalcTimeDerivatives(ctx, deriv)  # warm caches
+    start = time.perf_counter()
+    for i in range(n):
+        x = x0.copy()
+        x[i % x.size] += 1e-9  # invalidate caches like the integrator does
+        xc.SetFromVector(x)
+        vm.diagram.CalcTimeDerivatives(ctx, deriv)
+    return (time.perf_counter() - start) / n, int(x0.size)
+
+
+def time_domain(quick=False):
+    """Corner, 75 mph, 28 g left rim, default friction: accuracy ladder, then the long run."""
+    cfg = _setup(quick)
+    truck = load_vehicle()
+    kw = {"model": "corner", "duration": cfg["duration"], "settle_s": cfg["settle"]}
+    ref = simulate_vehicle(truck, accuracy=cfg["ref"], **kw)
+    r_ref = ref.summary["sw_accel_order1_dps2"]
+    ladder = []
+    chosen = None
+    for acc in cfg["ladder"]:
+        row = _run_summary(simulate_vehicle(truck, accuracy=acc, **kw))
+        row["order1_error"] = abs(row["sw_accel_order1_dps2"] - r_ref) / r_ref
+        ladder.append(row)
+        if chosen is None and row["order1_error"] < ORDER1_TOLERANCE:
+            chosen = acc
+    chosen = chosen if chosen is not None else cfg["ladder"][-1]
+    main = simulate_vehicle(truck, model="corner", duration=cfg["main_duration"],
+                            accuracy=chosen)
+    m = _run_summary(main)
+    per_eval, n_states = _derivative_cost_s(truck)
+    sim_s = cfg["main_duration"]
+    evals_per_step = m["derivative_evaluations"] / max(m["steps"], 1)
+    return {
+        "what": f"corner 75 mph, 28 g left rim, {main.summary['friction']} friction, "
+                f"{sim_s:g} s simulated, radau3",
+        "reference": {**_run_summary(ref), "duration_s": cfg["duration"]},
+        "ladder": ladder,
+        "ladder_duration_s": cfg["duration"],
+        "chosen_accuracy": chosen,
+        "run": {**m, "duration_s": sim_s,
+                "wall_per_simulated_s": m["wall_s"] / sim_s,
+                "real_time_factor": sim_s / m["wall_s"],
+                "evaluations_per_step": evals_per_step,
+                "steps_per_simulated_s": m["steps"] / sim_s},
+        "profile": {
+            "continuous_states": n_states,
+            "derivative_evaluation_s": per_eval,
+            "evaluation_share_of_wall": per_eval * m["derivative_evaluations"] / m["wall_s"],
+            "evaluations_per_simulated_s": m["derivative_evaluations"] / sim_s,
+            "wall_if_real_time_s": sim_s,
+        },
+        "target": "real time or faster (real_time_factor >= 1)",
+        "target_met": m["wall_s"] <= sim_s,
+    }
+
+
+def _cosim_run(truck, *, rate, duration, accuracy, friction):
+    from nibble_drake.diagrams.cosim import build_corner_cosim, initialize_corner_cosim
+    from nibble_drake.simulation import simulator_config
+
+    cs, h = build_corner_cosim(truck, exchange_rate_hz=rate, friction=friction,
+                               simulator_config=simulator_config(
+                                   accuracy=accuracy, max_step_size=1.0 / rate))
+    initialize_corner_cosim(cs, h)
+    ts, sw = [0.0], [cs.output("steering", "sw_angular_acceleration")[0]]
+
+    def log(t):
+        ts.append(t)
+        sw.append(cs.output("steering", "sw_angular_acceleration")[0])
+
+    start = time.perf_counter()
+    cs.advance_to(duration, on_exchange=log)
+    return np.array(ts), np.array(sw), time.perf_counter() - start
+
+
+def coupling(quick=False):
+    """Monolithic corner vs the thesis's 250 Hz co-simulation against a tight reference."""
+    cfg = _setup(quick)
+    truck = load_vehicle()
+    friction = "linear"
+    dur, settle = cfg["duration"], cfg["settle"]
+    kw = {"model": "corner", "duration": dur, "settle_s": settle, "friction": friction}
+    ref = simulate_vehicle(truck, accuracy=cfg["ref"], **kw)
+    wheel_hz = ref.wheel_hz
+
+    def order1(t, y):
+        return order_amplitudes(t, y, wheel_hz=wheel_hz, orders=(1,), settle_s=settle)[1]
+
+    r1 = order1(ref.time, ref.channels["sw_angular_acceleration"]).amplitude
+    out = {"what": f"corner 75 mph, 28 g, {friction} friction, {dur:g} s; reference: "
+                   f"monolithic at accuracy {cfg['ref']:g}",
+           "reference_order1_dps2": math.degrees(r1)}
+    rows = {}
+    for name, acc in (("monolithic", 1e-4), ("monolithic_tight", 1e-5)):
+        run = simulate_vehicle(truck, accuracy=acc, **kw)
+        y = run.channels["sw_angular_acceleration"]
+        yr = np.interp(run.time, ref.time, ref.channels["sw_angular_acceleration"])
+        a1 = order1(run.time, y).amplitude
+        rows[name] = {"accuracy": acc, "wall_s": run.summary["wall_time_s"],
+                      "order1_error": abs(a1 - r1) / r1,
+                      "history_rms_error": float(np.sqrt(np.mean((y - yr) ** 2)
+                                                         / np.mean(yr ** 2)))}
+    for rate in (250.0,):
+        t, y, wall = _cosim_run(truck, rate=rate, duration=dur, accuracy=1e-5,
+                                friction=friction)
+        yr = np.interp(t, ref.time, ref.channels["sw_angular_acceleration"])
+        a1 = order1(t, y).amplitude
+        rows[f"cosim_{rate:g}hz"] = {"accuracy": 1e-5, "exchange_rate_hz": rate,
+                                     "wall_s": wall, "order1_error": abs(a1 - r1) / r1,
+                                     "history_rms_error": float(np.sqrt(
+                                         np.mean((y - yr) ** 2) / np.mean(yr ** 2)))}
+    out["runs"] = rows
+    mono, co = rows["monolithic"], rows["cosim_250hz"]
+    out["error_ratio_cosim_over_monolithic"] = co["order1_error"] / max(mono["order1_error"],
+                                                                        1e-300)
+    out["wall_ratio_monolithic_over_cosim"] = mono["wall_s"] / co["wall_s"]
+    out["target"] = "monolithic order-1 error >= 10x lower at no more wall time"
+    out["target_met"] = bool(out["error_ratio_cosim_over_monolithic"] >= 10
+                             and out["wall_ratio_monolithic_over_cosim"] <= 1.0)
+    return out
+
+
+def peer(quick=False):
+    """Steering rig (Drake LeafSystems, radau3) vs the scipy Radau oracle, same accuracy."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from oracles.steering_scipy import linear_case, sine_response
+
+    from benchmarks.peer import first_harmonic, relative_error, rig_sine_response
+
+    truck = load_vehicle()
+    dur = 0.2 if quick else 2.0
+    amp, freq = 66.723, 14.0
+    p = linear_case(truck)
+    rows = {}
+    rig = None
+    for tol in ((1e-6,) if quick else (1e-4, 1e-6, 1e-8)):
+        rig = rig_sine_response(truck, amplitude_n=amp, frequency_hz=freq, duration_s=dur,
+                                accuracy=tol)
+        ref_t = rig["t"]
+        orc = sine_response(p, amplitude_n=amp, frequency_hz=freq, duration_s=dur,
+                            t_eval=ref_t, rtol=tol, atol=tol * 1e-3)
+        rows[f"{tol:g}"] = {"tolerance": tol, "rig_wall_s": rig["wall_s"],
+                            "rig_steps": rig["steps"],
+                            "rig_derivative_evaluations": rig["derivative_evaluations"],
+                            "scipy_wall_s": orc["wall_s"], "scipy_rhs_evaluations": orc["nfev"],
+                            "wall_ratio_rig_over_scipy": rig["wall_s"] / orc["wall_s"],
+                            "_rig": rig, "_orc": orc}
+    tight = sine_response(p, amplitude_n=amp, frequency_hz=freq, duration_s=dur,
+                          t_eval=rig["t"], rtol=1e-11, atol=1e-14)
+    for row in rows.values():
+        row["rig_error"] = relative_error(row.pop("_rig")["sw_angular_acceleration"],
+                                          tight["sw_angular_acceleration"])
+        row["scipy_error"] = relative_error(row.pop("_orc")["sw_angular_acceleration"],
+                                            tight["sw_angular_acceleration"])
+    periods = max(1, int(dur * freq / 4))
+    h1 = first_harmonic(tight["t"], tight["sw_angular_acceleration"], freq, periods=periods)
+    key = "1e-06"
+    return {"what": f"steering rig, linear friction, 15 lbf at {freq:g} Hz from rest, "
+                    f"{dur:g} s; errors: max |SW accel error| / max |SW accel| vs scipy "
+                    f"Radau at rtol 1e-11",
+            "runs": rows, "oracle_sw_accel_first_harmonic_dps2": math.degrees(h1),
+            "wall_ratio_rig_over_scipy": rows[key]["wall_ratio_rig_over_scipy"],
+            "target": "rig no slower than the scipy peer (ratio <= 1)",
+            "target_met": rows[key]["wall_ratio_rig_over_scipy"] <= 1.0}
+
+
+def _placeholder(module, target):
+    present = importlib.util.find_spec(module) is not None
+    return {"status": "not available",
+            "reason": (f"{module} is present but this benchmark is not wired to it yet"
+                       if present else f"{module} does not exist yet"),
+            "module_present": present, "target": target, "target_met": None}
+
+
+def sweep(quick=False):
+    """60-85 mph, 26 speeds: time vs periodic vs linear (placeholder until the module lands)."""
+    return _placeholder("nibble_drake.analysis.vehicle_linear",
+                        "periodic >= 20x faster than time, within 5 %, sweep < 2 s")
+
+
+def diagnosis(quick=False):
+    """Diagnosis of a 12-run dataset (placeholder until the module lands)."""
+    return _placeholder("nibble_drake.analysis.gap.diagnose", "under 2 minutes")
+
+
+def baseline(quick=False):
+    """Import pydrake and nibble_drake, build and drop a corner: the memory baseline."""
+    from nibble_drake.diagrams.corner import build_vehicle_model
+
+    start = time.perf_counter()
+    build_vehicle_model(load_vehicle(), sides=("left",)).default_context()
+    return {"what": "process after importing pydrake and nibble_drake and building one corner",
+            "build_wall_s": time.perf_counter() - start}
+
+
+CASES = {"baseline": baseline, "time_domain": time_domain, "coupling": coupling,
+         "peer": peer, "sweep": sweep, "diagnosis": diagnosis}

@@ -17,7 +17,7 @@ def rig_sine_response(vehicle, *, amplitude_n, frequency_hz, duration_s, sample_
 
     Returns:
         dict: "t" (s), "x" rack (m), "y" housing (m), "theta_sw" (rad),
-        "sw_angular_acceleration" (rad/s^2) sampled at ``sample_hz``; "wall_s",
+        "sw_angular_acceleration" (rad/s^2) sampled at ``sample_hz``; "wall_s", "cpu_s",
         "steps", "derivative_evaluations".
     """
     b = DiagramBuilder()
@@ -34,9 +34,9 @@ def rig_sine_response(vehicle, *, amplitude_n, frequency_hz, duration_s, sample_
     ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, accuracy=accuracy,
                                          max_step_size=period, use_error_control=True), sim)
     sim.Initialize()
-    start = time.perf_counter()
+    start, c0 = time.perf_counter(), time.process_time()
     sim.AdvanceTo(duration_s)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - c0
     ctx = sim.get_context()
     data = {k: lg.FindLog(ctx) for k, lg in logs.items()}
     t = data["rack_state"].sample_times()
@@ -44,7 +44,7 @@ def rig_sine_response(vehicle, *, amplitude_n, frequency_hz, duration_s, sample_
     return {"t": t, "x": data["rack_state"].data()[0], "y": data["housing_state"].data()[0],
             "theta_sw": data["steering_wheel_state"].data()[0],
             "sw_angular_acceleration": data["sw_angular_acceleration"].data()[0],
-            "wall_s": wall, "steps": int(integ.get_num_steps_taken()),
+            "wall_s": wall, "cpu_s": cpu, "steps": int(integ.get_num_steps_taken()),
             "derivative_evaluations": int(integ.get_num_derivative_evaluations())}
 
 

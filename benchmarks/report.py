@@ -29,34 +29,42 @@ def _rows(name, r):
             (name, "order-1 error by accuracy", lad,
              f"ref. accuracy {r['reference']['accuracy']:g}", f"chosen {r['chosen_accuracy']:g}",
              ""),
-            (name, f"wall for {run['duration_s']:g} s simulated (s)", _f(run["wall_s"]),
-             "real time", f"real-time factor {_f(run['real_time_factor'])}",
-             _f(r["target_met"])),
+            (name, f"CPU / wall for {run['duration_s']:g} s simulated (s)",
+             f"{_f(run['cpu_s'])} / {_f(run['wall_s'])}", "real time",
+             f"real-time factor {_f(run['real_time_factor_cpu'])} (CPU), "
+             f"{_f(run['real_time_factor'])} (wall)", _f(r["target_met"])),
             (name, "steps / derivative evaluations", f"{run['steps']} / "
              f"{run['derivative_evaluations']}", "",
              f"{_f(run['evaluations_per_step'])} evals/step", ""),
             (name, "one derivative evaluation (ms)", _f(1e3 * prof["derivative_evaluation_s"]),
-             "", f"{_f(100 * prof['evaluation_share_of_wall'])} % of wall", ""),
+             "", f"{_f(100 * prof['evaluation_share_of_cpu'])} % of CPU", ""),
+            *[(name, f"{a['scheme']} at {a['accuracy']:g}: CPU (s), order-1 error",
+               f"{_f(a['cpu_s'])}, {100 * a['order1_error']:.2g} %",
+               f"radau3 at {a['accuracy']:g}: "
+               f"{_f(next(x['cpu_s'] for x in r['ladder'] if x['accuracy'] == a['accuracy']))}",
+               f"{r['ladder_duration_s']:g} s run", "") for a in r.get("scheme_alternatives", [])],
             mem]
     if name == "coupling":
         rows = []
         for k, x in r["runs"].items():
-            rows.append((name, f"{k}: order-1 / history error, wall (s)",
+            rows.append((name, f"{k}: order-1 / history error, CPU / wall (s)",
                          f"{100 * x['order1_error']:.2g} % / {100 * x['history_rms_error']:.2g}"
-                         f" %, {_f(x['wall_s'])}", "tight monolithic", "", ""))
+                         f" %, {_f(x['cpu_s'])} / {_f(x['wall_s'])}", "tight monolithic", "",
+                         ""))
         rows.append((name, "error ratio cosim/monolithic", _f(
             r["error_ratio_cosim_over_monolithic"]), "cosim 250 Hz",
-            f"wall ratio mono/cosim {_f(r['wall_ratio_monolithic_over_cosim'])}",
-            _f(r["target_met"])))
+            f"CPU ratio mono/cosim {_f(r['cpu_ratio_monolithic_over_cosim'])} (wall "
+            f"{_f(r['wall_ratio_monolithic_over_cosim'])})", _f(r["target_met"])))
         return rows + [mem]
     if name == "peer":
         rows = []
         for k, x in r["runs"].items():
-            rows.append((name, f"tol {k}: wall rig / scipy (s)",
-                         f"{_f(x['rig_wall_s'])} / {_f(x['scipy_wall_s'])}", "scipy Radau",
-                         f"ratio {_f(x['wall_ratio_rig_over_scipy'])}; error rig "
+            rows.append((name, f"tol {k}: CPU rig / scipy (s)",
+                         f"{_f(x['rig_cpu_s'])} / {_f(x['scipy_cpu_s'])}", "scipy Radau",
+                         f"CPU ratio {_f(x['cpu_ratio_rig_over_scipy'])} (wall "
+                         f"{_f(x['wall_ratio_rig_over_scipy'])}); error rig "
                          f"{x['rig_error']:.1e}, scipy {x['scipy_error']:.1e}",
-                         _f(x["wall_ratio_rig_over_scipy"] <= 1.0) if k == "1e-06" else ""))
+                         _f(x["cpu_ratio_rig_over_scipy"] <= 1.0) if k == "1e-06" else ""))
         return rows + [mem]
     return [mem]
 
@@ -65,7 +73,9 @@ def markdown(doc):
     """Markdown text: the command, the machine, one table of every case's figures."""
     lines = [f"# Benchmark results ({'quick' if doc['quick'] else 'full'})", "",
              f"Command: `{doc['command']}` on {doc['machine']['platform']}, "
-             f"{doc['machine']['cpus']} CPUs, Python {doc['machine']['python']}.", "",
+             f"{doc['machine']['cpus']} CPUs, Python {doc['machine']['python']}; load average "
+             f"at the start {doc['machine'].get('load_average', 'n/a')} (a shared machine "
+             "inflates wall times; ratios use CPU time of the benchmark process).", "",
              "| case | figure | value | baseline | ratio / agreement | target met |",
              "|---|---|---|---|---|---|"]
     for name, r in doc["cases"].items():

@@ -64,6 +64,7 @@ def main(argv=None):
         return 2
     if "baseline" not in names:
         names.insert(0, "baseline")
+    load = [round(x, 2) for x in os.getloadavg()]
     results = {}
     for name in names:
         print(f"benchmark {name} ...", file=sys.stderr, flush=True)
@@ -76,7 +77,7 @@ def main(argv=None):
             r["peak_rss_over_baseline"] = r["peak_rss_mb"] / base
     doc = {"quick": args.quick,
            "machine": {"python": platform.python_version(), "platform": platform.platform(),
-                       "cpus": os.cpu_count()},
+                       "cpus": os.cpu_count(), "load_average": load},
            "command": "python -m benchmarks.run" + (" --quick" if args.quick else ""),
            "cases": results}
     Path(args.markdown).write_text(markdown(doc))

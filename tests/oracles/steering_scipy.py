@@ -126,7 +126,8 @@ def sine_response(p: OracleParams, *, amplitude_n, frequency_hz, duration_s, t_e
 
     Returns:
         dict: "t", "x", "y", "theta_sw", "rack_rate", "housing_rate", "sw_rate",
-        "sw_angular_acceleration" (rad/s^2, from the equations at each t), "wall_s", "nfev".
+        "sw_angular_acceleration" (rad/s^2, from the equations at each t), "wall_s",
+        "cpu_s" (s), "nfev".
     """
     w0 = 2 * math.pi * frequency_hz
 
@@ -134,16 +135,17 @@ def sine_response(p: OracleParams, *, amplitude_n, frequency_hz, duration_s, t_e
         return amplitude_n * math.sin(w0 * t)
 
     f = rhs(p, force)
-    start = time.perf_counter()
+    start, c0 = time.perf_counter(), time.process_time()
     sol = solve_ivp(f, (0.0, duration_s), np.zeros(8), method="Radau", rtol=rtol, atol=atol,
                     t_eval=t_eval, dense_output=False)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - c0
     if not sol.success:
         raise RuntimeError(f"oracle: solve_ivp failed: {sol.message}")
     acc = np.array([f(t, s)[5] for t, s in zip(sol.t, sol.y.T, strict=True)])
     return {"t": sol.t, "x": sol.y[0], "y": sol.y[1], "theta_sw": sol.y[2],
             "rack_rate": sol.y[3], "housing_rate": sol.y[4], "sw_rate": sol.y[5],
-            "sw_angular_acceleration": acc, "wall_s": wall, "nfev": int(sol.nfev)}
+            "sw_angular_acceleration": acc, "wall_s": wall, "cpu_s": cpu,
+            "nfev": int(sol.nfev)}
 
 
 def linear_case(vehicle):

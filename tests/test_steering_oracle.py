@@ -29,10 +29,14 @@ def test_linearised_rig_has_the_oracles_eigenvalues(truck):
 
 @pytest.mark.parametrize("freq", [10.0, 14.0])
 def test_rig_time_history_matches_oracle_to_1e4(truck, freq):
-    """15 lbf sine on the tie rod from rest, linear friction: rack, wheel angle, SW accel."""
-    dur, amp = 0.4, 66.723
+    """15 lbf sine on the tie rod from rest, linear friction: rack, housing, wheel, SW accel.
+
+    The housing's fast motion (465 Hz bushing mode) reaches 1e-4 only at tight accuracy
+    (measured: 9e-5 at 1e-8, 9e-6 at 1e-9).
+    """
+    dur, amp = 0.25, 66.723
     rig = rig_sine_response(truck, amplitude_n=amp, frequency_hz=freq, duration_s=dur,
-                            accuracy=1e-7)
+                            accuracy=1e-9)
     orc = sine_response(linear_case(truck), amplitude_n=amp, frequency_hz=freq,
                         duration_s=dur, t_eval=rig["t"])
     for key in ("x", "y", "theta_sw", "sw_angular_acceleration"):

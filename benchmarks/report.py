@@ -81,7 +81,68 @@ def markdown(doc):
     for name, r in doc["cases"].items():
         for row in _rows(name, r):
             lines.append("| " + " | ".join(str(c) for c in row) + " |")
+    lines += ["", "## Targets", ""]
     for name, r in doc["cases"].items():
         if r.get("target"):
-            lines.append(f"\n- **{name}** target: {r['target']}")
+            lines.append(f"- **{name}**: {r['target']}")
+    missed = gaps(doc)
+    if missed:
+        lines += ["", "## Gaps: cause and what would close them", ""] + missed
     return "\n".join(lines) + "\n"
+
+
+def gaps(doc):
+    """Markdown bullets: each missed target with its measured cause and what would close it."""
+    out = []
+    c = doc["cases"]
+    td = c.get("time_domain", {})
+    if "run" in td and not td["target_met"]:
+        run, prof = td["run"], td["profile"]
+        rtf = run["real_time_factor_cpu"]
+        alt_txt = ""
+        for a in td.get("scheme_alternatives") or []:
+            rad = next(x["cpu_s"] for x in td["ladder"] if x["accuracy"] == a["accuracy"])
+            alt_txt += (f" An explicit scheme is no way out: {a['scheme']} at the same "
+                        f"accuracy took {_f(a['cpu_s'])} s CPU for the "
+                        f"{td['ladder_duration_s']:g} s run (radau3: {_f(rad)} s): the "
+                        "bushings, housing and friction elements are stiff.")
+        out.append(
+            f"- **time_domain**: {_f(run['cpu_per_simulated_s'])} s CPU per simulated "
+            f"second (real-time factor {_f(rtf)}), {_f(1 / rtf)}x short of real time. "
+            f"Cause: {_f(prof['evaluations_per_simulated_s'])} derivative evaluations per "
+            f"simulated second ({_f(run['steps_per_simulated_s'])} steps/s x "
+            f"{_f(run['evaluations_per_step'])} evaluations per step: radau3's Newton "
+            f"iterations plus finite-difference Jacobians over {prof['continuous_states']} "
+            f"states) at {_f(1e3 * prof['derivative_evaluation_s'])} ms each (Python "
+            "LeafSystems: tire, suspension loads, steering, friction), i.e. "
+            f"{_f(100 * prof['evaluation_share_of_cpu'])} % of the CPU time.{alt_txt} "
+            "What would close it: the leaf systems in C++ (or compiled symbolic "
+            "expressions) to cut the per-evaluation cost by ~50-100x, and analytic or "
+            "AutoDiff Jacobians reused across steps to cut evaluations per step; the "
+            "periodic/linear methods avoid the time domain for steady states.")
+    co = c.get("coupling", {})
+    if "runs" in co and not co["target_met"]:
+        out.append(
+            "- **coupling**: error ratio cosim/monolithic "
+            f"{_f(co['error_ratio_cosim_over_monolithic'])}, CPU ratio monolithic/cosim "
+            f"{_f(co['cpu_ratio_monolithic_over_cosim'])}.")
+    pe = c.get("peer", {})
+    if "runs" in pe and not pe["target_met"]:
+        r = pe["runs"].get("1e-06", {})
+        out.append(
+            f"- **peer**: the Drake rig takes {_f(pe['cpu_ratio_rig_over_scipy'])}x the "
+            f"scipy oracle's CPU time at tolerance 1e-6 "
+            f"({r.get('rig_derivative_evaluations')} derivative evaluations vs "
+            f"{r.get('scipy_rhs_evaluations')} right-hand sides). Cause: each Drake "
+            "evaluation runs several Python LeafSystems (steering, friction elements) "
+            "through the System framework (port evaluation, caching, AutoDiff-capable "
+            "TemplateSystem code), while the oracle is one plain Python function; Drake's "
+            "radau3 also evaluates more often per step than scipy's Radau, which reuses "
+            "its Jacobian and LU across steps. The tolerances are not equivalent either: "
+            "at the same nominal tolerance scipy's error is lower (see the errors). What "
+            "would close it: a C++ steering LeafSystem (or compiled symbolic dynamics) "
+            "and Jacobian reuse.")
+    for name in ("sweep", "diagnosis"):
+        if c.get(name, {}).get("status") == "not available":
+            out.append(f"- **{name}**: not measured: {c[name]['reason']}.")
+    return out

@@ -230,6 +230,15 @@ def peer(quick=False):
                                           tight["sw_angular_acceleration"])
         row["scipy_error"] = relative_error(row.pop("_orc")["sw_angular_acceleration"],
                                             tight["sw_angular_acceleration"])
+    # Matched error: the loosest rig tolerance at least as accurate as scipy at 1e-6.
+    s_ref = rows["1e-06"]
+    ok = [r for r in rows.values() if r["rig_error"] <= s_ref["scipy_error"]]
+    matched = None
+    if ok:
+        r = max(ok, key=lambda r: r["tolerance"])
+        matched = {"rig_tolerance": r["tolerance"], "rig_error": r["rig_error"],
+                   "scipy_tolerance": 1e-6, "scipy_error": s_ref["scipy_error"],
+                   "cpu_ratio_rig_over_scipy": r["rig_cpu_s"] / s_ref["scipy_cpu_s"]}
     periods = max(1, int(dur * freq / 4))
     h1 = first_harmonic(tight["t"], tight["sw_angular_acceleration"], freq, periods=periods)
     key = "1e-06"
@@ -239,6 +248,7 @@ def peer(quick=False):
             "runs": rows, "oracle_sw_accel_first_harmonic_dps2": math.degrees(h1),
             "wall_ratio_rig_over_scipy": rows[key]["wall_ratio_rig_over_scipy"],
             "cpu_ratio_rig_over_scipy": rows[key]["cpu_ratio_rig_over_scipy"],
+            "matched_error": matched,
             "target": "rig no slower than the scipy peer (CPU-time ratio <= 1 at tol 1e-6)",
             "target_met": rows[key]["cpu_ratio_rig_over_scipy"] <= 1.0}
 

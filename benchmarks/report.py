@@ -65,6 +65,12 @@ def _rows(name, r):
                          f"{_f(x['wall_ratio_rig_over_scipy'])}); error rig "
                          f"{x['rig_error']:.1e}, scipy {x['scipy_error']:.1e}",
                          _f(x["cpu_ratio_rig_over_scipy"] <= 1.0) if k == "1e-06" else ""))
+        me = r.get("matched_error")
+        if me:
+            rows.append((name, "at matched error: CPU ratio rig / scipy",
+                         _f(me["cpu_ratio_rig_over_scipy"]), "scipy Radau at 1e-6",
+                         f"rig at {me['rig_tolerance']:g} (error {me['rig_error']:.1e} <= "
+                         f"{me['scipy_error']:.1e})", ""))
         return rows + [mem]
     return [mem]
 

@@ -28,6 +28,7 @@ COMMAND_MODULES = [
     "simulate",
     "sweep",
     "population",
+    "steering",
 ]
 
 EXIT_BAD_INPUT = 2

@@ -12,18 +12,19 @@ the mesh force F_p out of the equations:
     M_h y''  = f_rh + C_d (x' - y') + B (th - x/r_p) - K_h y - C_h y'
     I_sw th'' = C_tbar (x'/r_p - th') + K_tbar (x/r_p - th) - K_b2 th - C_b2 th' - f_rp
 
-The column structural damping C_sc (Table 5.1, "other sources") does not appear in eq.
-5.8-5.12 as transcribed. It is placed here in parallel with C_tbar, on the column twist
-th - x/r_p (so C_tbar above stands for C_tbar + C_sc). That placement is the one reading
-this oracle did NOT derive independently: it was chosen because it is the one whose
-eigenvalues match the toolkit's linearised rig (placing C_sc on th' alone shifts the
-wheel mode's damping from -8.44 to -10.1 1/s); ``c_sc_on="wheel"`` gives the other reading.
+The column structural damping C_sc (Table 5.1, "other sources") is not in eq. 5.8-5.12
+as transcribed; docs/decisions.md ("Table 5.1 readings") lumps it with C_tbar across the
+torsion bar, so here C_tbar above stands for C_tbar + C_sc (the default
+``c_sc_on="twist"``). ``c_sc_on="wheel"`` puts it on th' instead (that reading shifts the
+wheel mode's damping and fails the cross-check, which shows the check can tell them apart).
 
 Friction, "linear" case: both compliant friction contacts stuck, i.e. springs:
 f_rh = k_rh (x - y) (rack-housing, N) and f_rp = k_rp th (rack-pinion element on the
-wheel/column side, eq. 5.11, N m). "jenkins" case: each contact is one elastic-perfectly
-plastic (Jenkins) element, spring k in series with a Coulomb slider of breakaway F_s,
-regularised as a Bouc-Wen element of exponent n:
+wheel/column side, eq. 5.11, N m). With a finite breakaway a contact is one
+elastic-perfectly plastic (Jenkins) element, spring k in series with a Coulomb slider of
+breakaway F_s, regularised as a Bouc-Wen element of exponent n (this oracle's own form;
+in the thesis case the rack-housing force stays far below f_r, so the form does not
+matter there):
 
     f = k z,   z' = v (1 - H(v f) |f / F_s|^n)
 
@@ -158,3 +159,24 @@ def linear_case(vehicle):
     iw = vehicle.friction.iwan
     return OracleParams.from_vehicle(vehicle, k_rh=iw.rack_housing_stiffness,
                                      k_rp=iw.stiffness + iw.residual_stiffness)
+
+
+def thesis_case(vehicle, *, force_amplitude_n):
+    """Oracle parameters of the "thesis" friction at a known tie-rod force amplitude (N).
+
+    From docs/decisions.md ("The thesis friction option") and the vehicle file: the
+    rack-pinion element on the wheel is a spring k_mesh2 = (2 pi f_n)^2 I_sw with
+    f_n = f0 exp(-a F_TR[lbf]) (eq. 5.6, 5.7), its breakaway not applied by default; the
+    rack-housing contact is a Jenkins element (K_mesh, f_r) regularised with the vehicle
+    file's Bouc-Wen exponent; the wheel keeps the total viscous column damping (the
+    element is lossless).
+    """
+    th = vehicle.friction.thesis
+    f_lbf = force_amplitude_n / 4.4482216152605
+    f_n = th.empirical_f0_hz * math.exp(-th.empirical_decay_per_lbf * f_lbf)
+    k_rp = (2 * math.pi * f_n) ** 2 * vehicle.steering.sw_inertia
+    p = OracleParams.from_vehicle(
+        vehicle, k_rh=th.rack_housing_stiffness, k_rp=k_rp, f_rh=th.rack_housing_breakaway,
+        f_rp=th.rack_pinion_breakaway if th.apply_rack_pinion_breakaway else math.inf,
+        n=th.smoothing_exponent)
+    return dc.replace(p, c_b2=th.total_column_damping)

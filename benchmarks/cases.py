@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 
+from nibble_drake import units
 from nibble_drake.analysis.signals import order_amplitudes
 from nibble_drake.analysis.vehicle_run import simulate_vehicle
 from nibble_drake.vehicle import load_vehicle
@@ -262,14 +263,78 @@ def _placeholder(module, target):
 
 
 def sweep(quick=False):
-    """60-85 mph, 26 speeds: time vs periodic vs linear (placeholder until the module lands)."""
-    return _placeholder("nibble_drake.analysis.vehicle_linear",
-                        "periodic >= 20x faster than time, within 5 %, sweep < 2 s")
+    """60-85 mph, 26 speeds (corner, 28 g, iwan): periodic and linear against the time domain.
+
+    The periodic (harmonic balance with describing functions) and linear (friction stuck)
+    sweeps run over all 26 speeds; the time-domain baseline runs at a few of them (one in
+    quick mode) with the same settings as ``simulate`` and gives the per-case speed-up and
+    the agreement there.
+    """
+    from nibble_drake.analysis.vehicle_linear import order1_response
+
+    vehicle = load_vehicle()
+    speeds = [60.0 + k for k in range(26)]
+    out = {}
+    for method in ("periodic", "linear"):
+        t0, c0 = time.perf_counter(), time.process_time()
+        values = [order1_response(vehicle, model="corner", speed=units.mph_to_mps(v),
+                                  method=method, friction="iwan")["sw_accel_order1_dps2"]
+                  for v in speeds]
+        out[method] = {"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+                       "sw_accel_order1_dps2": values,
+                       "critical_speed_mph": speeds[int(max(range(26), key=values.__getitem__))]}
+    # Warm caches: the same periodic sweep again (what a study pays per extra sweep).
+    t0 = time.perf_counter()
+    for v in speeds:
+        order1_response(vehicle, model="corner", speed=units.mph_to_mps(v), method="periodic",
+                        friction="iwan")
+    out["periodic"]["warm_wall_s"] = time.perf_counter() - t0
+    check = [75.0] if quick else [65.0, 75.0, 85.0]
+    rows = []
+    t_time = 0.0
+    for v in check:
+        c0 = time.process_time()
+        run = simulate_vehicle(vehicle, model="corner", speed=units.mph_to_mps(v),
+                               friction="iwan", duration=1.5 if quick else 4.0)
+        dt = time.process_time() - c0
+        t_time += dt
+        per = out["periodic"]["sw_accel_order1_dps2"][speeds.index(v)]
+        rows.append({"speed_mph": v, "time_sw_accel_order1_dps2": run.summary[
+            "sw_accel_order1_dps2"], "periodic_sw_accel_order1_dps2": per,
+            "rel_diff": per / run.summary["sw_accel_order1_dps2"] - 1.0, "time_cpu_s": dt})
+    per_case_time = t_time / len(check)
+    per_case_periodic = out["periodic"]["cpu_s"] / len(speeds)
+    worst = max(abs(r["rel_diff"]) for r in rows)
+    speed_up = per_case_time / per_case_periodic
+    return {"what": "corner, 28 g left rim, iwan friction, 60-85 mph in 1 mph steps",
+            "periodic": out["periodic"], "linear": out["linear"], "time_domain_checks": rows,
+            "speed_up_periodic_over_time_cpu": speed_up, "max_rel_diff_periodic_vs_time": worst,
+            "target": "periodic >= 20x faster than time, within 5 %, sweep < 2 s",
+            "target_met": bool(speed_up >= 20 and worst <= 0.05
+                               and out["periodic"]["warm_wall_s"] < 2.0)}
 
 
 def diagnosis(quick=False):
-    """Diagnosis of a 12-run dataset (placeholder until the module lands)."""
-    return _placeholder("nibble_drake.analysis.gap.diagnose", "under 2 minutes")
+    """Wall time of a 12-run diagnosis from a cold start (target under 2 minutes)."""
+    import tempfile
+
+    from nibble_drake.analysis.gap.diagnose import diagnose
+    from nibble_drake.analysis.gap.runs import load_runs
+    from nibble_drake.analysis.gap.synth import synth_runs, write_synth
+
+    vehicle = load_vehicle()
+    runs, _ = synth_runs(effect="steering_dissipation+strain_gauge_gain", seed=11,
+                         runs="12", vehicle=vehicle)
+    with tempfile.TemporaryDirectory() as tmp:
+        write_synth(runs, {}, tmp)
+        t0, c0 = time.perf_counter(), time.process_time()
+        res = diagnose(load_runs(tmp), vehicle=vehicle)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return {"what": "12 synthetic runs (thesis case: steering dissipation + gauge gain 2), "
+                    "cold start (every linearisation inside the timed part)",
+            "wall_s": wall, "cpu_s": cpu, "effects": res["effects"],
+            "shrink_fraction": res["shrink_fraction"], "target": "under 2 minutes",
+            "target_met": bool(wall < 120.0)}
 
 
 def baseline(quick=False):

@@ -28,6 +28,7 @@ COMMAND_MODULES = [
     "simulate",
     "sweep",
     "population",
+    "studies",
 ]
 
 EXIT_BAD_INPUT = 2

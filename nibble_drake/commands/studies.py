@@ -1,0 +1,249 @@
+"""``nibble-drake sensitivity`` and ``nibble-drake tolerance``: design studies on the
+linearised vehicle (friction stuck; see :mod:`nibble_drake.analysis.vehicle_response`)."""
+
+import csv
+
+from nibble_drake.commands.common import (
+    add_json,
+    add_out,
+    add_vehicle,
+    out_dir,
+    parse_grid,
+    parse_number,
+    vehicle_from_args,
+)
+from nibble_drake.errors import InputError
+from nibble_drake.progress import Progress
+
+GRADIENT_METHOD = ("semi-analytic: dA/dB/dC/dD per log-parameter by central differences "
+                   "(1e-4) of the AutoDiff linearisation, then exact FRF, phasor and "
+                   "parabola-vertex derivatives (AutoDiffXd over all parameters at once)")
+
+
+def _speeds(args):
+    return parse_grid(args.speeds_mph, "--speeds-mph", minimum=5.0, maximum=200.0)
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+# ------------------------------------------------------------------ sensitivity
+def _sensitivity(args):
+    from nibble_drake.analysis import vehicle_sensitivity as vs
+    from nibble_drake.analysis.sensitivity import rank, tornado_plot
+    from nibble_drake.vehicle import get_parameter
+
+    vehicle = vehicle_from_args(args)
+    speeds = _speeds(args)
+    if speeds.size < 3:
+        raise InputError("--speeds-mph: expected at least 3 speeds (the peak is refined "
+                         "by a parabola)")
+    imbalance = parse_number(args.imbalance_g, "--imbalance-g", positive=True, maximum=5000)
+    pct = (None if args.variation_pct is None
+           else parse_number(args.variation_pct, "--variation-pct", minimum=1e-6,
+                             maximum=99.0))
+    every = vs.parameter_names(vehicle)
+    if args.params:
+        names = list(dict.fromkeys(args.params))
+    elif args.all_params:
+        names = every
+    else:
+        names = [n for n, *_ in vs.THESIS_VARIATIONS]
+    for n in names:
+        try:
+            value = get_parameter(vehicle, n)
+        except Exception:
+            raise InputError(f"--params: no vehicle-file key {n!r} (e.g. "
+                             "steering.sw_inertia)") from None
+        if isinstance(value, bool) or not isinstance(value, int | float) or value == 0:
+            raise InputError(f"--params {n}: not a nonzero number (got {value!r})")
+    thesis_pct = {n: p for n, p, *_ in vs.THESIS_VARIATIONS}
+    kw = {"speeds_mph": speeds, "imbalance_g": imbalance, "model": args.model}
+
+    groups = {}  # pct -> names
+    for n in names:
+        p = pct if pct is not None else (thesis_pct.get(n, 10.0) if not args.params
+                                         else 10.0)
+        groups.setdefault(p, []).append(n)
+    variations = []
+    with Progress(len(groups), "variations") as prog:
+        for p, group in groups.items():
+            variations += vs.run_variations(vehicle, group, p, **kw)
+            prog.update()
+    order = {n: i for i, n in enumerate(names)}
+    variations.sort(key=lambda v: order[v.name])
+    rows = vs.variation_rows(variations)
+
+    if args.gradients == "all":
+        grad_names = every + [n for n in names if n not in every]
+    else:
+        grad_names = names
+    with Progress(len(grad_names), "gradients") as prog:
+        g = vs.gradients(vehicle, grad_names, progress=lambda i, n: prog.update(), **kw)
+    gp = g["gradients"]["peak_sw_accel_dps2"]
+    ranking = sorted(({"name": n, "d_peak_d_log_param": gp[n],
+                       "d_critical_speed_d_log_param": g["gradients"]["critical_speed_mph"][n],
+                       "value": float(get_parameter(vehicle, n))} for n in grad_names),
+                     key=lambda r: -abs(r["d_peak_d_log_param"]))
+    table = rank(variations, "peak_sw_accel_dps2")
+    base = g["base"]
+    result = {
+        "parameters": rows,
+        "gradients": gp,
+        "critical_speed_gradients": g["gradients"]["critical_speed_mph"],
+        "resonance_frequency_gradients": g["gradients"]["resonance_frequency_hz"],
+        "gradient_ranking": ranking,
+        "variation_ranking": table,
+        "base": {k: base[k] for k in vs.RESPONSES},
+        "speeds_mph": speeds.tolist(), "imbalance_g": imbalance, "model": args.model,
+        "response_model": "linearised vehicle, friction stuck (linear), curb",
+        "gradient_method": GRADIENT_METHOD,
+        "gradient_units": "response units per unit change of ln(parameter)",
+        "plots": [],
+    }
+    out = out_dir(args)
+    if out is not None:
+        path = out / "sensitivity_tornado.png"
+        tornado_plot(table, path, response_label="peak order-1 SW accel, deg/s^2",
+                     pct=pct, base_response=base["peak_sw_accel_dps2"])
+        result["plots"].append(str(path))
+        result["plots"].append(str(_gradient_plot(ranking[:20], out / "sensitivity_gradients.png")))
+        with open(out / "sensitivity_gradients.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(ranking[0]))
+            w.writeheader()
+            w.writerows(ranking)
+        with open(out / "sensitivity_variations.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+    lines = [f"base: peak {base['peak_sw_accel_dps2']:.0f} deg/s^2 at "
+             f"{base['critical_speed_mph']:.2f} mph ({base['resonance_frequency_hz']:.2f} Hz), "
+             f"{imbalance:g} g, {args.model}, friction stuck",
+             f"{'parameter':44s} {'var %':>7s} {'peak %':>8s} {'crit mph':>9s}"]
+    for r in rows:
+        lines.append(f"{r['name']:44s} {r['variation_pct']:+7.1f} "
+                     f"{r['peak_sw_accel_change_pct']:+8.2f} "
+                     f"{r['critical_speed_change_mph']:+9.3f}")
+    lines.append("largest d peak / d ln p (deg/s^2):")
+    for r in ranking[:12]:
+        lines.append(f"  {r['name']:44s} {r['d_peak_d_log_param']:+10.1f}")
+    return result, "\n".join(lines)
+
+
+def _gradient_plot(rows, path):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7.0, 0.35 * len(rows) + 1.2))
+    y = list(range(len(rows)))[::-1]
+    ax.barh(y, [r["d_peak_d_log_param"] for r in rows], color="tab:green")
+    ax.set_yticks(y, [r["name"] for r in rows])
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("d peak order-1 SW accel / d ln(parameter), deg/s^2")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+# ------------------------------------------------------------------ tolerance
+def _tolerance(args):
+    from nibble_drake.analysis.vehicle_tolerance import tolerance
+
+    vehicle = vehicle_from_args(args)
+    speeds = _speeds(args)
+    threshold = parse_number(args.threshold_dps2, "--threshold-dps2", positive=True)
+    hsu = None
+    if args.hsu is not None:
+        from nibble_drake.systems.force_variation import load_hsu_results
+
+        hsu = load_hsu_results(args.hsu)
+    result = tolerance(vehicle, speeds_mph=speeds, threshold_dps2=threshold, model=args.model,
+                       hsu=hsu)
+    result["plots"] = []
+    out = out_dir(args)
+    if out is not None:
+        result["plots"].append(str(_tolerance_plot(result, out / "tolerance.png")))
+    lines = [f"threshold {threshold:g} deg/s^2 ({args.model}, linearised, friction stuck)",
+             f"max imbalance {result['max_imbalance_g']:.2f} g (limiting speed "
+             f"{result['limiting_speed_mph']:g} mph)",
+             f"max T1H {result['max_t1h_N']:.2f} N (limiting speed "
+             f"{result['t1h_limiting_speed_mph']:g} mph)"]
+    if hsu is not None:
+        h = result["hsu"]
+        lines.append(f"tire {args.hsu}: {'PASS' if h['pass'] else 'FAIL'}, max "
+                     f"{h['max_sw_accel_dps2']:.0f} deg/s^2 at {h['speed_of_max_mph']:g} mph")
+    return result, "\n".join(lines)
+
+
+def _tolerance_plot(result, path):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7.0, 4.0))
+    ax.plot(result["speeds_mph"], result["admissible_imbalance_g"], "o-", ms=3,
+            label="imbalance, g")
+    ax.plot(result["speeds_mph"], result["admissible_t1h_N"], "s-", ms=3, label="T1H, N")
+    ax.axvline(result["limiting_speed_mph"], color="grey", lw=0.8, ls="--")
+    ax.set_xlabel("speed, mph")
+    ax.set_ylabel("admissible amplitude")
+    ax.set_yscale("log")
+    ax.set_title(f"admissible nonuniformity for {result['threshold_dps2']:g} deg/s^2")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _common(p):
+    p.add_argument("--speeds-mph", default="60:85:1",
+                   help="speed grid, mph: start:stop:step or a comma list (default 60:85:1)")
+    p.add_argument("--model", choices=["corner", "axle"], default="corner",
+                   help="corner (one corner, far rack end by its equivalent) or axle; "
+                        "default corner")
+    add_vehicle(p)
+    add_json(p)
+    add_out(p)
+
+
+def register(sub):
+    """Add ``sensitivity`` and ``tolerance``."""
+    p = sub.add_parser(
+        "sensitivity", help="parameter sensitivity of the speed-sweep response",
+        description="Vary vehicle-file parameters by +-P % one at a time on the linearised "
+                    "speed sweep (friction stuck) and report the change of the peak "
+                    "order-1 steering-wheel acceleration and of the critical speed; "
+                    "gradients d peak / d ln(p) for every numeric physical parameter. "
+                    "Without --params: the thesis's four variations (column bearing "
+                    "damping +-50 %, SW inertia +-25 %, compliant friction stiffness and "
+                    "torsion bar +-20 %).")
+    p.add_argument("--params", nargs="+", metavar="NAME", default=None,
+                   help="vehicle-file keys to vary (e.g. steering.sw_inertia)")
+    p.add_argument("--all-params", action="store_true",
+                   help="vary every numeric physical parameter")
+    p.add_argument("--variation-pct", default=None,
+                   help="variation, percent (default: the thesis's per parameter, else 10)")
+    p.add_argument("--gradients", choices=["all", "varied"], default="all",
+                   help="gradients for every numeric physical parameter (default) or only "
+                        "the varied ones")
+    p.add_argument("--imbalance-g", default="28",
+                   help="left rim weight, g (default 28; percent changes do not depend on it)")
+    _common(p)
+    p.set_defaults(handler=_sensitivity)
+
+    p = sub.add_parser(
+        "tolerance", help="admissible imbalance and T1H against a SW acceleration threshold",
+        description="Largest left-wheel imbalance (g, at the rim radius) and largest "
+                    "first-harmonic tangential force T1H (N) for which the order-1 "
+                    "steering-wheel acceleration of the linearised vehicle (friction stuck) "
+                    "stays at or below the threshold, per speed and overall, with the "
+                    "limiting speed; --hsu FILE: pass/fail of that tire.")
+    p.add_argument("--threshold-dps2", default="400",
+                   help="order-1 SW acceleration limit, deg/s^2 (default 400)")
+    p.add_argument("--hsu", metavar="FILE", default=None,
+                   help="HSU results (YAML/JSON, see tire-hsu) of a tire to pass or fail")
+    _common(p)
+    p.set_defaults(handler=_tolerance)

@@ -119,14 +119,18 @@ def _same(a, b, rtol=1e-10):
     return True
 
 
-def linear_models(vehicle, speeds, **kwargs):
-    """One :class:`LinearVehicle` per speed (m/s); one shared model when the ends agree."""
+def linear_models(vehicle, speeds, *, check_speed_dependence=True, **kwargs):
+    """One :class:`LinearVehicle` per speed (m/s); one shared model when the ends agree.
+
+    ``check_speed_dependence=False`` skips the check and shares the first speed's model
+    (for many evaluations of a vehicle family already checked, e.g. a Sobol' study).
+    """
     speeds = [float(s) for s in speeds]
     if not speeds:
         raise InputError("--speeds-mph: expected at least one speed")
     first = linear_vehicle(vehicle, speed=speeds[0], **kwargs)
-    if len(speeds) == 1:
-        return [first]
+    if len(speeds) == 1 or not check_speed_dependence:
+        return [first] * len(speeds)
     last = linear_vehicle(vehicle, speed=speeds[-1], **kwargs)
     if _same(first, last):
         return [first] * len(speeds)
@@ -181,12 +185,14 @@ class SweepResponse:
                 "shared_linearisation": self.shared_linearisation}
 
 
-def frf_over_speeds(vehicle, speeds_mph, *, model="corner", tire="rigid_ring", side="left"):
+def frf_over_speeds(vehicle, speeds_mph, *, model="corner", tire="rigid_ring", side="left",
+                    check_speed_dependence=True):
     """(omega rad/s per speed, H (k, 2), shared) of the linearised vehicle at the wheel order."""
     speeds_mph = np.atleast_1d(np.asarray(speeds_mph, dtype=float))
     v = units.mph_to_mps(speeds_mph)
     omega = v / vehicle.tire.rolling_radius
-    lins = linear_models(vehicle, v, model=model, tire=tire, side=side)
+    lins = linear_models(vehicle, v, model=model, tire=tire, side=side,
+                         check_speed_dependence=check_speed_dependence)
     shared = all(lv is lins[0] for lv in lins)
     if shared:
         H = lins[0].frf(omega)
@@ -196,7 +202,7 @@ def frf_over_speeds(vehicle, speeds_mph, *, model="corner", tire="rigid_ring", s
 
 
 def speed_sweep(vehicle, speeds_mph, *, imbalance_g=None, imbalance_angle_deg=0.0,
-                hsu=None, model="corner", side="left"):
+                hsu=None, model="corner", side="left", check_speed_dependence=True):
     """Order-1 SW acceleration (deg/s^2) of a rim weight or of HSU results over speeds.
 
     Exactly one of ``imbalance_g`` (wheel weight at R_H, rigid-ring tire) and ``hsu``
@@ -206,7 +212,8 @@ def speed_sweep(vehicle, speeds_mph, *, imbalance_g=None, imbalance_angle_deg=0.
         raise InputError("speed sweep: give exactly one of imbalance_g and hsu")
     tire = "rigid_ring" if hsu is None else "force_source"
     speeds_mph = np.atleast_1d(np.asarray(speeds_mph, dtype=float))
-    omega, H, shared = frf_over_speeds(vehicle, speeds_mph, model=model, tire=tire, side=side)
+    omega, H, shared = frf_over_speeds(vehicle, speeds_mph, model=model, tire=tire, side=side,
+                                       check_speed_dependence=check_speed_dependence)
     if hsu is None:
         F = np.array([rim_weight_phasor(mass_kg=units.g_to_kg(imbalance_g), omega=w,
                                         rim_radius=vehicle.tire.rim_radius,

@@ -110,12 +110,13 @@ def _metrics_from_amplitudes(speeds_mph, amplitudes_dps2, rolling_radius):
 
 
 def sweep_metrics(vehicle, *, speeds_mph=DEFAULT_SPEEDS_MPH, imbalance_g=DEFAULT_IMBALANCE_G,
-                  model="corner"):
+                  model="corner", check_speed_dependence=True):
     """Peak order-1 SW acceleration (deg/s^2), critical speed (mph), resonance frequency
     (Hz) of the linearised speed sweep with a rim weight of ``imbalance_g``."""
     from nibble_drake.analysis.vehicle_response import speed_sweep
 
-    r = speed_sweep(vehicle, speeds_mph, imbalance_g=imbalance_g, model=model)
+    r = speed_sweep(vehicle, speeds_mph, imbalance_g=imbalance_g, model=model,
+                    check_speed_dependence=check_speed_dependence)
     return _metrics_from_amplitudes(r.speeds_mph, r.sw_accel_dps2,
                                     vehicle.tire.rolling_radius)
 
@@ -272,3 +273,54 @@ def variation_rows(variations):
                 - b["resonance_frequency_hz"],
             })
     return rows
+
+
+# ------------------------------------------------------------------ global (Sobol')
+def sobol(vehicle, ranges_pct, n, *, speeds_mph=DEFAULT_SPEEDS_MPH,
+          imbalance_g=DEFAULT_IMBALANCE_G, model="corner", seed=0, progress=None):
+    """Sobol' indices of the peak and the critical speed over uniform +-pct ranges.
+
+    ``ranges_pct``: ``{name: pct}``, each parameter uniform on value * (1 -/+ pct/100),
+    independent. ``n`` base samples (a power of two), ``n (d + 2)`` sweeps with one
+    linearisation each: the speed independence of the linearisation is checked once at
+    the base vehicle and assumed for the samples. Uses our Saltelli/Jansen estimators
+    (:func:`~nibble_drake.analysis.sensitivity.sobol_study`).
+
+    Returns ``{response: sobol_study result}`` for the peak and the critical speed.
+    """
+    from nibble_drake.analysis.sensitivity import sobol_study, vehicle_parameters
+    from nibble_drake.analysis.vehicle_response import linear_models
+
+    names = list(ranges_pct)
+    base = vehicle_parameters(vehicle, names)
+    v = units.mph_to_mps(np.asarray(speeds_mph, dtype=float))
+    lins = linear_models(vehicle, [v[0], v[-1]], model=model)
+    if lins[0] is not lins[1]:
+        raise InputError("sobol: the linearisation depends on speed for this vehicle; "
+                         "not supported")
+    bounds = {k: tuple(sorted((base[k] * (1 - p / 100), base[k] * (1 + p / 100))))
+              for k, p in ranges_pct.items()}
+    cache = {}
+    count = [0]
+
+    def evaluate_many(batch):
+        out = []
+        for params in batch:
+            key = tuple(sorted(params.items()))
+            if key not in cache:
+                m = sweep_metrics(vehicle_with(vehicle, params), speeds_mph=speeds_mph,
+                                  imbalance_g=imbalance_g, model=model,
+                                  check_speed_dependence=False)
+                cache[key] = {k: m[k] for k in RESPONSES}
+            out.append(cache[key])
+            count[0] += 1
+            if progress is not None:
+                progress(count[0], len(batch))
+        return out
+
+    result = {}
+    for response in ("peak_sw_accel_dps2", "critical_speed_mph"):
+        result[response] = sobol_study(None, bounds, n, base_params=base, response=response,
+                                       seed=seed, evaluate_many=evaluate_many)
+        count[0] = 0
+    return result

@@ -67,10 +67,19 @@ def _sensitivity(args):
     kw = {"speeds_mph": speeds, "imbalance_g": imbalance, "model": args.model}
 
     groups = {}  # pct -> names
+    skipped = []
     for n in names:
         p = pct if pct is not None else (thesis_pct.get(n, 10.0) if not args.params
                                          else 10.0)
+        reason = _invalid_variation(vehicle, n, p)
+        if reason is not None:
+            if not args.all_params:
+                raise InputError(f"--params {n}: a +-{p:g} % variation is not a valid "
+                                 f"vehicle ({reason})")
+            skipped.append({"name": n, "variation_pct": p, "reason": reason})
+            continue
         groups.setdefault(p, []).append(n)
+    names = [n for n in names if n not in {s["name"] for s in skipped}]
     variations = []
     with Progress(len(groups), "variations") as prog:
         for p, group in groups.items():
@@ -95,6 +104,7 @@ def _sensitivity(args):
     base = g["base"]
     result = {
         "parameters": rows,
+        "skipped": skipped,
         "gradients": gp,
         "critical_speed_gradients": g["gradients"]["critical_speed_mph"],
         "resonance_frequency_gradients": g["gradients"]["resonance_frequency_hz"],
@@ -107,6 +117,16 @@ def _sensitivity(args):
         "gradient_units": "response units per unit change of ln(parameter)",
         "plots": [],
     }
+    sobol_n = int(parse_number(args.sobol_n, "--sobol-n", minimum=0, maximum=65536))
+    if sobol_n:
+        if sobol_n < 4 or sobol_n & (sobol_n - 1):
+            raise InputError(f"--sobol-n: expected a power of two >= 4, got {sobol_n}")
+        ranges = {n: p for p, group in groups.items() for n in group}
+        with Progress(sobol_n * (len(ranges) + 2), "sobol") as prog:
+            sob = vs.sobol(vehicle, ranges, sobol_n, progress=lambda i, n: prog.update(), **kw)
+        result["sobol"] = {"ranges_pct": ranges, "n": sobol_n,
+                           "n_evaluations": sob["peak_sw_accel_dps2"]["n_evaluations"],
+                           **{resp: r["indices"] for resp, r in sob.items()}}
     out = out_dir(args)
     if out is not None:
         path = out / "sensitivity_tornado.png"
@@ -134,6 +154,19 @@ def _sensitivity(args):
     for r in ranking[:12]:
         lines.append(f"  {r['name']:44s} {r['d_peak_d_log_param']:+10.1f}")
     return result, "\n".join(lines)
+
+
+def _invalid_variation(vehicle, name, pct):
+    """None when ``name`` at (1 -/+ pct/100) x its value validates, else the reason."""
+    from nibble_drake.vehicle import get_parameter, with_parameter
+
+    value = float(get_parameter(vehicle, name))
+    for f in (1 - pct / 100, 1 + pct / 100):
+        try:
+            with_parameter(vehicle, name, value * f)
+        except InputError as e:
+            return str(e)
+    return None
 
 
 def _gradient_plot(rows, path):
@@ -229,6 +262,10 @@ def register(sub):
     p.add_argument("--gradients", choices=["all", "varied"], default="all",
                    help="gradients for every numeric physical parameter (default) or only "
                         "the varied ones")
+    p.add_argument("--sobol-n", default="0",
+                   help="also a global variance-based (Sobol') study over uniform +-P %% "
+                        "ranges of the varied parameters with N base samples (a power of "
+                        "two; N (d + 2) sweeps); default 0: off")
     p.add_argument("--imbalance-g", default="28",
                    help="left rim weight, g (default 28; percent changes do not depend on it)")
     _common(p)

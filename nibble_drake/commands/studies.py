@@ -197,6 +197,8 @@ def _tolerance(args):
         hsu = load_hsu_results(args.hsu)
     result = tolerance(vehicle, speeds_mph=speeds, threshold_dps2=threshold, model=args.model,
                        hsu=hsu)
+    if args.round_trip:
+        result["round_trip"] = _round_trip(vehicle, result, args)
     result["plots"] = []
     out = out_dir(args)
     if out is not None:
@@ -206,11 +208,40 @@ def _tolerance(args):
              f"{result['limiting_speed_mph']:g} mph)",
              f"max T1H {result['max_t1h_N']:.2f} N (limiting speed "
              f"{result['t1h_limiting_speed_mph']:g} mph)"]
+    if args.round_trip:
+        rt = result["round_trip"]
+        lines.append(f"round trip: {rt['imbalance_g']:.3f} g at {rt['speed_mph']:g} mph, "
+                     f"time domain ({rt['friction']} friction, {rt['duration_s']:g} s) "
+                     f"{rt['time_domain_dps2']:.1f} deg/s^2 ({rt['error_pct']:+.2f} %)")
     if hsu is not None:
         h = result["hsu"]
         lines.append(f"tire {args.hsu}: {'PASS' if h['pass'] else 'FAIL'}, max "
                      f"{h['max_sw_accel_dps2']:.0f} deg/s^2 at {h['speed_of_max_mph']:g} mph")
     return result, "\n".join(lines)
+
+
+def _round_trip(vehicle, result, args):
+    """Simulate the admissible imbalance at the limiting speed in the time domain."""
+    from nibble_drake import units
+    from nibble_drake.analysis.vehicle_run import simulate_vehicle
+    from nibble_drake.params import Nonuniformity
+
+    duration = parse_number(args.round_trip_duration_s, "--round-trip-duration-s",
+                            minimum=0.5, maximum=60.0)
+    speed, grams = result["limiting_speed_mph"], result["max_imbalance_g"]
+    sides = ("left",) if args.model == "corner" else ("left", "right")
+    nu = {s: Nonuniformity() for s in sides}
+    nu["left"] = Nonuniformity(rim_mass=units.g_to_kg(grams))
+    settle = max(0.5 * duration, duration - 0.5)
+    run = simulate_vehicle(vehicle, model=args.model, speed=units.mph_to_mps(speed),
+                           friction=args.round_trip_friction, nonuniformity=nu,
+                           duration=duration, settle_s=settle)
+    sw = run.summary["sw_accel_order1_dps2"]
+    return {"speed_mph": speed, "imbalance_g": grams, "friction": args.round_trip_friction,
+            "duration_s": duration, "settle_s": settle,
+            "threshold_dps2": result["threshold_dps2"], "time_domain_dps2": sw,
+            "error_pct": 100.0 * (sw / result["threshold_dps2"] - 1.0),
+            "wall_time_s": run.summary["wall_time_s"]}
 
 
 def _tolerance_plot(result, path):
@@ -280,6 +311,16 @@ def register(sub):
                     "limiting speed; --hsu FILE: pass/fail of that tire.")
     p.add_argument("--threshold-dps2", default="400",
                    help="order-1 SW acceleration limit, deg/s^2 (default 400)")
+    p.add_argument("--round-trip", action="store_true",
+                   help="simulate the admissible imbalance at the limiting speed in the time "
+                        "domain and report its order-1 SW acceleration (slow: ~1 min)")
+    p.add_argument("--round-trip-friction", choices=["linear", "iwan", "thesis"],
+                   default="linear",
+                   help="friction of the round-trip run (default linear, as the response "
+                        "model; iwan shows what slip does)")
+    p.add_argument("--round-trip-duration-s", default="1.2",
+                   help="simulated time of the round-trip run, s (default 1.2; the order "
+                        "fit uses the last 0.5 s)")
     p.add_argument("--hsu", metavar="FILE", default=None,
                    help="HSU results (YAML/JSON, see tire-hsu) of a tire to pass or fail")
     _common(p)

@@ -73,6 +73,17 @@ def test_linearisation_is_speed_independent_and_shared(vehicle):
     assert r2.phasor == pytest.approx(-0.5 * r.phasor, rel=1e-12)
 
 
+def test_per_speed_linearisation_path_agrees(vehicle, monkeypatch):
+    from nibble_drake.analysis import vehicle_response
+
+    speeds = [66.0, 74.0, 82.0]
+    shared = speed_sweep(vehicle, speeds, imbalance_g=28.0)
+    monkeypatch.setattr(vehicle_response, "_same", lambda a, b: False)
+    each = speed_sweep(vehicle, speeds, imbalance_g=28.0)
+    assert not each.shared_linearisation
+    assert each.phasor == pytest.approx(shared.phasor, rel=1e-9)
+
+
 def test_tolerance_is_consistent_and_round_trips(vehicle, tol):
     adm = np.array(tol["admissible_imbalance_g"])
     assert tol["max_imbalance_g"] == pytest.approx(adm.min(), rel=1e-12)

@@ -163,13 +163,15 @@ def test_thesis_variations_directions(vehicle):
     rows = {(r["name"], r["variation_pct"]): r for r in vs.variation_rows(
         [v for name, pct, *_ in vs.THESIS_VARIATIONS
          for v in vs.run_variations(vehicle, [name], pct, speeds_mph=SPEEDS)])}
-    # More column damping limits the resonant peak.
-    assert rows[("steering.column_bearing_damping", 50.0)]["peak_sw_accel_change_pct"] < -2
+    # More column damping lowers the resonant peak, but +-50 % is the weakest of the four.
+    assert rows[("steering.column_bearing_damping", 50.0)]["peak_sw_accel_change_pct"] < 0
+    assert rows[("steering.column_bearing_damping", -50.0)]["peak_sw_accel_change_pct"] > 0
     # Compliant friction is the strongest of the four; stiffer friction lowers the peak.
     swing = {n: max(abs(rows[(n, p)]["peak_sw_accel_change_pct"]),
                     abs(rows[(n, -p)]["peak_sw_accel_change_pct"]))
              for n, p, *_ in vs.THESIS_VARIATIONS}
     assert max(swing, key=swing.get) == "friction.iwan.stiffness"
+    assert min(swing, key=swing.get) == "steering.column_bearing_damping"
     assert rows[("friction.iwan.stiffness", 20.0)]["peak_sw_accel_change_pct"] < 0
 
 

@@ -22,8 +22,10 @@ What it assumes: small motion about curb (the linearisation), friction stuck (no
 describing-function amplitude dependence), and the rim weight's second-order couplings
 (its share of hub inertia, the hub-twist modulation of its angle) dropped. With linear
 friction it agrees with the time-domain run (``simulate_vehicle(friction="linear")``) to
-within a few percent (tested); with the Iwan friction the time domain is lower (~878 vs
-1081 deg/s^2 at 75 mph, 28 g) because the friction slips and dissipates.
+within a few percent (tested). With the refitted Iwan friction the time domain is about
+twice as high at the 400 deg/s^2 level (816.9 deg/s^2 for 13.6 g at 80 mph, corner): the
+element microslips, the steering-wheel mode softens toward the wheel band. Friction slip
+needs a describing-function response; see docs/sensitivity.md.
 
 Speed enters the linearisation only through the tire's prescribed spin; the matrices are
 found to be identical at all speeds for the F-150 (hub spin prescribed, no speed-dependent

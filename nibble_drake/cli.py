@@ -31,6 +31,7 @@ COMMAND_MODULES = [
     "steering",
     "linear",
     "gap",
+    "studies",
 ]
 
 EXIT_BAD_INPUT = 2

@@ -273,7 +273,7 @@ def sweep(quick=False):
     from nibble_drake.analysis.vehicle_linear import order1_response
 
     vehicle = load_vehicle()
-    speeds = [60.0 + k for k in range(26)]
+    speeds = [71.0 + 2 * k for k in range(6)] if quick else [60.0 + k for k in range(26)]
     out = {}
     for method in ("periodic", "linear"):
         t0, c0 = time.perf_counter(), time.process_time()
@@ -282,7 +282,8 @@ def sweep(quick=False):
                   for v in speeds]
         out[method] = {"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
                        "sw_accel_order1_dps2": values,
-                       "critical_speed_mph": speeds[int(max(range(26), key=values.__getitem__))]}
+                       "critical_speed_mph": speeds[int(max(range(len(speeds)),
+                                                            key=values.__getitem__))]}
     # Warm caches: the same periodic sweep again (what a study pays per extra sweep).
     t0 = time.perf_counter()
     for v in speeds:
@@ -295,7 +296,7 @@ def sweep(quick=False):
     for v in check:
         c0 = time.process_time()
         run = simulate_vehicle(vehicle, model="corner", speed=units.mph_to_mps(v),
-                               friction="iwan", duration=1.5 if quick else 4.0)
+                               friction="iwan", duration=1.2 if quick else 4.0)
         dt = time.process_time() - c0
         t_time += dt
         per = out["periodic"]["sw_accel_order1_dps2"][speeds.index(v)]
@@ -306,7 +307,8 @@ def sweep(quick=False):
     per_case_periodic = out["periodic"]["cpu_s"] / len(speeds)
     worst = max(abs(r["rel_diff"]) for r in rows)
     speed_up = per_case_time / per_case_periodic
-    return {"what": "corner, 28 g left rim, iwan friction, 60-85 mph in 1 mph steps",
+    return {"what": f"corner, 28 g left rim, iwan friction, {speeds[0]:g}-{speeds[-1]:g} mph "
+                    f"({len(speeds)} speeds)",
             "periodic": out["periodic"], "linear": out["linear"], "time_domain_checks": rows,
             "speed_up_periodic_over_time_cpu": speed_up, "max_rel_diff_periodic_vs_time": worst,
             "target": "periodic >= 20x faster than time, within 5 %, sweep < 2 s",

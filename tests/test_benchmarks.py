@@ -25,7 +25,9 @@ def test_quick_benchmark_prints_one_json_object_and_a_table(tmp_path):
         < 1e-12
     assert peer["peak_rss_mb"] > 50 and doc["cases"]["baseline"]["peak_rss_mb"] > 50
     sweep = doc["cases"]["sweep"]
-    assert sweep["status"] == "not available" or "periodic" in json.dumps(sweep)
+    # Either the placeholder (module missing) or the real comparison.
+    assert sweep.get("status") == "not available" or (
+        "periodic" in sweep and sweep["time_domain_checks"][0]["time_sw_accel_order1_dps2"] > 0)
     text = md.read_text()
     assert text.startswith("# Benchmark results (quick)")
     table = [ln for ln in text.splitlines() if ln.startswith("|")]

@@ -17,6 +17,26 @@ from nibble_drake.errors import InputError
 from nibble_drake.params import Nonuniformity
 
 
+def add_run_condition_options(p):
+    """Wheel-weight angles, right wheel, condition, friction, run length and accuracy:
+    the options every vehicle run shares (simulate, sweep, population)."""
+    p.add_argument("--imbalance-angle-deg", default="0",
+                   help="angle of the left wheel weight, deg (default 0)")
+    p.add_argument("--right-imbalance-g", default="0",
+                   help="axle model: wheel weight on the right rim, g (default 0)")
+    p.add_argument("--right-imbalance-angle-deg", default="0",
+                   help="axle model: angle of the right wheel weight, deg (default 0)")
+    p.add_argument("--condition", choices=["road", "shop"], default="road",
+                   help="road (tire on the road) or shop (on jack stands); default road")
+    p.add_argument("--friction", choices=["iwan", "thesis", "linear"], default=None,
+                   help="steering friction model (default: the vehicle file's, iwan)")
+    p.add_argument("--duration-s", default="4",
+                   help="time domain: simulated time per run, s (default 4)")
+    p.add_argument("--accuracy", default="1e-5",
+                   help="time domain: integrator accuracy (radau3, error-controlled; "
+                        "default 1e-5)")
+
+
 def add_vehicle_run_options(p, *, speed=True, imbalance=True):
     """The options shared by simulate and sweep (model, condition, friction, ...)."""
     if speed:
@@ -24,23 +44,11 @@ def add_vehicle_run_options(p, *, speed=True, imbalance=True):
     if imbalance:
         p.add_argument("--imbalance-g", default="28",
                        help="wheel weight on the left rim (at R_H), g (default 28)")
-    p.add_argument("--imbalance-angle-deg", default="0",
-                   help="angle of the left wheel weight, deg (default 0)")
-    p.add_argument("--right-imbalance-g", default="0",
-                   help="axle model: wheel weight on the right rim, g (default 0)")
-    p.add_argument("--right-imbalance-angle-deg", default="0",
-                   help="axle model: angle of the right wheel weight, deg (default 0)")
     p.add_argument("--model", choices=["corner", "axle"], default="axle",
                    help="corner: one corner, the rack's far end held by the far side's "
                         "equivalent stiffness; axle: both corners on one rack (as tested); "
                         "default axle")
-    p.add_argument("--condition", choices=["road", "shop"], default="road",
-                   help="road (tire on the road) or shop (on jack stands); default road")
-    p.add_argument("--friction", choices=["iwan", "thesis", "linear"], default=None,
-                   help="steering friction model (default: the vehicle file's, iwan)")
-    p.add_argument("--duration-s", default="4", help="simulated time, s (default 4)")
-    p.add_argument("--accuracy", default="1e-5",
-                   help="integrator accuracy (radau3, error-controlled; default 1e-5)")
+    add_run_condition_options(p)
     add_vehicle(p)
     add_json(p)
     add_out(p)

@@ -18,6 +18,7 @@ from nibble_drake.commands.common import (
     parse_number,
     vehicle_from_args,
 )
+from nibble_drake.commands.simulate import add_run_condition_options, run_options
 from nibble_drake.errors import InputError
 
 
@@ -30,20 +31,7 @@ def add_model_option(parser, *, method_default="time"):
                         help="time: time-domain runs (the reference); periodic: periodic "
                              "steady state with describing functions for the friction; "
                              f"linear: linearised model (default {method_default})")
-    parser.add_argument("--condition", choices=["road", "shop"], default="road",
-                        help="road or shop (on jack stands); default road")
-    parser.add_argument("--friction", choices=["iwan", "thesis", "linear"], default=None,
-                        help="steering friction model (default: the vehicle file's)")
-    parser.add_argument("--imbalance-angle-deg", default="0",
-                        help="angle of the left wheel weight, deg (default 0)")
-    parser.add_argument("--right-imbalance-g", default="0",
-                        help="axle: wheel weight on the right rim, g (default 0)")
-    parser.add_argument("--right-imbalance-angle-deg", default="0",
-                        help="axle: angle of the right wheel weight, deg (default 0)")
-    parser.add_argument("--duration-s", default="4",
-                        help="time method: simulated time per case, s (default 4)")
-    parser.add_argument("--accuracy", default="1e-5",
-                        help="time method: integrator accuracy (default 1e-5)")
+    add_run_condition_options(parser)
     # Makes stand-in cases slow, for kill-and-resume tests and timing the machinery.
     parser.add_argument("--standin-delay-s", type=float, default=0.0,
                         help=argparse.SUPPRESS)
@@ -62,6 +50,7 @@ def model_fixed(args, model):
         fixed["sleep_s"] = float(args.standin_delay_s)
     if is_vehicle:
         check_method(args.method)
+        duration, accuracy = run_options(args)
         fixed.update({
             "method": args.method, "condition": args.condition, "friction": args.friction,
             "imbalance_angle_deg": parse_number(args.imbalance_angle_deg,
@@ -70,9 +59,7 @@ def model_fixed(args, model):
                                               minimum=0.0, maximum=5000.0),
             "right_imbalance_angle_deg": parse_number(args.right_imbalance_angle_deg,
                                                       "--right-imbalance-angle-deg"),
-            "duration_s": parse_number(args.duration_s, "--duration-s", positive=True,
-                                       maximum=600.0),
-            "accuracy": parse_number(args.accuracy, "--accuracy", positive=True, maximum=0.1),
+            "duration_s": duration, "accuracy": accuracy,
         })
     return fixed, vehicle_hash(vehicle)
 

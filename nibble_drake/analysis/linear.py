@@ -794,8 +794,14 @@ def campbell(mode_frequencies_vs_speed: Mapping[str, Sequence[float]], speeds,
 
 
 def plot_campbell(path, *, speeds, mode_frequencies_vs_speed, wheel_hz_of_speed,
-                  orders=(1, 2), crossings=(), speed_label="speed", title="Campbell diagram"):
-    """Save a Campbell diagram (mode frequencies and order lines against speed) to ``path``."""
+                  orders=(1, 2), crossings=(), speed_label="speed", title="Campbell diagram",
+                  max_frequency_hz=None):
+    """Save a Campbell diagram (mode frequencies and order lines against speed) to ``path``.
+
+    ``max_frequency_hz`` (default: 1.5 x the highest order line, at least 30 Hz) caps the
+    frequency axis so the band the orders sweep stays readable; modes wholly above it are
+    named in the legend with their frequency range instead of squashing the plot.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -803,9 +809,19 @@ def plot_campbell(path, *, speeds, mode_frequencies_vs_speed, wheel_hz_of_speed,
 
     v = np.asarray(speeds, dtype=float)
     fw = _wheel_hz(wheel_hz_of_speed, v)
+    top = (max(30.0, 1.5 * max(orders) * float(np.nanmax(fw))) if max_frequency_hz is None
+           else float(max_frequency_hz))
     fig, ax = plt.subplots(figsize=(7, 4.5))
+    above = []
     for name, f in mode_frequencies_vs_speed.items():
+        f = np.asarray(f, dtype=float)
+        if np.nanmin(f) > top:
+            above.append(f"{name}: {np.nanmin(f):.0f}-{np.nanmax(f):.0f} Hz")
+            continue
         ax.plot(v, f, "-", lw=1.6, label=str(name))
+    if above:
+        ax.plot([], [], " ", label="above the axis: " + "; ".join(above))
+    ax.set_ylim(0.0, top)
     for order in orders:
         ax.plot(v, order * fw, "k--", lw=0.9)
         ax.annotate(f"order {order:g}", (v[-1], order * fw[-1]), fontsize=8,

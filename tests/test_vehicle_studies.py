@@ -1,9 +1,12 @@
-"""Vehicle sensitivity and tolerance on the linearised vehicle (issue 8).
+"""Vehicle sensitivity and tolerance on the fast order-1 response (issue 8).
 
-Numbers checked: the linear order-1 response against a short time-domain run (linear
-friction), the rim-weight phasor against the tire model's own rim force, semi-analytic
-gradients against central differences of the whole pipeline, the tolerance round trip,
-the HSU pass/fail boundary at the admissible T1H, the CLI JSON contract.
+Numbers checked: the layer's response against ``vehicle_linear.order1_response`` (fresh
+linearisation, the tire model's own blocked force), the rim-weight phasor against the
+tire model's rim force, the tolerance round trip (harmonic balance at the admissible
+imbalance = the threshold, through the independent path; time domain in the slow test),
+the amplitude dependence (HB admits less than the stuck model), the HSU pass/fail
+boundary, implicit HB gradients against central differences of the whole pipeline, the
+CLI JSON contract.
 """
 
 import json
@@ -16,13 +19,11 @@ import numpy as np
 import pytest
 
 from nibble_drake import units
+from nibble_drake.analysis import vehicle_linear as vl
+from nibble_drake.analysis import vehicle_response as vr
 from nibble_drake.analysis import vehicle_sensitivity as vs
-from nibble_drake.analysis.sensitivity import central_difference_gradient, vehicle_parameters
-from nibble_drake.analysis.vehicle_response import (
-    linear_vehicle,
-    rim_weight_phasor,
-    speed_sweep,
-)
+from nibble_drake.analysis.sensitivity import central_difference_gradient
+from nibble_drake.analysis.vehicle_response import rim_weight_phasor, speed_sweep
 from nibble_drake.analysis.vehicle_tolerance import hsu_pass_fail, tolerance
 from nibble_drake.params import ForceVariationHarmonic, HsuResults, Nonuniformity
 from nibble_drake.vehicle import load_vehicle, with_parameter
@@ -39,6 +40,11 @@ def vehicle():
 @pytest.fixture(scope="module")
 def tol(vehicle):
     return tolerance(vehicle, speeds_mph=SPEEDS, threshold_dps2=400.0)
+
+
+@pytest.fixture(scope="module")
+def tol_linear(vehicle):
+    return tolerance(vehicle, speeds_mph=SPEEDS, threshold_dps2=400.0, method="linear")
 
 
 def test_rim_weight_phasor_is_the_tire_models_rim_force(vehicle):
@@ -58,121 +64,186 @@ def test_rim_weight_phasor_is_the_tire_models_rim_force(vehicle):
         expected = np.real(F * np.exp(1j * omega * t))
         # The tire adds the hub's small torsional twist to the weight's angle.
         assert f == pytest.approx(expected, rel=2e-3, abs=2e-3 * abs(F[0]))
+    # ... and the blocked hub force of vehicle_linear (the HSU machine's force).
+    blocked = vl.blocked_hub_force(vm, "left", Nonuniformity(rim_mass=m, rim_angle=angle))
+    assert blocked == pytest.approx(F, rel=1e-9)
 
 
-def test_linearisation_is_speed_independent_and_shared(vehicle):
-    a = linear_vehicle(vehicle, speed=units.mph_to_mps(62.0))
-    b = linear_vehicle(vehicle, speed=units.mph_to_mps(83.0))
-    for x, y in zip(a.matrices(), b.matrices(), strict=True):
-        assert np.max(np.abs(x - y)) <= 1e-10 * np.max(np.abs(x))
-    r = speed_sweep(vehicle, [65.0, 75.0, 85.0], imbalance_g=28.0)
-    assert r.shared_linearisation
-    # Linear in the imbalance; a rim weight at the opposite angle flips only the phase.
-    r2 = speed_sweep(vehicle, [65.0, 75.0, 85.0], imbalance_g=14.0, imbalance_angle_deg=180)
-    assert r2.sw_accel_dps2 == pytest.approx(0.5 * r.sw_accel_dps2, rel=1e-12)
-    assert r2.phasor == pytest.approx(-0.5 * r.phasor, rel=1e-12)
+def test_layer_equals_order1_response_and_shares_one_linearisation(vehicle):
+    """The layer (one shared linearisation, analytic rim-weight phasor) against a fresh
+    ``order1_response`` per speed (its own linearisation and blocked force)."""
+    speeds = [66.0, 74.0, 83.0]
+    models, shared = vr.linear_models(vehicle, speeds)
+    assert shared
+    for method in ("periodic", "linear"):
+        r = speed_sweep(vehicle, speeds, imbalance_g=14.0, imbalance_angle_deg=30.0,
+                        method=method, models=(models, shared))
+        each = speed_sweep(vehicle, speeds, imbalance_g=14.0, imbalance_angle_deg=30.0,
+                           method=method,
+                           models=vr.linear_models(vehicle, speeds, shared=False))
+        assert not each.shared_linearisation
+        assert each.phasor == pytest.approx(r.phasor, rel=1e-9)
+        for s, value in zip(speeds, r.sw_accel_dps2, strict=True):
+            ref = vl.order1_response(
+                vehicle, model="axle", speed=units.mph_to_mps(s), method=method,
+                nonuniformity={"left": Nonuniformity(rim_mass=0.014,
+                                                     rim_angle=math.radians(30.0)),
+                               "right": Nonuniformity()})
+            assert value == pytest.approx(ref["sw_accel_order1_dps2"], rel=1e-8)
 
 
-def test_per_speed_linearisation_path_agrees(vehicle, monkeypatch):
-    from nibble_drake.analysis import vehicle_response
+def test_stuck_response_is_linear_and_the_periodic_one_is_not(vehicle):
+    lin = speed_sweep(vehicle, [74.0, 84.0], imbalance_g=28.0, method="linear")
+    lin2 = speed_sweep(vehicle, [74.0, 84.0], imbalance_g=14.0, imbalance_angle_deg=180,
+                       method="linear")
+    assert lin2.phasor == pytest.approx(-0.5 * lin.phasor, rel=1e-12)
+    hb = speed_sweep(vehicle, [74.0, 84.0], imbalance_g=28.0)
+    hb2 = speed_sweep(vehicle, [74.0, 84.0], imbalance_g=14.0)
+    # The Iwan element slips more at 28 g: softer, the SW mode nearer the band.
+    assert np.all(hb.sw_accel_dps2 > 2.05 * hb2.sw_accel_dps2)
+    assert np.all(hb.sw_accel_dps2 > 1.3 * lin.sw_accel_dps2)
 
-    speeds = [66.0, 74.0, 82.0]
-    shared = speed_sweep(vehicle, speeds, imbalance_g=28.0)
-    monkeypatch.setattr(vehicle_response, "_same", lambda a, b: False)
-    each = speed_sweep(vehicle, speeds, imbalance_g=28.0)
-    assert not each.shared_linearisation
-    assert each.phasor == pytest.approx(shared.phasor, rel=1e-9)
 
-
-def test_tolerance_is_consistent_and_round_trips(vehicle, tol):
+def test_tolerance_round_trips_on_the_harmonic_balance(vehicle, tol, tol_linear):
     adm = np.array(tol["admissible_imbalance_g"])
     assert tol["max_imbalance_g"] == pytest.approx(adm.min(), rel=1e-12)
     assert tol["limiting_speed_mph"] == SPEEDS[int(np.argmin(adm))]
     assert 60.0 < tol["limiting_speed_mph"] < 85.0  # the resonance is inside the range
-    # Round trip with the same response model: the admissible weight gives the threshold.
+    assert tol["method"] == "periodic" and tol["friction"] == "iwan"
+    # Round trip through the independent path (fresh linearisation, blocked force).
     for k in (0, int(np.argmin(adm)), len(SPEEDS) - 1):
-        r = speed_sweep(vehicle, [SPEEDS[k]], imbalance_g=adm[k])
-        assert r.sw_accel_dps2[0] == pytest.approx(400.0, rel=1e-9)
-    # Doubling the threshold doubles every admissible amplitude (linear response).
-    tol2 = tolerance(vehicle, speeds_mph=SPEEDS, threshold_dps2=800.0)
-    assert np.array(tol2["admissible_t1h_N"]) == pytest.approx(
-        2 * np.array(tol["admissible_t1h_N"]), rel=1e-12)
+        ref = vl.order1_response(
+            vehicle, model="axle", speed=units.mph_to_mps(SPEEDS[k]), method="periodic",
+            nonuniformity={"left": Nonuniformity(rim_mass=units.g_to_kg(adm[k])),
+                           "right": Nonuniformity()})
+        assert ref["sw_accel_order1_dps2"] == pytest.approx(400.0, rel=0.005)
+    # Same for T1H, as a pure tangential blocked force at the limiting speed.
+    k = SPEEDS.tolist().index(tol["t1h_limiting_speed_mph"])
+    models, _ = vr.linear_models(vehicle, [SPEEDS[k]], shared=False)
+    u = vr.input_vector(models[0], {"left": np.array([tol["max_t1h_N"], 0.0])})
+    assert vr.order1(models[0], u).sw_accel_dps2 == pytest.approx(400.0, rel=1e-6)
+    # The friction slips: the harmonic balance admits less than the stuck model
+    # everywhere, and twice the threshold admits less than twice the imbalance.
+    assert np.all(adm < np.array(tol_linear["admissible_imbalance_g"]))
+    tol2 = tolerance(vehicle, speeds_mph=[tol["limiting_speed_mph"]], threshold_dps2=800.0)
+    assert tol2["max_imbalance_g"] < 1.9 * tol["max_imbalance_g"]
+    # The stuck model is proportional: twice the threshold, twice every amplitude.
+    lin2 = tolerance(vehicle, speeds_mph=SPEEDS, threshold_dps2=800.0, method="linear")
+    assert np.array(lin2["admissible_t1h_N"]) == pytest.approx(
+        2 * np.array(tol_linear["admissible_t1h_N"]), rel=1e-9)
 
 
 def test_hsu_pass_fail_switches_at_the_admissible_t1h(vehicle, tol):
     t1h = tol["max_t1h_N"]
-    speeds = SPEEDS
 
     def tire(amplitude):
         return HsuResults(harmonics=[ForceVariationHarmonic(
             direction="tangential", order=1, amplitude=amplitude, phase=0.4,
             source="fixed")])
 
-    ok = hsu_pass_fail(vehicle, tire(0.99 * t1h), speeds_mph=speeds)
-    bad = hsu_pass_fail(vehicle, tire(1.01 * t1h), speeds_mph=speeds)
+    ok = hsu_pass_fail(vehicle, tire(0.99 * t1h), speeds_mph=SPEEDS)
+    bad = hsu_pass_fail(vehicle, tire(1.01 * t1h), speeds_mph=SPEEDS)
     assert ok["pass"] and not bad["pass"]
     assert bad["speed_of_max_mph"] == tol["t1h_limiting_speed_mph"]
-    assert bad["max_sw_accel_dps2"] == pytest.approx(1.01 * 400.0, rel=1e-9)
+    assert ok["max_sw_accel_dps2"] < 400.0 < bad["max_sw_accel_dps2"] < 1.05 * 400.0
 
 
 GRADIENT_NAMES = [
     "steering.column_bearing_damping", "steering.sw_inertia", "friction.iwan.stiffness",
+    "friction.iwan.residual_stiffness", "friction.iwan.breakaway",
     "steering.torsion_bar_stiffness", "suspension.kingpin_inertia",
     "suspension.tie_rod_stiffness", "tire.rolling_radius", "tire.rim_radius",
-    "suspension.wheel_assembly_mass", "tire.cornering_stiffness", "steering.pinion_radius",
-    "suspension.uca_bushing_axial_damping",
+    "suspension.wheel_assembly_mass", "tire.cornering_stiffness",
 ]
+GRADIENT_IMBALANCE_G = 14.0  # near the threshold level: the peak is inside 60-85 mph
 
 
-def test_gradients_match_central_differences(vehicle):
-    g = vs.gradients(vehicle, GRADIENT_NAMES, speeds_mph=SPEEDS)
+def _check_gradients(vehicle, method, names):
+    kw = {"speeds_mph": SPEEDS, "imbalance_g": GRADIENT_IMBALANCE_G, "method": method}
+    g = vs.gradients(vehicle, names, **kw)
     assert not g["base"]["on_edge"]
-    base = vehicle_parameters(vehicle, GRADIENT_NAMES)
-    fd = central_difference_gradient(vs.metrics_function(vehicle, speeds_mph=SPEEDS), base,
-                                     GRADIENT_NAMES, rel_step=2e-4)
-    for response, tol_abs in (("peak_sw_accel_dps2", 1e-6),
+    base = vs.parameters(vehicle, names)
+    fd = central_difference_gradient(vs.metrics_function(vehicle, **kw), base, names,
+                                     rel_step=2e-5)
+    for response, tol_abs in (("peak_sw_accel_dps2", 1e-3),
                               ("critical_speed_mph", 1e-4),
                               ("resonance_frequency_hz", 1e-5)):
-        for n in GRADIENT_NAMES:
+        for n in names:
             exact = g["gradients"][response][n]
             numeric = fd[response][n] * base[n]  # d / d ln p
             assert exact == pytest.approx(numeric, rel=0.02, abs=tol_abs), (response, n)
-    # Gradients that must be what they are: the response is proportional to R_H.
+    return g
+
+
+def test_harmonic_balance_gradients_match_central_differences(vehicle):
+    """Implicit differentiation of the HB fixed point vs re-solving it (12 parameters)."""
+    names = [*GRADIENT_NAMES, "friction.iwan.stiffness_scale"]
+    g = _check_gradients(vehicle, "periodic", names)
+    gp = g["gradients"]["peak_sw_accel_dps2"]
+    # The response is proportional to R_H at fixed friction amplitudes, but the friction
+    # amplitude grows with it: d ln peak / d ln R_H > 1.
+    assert gp["tire.rim_radius"] > 1.05 * g["base"]["peak_sw_accel_dps2"]
+    # The derived factor scales both stiffnesses: its gradient is their sum.
+    assert gp["friction.iwan.stiffness_scale"] == pytest.approx(
+        gp["friction.iwan.stiffness"] + gp["friction.iwan.residual_stiffness"], rel=1e-6)
+
+
+def test_stuck_gradients_match_central_differences(vehicle):
+    # (Not the rolling radius here: the stuck peak lies between two nearly equal grid
+    # points, 74 and 75 mph, and a step in R swaps them, so the central difference of
+    # the parabola vertex jumps; the implicit gradient is fine, see the HB test.)
+    names = [n for n in GRADIENT_NAMES if n != "tire.rolling_radius"]
+    g = _check_gradients(vehicle, "linear", names)
+    # Stuck: the response is proportional to R_H (F = m R_H Omega^2).
     assert g["gradients"]["peak_sw_accel_dps2"]["tire.rim_radius"] == pytest.approx(
-        g["base"]["peak_sw_accel_dps2"], rel=1e-9)
-    assert abs(g["gradients"]["critical_speed_mph"]["tire.rim_radius"]) < 1e-9
+        g["base"]["peak_sw_accel_dps2"], rel=1e-6)
+    assert abs(g["gradients"]["critical_speed_mph"]["tire.rim_radius"]) < 1e-6
+    assert abs(g["gradients"]["peak_sw_accel_dps2"]["friction.iwan.breakaway"]) < 1e-9
 
 
 def test_parameter_list_is_physical_and_variable(vehicle):
     names = vs.parameter_names(vehicle)
     assert len(names) >= 40
     for n, *_ in vs.THESIS_VARIATIONS:
-        assert n in names
+        assert n in names or n in vs.DERIVED
+    assert "friction.iwan.breakaway" in names  # slip acts in the harmonic balance
+    assert "friction.iwan.breakaway" not in vs.parameter_names(vehicle, "linear")
     assert not any(n.startswith(("operating.", "sensors.", "friction.thesis.")) for n in names)
     # Every listed parameter can be varied by a percentage and validates (+-5 %: the
     # pinion radius and the rack travel per revolution must agree within 10 %).
     for n in names:
-        value = vehicle_parameters(vehicle, [n])[n]
+        value = vs.parameter_value(vehicle, n)
         assert value != 0.0 and math.isfinite(value)
         with_parameter(vehicle, n, value * 1.05)
         with_parameter(vehicle, n, value * 0.95)
+    scaled = vs.vehicle_with(vehicle, {"friction.iwan.stiffness_scale": 1.2})
+    assert scaled.friction.iwan.stiffness == pytest.approx(1.2 * vehicle.friction.iwan.stiffness)
+    assert scaled.friction.iwan.residual_stiffness == pytest.approx(
+        1.2 * vehicle.friction.iwan.residual_stiffness)
+    assert scaled.friction.iwan.breakaway == vehicle.friction.iwan.breakaway
 
 
-def test_thesis_variations_directions(vehicle):
-    """The physics the docs table rests on (docs/sensitivity.md)."""
+def test_thesis_variations_with_the_slipping_friction(vehicle):
+    """The physics the docs table rests on (docs/sensitivity.md), at the threshold level
+    (14 g) where the nibble peak is inside 60-85 mph."""
+    kw = {"speeds_mph": SPEEDS, "imbalance_g": GRADIENT_IMBALANCE_G}
     rows = {(r["name"], r["variation_pct"]): r for r in vs.variation_rows(
         [v for name, pct, *_ in vs.THESIS_VARIATIONS
-         for v in vs.run_variations(vehicle, [name], pct, speeds_mph=SPEEDS)])}
-    # More column damping lowers the resonant peak, but +-50 % is the weakest of the four.
-    assert rows[("steering.column_bearing_damping", 50.0)]["peak_sw_accel_change_pct"] < 0
-    assert rows[("steering.column_bearing_damping", -50.0)]["peak_sw_accel_change_pct"] > 0
-    # Compliant friction is the strongest of the four; stiffer friction lowers the peak.
-    swing = {n: max(abs(rows[(n, p)]["peak_sw_accel_change_pct"]),
-                    abs(rows[(n, -p)]["peak_sw_accel_change_pct"]))
-             for n, p, *_ in vs.THESIS_VARIATIONS}
-    assert max(swing, key=swing.get) == "friction.iwan.stiffness"
-    assert min(swing, key=swing.get) == "steering.column_bearing_damping"
-    assert rows[("friction.iwan.stiffness", 20.0)]["peak_sw_accel_change_pct"] < 0
+         for v in vs.run_variations(vehicle, [name], pct, **kw)])}
+
+    def peak(n, p):
+        return rows[(n, p)]["peak_sw_accel_change_pct"]
+
+    # More column damping lowers the peak; with the friction slipping it acts (a few %).
+    assert peak("steering.column_bearing_damping", 50.0) < -1.0
+    assert peak("steering.column_bearing_damping", -50.0) > 1.0
+    # Softer compliant friction / more SW inertia: the slipping SW mode comes down into
+    # the band and moves the critical speed by several mph (the thesis's "shifts the
+    # resonant frequency").
+    assert peak("friction.iwan.stiffness_scale", -20.0) > 10.0
+    assert peak("friction.iwan.stiffness_scale", 20.0) < 0
+    assert peak("steering.sw_inertia", 25.0) > 10.0
+    assert abs(rows[("steering.sw_inertia", 25.0)]["critical_speed_change_mph"]) > 3.0
 
 
 def cli(*argv):
@@ -201,8 +272,8 @@ def test_tolerance_cli_json_contract(tmp_path, tol):
 
 def test_sensitivity_cli_json_contract(tmp_path):
     p = cli("sensitivity", "--params", "steering.sw_inertia", "friction.iwan.stiffness",
-            "--variation-pct", "10", "--speeds-mph", "70:85:1", "--gradients", "varied",
-            "--json", "--out", str(tmp_path))
+            "--variation-pct", "10", "--speeds-mph", "66:82:1", "--gradients", "varied",
+            "--imbalance-g", "14", "--json", "--out", str(tmp_path))
     assert p.returncode == 0, p.stderr
     out = json.loads(p.stdout)
     assert [(r["name"], r["variation_pct"]) for r in out["parameters"]] == [
@@ -212,6 +283,7 @@ def test_sensitivity_cli_json_contract(tmp_path):
         assert {"name", "variation_pct", "peak_sw_accel_change_pct",
                 "critical_speed_change_mph"} <= set(r)
     assert set(out["gradients"]) == {"steering.sw_inertia", "friction.iwan.stiffness"}
+    assert out["method"] == "periodic" and not out["base_on_edge"]
     # A +-10 % variation is close to the linear estimate from the gradient.
     base = out["base"]["peak_sw_accel_dps2"]
     for r in out["parameters"]:
@@ -222,15 +294,17 @@ def test_sensitivity_cli_json_contract(tmp_path):
     assert bad.returncode == 2 and "--params" in bad.stderr and not bad.stdout
 
 
+@pytest.mark.slow
 def test_time_domain_round_trip_at_the_limiting_speed(vehicle, tol):
     """The admissible imbalance at the limiting speed, simulated in the time domain with
-    linear (stuck) friction, gives the threshold: checks the linear response model (FRF x
-    rim-weight phasor) against the integrated Diagram. 1.2 s simulated (~0.5-1 min wall),
-    order fit on the last 0.5 s (the 14.4 Hz mode's transient decays with tau ~ 0.17 s)."""
+    the vehicle's (iwan) friction on the axle, gives the threshold within 5 %. 2 s
+    simulated, order fit on the last 0.5 s. Measured: 12.524 g at 74 mph -> 397.9
+    deg/s^2 (-0.52 %), ~6 min wall on the loaded 2-core box."""
     from nibble_drake.analysis.vehicle_run import simulate_vehicle
 
     speed, grams = tol["limiting_speed_mph"], tol["max_imbalance_g"]
-    run = simulate_vehicle(vehicle, model="corner", speed=units.mph_to_mps(speed),
-                           friction="linear", duration=1.2, settle_s=0.7,
-                           nonuniformity={"left": Nonuniformity(rim_mass=units.g_to_kg(grams))})
+    run = simulate_vehicle(vehicle, model="axle", speed=units.mph_to_mps(speed),
+                           friction=vehicle.friction.model, duration=2.0, settle_s=1.5,
+                           nonuniformity={"left": Nonuniformity(rim_mass=units.g_to_kg(grams)),
+                                          "right": Nonuniformity()})
     assert run.summary["sw_accel_order1_dps2"] == pytest.approx(400.0, rel=0.05)

@@ -1,40 +1,33 @@
-"""Fast order-1 steering-wheel response of the vehicle over a speed sweep (linearised).
+"""Fast order-1 steering-wheel response over a speed sweep: a thin layer on vehicle_linear.
 
-The time-domain vehicle run costs ~20-30 s of wall time per simulated second, far too slow
-for sensitivity and tolerance studies of hundreds of evaluations. This module gives the
-same order-1 quantity from the linearised vehicle instead:
+The design studies (tolerance, sensitivity, populations) need hundreds to thousands of
+order-1 responses; a time-domain run costs ~20-30 s of wall time per simulated second.
+This module evaluates the same quantity on the linearised vehicle of
+:mod:`nibble_drake.analysis.vehicle_linear` (the one linearisation path of the project):
 
-1. :func:`linear_vehicle` builds :func:`~nibble_drake.diagrams.corner.build_vehicle_model`
-   with a **uniform tire** and ``friction="linear"`` (both friction contacts **stuck**:
-   linear springs, no slip, no friction loss) and linearises it (AutoDiffXd through every
-   subsystem, :func:`~nibble_drake.analysis.linear.linearize`) at the curb context, from
-   ``hub_force_input_{side}`` ([Fx, Fz] N) to ``sw_angular_acceleration`` (rad/s^2). With
-   a uniform tire the curb state is an equilibrium (the hub spin is prescribed).
-2. A wheel weight ``m`` at the rim radius ``R_H`` and angle ``a`` is exactly a rotating hub
-   force ``m R_H Omega^2 (-sin(Omega t + a), -cos(Omega t + a))`` (the tire model's own rim
-   force, :mod:`nibble_drake.systems.tire`), i.e. the phasor ``F = m R_H Omega^2 e^{ja}
-   [j, -1]`` with ``f(t) = Re(F e^{j Omega t})``. Measured HSU force variation is the
-   phasor ``A e^{-j phase}`` per direction (:mod:`nibble_drake.systems.force_variation`).
-3. The order-1 steering-wheel acceleration is ``|H(j Omega) F|`` with ``H = C (j Omega I -
-   A)^-1 B + D`` at the wheel frequency ``Omega = v / R`` (R the rolling radius).
+1. :func:`linear_models`: one :class:`~nibble_drake.analysis.vehicle_linear.VehicleLinearModel`
+   per speed (uniform tires, curb, the friction contacts carrying their describing
+   functions). The F-150's matrices do not depend on speed (the hub spin is prescribed,
+   the tire has no speed-dependent terms): the ends of the sweep are compared (to 1e-10)
+   and one linearisation serves every speed, otherwise each speed is linearised.
+2. The excitation is the blocked hub force injected at ``hub_force_input_{side}``
+   (the tire stays in the model with its dynamic stiffness against hub motion): a wheel
+   weight m at the rim radius R_H is exactly ``m R_H Omega^2 e^{ja} [j, -1]``
+   (:func:`rim_weight_phasor`, equal to ``vehicle_linear.blocked_hub_force``, tested);
+   a first-harmonic tangential force of amplitude T1H is ``[T1H, 0]``; HSU results give
+   their measured phasors (:func:`hsu_phasor`).
+3. :func:`order1` at the wheel frequency ``Omega = v / R``:
 
-What it assumes: small motion about curb (the linearisation), friction stuck (no
-describing-function amplitude dependence), and the rim weight's second-order couplings
-(its share of hub inertia, the hub-twist modulation of its angle) dropped. With linear
-friction it agrees with the time-domain run (``simulate_vehicle(friction="linear")``) to
-within a few percent (tested). With the refitted Iwan friction the time domain is about
-twice as high at the 400 deg/s^2 level (816.9 deg/s^2 for 13.6 g at 80 mph, corner): the
-element microslips, the steering-wheel mode softens toward the wheel band. Friction slip
-needs a describing-function response; see docs/sensitivity.md.
+   - ``method="periodic"`` (default): first-harmonic balance with the vehicle's friction
+     (the Iwan bank's describing function at the amplitude the response produces,
+     ``vehicle_linear.solve_friction_amplitudes``). Amplitude dependent: within ~1.2 % of
+     the time domain with the iwan friction.
+   - ``method="linear"``: the friction **stuck** (the linear springs of the
+     small-amplitude state), response proportional to the excitation. With the fitted
+     iwan element this underestimates the response near the limiting speed about
+     twofold (docs/sensitivity.md).
 
-Speed enters the linearisation only through the tire's prescribed spin; the matrices are
-found to be identical at all speeds for the F-150 (hub spin prescribed, no speed-dependent
-tire terms), so :func:`speed_sweep` linearises at the two ends of the sweep and reuses one
-model when they agree (to 1e-10 relative), otherwise it linearises at every speed.
-
-For HSU-driven runs (``tire="force_source"``) the tire is replaced by the measured blocked
-forces (:class:`~nibble_drake.systems.force_variation.ForceVariationSource`), as
-``simulate_vehicle(force_variation=...)`` does, and the HSU phasors drive the hub input.
+Units: SI inside; deg/s^2 and mph at the edges (``sw_accel_dps2``, ``speeds_mph``).
 """
 
 import dataclasses as dc
@@ -43,100 +36,93 @@ import math
 import numpy as np
 
 from nibble_drake import units
-from nibble_drake.analysis.linear import frf_matrix, linearize
-from nibble_drake.errors import InputError
-from nibble_drake.params import HsuResults, Nonuniformity
+from nibble_drake.analysis import vehicle_linear as vl
+from nibble_drake.errors import InputError, SimulationError
 
-MODELS = {"corner": ("left",), "axle": ("left", "right")}
-TIRES = ("rigid_ring", "force_source")
-OUTPUT = "sw_angular_acceleration"
+MODELS = vl.MODELS
+METHODS = ("periodic", "linear")
+DEFAULT_MODEL = "axle"
+DEFAULT_METHOD = "periodic"
+OUTPUT = "sw_accel"
+INPUTS = ("hub_fore_aft_force", "hub_vertical_force")
 
-
-@dc.dataclass
-class LinearVehicle:
-    """One linearisation of the vehicle: ``x' = A x + B f``, ``sw_accel = C x + D f``.
-
-    Attributes:
-        A, B, C, D: matrices; input f = [Fx, Fz] N at the hub of ``side``; output the
-            steering-wheel angular acceleration, rad/s^2.
-        speed: m/s at which it was linearised. side: the driven corner.
-        rolling_radius: m (wheel frequency = speed / rolling_radius / 2 pi).
-    """
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    speed: float
-    side: str
-    rolling_radius: float
-
-    def frf(self, omega):
-        """H(j omega) (1 x 2 complex, rad/s^2 per N) at each ``omega`` (rad/s): (k, 2)."""
-        return frf_matrix(self.A, self.B, self.C, self.D, np.asarray(omega) / (2 * np.pi))[:, 0, :]
-
-    def matrices(self):
-        return self.A, self.B, self.C, self.D
+METHOD_DESCRIPTIONS = {
+    "periodic": "first-harmonic balance (periodic steady state) with the friction's "
+                "describing functions at the self-consistent amplitudes",
+    "linear": "linearised vehicle with the friction stuck (linear in the excitation)",
+}
 
 
-def linear_vehicle(vehicle, *, speed, model="corner", tire="rigid_ring", side="left"):
-    """Linearise the vehicle (uniform tire, stuck friction) at curb; see the module doc.
-
-    Args:
-        vehicle: :class:`~nibble_drake.params.Vehicle`.
-        speed: m/s.
-        model: "corner" or "axle".
-        tire: "rigid_ring" (uniform rigid-ring tire) or "force_source" (tire replaced by
-            the HSU force source with zero force variation).
-        side: the corner whose hub force input is the input.
-
-    Returns:
-        :class:`LinearVehicle`.
-    """
-    from nibble_drake.diagrams.corner import build_vehicle_model
-
-    if model not in MODELS:
-        raise InputError(f"--model: expected corner or axle, got {model!r}")
-    if tire not in TIRES:
-        raise InputError(f"tire: expected one of {', '.join(TIRES)}, got {tire!r}")
-    sides = MODELS[model]
-    if side not in sides:
-        raise InputError(f"side: {side!r} is not in the {model} model")
-    fv = {s: HsuResults(harmonics=[]) for s in sides} if tire == "force_source" else None
-    vm = build_vehicle_model(vehicle, sides=sides, speed=float(speed), friction="linear",
-                             nonuniformity={s: Nonuniformity() for s in sides},
-                             force_variation=fv)
-    ctx = vm.default_context()
-    lin = linearize(vm.diagram, ctx, input_ports=[f"hub_force_input_{side}"],
-                    output_ports=[OUTPUT], method="autodiff")
-    return LinearVehicle(A=lin.A, B=lin.B, C=lin.C, D=lin.D, speed=float(speed), side=side,
-                         rolling_radius=float(vehicle.tire.rolling_radius))
+def response_model(method, friction_model):
+    """One line naming the response model (for JSON outputs)."""
+    if method == "linear":
+        return "linearised vehicle, friction stuck (linear), curb"
+    return (f"harmonic balance on the linearised vehicle, {friction_model} friction "
+            "(describing functions), curb")
 
 
+def check_method(method):
+    if method not in METHODS:
+        raise InputError(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
+    return method
+
+
+# ------------------------------------------------------------------ linear models
 def _same(a, b, rtol=1e-10):
-    for x, y in zip(a.matrices(), b.matrices(), strict=True):
+    for x, y in zip((a.base.A, a.base.B, a.base.C, a.base.D),
+                    (b.base.A, b.base.B, b.base.C, b.base.D), strict=True):
         scale = max(float(np.max(np.abs(x))) if x.size else 0.0, 1e-300)
         if x.shape != y.shape or float(np.max(np.abs(x - y), initial=0.0)) > rtol * scale:
             return False
     return True
 
 
-def linear_models(vehicle, speeds, *, check_speed_dependence=True, **kwargs):
-    """One :class:`LinearVehicle` per speed (m/s); one shared model when the ends agree.
+def wheel_hz(vehicle, speed):
+    """Wheel (order-1) frequency, Hz, at ``speed`` m/s: v / (2 pi R_rolling)."""
+    return float(speed) / (2 * math.pi * vehicle.tire.rolling_radius)
 
-    ``check_speed_dependence=False`` skips the check and shares the first speed's model
-    (for many evaluations of a vehicle family already checked, e.g. a Sobol' study).
+
+def linearize(vehicle, *, speed, model=DEFAULT_MODEL, friction_model=None, condition=None):
+    """The :class:`~nibble_drake.analysis.vehicle_linear.VehicleLinearModel` at ``speed`` m/s."""
+    if model not in MODELS:
+        raise InputError(f"--model: expected corner or axle, got {model!r}")
+    return vl.linearize_vehicle(vehicle, model=model, speed=float(speed), condition=condition,
+                                friction_model=friction_model)
+
+
+def at_speed(vlm, vehicle, speed):
+    """``vlm`` (speed independent) re-labelled for ``speed`` m/s (wheel and reference Hz).
+
+    The copy drops ``vehicle_model`` (built at the other speed): excitations are given
+    as hub-force phasors here, never re-derived from that model's tire."""
+    f = wheel_hz(vehicle, speed)
+    return dc.replace(vlm, speed=float(speed), wheel_hz=f, reference_frequency_hz=f,
+                      vehicle_model=None)
+
+
+def linear_models(vehicle, speeds_mph, *, model=DEFAULT_MODEL, friction_model=None,
+                  condition=None, check_speed_dependence=True, shared=None):
+    """One linear model per speed (mph); one linearisation when the ends of the sweep agree.
+
+    ``check_speed_dependence=False`` shares the first speed's linearisation without the
+    check (for perturbed vehicles of a family already checked); ``shared`` forces the
+    decision (True: share, False: every speed). Returns ``(models, shared)``.
     """
-    speeds = [float(s) for s in speeds]
+    speeds = [units.mph_to_mps(float(s)) for s in np.atleast_1d(speeds_mph)]
     if not speeds:
         raise InputError("--speeds-mph: expected at least one speed")
-    first = linear_vehicle(vehicle, speed=speeds[0], **kwargs)
-    if len(speeds) == 1 or not check_speed_dependence:
-        return [first] * len(speeds)
-    last = linear_vehicle(vehicle, speed=speeds[-1], **kwargs)
-    if _same(first, last):
-        return [first] * len(speeds)
-    return [first] + [linear_vehicle(vehicle, speed=s, **kwargs) for s in speeds[1:-1]] + [last]
+    kw = {"model": model, "friction_model": friction_model, "condition": condition}
+    first = linearize(vehicle, speed=speeds[0], **kw)
+    if abs(first.wheel_hz - wheel_hz(vehicle, speeds[0])) > 1e-9 * first.wheel_hz:
+        raise SimulationError("wheel frequency of the linear model disagrees with v / R")
+    if shared is None:
+        if len(speeds) == 1 or not check_speed_dependence:
+            shared = True
+        else:
+            shared = _same(first, linearize(vehicle, speed=speeds[-1], **kw))
+    if shared:
+        return [at_speed(first, vehicle, s) for s in speeds], True
+    return [first] + [linearize(vehicle, speed=s, **kw) for s in speeds[1:]], False
 
 
 # ------------------------------------------------------------------ excitation phasors
@@ -161,69 +147,150 @@ def hsu_phasor(hsu, *, speed, order=1):
     return f
 
 
+def input_vector(vlm, forces):
+    """Input phasor vector of ``vlm`` from ``{side: [Fx, Fz] complex N}`` blocked hub forces."""
+    lin = vlm.base
+    u = np.zeros(len(lin.input_names), dtype=complex)
+    for side, f in forces.items():
+        if side not in vlm.sides:
+            raise InputError(f"side {side!r}: not in the {vlm.model} model ({vlm.sides})")
+        for name, value in zip(INPUTS, f, strict=True):
+            u[lin.input_index(name if side == "left" else f"{name}_{side}")] += value
+    return u
+
+
+def imbalance_input(vlm, vehicle, grams, *, angle_rad=0.0, side="left"):
+    """Input vector of a wheel weight of ``grams`` at the rim of ``side`` (vlm's speed)."""
+    om = vlm.speed / vehicle.tire.rolling_radius
+    return input_vector(vlm, {side: rim_weight_phasor(mass_kg=units.g_to_kg(grams), omega=om,
+                                                      rim_radius=vehicle.tire.rim_radius,
+                                                      angle_rad=angle_rad)})
+
+
+# ------------------------------------------------------------------ one response
+@dc.dataclass
+class Order1:
+    """Order-1 response of the linear model to one excitation.
+
+    Attributes:
+        sw_accel: complex steering-wheel angular acceleration phasor, rad/s^2.
+        outputs: complex output phasors (all of ``vlm.base.output_names``).
+        amplitudes: friction contact -> displacement amplitude (rad or m) at the solution.
+        model: the linear model with its contacts at those amplitudes.
+        info: harmonic-balance info (iterations, residual, converged), {} for linear.
+    """
+
+    sw_accel: complex
+    outputs: np.ndarray
+    amplitudes: dict
+    model: object
+    info: dict
+
+    @property
+    def sw_accel_dps2(self):
+        return units.rad_to_deg(abs(self.sw_accel))
+
+
+def respond(vlm, u, frequency_hz):
+    """(state phasors x, output phasors y) of ``vlm`` (contacts at its amplitudes)."""
+    A, B, C, D = vlm.matrices(frequency_hz)
+    if not frequency_hz > 0:
+        return np.zeros(A.shape[0], dtype=complex), np.zeros(C.shape[0], dtype=complex)
+    x = np.linalg.solve(2j * math.pi * frequency_hz * np.eye(A.shape[0]) - A, B @ u)
+    return x, C @ x + D @ u
+
+
+def order1(vlm, u, *, method=DEFAULT_METHOD, frequency_hz=None):
+    """Order-1 response to the input phasor ``u`` at the wheel frequency of ``vlm``."""
+    check_method(method)
+    f = vlm.wheel_hz if frequency_hz is None else float(frequency_hz)
+    info = {}
+    if method == "periodic":
+        model, info = vl.solve_friction_amplitudes(vlm, u, f)
+        if not info["converged"]:
+            raise SimulationError(f"harmonic balance did not converge at "
+                                  f"{units.mps_to_mph(vlm.speed):.2f} mph (residual "
+                                  f"{info['residual']:.2g})")
+    else:
+        model = vlm.with_amplitudes({n: 0.0 for n in vlm.contacts}, reference_frequency_hz=f)
+    x, y = respond(model, u, f)
+    amps = {n: float(abs(x[c.state_index])) for n, c in model.contacts.items()}
+    return Order1(sw_accel=complex(y[model.base.output_index(OUTPUT)]), outputs=y,
+                  amplitudes=amps, model=model,
+                  info={k: v for k, v in info.items() if k != "amplitudes"})
+
+
 # ------------------------------------------------------------------ sweep
 @dc.dataclass
 class SweepResponse:
-    """Order-1 steering-wheel acceleration over a speed sweep (linear model).
+    """Order-1 steering-wheel acceleration over a speed sweep.
 
     Attributes:
         speeds_mph, wheel_hz: the grid.
         sw_accel_dps2: order-1 amplitude, deg/s^2, per speed.
         phasor: complex sw acceleration phasor (rad/s^2) per speed.
-        frf: (k, 2) complex H at the wheel frequency (rad/s^2 per N of Fx, Fz).
+        friction_amplitudes: per speed, contact -> amplitude (rad or m).
         shared_linearisation: True when one linearisation served every speed.
+        method, friction_model: how it was computed.
     """
 
     speeds_mph: np.ndarray
     wheel_hz: np.ndarray
     sw_accel_dps2: np.ndarray
     phasor: np.ndarray
-    frf: np.ndarray
+    friction_amplitudes: list
     shared_linearisation: bool
+    method: str
+    friction_model: str
 
     def to_dict(self):
         return {"speeds_mph": self.speeds_mph.tolist(), "wheel_hz": self.wheel_hz.tolist(),
                 "sw_accel_order1_dps2": self.sw_accel_dps2.tolist(),
-                "shared_linearisation": self.shared_linearisation}
+                "friction_amplitudes": self.friction_amplitudes,
+                "shared_linearisation": self.shared_linearisation, "method": self.method,
+                "friction": self.friction_model}
 
 
-def frf_over_speeds(vehicle, speeds_mph, *, model="corner", tire="rigid_ring", side="left",
-                    check_speed_dependence=True):
-    """(omega rad/s per speed, H (k, 2), shared) of the linearised vehicle at the wheel order."""
-    speeds_mph = np.atleast_1d(np.asarray(speeds_mph, dtype=float))
-    v = units.mph_to_mps(speeds_mph)
-    omega = v / vehicle.tire.rolling_radius
-    lins = linear_models(vehicle, v, model=model, tire=tire, side=side,
-                         check_speed_dependence=check_speed_dependence)
-    shared = all(lv is lins[0] for lv in lins)
-    if shared:
-        H = lins[0].frf(omega)
-    else:
-        H = np.vstack([lv.frf([w]) for lv, w in zip(lins, omega, strict=True)])
-    return omega, H, shared
+def excitation(vlm, vehicle, *, imbalance_g=None, imbalance_angle_deg=0.0, hsu=None,
+               t1h_N=None, side="left"):
+    """Input vector of exactly one of: a rim weight (g), HSU results, a tangential T1H (N)."""
+    given = [x is not None for x in (imbalance_g, hsu, t1h_N)]
+    if sum(given) != 1:
+        raise InputError("speed sweep: give exactly one of imbalance_g, hsu and t1h_N")
+    if imbalance_g is not None:
+        return imbalance_input(vlm, vehicle, imbalance_g,
+                               angle_rad=units.deg_to_rad(imbalance_angle_deg), side=side)
+    if hsu is not None:
+        return input_vector(vlm, {side: hsu_phasor(hsu, speed=vlm.speed)})
+    return input_vector(vlm, {side: np.array([complex(t1h_N), 0.0])})
 
 
-def speed_sweep(vehicle, speeds_mph, *, imbalance_g=None, imbalance_angle_deg=0.0,
-                hsu=None, model="corner", side="left", check_speed_dependence=True):
-    """Order-1 SW acceleration (deg/s^2) of a rim weight or of HSU results over speeds.
+def speed_sweep(vehicle, speeds_mph, *, imbalance_g=None, imbalance_angle_deg=0.0, hsu=None,
+                t1h_N=None, model=DEFAULT_MODEL, side="left", method=DEFAULT_METHOD,
+                friction_model=None, models=None, check_speed_dependence=True):
+    """Order-1 SW acceleration (deg/s^2) over ``speeds_mph`` for one excitation.
 
-    Exactly one of ``imbalance_g`` (wheel weight at R_H, rigid-ring tire) and ``hsu``
-    (:class:`~nibble_drake.params.HsuResults`, force-source tire) is given.
+    Exactly one of ``imbalance_g`` (wheel weight at R_H on ``side``), ``hsu``
+    (:class:`~nibble_drake.params.HsuResults`: measured blocked forces) and ``t1h_N`` (a
+    first-harmonic tangential blocked force, N, R1H = 0). ``models``: the
+    :func:`linear_models` result to reuse (``(list, shared)``).
     """
-    if (imbalance_g is None) == (hsu is None):
-        raise InputError("speed sweep: give exactly one of imbalance_g and hsu")
-    tire = "rigid_ring" if hsu is None else "force_source"
+    check_method(method)
     speeds_mph = np.atleast_1d(np.asarray(speeds_mph, dtype=float))
-    omega, H, shared = frf_over_speeds(vehicle, speeds_mph, model=model, tire=tire, side=side,
-                                       check_speed_dependence=check_speed_dependence)
-    if hsu is None:
-        F = np.array([rim_weight_phasor(mass_kg=units.g_to_kg(imbalance_g), omega=w,
-                                        rim_radius=vehicle.tire.rim_radius,
-                                        angle_rad=units.deg_to_rad(imbalance_angle_deg))
-                      for w in omega])
-    else:
-        F = np.array([hsu_phasor(hsu, speed=units.mph_to_mps(s)) for s in speeds_mph])
-    y = np.sum(H * F, axis=1)
-    return SweepResponse(speeds_mph=speeds_mph, wheel_hz=omega / (2 * np.pi),
-                         sw_accel_dps2=units.rad_to_deg(np.abs(y)), phasor=y, frf=H,
-                         shared_linearisation=shared)
+    if models is None:
+        models = linear_models(vehicle, speeds_mph, model=model, friction_model=friction_model,
+                               check_speed_dependence=check_speed_dependence)
+    lins, shared = models
+    ys, amps = [], []
+    for vlm in lins:
+        u = excitation(vlm, vehicle, imbalance_g=imbalance_g,
+                       imbalance_angle_deg=imbalance_angle_deg, hsu=hsu, t1h_N=t1h_N,
+                       side=side)
+        r = order1(vlm, u, method=method)
+        ys.append(r.sw_accel)
+        amps.append(r.amplitudes)
+    y = np.array(ys)
+    return SweepResponse(speeds_mph=speeds_mph, wheel_hz=np.array([m.wheel_hz for m in lins]),
+                         sw_accel_dps2=units.rad_to_deg(np.abs(y)), phasor=y,
+                         friction_amplitudes=amps, shared_linearisation=shared, method=method,
+                         friction_model=lins[0].friction_model)

@@ -1,28 +1,41 @@
-"""Parameter sensitivity of the vehicle's speed-sweep response, with semi-analytic gradients.
+"""Parameter sensitivity of the vehicle's speed-sweep response, with implicit gradients.
 
-The response is the linearised order-1 steering-wheel acceleration of a rim weight over a
-speed sweep (:mod:`nibble_drake.analysis.vehicle_response`: uniform tire, stuck friction,
-curb). Its metrics (:func:`sweep_metrics`): the peak (deg/s^2), the critical speed (mph)
-and the resonance frequency (Hz, the wheel frequency at the critical speed), with the
-maximum refined by the parabola through the grid maximum and its neighbours
+The response is the order-1 steering-wheel acceleration of a rim weight over a speed
+sweep (:mod:`nibble_drake.analysis.vehicle_response`): by default (``method="periodic"``)
+the harmonic balance with the vehicle's friction (iwan: describing functions at the
+self-consistent amplitudes), or with ``method="linear"`` the friction stuck. Its metrics
+(:func:`sweep_metrics`): the peak (deg/s^2), the critical speed (mph) and the resonance
+frequency (Hz, the wheel frequency at the critical speed), with the maximum refined by
+the parabola through the grid maximum and its neighbours
 (:func:`~nibble_drake.analysis.sensitivity.speed_sweep_metrics`).
 
-Gradients (:func:`gradients`), how they are obtained, honestly:
+Gradients (:func:`gradients`), how they are obtained:
 
-- ``dA/dlog p``, ``dB``, ``dC``, ``dD`` of the state-space matrices come from **central
-  differences of the linearisation** (the matrices themselves are exact AutoDiffXd
-  Jacobians of the Diagram, but the parameters enter the systems as plain floats at
-  construction, so AutoDiff cannot see them). Step: 1e-4 relative (``rel_step``). The
-  matrices are smooth in the parameters, so this part is accurate to ~1e-8.
-- From there everything is **exact**: the FRF derivative ``dH = dC X + L dA X + L dB +
-  dD`` with ``X = (jwI - A)^-1 B``, ``L = C (jwI - A)^-1``; the explicit dependence of
-  the excitation (``w = v / R``: rolling radius; ``F = m R_H w^2``: rim radius) by hand;
-  ``d|y| = Re(conj(y) dy) / |y|``; and the parabola-vertex peak and critical speed
-  propagated with AutoDiffXd (one derivative component per parameter: every parameter in
-  one pass over the speeds).
+- The harmonic-balance response at speed k is ``y(a*, p)``, with the friction
+  amplitudes ``a*`` the fixed point ``G(la, p) = log|x_z(e^la, p)| - la = 0`` (one
+  component per friction contact). By the implicit-function theorem
+  ``dy/dp = y_p - y_la G_la^-1 G_p``.
+- ``G_la``, ``y_la``: central differences in ``la`` on the base model (a 2 x 2 matrix
+  per speed; the describing functions are smooth in the amplitude).
+- ``G_p``, ``y_p`` at **fixed** amplitudes: central differences (step ``rel_step`` in
+  ln p) of the linearisation of the perturbed vehicle, its describing functions and
+  its excitation (the state-space matrices are AutoDiffXd Jacobians of the Diagram, but
+  the parameters enter the systems as plain floats at construction, so AutoDiff cannot
+  see them; they are smooth in p, so this part is accurate to ~1e-8). The fixed point
+  is never re-solved for the perturbed vehicle.
+- ``d|y| = Re(conj(y) dy) / |y|`` and the parabola-vertex peak and critical speed
+  propagated with AutoDiffXd (one derivative component per parameter: every parameter
+  in one pass over the speeds).
 
-The test checks these against central differences of the whole pipeline (rebuild,
-re-linearise, re-sweep) within 2 % for the parameters that matter.
+With ``method="linear"`` the amplitude terms drop out (friction stuck). The test checks
+both against central differences of the whole pipeline (rebuild, re-linearise, re-solve
+the harmonic balance, re-sweep) within 2 %.
+
+Derived parameter ``friction.iwan.stiffness_scale`` (base 1): one factor on every
+stiffness of the steering-wheel friction element (the Jenkins elements' sum
+``friction.iwan.stiffness`` and the parallel ``residual_stiffness``), slip forces kept.
+This is the thesis's "compliant frictional stiffness" k_mesh2 (eq. 5.7, fig. 7.9): the
+element's secant stiffness at every force amplitude scales by the factor.
 """
 
 import dataclasses as dc
@@ -32,26 +45,30 @@ import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 
 from nibble_drake import units
-from nibble_drake.analysis.sensitivity import speed_sweep_metrics, vehicle_with
-from nibble_drake.analysis.vehicle_response import (
-    linear_models,
-    linear_vehicle,
-    rim_weight_phasor,
-)
+from nibble_drake.analysis import vehicle_response as vr
+from nibble_drake.analysis.sensitivity import speed_sweep_metrics
 from nibble_drake.errors import InputError
 
 DEFAULT_SPEEDS_MPH = tuple(float(s) for s in range(60, 86))
 DEFAULT_IMBALANCE_G = 28.0
+DEFAULT_MODEL = vr.DEFAULT_MODEL
+DEFAULT_METHOD = vr.DEFAULT_METHOD
 RESPONSES = ("peak_sw_accel_dps2", "critical_speed_mph", "resonance_frequency_hz")
 
+# Derived parameters: name -> the vehicle-file keys scaled together (value = the factor).
+DERIVED = {
+    "friction.iwan.stiffness_scale": ("friction.iwan.stiffness",
+                                      "friction.iwan.residual_stiffness"),
+}
+
 THESIS_VARIATIONS = (
-    # (vehicle-file key, +-percent, thesis figure, thesis finding)
+    # (parameter, +-percent, thesis figure, thesis finding)
     ("steering.column_bearing_damping", 50.0, "7.7",
      "little effect except at the 75 mph critical speed, where more damping limits the "
      "resonant response"),
     ("steering.sw_inertia", 25.0, "7.8",
      "noticeable: shifts the resonant frequency (and so the critical speed)"),
-    ("friction.iwan.stiffness", 20.0, "7.9",
+    ("friction.iwan.stiffness_scale", 20.0, "7.9",
      "significant: moves the resonant frequency (how much sticking)"),
     ("steering.torsion_bar_stiffness", 20.0, "7.10",
      "relatively small despite the large change; not a key parameter"),
@@ -61,16 +78,13 @@ THESIS_VARIATIONS = (
 EXCLUDED_PREFIXES = {
     "operating.": "the operating point (speed, nonuniformity), not a design parameter",
     "sensors.": "instrumentation, not in the response",
-    "friction.thesis.": "the thesis friction model is not used (friction stuck: linear)",
+    "friction.thesis.": "the thesis friction model is not the one analysed (iwan)",
     "tire.literature.": "the literature tire is not the integration tire",
     "suspension.geometry.": "hard points are vectors (vary them with with_parameter)",
 }
 EXCLUDED_KEYS = {
-    "friction.iwan.breakaway": "slip force: no effect with friction stuck",
-    "friction.iwan.chi": "Iwan slip density: no effect with friction stuck",
-    "friction.iwan.beta": "Iwan macroslip share: no effect with friction stuck",
-    "friction.iwan.smoothing_exponent": "slider smoothing: no effect with friction stuck",
-    "friction.iwan.rack_housing_breakaway": "slip force: no effect with friction stuck",
+    "friction.iwan.chi": "Segalman slip-density exponent: the discrete form ignores it",
+    "friction.iwan.beta": "Segalman macroslip share: the discrete form ignores it",
     "friction.iwan.n_elements": "an element count, not a physical parameter",
     "suspension.ball_joint_stiffness": "numerical loop-closure penalty, not physical",
     "suspension.ball_joint_damping": "numerical loop-closure penalty, not physical",
@@ -79,11 +93,19 @@ EXCLUDED_KEYS = {
     "suspension.corner_lateral_offset": "only positions the corners of the axle",
     "steering.other_side_stiffness": "0 = derived from the mirrored corner at build time",
 }
+SLIP_KEYS = {
+    "friction.iwan.breakaway": "slip force: no effect with friction stuck",
+    "friction.iwan.smoothing_exponent": "slider smoothing: no effect with friction stuck",
+    "friction.iwan.rack_housing_breakaway": "slip force: no effect with friction stuck",
+}
+"""Left out for ``method="linear"`` only (they act through the describing functions)."""
 
 
-def parameter_names(vehicle):
+def parameter_names(vehicle, method=DEFAULT_METHOD):
     """Every numeric, nonzero, physically meaningful vehicle-file key (dotted names)."""
     names = []
+    excluded = dict(EXCLUDED_KEYS, **(SLIP_KEYS if method == "linear" else {}))
+    segalman = vehicle.friction.iwan.form == "segalman"
 
     def walk(obj, prefix):
         for f in dc.fields(obj):
@@ -93,12 +115,51 @@ def parameter_names(vehicle):
                 walk(value, name + ".")
             elif (isinstance(value, int | float) and not isinstance(value, bool)
                   and value != 0 and math.isfinite(value)):
-                if name in EXCLUDED_KEYS or any(name.startswith(p) for p in EXCLUDED_PREFIXES):
+                if segalman and name in ("friction.iwan.chi", "friction.iwan.beta"):
+                    pass
+                elif name in excluded or any(name.startswith(p) for p in EXCLUDED_PREFIXES):
                     continue
                 names.append(name)
 
     walk(vehicle, "")
     return names
+
+
+def parameter_value(vehicle, name):
+    """The value of a vehicle-file key, or 1.0 for a :data:`DERIVED` scale factor."""
+    from nibble_drake.vehicle import get_parameter
+
+    if name in DERIVED:
+        return 1.0
+    try:
+        value = get_parameter(vehicle, name)
+    except Exception:
+        raise InputError(f"--params: no vehicle-file key {name!r} (e.g. steering.sw_inertia"
+                         f"; derived: {', '.join(DERIVED)})") from None
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InputError(f"--params {name}: not a number (got {value!r})")
+    return float(value)
+
+
+def parameters(vehicle, names):
+    """``{name: value}`` (SI, or the factor 1.0 of a derived parameter)."""
+    return {n: parameter_value(vehicle, n) for n in names}
+
+
+def vehicle_with(vehicle, params):
+    """A copy of ``vehicle`` with ``{name: value}`` applied: the vehicle-file keys first,
+    then each derived factor on its members' values (so a key and its factor combine)."""
+    from nibble_drake.vehicle import get_parameter, with_parameter
+
+    for n, value in params.items():
+        if n not in DERIVED:
+            vehicle = with_parameter(vehicle, n, float(value))
+    for n, value in params.items():
+        if n in DERIVED:
+            scaled = {m: float(get_parameter(vehicle, m)) * float(value) for m in DERIVED[n]}
+            for m, v in scaled.items():
+                vehicle = with_parameter(vehicle, m, v)
+    return vehicle
 
 
 def _metrics_from_amplitudes(speeds_mph, amplitudes_dps2, rolling_radius):
@@ -110,20 +171,20 @@ def _metrics_from_amplitudes(speeds_mph, amplitudes_dps2, rolling_radius):
 
 
 def sweep_metrics(vehicle, *, speeds_mph=DEFAULT_SPEEDS_MPH, imbalance_g=DEFAULT_IMBALANCE_G,
-                  model="corner", check_speed_dependence=True):
+                  model=DEFAULT_MODEL, method=DEFAULT_METHOD, friction_model=None,
+                  check_speed_dependence=True):
     """Peak order-1 SW acceleration (deg/s^2), critical speed (mph), resonance frequency
-    (Hz) of the linearised speed sweep with a rim weight of ``imbalance_g``."""
-    from nibble_drake.analysis.vehicle_response import speed_sweep
-
-    r = speed_sweep(vehicle, speeds_mph, imbalance_g=imbalance_g, model=model,
-                    check_speed_dependence=check_speed_dependence)
+    (Hz) of the speed sweep with a left rim weight of ``imbalance_g``."""
+    r = vr.speed_sweep(vehicle, speeds_mph, imbalance_g=imbalance_g, model=model,
+                       method=method, friction_model=friction_model,
+                       check_speed_dependence=check_speed_dependence)
     return _metrics_from_amplitudes(r.speeds_mph, r.sw_accel_dps2,
                                     vehicle.tire.rolling_radius)
 
 
 def metrics_function(vehicle, **kwargs):
     """``fn(params) -> metrics`` for :func:`~nibble_drake.analysis.sensitivity.finite_variations`
-    (``params``: dotted vehicle-file names -> SI values, applied over ``vehicle``)."""
+    (``params``: names -> values, applied over ``vehicle`` by :func:`vehicle_with`)."""
 
     def fn(params):
         m = sweep_metrics(vehicle_with(vehicle, params), **kwargs)
@@ -152,56 +213,87 @@ def _vertex_ad(s, v):
     return peak, crit
 
 
+def _at_fixed_amplitudes(vlm, vehicle, imbalance_g, amplitudes):
+    """(G, y_sw): the fixed-point residual log|x_z| - log a and the SW phasor of ``vlm``
+    with its contacts held at ``amplitudes`` (contact -> amplitude)."""
+    f = vlm.wheel_hz
+    model = vlm.with_amplitudes(amplitudes, reference_frequency_hz=f)
+    u = vr.imbalance_input(vlm, vehicle, imbalance_g)
+    x, y = vr.respond(model, u, f)
+    names = list(amplitudes)
+    z = np.array([abs(x[vlm.contacts[n].state_index]) for n in names])
+    a = np.array([amplitudes[n] for n in names])
+    return np.log(np.maximum(z, 1e-300)) - np.log(a), y[model.base.output_index(vr.OUTPUT)]
+
+
+def _implicit_sensitivity(vlm, vehicle, imbalance_g, amplitudes, h=1e-6):
+    """Row vector S with dy = y_p + S G_p at the fixed point (S = -y_la G_la^-1)."""
+    names = list(amplitudes)
+    la = np.log([amplitudes[n] for n in names])
+    J = np.empty((la.size, la.size))
+    ya = np.empty(la.size, dtype=complex)
+    for j in range(la.size):
+        e = np.zeros(la.size)
+        e[j] = h
+        gp, yp = _at_fixed_amplitudes(vlm, vehicle, imbalance_g,
+                                      dict(zip(names, np.exp(la + e), strict=True)))
+        gm, ym = _at_fixed_amplitudes(vlm, vehicle, imbalance_g,
+                                      dict(zip(names, np.exp(la - e), strict=True)))
+        J[:, j] = (gp - gm) / (2 * h)
+        ya[j] = (yp - ym) / (2 * h)
+    return -np.linalg.solve(J.T, ya)  # S = -ya J^-1 (as a row: solve J^T S^T = -ya)
+
+
 def gradients(vehicle, names=None, *, speeds_mph=DEFAULT_SPEEDS_MPH,
-              imbalance_g=DEFAULT_IMBALANCE_G, model="corner", rel_step=1e-4, progress=None):
-    """d metric / d log(parameter) of every metric for every parameter in ``names``.
+              imbalance_g=DEFAULT_IMBALANCE_G, model=DEFAULT_MODEL, method=DEFAULT_METHOD,
+              friction_model=None, rel_step=1e-4, progress=None):
+    """d metric / d ln(parameter) of every metric for every parameter in ``names``.
 
     See the module docstring for how the derivatives are obtained. ``names`` defaults to
     :func:`parameter_names`.
 
     Returns:
-        ``{"base": metrics, "gradients": {response: {name: d response / d log p}}}``
-        (response units per unit of log p, i.e. the change for a small relative change
-        times that change).
+        ``{"base": metrics, "gradients": {response: {name: d response / d ln p}},
+        "names", "shared_linearisation", "method"}`` (response units per unit of ln p:
+        the change for a small relative change dp/p is gradient x dp/p).
     """
-    names = list(parameter_names(vehicle) if names is None else names)
+    vr.check_method(method)
+    names = list(parameter_names(vehicle, method) if names is None else names)
     speeds = np.atleast_1d(np.asarray(speeds_mph, dtype=float))
-    v = units.mph_to_mps(speeds)
-    R, RH = vehicle.tire.rolling_radius, vehicle.tire.rim_radius
-    omega = v / R
-    lins = linear_models(vehicle, v, model=model)
-    shared = all(lv is lins[0] for lv in lins)
-    F = np.array([rim_weight_phasor(mass_kg=units.g_to_kg(imbalance_g), omega=w,
-                                    rim_radius=RH) for w in omega])
-    # Resolvent pieces per speed: X = (jwI - A)^-1 B, L = C (jwI - A)^-1.
-    Xs, Ls, H = [], [], []
-    for lv, w in zip(lins, omega, strict=True):
-        M = 1j * w * np.eye(lv.A.shape[0]) - lv.A
-        X = np.linalg.solve(M, lv.B.astype(complex))
-        L = np.linalg.solve(M.T, lv.C.T.astype(complex)).T
-        Xs.append(X)
-        Ls.append(L)
-        H.append((lv.C @ X + lv.D)[0])
-    H = np.array(H)
-    y = np.sum(H * F, axis=1)
+    R = vehicle.tire.rolling_radius
+    models, shared = vr.linear_models(vehicle, speeds, model=model,
+                                      friction_model=friction_model)
+    sols, S = [], []
+    for vlm in models:
+        r = vr.order1(vlm, vr.imbalance_input(vlm, vehicle, imbalance_g), method=method)
+        amps = ({n: a for n, a in r.amplitudes.items() if a > 0} if method == "periodic"
+                else {})
+        sols.append((r.sw_accel, amps))
+        S.append(_implicit_sensitivity(vlm, vehicle, imbalance_g, amps) if amps else None)
+    y = np.array([s[0] for s in sols])
     amp = np.abs(y)
     n = len(names)
     dy = np.zeros((len(speeds), n), dtype=complex)
+    base_values = parameters(vehicle, names)
     for j, name in enumerate(names):
-        p = _value_of(vehicle, name)
-        plus = _perturbed(vehicle_with(vehicle, {name: p * (1 + rel_step)}), v, model, shared)
-        minus = _perturbed(vehicle_with(vehicle, {name: p * (1 - rel_step)}), v, model, shared)
-        dlogw = -1.0 if name == "tire.rolling_radius" else 0.0  # w = v / R
-        dlogF = (1.0 if name == "tire.rim_radius" else 0.0) + 2.0 * dlogw
+        p = base_values[name]
+        if p == 0.0:
+            raise InputError(f"parameter '{name}': base value 0 has no logarithmic derivative")
+        sides = []
+        for sign in (1.0, -1.0):
+            veh = vehicle_with(vehicle, {name: p * math.exp(sign * rel_step)})
+            mods, _ = vr.linear_models(veh, speeds, model=model, friction_model=friction_model,
+                                       shared=shared)
+            sides.append([_at_fixed_amplitudes(m, veh, imbalance_g, sols[k][1]) if sols[k][1]
+                          else (None, vr.order1(m, vr.imbalance_input(m, veh, imbalance_g),
+                                                method="linear").sw_accel)
+                          for k, m in enumerate(mods)])
         for k in range(len(speeds)):
-            dA, dB, dC, dD = ((a - b) / (2 * rel_step) for a, b in
-                              zip(plus[k].matrices(), minus[k].matrices(), strict=True))
-            X, L = Xs[k], Ls[k]
-            dH = (dC @ X + L @ dA @ X + L @ dB + dD)[0]
-            if dlogw:
-                # dH/dw = -j L X (from d/dw (jwI - A)^-1 = -j (jwI - A)^-2)
-                dH = dH + (-1j * (L @ X)[0]) * omega[k] * dlogw
-            dy[k, j] = np.dot(dH, F[k]) + y[k] * dlogF
+            (gp, yp), (gm, ym) = sides[0][k], sides[1][k]
+            d = (yp - ym) / (2 * rel_step)
+            if S[k] is not None:
+                d = d + S[k] @ ((gp - gm) / (2 * rel_step))
+            dy[k, j] = d
         if progress is not None:
             progress(j + 1, n)
     damp = np.real(np.conj(y)[:, None] * dy) / amp[:, None]
@@ -219,40 +311,22 @@ def gradients(vehicle, names=None, *, speeds_mph=DEFAULT_SPEEDS_MPH,
         "resonance_frequency_hz": dict(zip(names, df.tolist(), strict=True)),
     }
     return {"base": base, "gradients": grads, "names": names,
-            "shared_linearisation": shared}
-
-
-def _perturbed(vehicle, speeds, model, shared):
-    """Linearisations of a perturbed vehicle: one (reused) when the base is speed
-    independent (checked at the ends of the sweep for the base), else one per speed."""
-    if shared:
-        lv = linear_vehicle(vehicle, speed=speeds[0], model=model)
-        return [lv] * len(speeds)
-    return [linear_vehicle(vehicle, speed=s, model=model) for s in speeds]
-
-
-def _value_of(vehicle, name):
-    from nibble_drake.analysis.sensitivity import vehicle_parameters
-
-    value = vehicle_parameters(vehicle, [name])[name]
-    if value == 0.0:
-        raise InputError(f"parameter '{name}': base value 0 has no logarithmic derivative")
-    return value
+            "shared_linearisation": shared, "method": method}
 
 
 # ------------------------------------------------------------------ variations
 def run_variations(vehicle, names, variation_pct, *, speeds_mph=DEFAULT_SPEEDS_MPH,
-                   imbalance_g=DEFAULT_IMBALANCE_G, model="corner"):
+                   imbalance_g=DEFAULT_IMBALANCE_G, model=DEFAULT_MODEL, method=DEFAULT_METHOD,
+                   friction_model=None):
     """Finite +-``variation_pct`` variations of ``names`` (one at a time) on the sweep.
 
     Returns the :class:`~nibble_drake.analysis.sensitivity.Variation` list.
     """
-    from nibble_drake.analysis.sensitivity import finite_variations, vehicle_parameters
+    from nibble_drake.analysis.sensitivity import finite_variations
 
-    base = vehicle_parameters(vehicle, names)
     fn = metrics_function(vehicle, speeds_mph=speeds_mph, imbalance_g=imbalance_g,
-                          model=model)
-    return finite_variations(fn, base, names, variation_pct)
+                          model=model, method=method, friction_model=friction_model)
+    return finite_variations(fn, parameters(vehicle, names), names, variation_pct)
 
 
 def variation_rows(variations):
@@ -277,7 +351,8 @@ def variation_rows(variations):
 
 # ------------------------------------------------------------------ global (Sobol')
 def sobol(vehicle, ranges_pct, n, *, speeds_mph=DEFAULT_SPEEDS_MPH,
-          imbalance_g=DEFAULT_IMBALANCE_G, model="corner", seed=0, progress=None):
+          imbalance_g=DEFAULT_IMBALANCE_G, model=DEFAULT_MODEL, method=DEFAULT_METHOD,
+          friction_model=None, seed=0, progress=None):
     """Sobol' indices of the peak and the critical speed over uniform +-pct ranges.
 
     ``ranges_pct``: ``{name: pct}``, each parameter uniform on value * (1 -/+ pct/100),
@@ -288,14 +363,13 @@ def sobol(vehicle, ranges_pct, n, *, speeds_mph=DEFAULT_SPEEDS_MPH,
 
     Returns ``{response: sobol_study result}`` for the peak and the critical speed.
     """
-    from nibble_drake.analysis.sensitivity import sobol_study, vehicle_parameters
-    from nibble_drake.analysis.vehicle_response import linear_models
+    from nibble_drake.analysis.sensitivity import sobol_study
 
     names = list(ranges_pct)
-    base = vehicle_parameters(vehicle, names)
-    v = units.mph_to_mps(np.asarray(speeds_mph, dtype=float))
-    lins = linear_models(vehicle, [v[0], v[-1]], model=model)
-    if lins[0] is not lins[1]:
+    base = parameters(vehicle, names)
+    _, shared = vr.linear_models(vehicle, [speeds_mph[0], speeds_mph[-1]], model=model,
+                                 friction_model=friction_model)
+    if not shared:
         raise InputError("sobol: the linearisation depends on speed for this vehicle; "
                          "not supported")
     bounds = {k: tuple(sorted((base[k] * (1 - p / 100), base[k] * (1 + p / 100))))
@@ -309,8 +383,8 @@ def sobol(vehicle, ranges_pct, n, *, speeds_mph=DEFAULT_SPEEDS_MPH,
             key = tuple(sorted(params.items()))
             if key not in cache:
                 m = sweep_metrics(vehicle_with(vehicle, params), speeds_mph=speeds_mph,
-                                  imbalance_g=imbalance_g, model=model,
-                                  check_speed_dependence=False)
+                                  imbalance_g=imbalance_g, model=model, method=method,
+                                  friction_model=friction_model, check_speed_dependence=False)
                 cache[key] = {k: m[k] for k in RESPONSES}
             out.append(cache[key])
             count[0] += 1

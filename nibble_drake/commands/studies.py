@@ -1,5 +1,6 @@
-"""``nibble-drake sensitivity`` and ``nibble-drake tolerance``: design studies on the
-linearised vehicle (friction stuck; see :mod:`nibble_drake.analysis.vehicle_response`)."""
+"""``nibble-drake sensitivity`` and ``nibble-drake tolerance``: design studies on the fast
+order-1 response (harmonic balance with the friction, or friction stuck; see
+:mod:`nibble_drake.analysis.vehicle_response`)."""
 
 import csv
 
@@ -15,9 +16,16 @@ from nibble_drake.commands.common import (
 from nibble_drake.errors import InputError
 from nibble_drake.progress import Progress
 
-GRADIENT_METHOD = ("semi-analytic: dA/dB/dC/dD per log-parameter by central differences "
-                   "(1e-4) of the AutoDiff linearisation, then exact FRF, phasor and "
-                   "parabola-vertex derivatives (AutoDiffXd over all parameters at once)")
+GRADIENT_METHOD = {
+    "periodic": "implicit differentiation of the harmonic-balance fixed point: partials at "
+                "fixed friction amplitudes by central differences (1e-4 in ln p) of the "
+                "AutoDiff linearisation, describing functions and excitation; amplitude "
+                "Jacobian by central differences; parabola-vertex derivatives by AutoDiffXd "
+                "over all parameters at once",
+    "linear": "friction stuck: central differences (1e-4 in ln p) of the AutoDiff "
+              "linearisation and excitation at each speed; parabola-vertex derivatives by "
+              "AutoDiffXd over all parameters at once",
+}
 
 
 def _speeds(args):
@@ -37,8 +45,6 @@ def _plt():
 def _sensitivity(args):
     from nibble_drake.analysis import vehicle_sensitivity as vs
     from nibble_drake.analysis.sensitivity import rank, tornado_plot
-    from nibble_drake.vehicle import get_parameter
-
     vehicle = vehicle_from_args(args)
     speeds = _speeds(args)
     if speeds.size < 3:
@@ -48,7 +54,7 @@ def _sensitivity(args):
     pct = (None if args.variation_pct is None
            else parse_number(args.variation_pct, "--variation-pct", minimum=1e-6,
                              maximum=99.0))
-    every = vs.parameter_names(vehicle)
+    every = vs.parameter_names(vehicle, args.method)
     if args.params:
         names = list(dict.fromkeys(args.params))
     elif args.all_params:
@@ -56,15 +62,11 @@ def _sensitivity(args):
     else:
         names = [n for n, *_ in vs.THESIS_VARIATIONS]
     for n in names:
-        try:
-            value = get_parameter(vehicle, n)
-        except Exception:
-            raise InputError(f"--params: no vehicle-file key {n!r} (e.g. "
-                             "steering.sw_inertia)") from None
-        if isinstance(value, bool) or not isinstance(value, int | float) or value == 0:
-            raise InputError(f"--params {n}: not a nonzero number (got {value!r})")
+        if vs.parameter_value(vehicle, n) == 0:
+            raise InputError(f"--params {n}: not a nonzero number (got 0)")
     thesis_pct = {n: p for n, p, *_ in vs.THESIS_VARIATIONS}
-    kw = {"speeds_mph": speeds, "imbalance_g": imbalance, "model": args.model}
+    kw = {"speeds_mph": speeds, "imbalance_g": imbalance, "model": args.model,
+          "method": args.method, "friction_model": args.friction}
 
     groups = {}  # pct -> names
     skipped = []
@@ -98,7 +100,7 @@ def _sensitivity(args):
     gp = g["gradients"]["peak_sw_accel_dps2"]
     ranking = sorted(({"name": n, "d_peak_d_log_param": gp[n],
                        "d_critical_speed_d_log_param": g["gradients"]["critical_speed_mph"][n],
-                       "value": float(get_parameter(vehicle, n))} for n in grad_names),
+                       "value": vs.parameter_value(vehicle, n)} for n in grad_names),
                      key=lambda r: -abs(r["d_peak_d_log_param"]))
     table = rank(variations, "peak_sw_accel_dps2")
     base = g["base"]
@@ -112,8 +114,10 @@ def _sensitivity(args):
         "variation_ranking": table,
         "base": {k: base[k] for k in vs.RESPONSES},
         "speeds_mph": speeds.tolist(), "imbalance_g": imbalance, "model": args.model,
-        "response_model": "linearised vehicle, friction stuck (linear), curb",
-        "gradient_method": GRADIENT_METHOD,
+        "method": args.method,
+        "response_model": _response_model(vehicle, args),
+        "base_on_edge": bool(base["on_edge"]),
+        "gradient_method": GRADIENT_METHOD[args.method],
         "gradient_units": "response units per unit change of ln(parameter)",
         "plots": [],
     }
@@ -144,7 +148,7 @@ def _sensitivity(args):
             w.writerows(rows)
     lines = [f"base: peak {base['peak_sw_accel_dps2']:.0f} deg/s^2 at "
              f"{base['critical_speed_mph']:.2f} mph ({base['resonance_frequency_hz']:.2f} Hz), "
-             f"{imbalance:g} g, {args.model}, friction stuck",
+             f"{imbalance:g} g, {args.model}, {result['response_model']}",
              f"{'parameter':44s} {'var %':>7s} {'peak %':>8s} {'crit mph':>9s}"]
     for r in rows:
         lines.append(f"{r['name']:44s} {r['variation_pct']:+7.1f} "
@@ -156,14 +160,20 @@ def _sensitivity(args):
     return result, "\n".join(lines)
 
 
+def _response_model(vehicle, args):
+    from nibble_drake.analysis.vehicle_response import response_model
+
+    return response_model(args.method, args.friction or vehicle.friction.model)
+
+
 def _invalid_variation(vehicle, name, pct):
     """None when ``name`` at (1 -/+ pct/100) x its value validates, else the reason."""
-    from nibble_drake.vehicle import get_parameter, with_parameter
+    from nibble_drake.analysis.vehicle_sensitivity import parameter_value, vehicle_with
 
-    value = float(get_parameter(vehicle, name))
+    value = parameter_value(vehicle, name)
     for f in (1 - pct / 100, 1 + pct / 100):
         try:
-            with_parameter(vehicle, name, value * f)
+            vehicle_with(vehicle, {name: value * f})
         except InputError as e:
             return str(e)
     return None
@@ -195,15 +205,17 @@ def _tolerance(args):
         from nibble_drake.systems.force_variation import load_hsu_results
 
         hsu = load_hsu_results(args.hsu)
-    result = tolerance(vehicle, speeds_mph=speeds, threshold_dps2=threshold, model=args.model,
-                       hsu=hsu)
+    with Progress(2 * speeds.size, "tolerance") as prog:
+        result = tolerance(vehicle, speeds_mph=speeds, threshold_dps2=threshold,
+                           model=args.model, method=args.method, friction_model=args.friction,
+                           hsu=hsu, progress=prog.update)
     if args.round_trip:
         result["round_trip"] = _round_trip(vehicle, result, args)
     result["plots"] = []
     out = out_dir(args)
     if out is not None:
         result["plots"].append(str(_tolerance_plot(result, out / "tolerance.png")))
-    lines = [f"threshold {threshold:g} deg/s^2 ({args.model}, linearised, friction stuck)",
+    lines = [f"threshold {threshold:g} deg/s^2 ({args.model}, {result['response_model']})",
              f"max imbalance {result['max_imbalance_g']:.2f} g (limiting speed "
              f"{result['limiting_speed_mph']:g} mph)",
              f"max T1H {result['max_t1h_N']:.2f} N (limiting speed "
@@ -228,16 +240,18 @@ def _round_trip(vehicle, result, args):
 
     duration = parse_number(args.round_trip_duration_s, "--round-trip-duration-s",
                             minimum=0.5, maximum=60.0)
+    friction = args.round_trip_friction or ("linear" if args.method == "linear"
+                                            else result["friction"])
     speed, grams = result["limiting_speed_mph"], result["max_imbalance_g"]
     sides = ("left",) if args.model == "corner" else ("left", "right")
     nu = {s: Nonuniformity() for s in sides}
     nu["left"] = Nonuniformity(rim_mass=units.g_to_kg(grams))
     settle = max(0.5 * duration, duration - 0.5)
     run = simulate_vehicle(vehicle, model=args.model, speed=units.mph_to_mps(speed),
-                           friction=args.round_trip_friction, nonuniformity=nu,
+                           friction=friction, nonuniformity=nu,
                            duration=duration, settle_s=settle)
     sw = run.summary["sw_accel_order1_dps2"]
-    return {"speed_mph": speed, "imbalance_g": grams, "friction": args.round_trip_friction,
+    return {"speed_mph": speed, "imbalance_g": grams, "friction": friction,
             "duration_s": duration, "settle_s": settle,
             "threshold_dps2": result["threshold_dps2"], "time_domain_dps2": sw,
             "error_pct": 100.0 * (sw / result["threshold_dps2"] - 1.0),
@@ -265,9 +279,18 @@ def _tolerance_plot(result, path):
 def _common(p):
     p.add_argument("--speeds-mph", default="60:85:1",
                    help="speed grid, mph: start:stop:step or a comma list (default 60:85:1)")
-    p.add_argument("--model", choices=["corner", "axle"], default="corner",
-                   help="corner (one corner, far rack end by its equivalent) or axle; "
-                        "default corner")
+    p.add_argument("--model", choices=["corner", "axle"], default="axle",
+                   help="axle (both corners on one rack, the tested configuration; the "
+                        "weight on the left rim) or corner (one corner, the rack's far end "
+                        "held by its equivalent); default axle")
+    p.add_argument("--method", choices=["periodic", "linear"], default="periodic",
+                   help="periodic (default): harmonic balance with the friction's "
+                        "describing functions (amplitude dependent, within ~1-2 %% of the "
+                        "time domain); linear: the friction stuck (linear in the "
+                        "excitation; for comparison)")
+    p.add_argument("--friction", choices=["iwan", "thesis", "linear"], default=None,
+                   help="friction model of the periodic response (default: the vehicle "
+                        "file's, iwan; linear = stuck)")
     add_vehicle(p)
     add_json(p)
     add_out(p)
@@ -277,15 +300,18 @@ def register(sub):
     """Add ``sensitivity`` and ``tolerance``."""
     p = sub.add_parser(
         "sensitivity", help="parameter sensitivity of the speed-sweep response",
-        description="Vary vehicle-file parameters by +-P % one at a time on the linearised "
-                    "speed sweep (friction stuck) and report the change of the peak "
-                    "order-1 steering-wheel acceleration and of the critical speed; "
-                    "gradients d peak / d ln(p) for every numeric physical parameter. "
-                    "Without --params: the thesis's four variations (column bearing "
-                    "damping +-50 %, SW inertia +-25 %, compliant friction stiffness and "
-                    "torsion bar +-20 %).")
+        description="Vary vehicle-file parameters by +-P % one at a time on the speed "
+                    "sweep (harmonic balance with the friction by default; --method linear: "
+                    "friction stuck) and report the change of the peak order-1 "
+                    "steering-wheel acceleration and of the critical speed; gradients "
+                    "d peak / d ln(p) for every numeric physical parameter. Without "
+                    "--params: the thesis's four variations (column bearing damping "
+                    "+-50 %, SW inertia +-25 %, compliant friction stiffness "
+                    "(friction.iwan.stiffness_scale: every stiffness of the friction "
+                    "element) and torsion bar +-20 %).")
     p.add_argument("--params", nargs="+", metavar="NAME", default=None,
-                   help="vehicle-file keys to vary (e.g. steering.sw_inertia)")
+                   help="vehicle-file keys to vary (e.g. steering.sw_inertia) or the "
+                        "derived friction.iwan.stiffness_scale")
     p.add_argument("--all-params", action="store_true",
                    help="vary every numeric physical parameter")
     p.add_argument("--variation-pct", default=None,
@@ -298,7 +324,8 @@ def register(sub):
                         "ranges of the varied parameters with N base samples (a power of "
                         "two; N (d + 2) sweeps); default 0: off")
     p.add_argument("--imbalance-g", default="28",
-                   help="left rim weight, g (default 28; percent changes do not depend on it)")
+                   help="left rim weight, g (default 28; with --method periodic the "
+                        "response and its sensitivities depend on it)")
     _common(p)
     p.set_defaults(handler=_sensitivity)
 
@@ -306,18 +333,20 @@ def register(sub):
         "tolerance", help="admissible imbalance and T1H against a SW acceleration threshold",
         description="Largest left-wheel imbalance (g, at the rim radius) and largest "
                     "first-harmonic tangential force T1H (N) for which the order-1 "
-                    "steering-wheel acceleration of the linearised vehicle (friction stuck) "
-                    "stays at or below the threshold, per speed and overall, with the "
-                    "limiting speed; --hsu FILE: pass/fail of that tire.")
+                    "steering-wheel acceleration stays at or below the threshold, per speed "
+                    "and overall, with the limiting speed; --hsu FILE: pass/fail of that "
+                    "tire. Response: harmonic balance with the friction (default) or the "
+                    "friction stuck (--method linear); see docs/sensitivity.md.")
     p.add_argument("--threshold-dps2", default="400",
                    help="order-1 SW acceleration limit, deg/s^2 (default 400)")
     p.add_argument("--round-trip", action="store_true",
                    help="simulate the admissible imbalance at the limiting speed in the time "
                         "domain and report its order-1 SW acceleration (slow: ~1 min)")
     p.add_argument("--round-trip-friction", choices=["linear", "iwan", "thesis"],
-                   default="linear",
-                   help="friction of the round-trip run (default linear, as the response "
-                        "model; iwan shows what slip does)")
+                   default=None,
+                   help="friction of the round-trip run (default: that of the response "
+                        "model: the vehicle's for --method periodic, linear for --method "
+                        "linear)")
     p.add_argument("--round-trip-duration-s", default="1.2",
                    help="simulated time of the round-trip run, s (default 1.2; the order "
                         "fit uses the last 0.5 s)")

@@ -62,3 +62,42 @@ def test_population_fraction_matches_truncated_normal(tmp_path):
     assert plot_distribution(peaks, threshold, tmp_path / "p.png").stat().st_size > 5000
     with pytest.raises(InputError, match="non-finite"):
         summarize([1.0, math.nan], 1.0)
+
+
+def test_vehicle_speed_case_reuses_one_linearisation_per_speed_and_matches_order1():
+    """The population's vehicle case on the cached linear model equals a fresh
+    ``order1_response`` (its own linearisation and blocked forces), also with run-out,
+    and a population of tires linearises once per speed."""
+    from nibble_drake import units
+    from nibble_drake.analysis import vehicle_case
+    from nibble_drake.analysis.population import peak_over_speeds
+    from nibble_drake.analysis.vehicle_linear import order1_response
+    from nibble_drake.params import Nonuniformity
+    from nibble_drake.vehicle import dump_vehicle, load_vehicle
+
+    vehicle = load_vehicle()
+    yaml = dump_vehicle(vehicle)
+    vehicle_case.linear_model.cache_clear()
+    for method in ("linear", "periodic"):
+        for runout in (0.0, 4e-4):
+            got = vehicle_case.speed_case(speed_mph=74.0, imbalance_g=12.0, vehicle_yaml=yaml,
+                                          model="axle", method=method, imbalance_phase_rad=0.5,
+                                          runout_m=runout, runout_phase_rad=1.1)
+            nu = {"left": Nonuniformity(rim_mass=0.012, rim_angle=0.5, runout_amplitude=runout,
+                                        runout_angle=1.1),
+                  "right": Nonuniformity()}
+            ref = order1_response(load_vehicle(data=yaml), model="axle", method=method,
+                                  speed=units.mph_to_mps(74.0), nonuniformity=nu)
+            for key in ("sw_accel_order1_dps2", "tie_rod_force_order1_N", "t1h_N", "r1h_N"):
+                assert got[key] == pytest.approx(ref[key], rel=1e-9), (method, runout, key)
+    assert vehicle_case.linear_model.cache_info().misses == 1
+    speeds = [66.0, 74.0, 82.0]
+    tires = draw_tires(6, imbalance_mean_g=10.0, imbalance_sd_g=5.0, seed=2)
+    peaks = [peak_over_speeds(speed_case="nibble_drake.analysis.vehicle_case:speed_case",
+                              response="sw_accel_deg_s2", speeds_mph=speeds,
+                              fixed={"vehicle_yaml": yaml, "model": "axle",
+                                     "method": "periodic"}, **t)["peak"] for t in tires]
+    assert vehicle_case.linear_model.cache_info().misses == 1 + 2  # 74 mph was cached
+    # Heavier tires respond more (same speeds, monotone harmonic-balance response).
+    order = np.argsort([t["imbalance_g"] for t in tires])
+    assert np.all(np.diff(np.array(peaks)[order]) > 0)

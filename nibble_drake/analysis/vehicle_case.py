@@ -9,13 +9,22 @@ Methods:
     ``time``: the integrated Diagram in the time domain
         (:func:`nibble_drake.analysis.vehicle_run.simulate_vehicle`), the reference.
     ``linear`` / ``periodic``: the linearised model / the periodic steady state with
-        describing functions for the friction
-        (:func:`nibble_drake.analysis.vehicle_linear.order1_response`).
+        describing functions for the friction (the response of
+        :func:`nibble_drake.analysis.vehicle_linear.order1_response`, evaluated through
+        :mod:`nibble_drake.analysis.vehicle_response`).
+
+The linear model of each (vehicle, model, speed, condition, friction) is built once per
+process and reused (:func:`linear_model`, an LRU cache): a population of N tires over K
+speeds costs K linearisations per worker, not N K. A case is then a phasor sum
+(``linear``) or one harmonic-balance solve (``periodic``). A wheel weight enters as its
+exact blocked force ``m R_H Omega^2 e^{ja} [j, -1]``; any other nonuniformity (run-out)
+through ``vehicle_linear.blocked_hub_force`` on the tire of that speed's model.
 """
 
 import functools
 import importlib.util
 import math
+import time
 
 from nibble_drake import units
 from nibble_drake.errors import InputError
@@ -29,6 +38,49 @@ def _vehicle(vehicle_yaml):
     from nibble_drake.vehicle import load_vehicle
 
     return load_vehicle(data=vehicle_yaml)
+
+
+@functools.lru_cache(maxsize=256)
+def linear_model(vehicle_yaml, model, speed_mph, condition, friction):
+    """The vehicle's linear model at ``speed_mph`` (cached per process; see module doc)."""
+    from nibble_drake.analysis.vehicle_linear import linearize_vehicle
+
+    return linearize_vehicle(_vehicle(vehicle_yaml), model=model,
+                             speed=units.mph_to_mps(speed_mph), condition=condition,
+                             friction_model=friction)
+
+
+def _order1(vehicle_yaml, *, model, speed_mph, condition, friction, method, nonuniformity):
+    """Order-1 responses on the cached linear model (the keys of ``order1_response``)."""
+    from nibble_drake.analysis import vehicle_linear as vl
+    from nibble_drake.analysis import vehicle_response as vr
+
+    vehicle = _vehicle(vehicle_yaml)
+    vlm = linear_model(vehicle_yaml, model, float(speed_mph), condition, friction)
+    omega = vlm.speed / vehicle.tire.rolling_radius
+    forces = {}
+    for side in vlm.sides:
+        nu = nonuniformity.get(side)
+        if nu is None or nu == Nonuniformity():
+            continue
+        if nu == Nonuniformity(rim_mass=nu.rim_mass, rim_angle=nu.rim_angle):
+            forces[side] = vr.rim_weight_phasor(mass_kg=nu.rim_mass, omega=omega,
+                                                rim_radius=vehicle.tire.rim_radius,
+                                                angle_rad=nu.rim_angle)
+        else:
+            forces[side] = vl.blocked_hub_force(vlm.vehicle_model, side, nu)
+    u = vr.input_vector(vlm, forces)
+    r = vr.order1(vlm, u, method=method)
+    lin = vlm.base
+
+    def out(name):
+        return r.outputs[lin.output_index(name)]
+
+    t1h = out("hub_force_x") + u[lin.input_index("hub_fore_aft_force")]
+    r1h = out("hub_force_z") + u[lin.input_index("hub_vertical_force")]
+    return {"sw_accel_order1_dps2": r.sw_accel_dps2,
+            "tie_rod_force_order1_N": float(abs(out("tie_rod_force"))),
+            "t1h_N": float(abs(t1h)), "r1h_N": float(abs(r1h))}
 
 
 def check_method(method):
@@ -78,10 +130,10 @@ def speed_case(*, speed_mph, imbalance_g, vehicle_yaml, model="axle", method="ti
                              friction=friction, nonuniformity=nu, duration=duration_s,
                              accuracy=accuracy).summary
     else:
-        from nibble_drake.analysis.vehicle_linear import order1_response
-
-        s = order1_response(vehicle, model=model, speed=speed, nonuniformity=nu,
-                            friction=friction, method=method, condition=condition)
+        start = time.perf_counter()
+        s = _order1(vehicle_yaml, model=model, speed_mph=speed_mph, condition=condition,
+                    friction=friction, method=method, nonuniformity=nu)
+        s["wall_time_s"] = time.perf_counter() - start
     out = {"sw_accel_deg_s2": float(s["sw_accel_order1_dps2"]),
            "sw_accel_order1_dps2": float(s["sw_accel_order1_dps2"]),
            "tie_rod_force_order1_N": float(s["tie_rod_force_order1_N"]),

@@ -94,7 +94,7 @@ def register(sub):
     p.add_argument("--threshold-deg-s2", default=str(DEFAULT_THRESHOLD_DEG_S2), metavar="A",
                    help="acceptance threshold (deg/s^2; default 400, 'barely acceptable')")
     p.add_argument("--seed", type=int, default=0, help="random seed of the draw")
-    add_model_option(p, method_default="linear")
+    add_model_option(p, method_default="periodic")
     add_vehicle(p)
     add_study_options(p)
     add_json(p)

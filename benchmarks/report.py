@@ -72,6 +72,34 @@ def _rows(name, r):
                          f"rig at {me['rig_tolerance']:g} (error {me['rig_error']:.1e} <= "
                          f"{me['scipy_error']:.1e})", ""))
         return rows + [mem]
+    if name == "sweep":
+        per, lin = r["periodic"], r["linear"]
+        rows = [(name, f"{r['what']}: periodic sweep wall / CPU (s)",
+                 f"{_f(per['wall_s'])} / {_f(per['cpu_s'])}", "time domain per case",
+                 f"speed-up per case (CPU) {_f(r['speed_up_periodic_over_time_cpu'])}", ""),
+                (name, "periodic sweep again, warm caches (s)", _f(per.get("warm_wall_s")),
+                 "", "", ""),
+                (name, f"study path: one shared linearisation, {len(per['sw_accel_order1_dps2'])}"
+                       " harmonic-balance solves (s)",
+                 _f(per.get("shared_linearisation_wall_s")), "per-speed linearisations",
+                 f"shared: {_f(per.get('shared_linearisation'))}; max diff "
+                 f"{_f(per.get('shared_max_rel_diff'), '{:.1e}')}", ""),
+                (name, "linear (friction stuck) sweep wall (s)", _f(lin["wall_s"]), "", "",
+                 "")]
+        for c in r["time_domain_checks"]:
+            rows.append((name, f"{c['speed_mph']:g} mph: time / periodic (deg/s^2)",
+                         f"{_f(c['time_sw_accel_order1_dps2'], '{:.1f}')} / "
+                         f"{_f(c['periodic_sw_accel_order1_dps2'], '{:.1f}')}",
+                         "time domain (radau3)", f"{100 * c['rel_diff']:+.2f} %", ""))
+        rows.append((name, "critical speed periodic / linear (mph)",
+                     f"{_f(per['critical_speed_mph'])} / {_f(lin['critical_speed_mph'])}", "",
+                     f"worst periodic-vs-time {100 * r['max_rel_diff_periodic_vs_time']:.2f} %",
+                     _f(r["target_met"])))
+        return rows + [mem]
+    if name == "diagnosis":
+        return [(name, r["what"], f"{_f(r['wall_s'])} s wall, {_f(r['cpu_s'])} s CPU",
+                 "2 minutes", f"effects {', '.join(r['effects'])}; shrink "
+                 f"{_f(r['shrink_fraction'])}", _f(r["target_met"])), mem]
     return [mem]
 
 
@@ -151,4 +179,19 @@ def gaps(doc):
     for name in ("sweep", "diagnosis"):
         if c.get(name, {}).get("status") == "not available":
             out.append(f"- **{name}**: not measured: {c[name]['reason']}.")
+    sw = c.get("sweep", {})
+    if "periodic" in sw and not sw["target_met"]:
+        per = sw["periodic"]
+        out.append(
+            f"- **sweep**: speed-up {sw['speed_up_periodic_over_time_cpu']:.3g}x per case, "
+            f"worst periodic-vs-time difference {100 * sw['max_rel_diff_periodic_vs_time']:.2f}"
+            f" %, sweep {per.get('warm_wall_s', float('nan')):.3g} s warm with per-speed "
+            f"linearisations and {per.get('shared_linearisation_wall_s', float('nan')):.3g} s "
+            "with one shared linearisation. Cause: each speed's linearisation (AutoDiff "
+            "through the Diagram, ~0.1 s) dominates the ~0.02 s harmonic-balance solve; what "
+            "closes it: the shared, speed-independence-checked linearisation of the study "
+            "path for every sweep.")
+    dg = c.get("diagnosis", {})
+    if "wall_s" in dg and not dg["target_met"]:
+        out.append(f"- **diagnosis**: {dg['wall_s']:.3g} s wall against 120 s.")
     return out

@@ -48,8 +48,13 @@ from nibble_drake.analysis.linear import (
     track_modes,
 )
 from nibble_drake.errors import InputError, SimulationError
-from nibble_drake.params import Nonuniformity
-from nibble_drake.systems.friction import bank_complex_stiffness, iwan_bank
+from nibble_drake.params import Nonuniformity, ThesisFrictionParams
+from nibble_drake.systems.friction import (
+    bank_complex_stiffness,
+    empirical_resonance_hz,
+    iwan_bank,
+    thesis_mesh_stiffness,
+)
 from nibble_drake.systems.steering import steering_matrices
 from nibble_drake.systems.tire import RingModel
 
@@ -108,6 +113,32 @@ def _side_name(name, side):
 
 
 # --------------------------------------------------------------------- friction contacts
+@dc.dataclass(frozen=True)
+class ThesisMeshStiffness:
+    """The thesis's rack-pinion element (eq. 5.6/5.7) as a function of the tie-rod force.
+
+    ``k_mesh2(F) = (2 pi f_n(F))^2 I_sw`` (N m/rad), ``f_n = f0 exp(-decay F / lbf)``, F
+    the first-harmonic amplitude of the net tie-rod force on the rack (N): the signal the
+    time-domain element's estimator listens to (``rack_force`` of the suspension loads,
+    :func:`~nibble_drake.diagrams.corner.build_vehicle_model`). Without its breakaway the
+    element is a spring within a cycle (F varies only with the slow estimator), so its
+    describing function is real; the option's extra viscous column damping is carried by
+    the contact as ``viscous_damping``.
+    """
+
+    params: ThesisFrictionParams
+    sw_inertia: float
+
+    def __call__(self, force_amplitude):
+        """N m/rad at a tie-rod force amplitude (N)."""
+        return float(thesis_mesh_stiffness(float(force_amplitude), self.params,
+                                           self.sw_inertia))
+
+    def resonance_hz(self, force_amplitude):
+        """Eq. 5.6: the rig's steering-wheel resonance f_n (Hz) at that amplitude."""
+        return float(empirical_resonance_hz(float(force_amplitude), self.params))
+
+
 @dc.dataclass
 class FrictionContact:
     """One friction contact of the steering in the linear model.
@@ -120,7 +151,14 @@ class FrictionContact:
         stiffness, slip_force: the vehicle's nonlinear element (Jenkins elements; an
             infinite slip force is a linear spring).
         smoothing_exponent: Bouc-Wen exponent of the elements (None: exact Jenkins).
-        unit: "rad" or "m".
+        unit: "rad" or "m" (its deflection).
+        law: a stiffness law ``k(amplitude)`` replacing the Jenkins bank (the thesis's
+            :class:`ThesisMeshStiffness`), or None.
+        amplitude_output: the output whose first-harmonic magnitude is the amplitude the
+            describing function takes (``rack_force`` for the thesis element), or None:
+            the contact's own deflection.
+        viscous_damping: a viscous force ``c z'`` in parallel (N m s/rad or N s/m), on top
+            of the describing function (the thesis option's extra column damping).
     """
 
     name: str
@@ -130,10 +168,20 @@ class FrictionContact:
     slip_force: np.ndarray
     smoothing_exponent: float | None
     unit: str
+    law: object = None
+    amplitude_output: str | None = None
+    viscous_damping: float = 0.0
+
+    @property
+    def amplitude_unit(self):
+        """Unit of the amplitude the describing function takes (N for the thesis)."""
+        return "N" if self.amplitude_output is not None else self.unit
 
     def complex_stiffness(self, amplitude):
         """Describing function K(a) (complex, N/m or N m/rad); the stuck value at a = 0."""
         a = float(amplitude)
+        if self.law is not None:
+            return complex(self.law(max(a, 0.0)))
         if not a > 0:
             return complex(np.sum(self.stiffness))
         return complex(bank_complex_stiffness(a, self.stiffness, self.slip_force,
@@ -141,26 +189,43 @@ class FrictionContact:
 
 
 def _friction_banks(vehicle, model):
-    """The nonlinear elements of each contact: name -> (k, f, n).
+    """The nonlinear elements of each contact: name -> (k, f, n, extra), extra a dict of
+    :class:`FrictionContact` fields (law, amplitude output, viscous damping) or {}.
 
     The linear build's springs (``friction="linear"``) have the stuck stiffnesses of the
-    same elements: ``sum(k)`` of the Iwan bank and ``rack_housing_stiffness``.
+    Iwan elements: ``sum(k)`` of the Iwan bank and ``rack_housing_stiffness``.
     """
     iw = vehicle.friction.iwan
     k, f = iwan_bank(iw)
     if model == "linear":
-        return {"rack_pinion": (np.array([float(np.sum(k))]), np.array([math.inf]), None),
+        return {"rack_pinion": (np.array([float(np.sum(k))]), np.array([math.inf]), None, {}),
                 "rack_housing": (np.array([iw.rack_housing_stiffness]), np.array([math.inf]),
-                                 None)}
+                                 None, {})}
+    if model == "thesis":
+        th = vehicle.friction.thesis
+        if th.apply_rack_pinion_breakaway:
+            raise InputError("friction.thesis.apply_rack_pinion_breakaway: the linear/"
+                             "periodic analysis supports the thesis element as a spring "
+                             "(false, the default), got true")
+        st = vehicle.steering
+        law = ThesisMeshStiffness(params=th, sw_inertia=st.sw_inertia)
+        extra = {"law": law, "amplitude_output": "rack_force",
+                 "viscous_damping": max(0.0, th.total_column_damping
+                                        - st.column_bearing_damping)}
+        k0 = law(0.0)
+        rh = (np.array([th.rack_housing_stiffness]), np.array([th.rack_housing_breakaway]),
+              th.smoothing_exponent, {})
+        return {"rack_pinion": (np.array([k0]), np.array([math.inf]), None, extra),
+                "rack_housing": rh}
     if model != "iwan":
-        raise InputError(f"--friction: the linear/periodic analysis supports iwan and linear, "
-                         f"got {model!r}")
+        raise InputError(f"--friction: the linear/periodic analysis supports "
+                         f"{', '.join(FRICTION_MODELS)}, got {model!r}")
     if iw.location != "mesh":
         raise InputError("friction.iwan.location: the linear/periodic analysis supports the "
                          f"mesh placement (eq. 5.11), got {iw.location!r}")
     n = iw.smoothing_exponent
-    rh = (np.array([iw.rack_housing_stiffness]), np.array([iw.rack_housing_breakaway]), n)
-    return {"rack_pinion": (k, f, n), "rack_housing": rh}
+    rh = (np.array([iw.rack_housing_stiffness]), np.array([iw.rack_housing_breakaway]), n, {})
+    return {"rack_pinion": (k, f, n, {}), "rack_housing": rh}
 
 
 # ------------------------------------------------------------------------ the model
@@ -223,15 +288,17 @@ class VehicleLinearModel:
                  else float(reference_frequency_hz))
         return dc.replace(self, amplitudes=amps, reference_frequency_hz=f_ref)
 
-    def contact_stiffness(self, frequency_hz):
-        """name -> complex stiffness of each contact at its amplitude (rate independent)."""
+    def contact_stiffness(self, frequency_hz=None):
+        """name -> complex stiffness of each contact at its amplitude (rate independent;
+        a contact's ``viscous_damping`` is added by :meth:`matrices`)."""
         return {n: c.complex_stiffness(self.amplitudes.get(n, 0.0))
                 for n, c in self.contacts.items()}
 
     def matrices(self, frequency_hz=None, *, complex_stiffness=None):
         """(A, B, C, D) with each contact's force ``k_eq z + c_eq z'``.
 
-        ``c_eq = Im K / (2 pi frequency_hz)`` (default the reference frequency).
+        ``c_eq = Im K / (2 pi frequency_hz) + viscous_damping`` (default the reference
+        frequency).
         """
         lin = self.base
         A, B, C, D = (lin.A.copy(), lin.B.copy(), lin.C.copy(), lin.D.copy())
@@ -243,7 +310,7 @@ class VehicleLinearModel:
             K = ks[name]
             b_f = lin.A[:, i] / c.stuck_stiffness  # d xdot / d F
             d_f = lin.C[:, i] / c.stuck_stiffness  # d y / d F
-            c_eq = K.imag / w
+            c_eq = K.imag / w + c.viscous_damping
             row_x = (K.real - c.stuck_stiffness) * np.eye(A.shape[0])[i] + c_eq * lin.A[i]
             row_u = c_eq * lin.B[i]
             A += np.outer(b_f, row_x)
@@ -509,7 +576,13 @@ def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, fr
             displacement amplitude (``rack_pinion`` rad, ``rack_housing`` m) at which
             each contact takes its describing function.
         friction_model: the nonlinear friction whose describing functions are used:
-            "iwan" or "linear" (default the vehicle file's).
+            "iwan", "thesis" or "linear" (default the vehicle file's). The Diagram
+            linearised is always the ``linear`` build (stuck springs); each model enters
+            by exact substitution of its contacts. For "thesis" the rack-pinion contact
+            is the eq. 5.7 spring k_mesh2(F_TR) plus the extra column damping, its
+            amplitude the tie-rod force F_TR (N, output ``rack_force``), so the
+            ``friction`` mapping gives ``rack_pinion`` in N; the estimator's two filter
+            states are not part of the model (see docs/analysis.md).
         method: "autodiff" (AutoDiffXd through every system) or "differences".
         reference_frequency_hz: where c_eq is taken for the modes (default wheel Hz).
         inputs, outputs: optional subsets of the named inputs / outputs to keep (default
@@ -564,15 +637,22 @@ def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, fr
     lin = dc.replace(lin, B=lin.B[:, cols], D=lin.D[:, cols], u0=lin.u0[cols],
                      input_names=tuple(in_names), output_names=tuple(out_names),
                      units=units_)
+    if outputs:  # keep the signals the describing functions listen to
+        needed = [e["amplitude_output"] for *_, e in banks.values()
+                  if e.get("amplitude_output")]
+        outputs = list(outputs) + [o for o in needed if o not in outputs]
     lin = _select(lin, inputs, outputs)
+    # The build's stuck springs (the ``linear`` friction): the substitution's reference.
+    build = _friction_banks(vehicle, "linear")
     contacts = {}
-    for name, (k, f, n) in banks.items():
+    for name, (k, f, n, extra) in banks.items():
         key = f"{name}_friction"
         i = lin.state_layout[key][0]
-        k_stuck = float(np.sum(k))
+        k_stuck = float(np.sum(build[name][0]))
         contacts[name] = FrictionContact(name=name, state_index=int(i),
                                          stuck_stiffness=k_stuck, stiffness=k, slip_force=f,
-                                         smoothing_exponent=n, unit=CONTACT_UNITS[name])
+                                         smoothing_exponent=n, unit=CONTACT_UNITS[name],
+                                         **extra)
     M, P, V, cn, cg, cl, maxwell = _coordinates(vm, lin)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -671,6 +751,18 @@ def _respond(vlm, u, frequency_hz):
     return x, C @ x + D @ u
 
 
+def _amplitudes_of(vlm, x, y, names):
+    """The amplitude each named contact's describing function takes, from the response."""
+    out = []
+    for n in names:
+        c = vlm.contacts[n]
+        if c.amplitude_output is not None:
+            out.append(abs(y[vlm.base.output_index(c.amplitude_output)]))
+        else:
+            out.append(abs(x[c.state_index]))
+    return np.array(out)
+
+
 def solve_friction_amplitudes(vlm, u, frequency_hz, *, tol=1e-8, max_iter=200):
     """Self-consistent first-harmonic friction amplitudes (harmonic balance).
 
@@ -679,16 +771,32 @@ def solve_friction_amplitudes(vlm, u, frequency_hz, *, tol=1e-8, max_iter=200):
     ``log a`` (finite-difference Jacobian) from the stuck response, falling back to a
     damped fixed-point iteration.
 
+    A contact whose describing function takes the amplitude of an output (the thesis's
+    rack-pinion spring ``k_mesh2(F_TR)``, ``amplitude_output="rack_force"``) is solved by
+    :func:`_solve_force_driven`: ``F = |Y_rack_force(F)|``, the other contacts made
+    self-consistent at each F.
+
     Returns:
         (model at the solution, info dict with ``amplitudes``, ``iterations``,
-        ``residual``, ``converged``).
+        ``residual``, ``converged``; for a force-driven contact also ``roots``).
     """
-    names = list(vlm.contacts)
-    idx = [vlm.contacts[n].state_index for n in names]
+    forced = [n for n, c in vlm.contacts.items() if c.amplitude_output is not None]
+    if forced:
+        return _solve_force_driven(vlm, u, frequency_hz, forced, tol=tol, max_iter=max_iter)
+    return _solve_deflections(vlm, u, frequency_hz, list(vlm.contacts), tol=tol,
+                              max_iter=max_iter)
+
+
+def _solve_deflections(vlm, u, frequency_hz, names, *, tol=1e-8, max_iter=200):
+    """Newton on ``log a`` for the contacts ``names`` (deflection amplitudes); the other
+    contacts stay at ``vlm``'s amplitudes."""
+    if not names:
+        model = vlm.with_amplitudes({}, reference_frequency_hz=frequency_hz)
+        return model, {"amplitudes": {}, "iterations": 0, "residual": 0.0, "converged": True}
 
     def amps_of(model):
-        x, _ = _respond(model, u, frequency_hz)
-        return np.array([abs(x[i]) for i in idx])
+        x, y = _respond(model, u, frequency_hz)
+        return _amplitudes_of(model, x, y, names)
 
     def g(la):
         model = vlm.with_amplitudes(dict(zip(names, np.exp(la), strict=True)),
@@ -737,6 +845,71 @@ def solve_friction_amplitudes(vlm, u, frequency_hz, *, tol=1e-8, max_iter=200):
                    "converged": bool(res < max(tol, 1e-6))}
 
 
+_FORCE_GRID = np.geomspace(1e-2, 1e2, 81)
+"""Bracketing grid of the force-driven harmonic balance, in units of the stuck response."""
+
+
+def _solve_force_driven(vlm, u, frequency_hz, forced, *, tol=1e-8, max_iter=200, grid=None):
+    """Harmonic balance of a contact whose stiffness is a law of an output amplitude.
+
+    With F the amplitude the law takes (the thesis: the tie-rod force amplitude, N) and
+    ``Y(F)`` the response of the model with that contact at F and every other contact
+    self-consistent (:func:`_solve_deflections`), the solutions are the roots of
+    ``g(F) = |Y(F)| - F``. ``g(0) > 0`` (a response); the roots are bracketed on the
+    grid ``F0 * grid`` (F0 = |Y(0)|) and refined by Brent's method. The one taken is the
+    smallest: the time-domain element's estimator starts at F = 0 and rises while
+    ``|Y(F)| > F``, so it settles on the first root (where g falls through zero, stable
+    for the slow estimator loop); all roots are reported (``roots``; more than one means
+    a jump region).
+    """
+    from scipy.optimize import brentq
+
+    if len(forced) != 1:
+        raise InputError(f"friction contacts {forced}: at most one contact can take an "
+                         "output amplitude")
+    name = forced[0]
+    c = vlm.contacts[name]
+    others = [n for n in vlm.contacts if n != name]
+    out_i = vlm.base.output_index(c.amplitude_output)
+    calls = [0]
+
+    def solve_at(F):
+        calls[0] += 1
+        m = vlm.with_amplitudes({name: F}, reference_frequency_hz=frequency_hz)
+        m, inner = _solve_deflections(m, u, frequency_hz, others, tol=tol, max_iter=max_iter)
+        _, y = _respond(m, u, frequency_hz)
+        return abs(y[out_i]), m, inner
+
+    F0, m0, inner0 = solve_at(0.0)
+    if not F0 > 0:
+        return m0, {"amplitudes": {name: 0.0, **inner0["amplitudes"]}, "iterations": 1,
+                    "residual": 0.0, "converged": bool(inner0["converged"]), "roots": [0.0]}
+
+    def g(F):
+        return solve_at(F)[0] - F
+
+    Fs = F0 * np.asarray(_FORCE_GRID if grid is None else grid, dtype=float)
+    gs = np.array([g(F) for F in Fs])
+    if gs[0] <= 0:
+        raise SimulationError(f"harmonic balance ({name}): no root above "
+                              f"{Fs[0]:.3g} {c.amplitude_unit}")
+    roots = []
+    for k in np.flatnonzero(np.sign(gs[:-1]) != np.sign(gs[1:])):
+        roots.append(float(brentq(g, Fs[k], Fs[k + 1], xtol=1e-12 * Fs[k + 1],
+                                  rtol=1e-12, maxiter=100)))
+    if not roots:
+        raise SimulationError(f"harmonic balance ({name}): |Y(F)| > F up to "
+                              f"{Fs[-1]:.3g} {c.amplitude_unit}; no self-consistent "
+                              "amplitude")
+    F = roots[0]
+    Y, model, inner = solve_at(F)
+    res = abs(Y - F) / F
+    amps = {name: F, **inner["amplitudes"]}
+    return model, {"amplitudes": amps, "iterations": calls[0], "residual": float(res),
+                   "converged": bool(res < max(tol, 1e-6) and inner["converged"]),
+                   "roots": roots}
+
+
 def _summary(vlm, u, frequency_hz):
     x, y = _respond(vlm, u, frequency_hz)
     lin = vlm.base
@@ -779,7 +952,7 @@ def order1_response(vehicle, *, model="corner", speed=None, nonuniformity=None,
         friction: a friction model name ("iwan", "linear"; as for
             :func:`~nibble_drake.analysis.vehicle_run.simulate_vehicle`), or for method
             "linear" the friction state: "stuck" or contact -> amplitude.
-        friction_model: "iwan" or "linear" (default the vehicle file's).
+        friction_model: "iwan", "thesis" or "linear" (default the vehicle file's).
         method: "linear" (FRF at the wheel frequency times the blocked hub forces) or
             "periodic" (first-harmonic balance with the friction's describing functions,
             amplitudes iterated to self-consistency).
@@ -788,7 +961,10 @@ def order1_response(vehicle, *, model="corner", speed=None, nonuniformity=None,
     Returns:
         dict with ``sw_accel_order1_dps2``, ``tie_rod_force_order1_N`` (and per side),
         ``t1h_N``, ``r1h_N``, ``rack_force_order1_N``, ``friction_amplitudes``,
-        ``wheel_hz``, ``speed_mph``, ``method``, ``wall_time_s`` (+ harmonic-balance info).
+        ``wheel_hz``, ``speed_mph``, ``method``, ``wall_time_s`` (+ harmonic-balance info;
+        with the thesis friction ``thesis_mesh``: the tie-rod force amplitude F_TR (N) the
+        eq. 5.7 stiffness is taken at, that stiffness, eq. 5.6's f_n and the extra
+        damping).
     """
     if method not in ("linear", "periodic"):
         raise InputError(f"--method: expected linear or periodic, got {method!r}")
@@ -824,6 +1000,13 @@ def order1_response(vehicle, *, model="corner", speed=None, nonuniformity=None,
         "friction_amplitude_units": {n: c.unit for n, c in vlm.contacts.items()},
         "wall_time_s": time.perf_counter() - start,
     })
+    for n, c in vlm.contacts.items():
+        if isinstance(c.law, ThesisMeshStiffness):
+            F = vlm.amplitudes.get(n, 0.0)
+            res["thesis_mesh"] = {"tie_rod_force_amplitude_N": F,
+                                  "stiffness_nm_per_rad": c.law(F),
+                                  "resonance_hz": c.law.resonance_hz(F),
+                                  "extra_damping_nm_s_per_rad": c.viscous_damping}
     if info:
         res["harmonic_balance"] = {k: v for k, v in info.items() if k != "amplitudes"}
         mults = quasi_floquet_multipliers(vlm)

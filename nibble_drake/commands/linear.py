@@ -31,9 +31,10 @@ def _common(p, *, speed=True):
                         "(both corners on one rack); default corner")
     p.add_argument("--condition", choices=["road", "shop"], default="road",
                    help="road or shop (on jack stands); default road")
-    p.add_argument("--friction", choices=["iwan", "linear"], default=None,
+    p.add_argument("--friction", choices=list(vl.FRICTION_MODELS), default=None,
                    help="the nonlinear friction whose describing functions are used "
-                        "(default: the vehicle file's)")
+                        "(iwan; thesis: the eq. 5.7 spring at the tie-rod force "
+                        "amplitude; linear: stuck); default: the vehicle file's")
     p.add_argument("--friction-state", choices=["stuck", "operating"], default=None,
                    help="stuck: small-amplitude friction; operating: friction at the "
                         "self-consistent amplitude of the wheel weight given by "
@@ -93,7 +94,7 @@ def _run_modes(args):
         "modes": out_modes, "speed_mph": units.mps_to_mph(speed), "model": args.model,
         "friction": vlm.friction_model, "friction_state": state,
         "friction_amplitudes": dict(vlm.amplitudes),
-        "friction_amplitude_units": {n: c.unit for n, c in vlm.contacts.items()},
+        "friction_amplitude_units": {n: c.amplitude_unit for n, c in vlm.contacts.items()},
         "wheel_hz": vlm.wheel_hz,
     }
     for key, result in (("steering_mode", res), ("stuck_steering_mode", stuck)):
@@ -157,7 +158,9 @@ def _run_frf(args):
                "phase_deg": fr.phase_deg.tolist(), "units": fr.units, "input": args.input,
                "output": args.output, "speed_mph": units.mps_to_mph(speed),
                "model": args.model, "friction_state": state,
-               "friction_amplitudes": dict(vlm.amplitudes)}
+               "friction_amplitudes": dict(vlm.amplitudes),
+               "friction_amplitude_units": {n: c.amplitude_unit
+                                            for n, c in vlm.contacts.items()}}
     k = int(np.argmax(fr.magnitude))
     payload["peak"] = {"frequency_hz": float(freqs[k]), "magnitude": float(fr.magnitude[k])}
     d = out_dir(args)

@@ -172,3 +172,14 @@ def test_breakaway_applied_is_refused(vehicle):
         fr.thesis, apply_rack_pinion_breakaway=True)))
     with pytest.raises(InputError, match="apply_rack_pinion_breakaway"):
         vl.linearize_vehicle(v2, model="corner", speed=SPEED, friction_model="thesis")
+
+
+def test_with_friction_model_equals_a_fresh_linearisation(vehicle, periodic):
+    """Swapping the contacts on one linearised build is the same as linearising anew."""
+    base = vl.linearize_vehicle(vehicle, model="corner", speed=SPEED, friction_model="linear")
+    swapped = base.with_friction_model("thesis")
+    per = vl.order1_response(vehicle, model="corner", speed=SPEED, method="periodic",
+                             friction_model="thesis", linear_model=swapped)
+    assert per["sw_accel_order1_dps2"] == pytest.approx(periodic["sw_accel_order1_dps2"],
+                                                        rel=1e-12)
+    assert per["friction"] == "thesis"

@@ -288,6 +288,18 @@ class VehicleLinearModel:
                  else float(reference_frequency_hz))
         return dc.replace(self, amplitudes=amps, reference_frequency_hz=f_ref)
 
+    def with_friction_model(self, friction_model):
+        """A copy whose contacts are those of another friction model (stuck), on the same
+        linearised build (every model is a substitution on the ``linear`` build)."""
+        vehicle = self.vehicle_model.vehicle
+        for *_, extra in _friction_banks(vehicle, friction_model).values():
+            out = extra.get("amplitude_output")
+            if out and out not in self.base.output_names:
+                raise InputError(f"friction {friction_model}: the model lacks output {out!r}")
+        contacts = _contacts(vehicle, _friction_banks(vehicle, friction_model), self.base)
+        return dc.replace(self, contacts=contacts, amplitudes={n: 0.0 for n in contacts},
+                          friction_model=friction_model)
+
     def contact_stiffness(self, frequency_hz=None):
         """name -> complex stiffness of each contact at its amplitude (rate independent;
         a contact's ``viscous_damping`` is added by :meth:`matrices`)."""
@@ -558,6 +570,20 @@ def _state_groups(lin):
     return groups
 
 
+def _contacts(vehicle, banks, lin):
+    """The :class:`FrictionContact` of each bank on the ``linear`` build ``lin``."""
+    # The build's stuck springs (the ``linear`` friction): the substitution's reference.
+    build = _friction_banks(vehicle, "linear")
+    contacts = {}
+    for name, (k, f, n, extra) in banks.items():
+        i = lin.state_layout[f"{name}_friction"][0]
+        contacts[name] = FrictionContact(name=name, state_index=int(i),
+                                         stuck_stiffness=float(np.sum(build[name][0])),
+                                         stiffness=k, slip_force=f, smoothing_exponent=n,
+                                         unit=CONTACT_UNITS[name], **extra)
+    return contacts
+
+
 def _uniform(sides):
     return {s: Nonuniformity() for s in sides}
 
@@ -642,17 +668,7 @@ def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, fr
                   if e.get("amplitude_output")]
         outputs = list(outputs) + [o for o in needed if o not in outputs]
     lin = _select(lin, inputs, outputs)
-    # The build's stuck springs (the ``linear`` friction): the substitution's reference.
-    build = _friction_banks(vehicle, "linear")
-    contacts = {}
-    for name, (k, f, n, extra) in banks.items():
-        key = f"{name}_friction"
-        i = lin.state_layout[key][0]
-        k_stuck = float(np.sum(build[name][0]))
-        contacts[name] = FrictionContact(name=name, state_index=int(i),
-                                         stuck_stiffness=k_stuck, stiffness=k, slip_force=f,
-                                         smoothing_exponent=n, unit=CONTACT_UNITS[name],
-                                         **extra)
+    contacts = _contacts(vehicle, banks, lin)
     M, P, V, cn, cg, cl, maxwell = _coordinates(vm, lin)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)

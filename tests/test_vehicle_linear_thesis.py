@@ -183,3 +183,31 @@ def test_with_friction_model_equals_a_fresh_linearisation(vehicle, periodic):
     assert per["sw_accel_order1_dps2"] == pytest.approx(periodic["sw_accel_order1_dps2"],
                                                         rel=1e-12)
     assert per["friction"] == "thesis"
+
+
+def _cli(*argv):
+    import json
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-m", "nibble_drake.cli", *argv, "--json"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    return json.loads(p.stdout)
+
+
+def test_cli_modes_and_periodic_sweep_with_thesis_friction(tmp_path, periodic):
+    """``modes --friction thesis`` (operating state: F_TR in N) and ``sweep --method
+    periodic --friction thesis`` give the library's numbers."""
+    data = _cli("modes", "--speed-mph", "75", "--model", "corner", "--friction", "thesis")
+    assert data["friction"] == "thesis" and data["friction_state"] == "operating"
+    assert data["friction_amplitude_units"]["rack_pinion"] == "N"
+    assert data["friction_amplitudes"]["rack_pinion"] == pytest.approx(
+        periodic["thesis_mesh"]["tie_rod_force_amplitude_N"], rel=1e-6)
+    # stuck = eq. 5.6 at zero force; softened at the operating force
+    assert data["stuck_steering_mode"]["frequency_hz"] > data["steering_mode"]["frequency_hz"]
+    sw = _cli("sweep", "--speeds-mph", "75", "--method", "periodic", "--friction", "thesis",
+              "--model", "corner", "--out", str(tmp_path / "sweep"))
+    assert sw["sw_accel_order1_dps2"][0] == pytest.approx(periodic["sw_accel_order1_dps2"],
+                                                          rel=1e-6)
+    assert sw["critical_speed_mph"] == 75.0

@@ -25,7 +25,7 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--speeds-mph", default="75")
     p.add_argument("--model", default="corner", choices=["corner", "axle"])
-    p.add_argument("--friction", default="iwan", choices=["iwan", "linear"])
+    p.add_argument("--friction", default="iwan", choices=["iwan", "thesis", "linear"])
     args = p.parse_args(argv)
     vehicle = load_vehicle()
     rows = []

@@ -17,6 +17,14 @@ displacement amplitude a. In state space this is the exact substitution
 only through ``k z``, so ``d xdot / dF = A[:, z] / k``). FRFs use ``K`` at each
 frequency; modes use ``c_eq`` at a reference frequency (the wheel frequency).
 
+The thesis friction (``friction_model="thesis"``) is the same substitution with the
+rack-pinion contact the eq. 5.7 spring ``k_mesh2(F_TR)`` (:class:`ThesisMeshStiffness`)
+plus the option's extra viscous column damping; its describing function takes F_TR, the
+first-harmonic amplitude of the net tie-rod force on the rack (output ``rack_force``, the
+signal of the time-domain element's estimator), not its own deflection. The estimator's
+filter states are not in the model: at the unloaded operating point they do not feed back
+(docs/analysis.md).
+
 **Order-1 response** (:func:`order1_response`). A nonuniformity acts on the linear
 model as its blocked hub force (the hub held; for a wheel weight m at R_H exactly the
 rotating force ``m R_H Omega^2``) injected at ``hub_force_input_{side}``, the input

@@ -7,8 +7,14 @@ give the balance's order-1 response once the mechanical transient (zeta ~0.07 at
 Hz, time constant ~0.15 s) has gone. The slow checks run the estimator itself (the
 element's F_TR from the running amplitude of the rack force, settling from F_TR = 0):
 4 s corner runs at three speeds and a 3 s axle run (each 5-25 min on the shared 2-core
-machine; ``pytest -m slow tests/test_vehicle_thesis_time.py``). Measured values are in
-docs/analysis.md ("Critical speed by friction model", "Time domain").
+machine; ``pytest -m slow tests/test_vehicle_thesis_time.py``). Measured once (docs/analysis.md,
+"Critical speed by friction model"): fixed force 2136.4 deg/s^2 / 61.87 N against the
+balance's 2124.9 / 61.73; estimator, corner, 4 s: 466.9 / 2142.0 / 1506.4 deg/s^2 at 65 /
+75 / 85 mph against 458.7 / 2124.9 / 1506.6 (85 mph lies beyond the fold, on the
+high-force branch); the lead's 3 s axle runs 1048 / 1263 / 1160 / 1042 at 65-80 mph
+against 1054.4 / 1264.2 / 1159.9 / 1041.2. A 1.5 s estimator run is not settled (1423
+deg/s^2 at 75 mph: the corner's -249 N static rack force passes through the estimator's
+mean filter for ~3 s), hence the fixed-force fast check.
 """
 
 import dataclasses as dc

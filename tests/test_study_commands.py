@@ -9,28 +9,12 @@ import time
 from pathlib import Path
 
 import pytest
+from study_helpers import ROOT, cli, rows_equal
 
 from nibble_drake.cli import main
 
-ROOT = Path(__file__).resolve().parents[1]
 SWEEP = ["sweep", "--model", "standin-2dof", "--speeds-mph", "60:85:1", "--imbalance-g",
          "10:40:10"]
-
-
-def cli(*argv, **kw):
-    return subprocess.run([sys.executable, "-m", "nibble_drake.cli", *argv], cwd=ROOT,
-                          capture_output=True, text=True, timeout=300, **kw)
-
-
-def rows_equal(a, b):
-    assert len(a) == len(b)
-    for ra, rb in zip(a, b, strict=True):
-        assert ra.keys() == rb.keys()
-        for k, v in ra.items():
-            if isinstance(v, float):
-                assert v == pytest.approx(rb[k], rel=1e-12, abs=0.0), k
-            else:
-                assert v == rb[k], k
 
 
 @pytest.fixture(scope="module")

@@ -8,32 +8,13 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
+from study_helpers import ROOT, cli, rows_equal
 
-ROOT = Path(__file__).resolve().parents[1]
 SWEEP = ["sweep", "--speeds-mph", "60:85:1", "--imbalance-g", "10:40:10",
          "--method", "periodic"]
 N_CASES = 26 * 4
-
-
-def cli(*argv):
-    return subprocess.run([sys.executable, "-m", "nibble_drake.cli", *argv], cwd=ROOT,
-                          capture_output=True, text=True, timeout=600)
-
-
-def rows_equal(a, b):
-    assert len(a) == len(b)
-    for ra, rb in zip(a, b, strict=True):
-        assert ra.keys() == rb.keys()
-        for k, v in ra.items():
-            if k.endswith("wall_time_s"):  # a measurement of the run, not a result
-                continue
-            if isinstance(v, float):
-                assert v == pytest.approx(rb[k], rel=1e-12, abs=0.0), k
-            else:
-                assert v == rb[k], k
 
 
 @pytest.fixture(scope="module")

@@ -7,10 +7,16 @@ import numpy as np
 import pytest
 
 from nibble_drake.analysis.gap.effects import EFFECTS, DriverHands, PreslidingFriction
-from nibble_drake.analysis.gap.forward import ForwardModel, excitation_of, linearise_core
-from nibble_drake.analysis.gap.runs import Imbalance, Run
+from nibble_drake.analysis.gap.forward import (
+    HUB,
+    ForwardModel,
+    PhaseReference,
+    excitation_of,
+    linearise_core,
+)
+from nibble_drake.analysis.gap.runs import Imbalance, Run, Shaker
 from nibble_drake.analysis.signals import order_amplitudes
-from nibble_drake.errors import InputError
+from nibble_drake.systems.sensors import CHANNEL_SENSORS
 from nibble_drake.units import MPH_TO_MPS
 from nibble_drake.vehicle import load_vehicle
 
@@ -40,7 +46,7 @@ def test_wheel_weight_phasor_matches_the_tire_rim_force(vehicle):
     """excitation_of's phasors = order fit of the tire model's rim force formula."""
     run = _meta(mass=40.0, angle=75.0)
     exc = excitation_of(run, vehicle)
-    om = 2 * math.pi * exc.wheel_hz
+    om = 2 * math.pi * exc.frequency_hz
     t = np.arange(0, 2.0, 1e-3)
     theta = om * t
     m, rh, a = 0.040, vehicle.tire.rim_radius, math.radians(75.0)
@@ -48,12 +54,80 @@ def test_wheel_weight_phasor_matches_the_tire_rim_force(vehicle):
     fz = -m * rh * om**2 * np.cos(theta + a)
     for k, sig in enumerate((fx, fz)):
         fit = order_amplitudes(t, sig, wheel_angle=theta, orders=(1,))
-        assert fit[1].phasor == pytest.approx(exc.hub_force[1][k], rel=1e-6)
+        assert fit[1].phasor == pytest.approx(exc.parts["ref"][1][HUB["left"][k]], rel=1e-6)
 
 
-def test_right_wheel_weight_refused_by_the_corner_model(vehicle):
-    with pytest.raises(InputError, match="right wheel"):
-        excitation_of(_meta(wheel="right"), vehicle)
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_wheel_weight_excitation_equals_vehicle_linear_blocked_hub_force(vehicle, side):
+    """The analytic rim-weight force on each side = blocked_hub_force of the axle's own tire
+    model (vehicle_linear, an independent numerical path through the ring model)."""
+    from nibble_drake.analysis.vehicle_linear import blocked_hub_force, linearize_vehicle
+    from nibble_drake.params import Nonuniformity
+
+    vlm = linearize_vehicle(vehicle, model="axle", speed=SPEED * MPH_TO_MPS, condition="road",
+                            friction_model="linear")
+    run = _meta(mass=35.0, angle=-50.0, wheel=side)
+    run.wheel_hz_measured = vlm.wheel_hz
+    exc = excitation_of(run, vehicle, reference=PhaseReference(vlm.wheel_hz, side=side))
+    ref = blocked_hub_force(vlm.vehicle_model, side,
+                            Nonuniformity(rim_mass=0.035, rim_angle=math.radians(-50.0)))
+    got = exc.parts["ref"][1][list(HUB[side])]
+    assert np.allclose(got, ref, rtol=1e-3, atol=1e-6 * np.abs(ref).max())
+
+
+def test_right_wheel_weight_is_the_mirror_image_of_the_left(vehicle):
+    """Axle symmetry: a right-rim weight gives the left weight's steering response with the
+    sign reversed (rack and steering wheel mirror) and the tie-rod forces swapped; weights
+    on both rims in phase cancel at the steering wheel, at 180 deg they double it."""
+    fm = ForwardModel(vehicle)
+    left = fm.predict(_meta(angle=40.0))
+    right = fm.predict(_meta(angle=40.0, wheel="right"))
+    for c in ("sw_angular_acceleration", "rack_acceleration", "pinion_angular_rate"):
+        assert right[c][1] == pytest.approx(-left[c][1], rel=1e-6)
+    assert right["tie_rod_force_right"][1] == pytest.approx(left["tie_rod_force_left"][1],
+                                                            rel=1e-6)
+    assert right["tie_rod_force_left"][1] == pytest.approx(left["tie_rod_force_right"][1],
+                                                           rel=1e-6)
+    both = [Imbalance("left", 28.0, 40.0), Imbalance("right", 28.0, 40.0 + 180.0)]
+    run = _meta(angle=40.0)
+    run.imbalance = both
+    doubled = fm.predict(run)["sw_angular_acceleration"][1]
+    assert doubled == pytest.approx(2 * left["sw_angular_acceleration"][1], rel=1e-6)
+    run.imbalance = [Imbalance("left", 28.0, 40.0), Imbalance("right", 28.0, 40.0)]
+    assert abs(fm.predict(run)["sw_angular_acceleration"][1]) < 1e-6 * abs(doubled)
+
+
+def test_wheel_offset_rotates_the_other_wheels_part(vehicle):
+    """With theta_right = theta_left + delta, a right weight at angle a is, in the left
+    wheel's angle, the right weight at a with its phasor turned by delta."""
+    fm = ForwardModel(vehicle)
+    run = _meta(wheel="right", angle=10.0)
+    f = excitation_of(run, vehicle).frequency_hz
+    plain = fm.predict(run, reference=PhaseReference(f, side="right"))
+    turned = fm.predict(run, reference=PhaseReference(f, side="left", offset_rad=0.7))
+    for c in plain:
+        assert turned[c][1] == pytest.approx(plain[c][1] * np.exp(0.7j), rel=1e-9)
+
+
+def test_modal_prediction_is_the_shaker_force_frf(vehicle):
+    """A modal run's prediction = the standing axle's shaker_force FRF (vehicle_linear)
+    times the force, times the sensor response."""
+    from nibble_drake.analysis.vehicle_linear import linearize_vehicle
+    from nibble_drake.systems.sensors import frequency_response
+
+    fm = ForwardModel(vehicle)
+    run = Run(name="modal", test="modal", sample_rate_hz=1000.0, time=np.arange(2.0),
+              channels={}, shaker=Shaker(80.0, 13.0))
+    pred = fm.predict(run)
+    vlm = linearize_vehicle(vehicle, model="axle", speed=0.0, condition="road",
+                            friction_model="linear")
+    for c, out in (("sw_angular_acceleration", "sw_accel"),
+                   ("tie_rod_force_right", "tie_rod_force_right"),
+                   ("rack_acceleration", "rack_acceleration")):
+        h = vlm.frf("shaker_force", out, [13.0]).response[0]
+        s = frequency_response(CHANNEL_SENSORS[c], fm.sensors, [13.0])[0]
+        assert pred[c][1] == pytest.approx(80.0 * h * s, rel=1e-9)
+        assert pred[c][2] == 0
 
 
 def test_driver_hands_equals_the_column_parameters(vehicle, core):
@@ -118,7 +192,7 @@ def test_strain_gauge_gain_scales_only_the_tie_rod(vehicle):
     base = fm.predict(_meta())
     pred = fm.predict(_meta(), effects=[(EFFECTS["strain_gauge_gain"], {"gain": 2.0})])
     for c in base:
-        want = 2.0 if c == "tie_rod_force_left" else 1.0
+        want = 2.0 if c.startswith("tie_rod_force") else 1.0
         assert pred[c][1] == pytest.approx(want * base[c][1], rel=1e-12)
 
 
@@ -141,22 +215,25 @@ def test_forward_model_matches_the_time_domain(vehicle):
 
 def test_resonance_from_a_speed_series_is_the_steering_mode(vehicle, core):
     """Peak of SW acceleration per unit centrifugal force over a speed series = the
-    lightly damped ~14 Hz steering mode of the linearised corner."""
+    lightly damped ~14 Hz steering mode of the linearised axle."""
     from nibble_drake.analysis.gap.features import RunFeatures
     from nibble_drake.analysis.gap.locate import resonance
+    from nibble_drake.analysis.vehicle_linear import linearize_vehicle
 
     fm = ForwardModel(vehicle)
     feats, preds = [], []
     for s in np.arange(55.0, 90.0, 2.5):
         run = _meta(s)
         p = fm.predict(run)
-        wheel = excitation_of(run, vehicle).wheel_hz
+        wheel = excitation_of(run, vehicle).frequency_hz
         feats.append(RunFeatures(run=run, wheel_hz=wheel, phasors=p, noise={}))
         preds.append(p)
     res = resonance(feats, preds)
-    ev = np.linalg.eigvals(core.A)
-    ev = ev[(ev.imag > 0) & (np.abs(ev) / (2 * np.pi) > 12) & (np.abs(ev) / (2 * np.pi) < 17)
-            & (-ev.real / np.abs(ev) < 0.2)]
-    assert ev.size == 1
-    assert res["simulated_hz"] == pytest.approx(abs(ev[0]) / (2 * np.pi), abs=0.3)
+    vlm = linearize_vehicle(vehicle, model="axle", speed=SPEED * MPH_TO_MPS, condition="road",
+                            friction_model="linear")
+    # the nibble mode of the axle: both knuckles steering together (the rack moves)
+    modes = [m for m in vlm.modes().physical() if m.label.startswith("knuckle steer")
+             and m.label.endswith("L+R") and 10 < m.frequency_hz < 18]
+    assert len(modes) == 1
+    assert res["simulated_hz"] == pytest.approx(modes[0].frequency_hz, abs=0.3)
     assert res["measured_hz"] == res["simulated_hz"]

@@ -85,6 +85,8 @@ OUTPUTS = {
     "hub_force_z": ("hub_force_{s}[1]", "N"),
     "uca_acceleration_x": ("uca_acceleration_{s}[0]", "m/s^2"),
     "lca_acceleration_x": ("lca_acceleration_{s}[0]", "m/s^2"),
+    "uca_acceleration_y": ("uca_acceleration_{s}[1]", "m/s^2"),
+    "lca_acceleration_y": ("lca_acceleration_{s}[1]", "m/s^2"),
 }
 """The FRF outputs (SI). Per-side ones carry a ``_right`` suffix for the right side."""
 

@@ -26,11 +26,11 @@ relative to the order-1 amplitude, weighted likewise.
 import math
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, minimize_scalar
 
 from nibble_drake.analysis.gap.effects import EFFECTS, effect_by_name
-from nibble_drake.analysis.gap.features import run_features
-from nibble_drake.analysis.gap.forward import ForwardModel
+from nibble_drake.analysis.gap.features import band_comparison, run_features, skip_reason
+from nibble_drake.analysis.gap.forward import ForwardModel, combine, other_factor
 from nibble_drake.analysis.gap.locate import (
     GAP_FLOOR,
     channel_gaps,
@@ -85,6 +85,59 @@ def _per_channel(sq, idx=None):
             for c in chans}
 
 
+_GRID = np.linspace(0.0, 2 * np.pi, 120, endpoint=False)
+
+
+def align(feat, parts):
+    """Combine a run's predicted parts with its unknown phases fitted to the measurement.
+
+    ``parts`` = ``{"ref", "other"}`` phasors (forward.predict(parts=True)). The other
+    wheel's offset (when unknown and both wheels are weighted) is found on a 3-degree
+    grid refined by a bounded scalar search; a free common phase (no phase reference)
+    is the weighted circular mean of the phase differences (order k turns by k times
+    it). Weights as in the fit: ``1 / hypot(relative noise, FIT_FLOOR)``.
+    """
+    ref = feat.reference
+    chans = [c for c in feat.phasors if c in parts["ref"]
+             and abs(feat.phasors[c][1]) > 10 * feat.noise[c][1]]
+    free_off = ref.free_offset(feat.run)
+    if not chans:
+        return combine(parts, 1.0 if free_off or ref.offset_rad is None
+                       else other_factor(ref))
+    m = np.array([feat.phasors[c][1] for c in chans])
+    w2 = np.array([1.0 / ((feat.noise[c][1] / abs(feat.phasors[c][1])) ** 2 + FIT_FLOOR**2)
+                   for c in chans])
+    r = np.array([parts["ref"][c][1] for c in chans])
+    o = np.array([parts["other"][c][1] for c in chans])
+
+    def phase_and_cost(delta):
+        s1 = r + np.exp(1j * delta) * o if free_off else r + (
+            other_factor(ref) if ref.offset_rad is not None else 1.0) * o
+        ok = np.abs(s1) > 0
+        if not np.any(ok):
+            return 0.0, math.inf
+        q = m[ok] / s1[ok]
+        phi = float(np.angle(np.sum(w2[ok] * q / np.abs(q)))) if ref.free_phase else 0.0
+        e = np.log(q * np.exp(-1j * phi))
+        return phi, float(np.sum(w2[ok] * np.abs(e) ** 2))
+
+    delta = 0.0
+    if free_off:
+        costs = [phase_and_cost(d)[1] for d in _GRID]
+        d0 = _GRID[int(np.argmin(costs))]
+        step = _GRID[1] - _GRID[0]
+        sol = minimize_scalar(lambda d: phase_and_cost(d)[1], bounds=(d0 - step, d0 + step),
+                              method="bounded", options={"xatol": 1e-5})
+        delta = float(sol.x)
+    phi, _ = phase_and_cost(delta)
+    factor = np.exp(1j * delta) if free_off else (
+        other_factor(ref) if ref.offset_rad is not None else 1.0)
+    out = combine(parts, factor)
+    if phi:
+        out = {c: {k: v * np.exp(1j * k * phi) for k, v in d.items()} for c, d in out.items()}
+    return out
+
+
 class _Problem:
     """The runs, their features and the forward model, with fitting helpers."""
 
@@ -94,8 +147,18 @@ class _Problem:
         self.mask = [set(f.phasors) for f in features]
 
     def predictions(self, idx, combo):
-        return [self.forward.predict(self.features[i].run, effects=combo,
-                                     channels=sorted(self.mask[i])) for i in idx]
+        out = []
+        for i in idx:
+            f = self.features[i]
+            if f.needs_alignment:
+                parts = self.forward.predict(f.run, effects=combo, channels=sorted(self.mask[i]),
+                                             reference=f.reference, parts=True)
+                out.append(align(f, parts))
+            else:
+                out.append(self.forward.predict(f.run, effects=combo,
+                                                channels=sorted(self.mask[i]),
+                                                reference=f.reference))
+        return out
 
     def ratios(self, idx, combo):
         feats = [self.features[i] for i in idx]
@@ -151,19 +214,30 @@ def _starts(effects, previous=None):
     return starts
 
 
+def _condition(f):
+    """A run's test condition: (group, frequency-like key, test, weights)."""
+    modal = f.run.test == "modal"
+    key = round(f.wheel_hz, 2) if modal else round(f.speed_mph or 0.0, 1)
+    return ("modal" if modal else "rolling", key, f.run.test,
+            tuple((i.wheel, i.mass_g, i.angle_deg) for i in f.run.imbalance))
+
+
 def _folds(features):
-    """Leave-conditions-out: conditions ranked by speed, dealt into two folds."""
-    conds = sorted({(f.run.test, round(f.speed_mph or 0.0, 1),
-                     tuple((i.mass_g, i.angle_deg) for i in f.run.imbalance))
-                    for f in features}, key=lambda c: (c[1], c[0], c[2]))
+    """Leave-conditions-out: rolling (road/shop) conditions ranked by speed and modal ones
+    by shaker frequency, each group dealt alternately into two folds."""
+    conds = sorted({_condition(f) for f in features}, key=lambda c: (c[0], c[1], c[2], c[3]))
     if len(conds) < 2:
         return None
-    fold_of = {c: k % 2 for k, c in enumerate(conds)}
+    fold_of, count = {}, {}
+    for c in conds:
+        k = count.get(c[0], 0)
+        count[c[0]] = k + 1
+        fold_of[c] = k % 2
+    if len(set(fold_of.values())) < 2:  # one condition per group: split the groups
+        fold_of = {c: k % 2 for k, c in enumerate(conds)}
     folds = [[], []]
     for i, f in enumerate(features):
-        key = (f.run.test, round(f.speed_mph or 0.0, 1),
-               tuple((m.mass_g, m.angle_deg) for m in f.run.imbalance))
-        folds[fold_of[key]].append(i)
+        folds[fold_of[_condition(f)]].append(i)
     return folds
 
 
@@ -225,22 +299,36 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
     forward = forward or ForwardModel(vehicle)
     features, skipped = [], []
     for run in runs:
-        f = run_features(run, vehicle, settle_s=settle_s)
-        (features.append(f) if f is not None else skipped.append(run.name))
+        why = skip_reason(run)
+        f = None if why else run_features(run, vehicle, settle_s=settle_s)
+        if f is None:
+            skipped.append((run.name, why or "no usable channel"))
+        else:
+            features.append(f)
     if len(features) < 2:
-        raise InputError(f"runs: expected at least 2 road/shop runs with a left-wheel weight "
-                         f"and modelled channels, got {len(features)}")
+        detail = "; ".join(f"{n}: {w}" for n, w in skipped)
+        raise InputError(f"runs: expected at least 2 usable runs (road/shop runs with a wheel "
+                         f"weight, or modal runs, with a channel the model predicts), got "
+                         f"{len(features)}" + (f" (skipped {detail})" if detail else ""))
     problem = _Problem(features, forward)
     all_idx = list(range(len(features)))
     say(f"diagnose: {len(features)} runs, nominal model")
-    ratios0 = problem.ratios(all_idx, [])
+    pred0 = problem.predictions(all_idx, [])
+    ratios0 = log_ratios(features, pred0)
     sq0 = _sq_gaps(ratios0)
     location = locate(ratios0, features)
-    location["resonance"] = resonance(features, problem.predictions(all_idx, []))
+    rolling = [i for i in all_idx if not features[i].is_modal]
+    location["resonance"] = resonance([features[i] for i in rolling],
+                                      [pred0[i] for i in rolling])
+    modal = [i for i in all_idx if features[i].is_modal]
+    if modal:
+        location["modal_resonance"] = resonance([features[i] for i in modal],
+                                                [pred0[i] for i in modal], per_force=True)
+    location["psd_bands"] = band_comparison(features, pred0, forward.sensors, floor=GAP_FLOOR)
     gap_before = {**_per_channel(sq0), "overall": _overall(sq0)}
     folds = _folds(features)
-    warnings = [f"skipped run {nm} (modal, no left-wheel weight, or right-wheel weight)"
-                for nm in skipped]
+    warnings = [f"skipped run {nm}: {why}" for nm, why in skipped]
+    warnings += [w for f in features for w in f.warnings]
     if folds is None:
         warnings.append("one condition only: held-out scores are in-sample")
         folds = [all_idx, all_idx]
@@ -387,10 +475,18 @@ def _effect_gaps(problem, selected, fitted, features):
             top = per_run[ranked[0]]
             peak = max(top.values())
             keep = sorted(i for i, v in top.items() if v >= 0.5 * peak)
-            entry["speeds_mph"] = sorted({round(features[i].speed_mph, 2) for i in keep})
-            entry["peak_speed_mph"] = round(features[max(top, key=top.get)].speed_mph, 2)
+            rolling = [i for i in keep if not features[i].is_modal]
+            entry["speeds_mph"] = sorted({round(features[i].speed_mph, 2) for i in rolling})
+            peak = max(top, key=top.get)
+            entry["peak_speed_mph"] = (None if features[peak].is_modal
+                                       else round(features[peak].speed_mph, 2))
             entry["band_hz"] = [round(min(features[i].wheel_hz for i in keep), 3),
                                 round(max(features[i].wheel_hz for i in keep), 3)]
-            entry["all_speeds"] = len(keep) == len(features)
+            n_rolling = sum(1 for i in top if not features[i].is_modal)
+            entry["all_speeds"] = bool(rolling) and len(rolling) == n_rolling
+            modal = [i for i in keep if features[i].is_modal]
+            if modal:
+                entry["modal_band_hz"] = [round(min(features[i].wheel_hz for i in modal), 3),
+                                          round(max(features[i].wheel_hz for i in modal), 3)]
         out.append(entry)
     return out

@@ -83,7 +83,9 @@ class Effect:
     def linear(self, core, values):
         return core
 
-    def excitation(self, forces, values, *, run=None, wheel_hz=None):
+    def excitation(self, forces, values, *, run=None, wheel_hz=None, side="left"):
+        """Added input phasors: ``forces[order]`` is an array over the core's inputs
+        (forward.INPUTS); ``side`` is the reference wheel (whose angle the phasors use)."""
         return forces
 
     def sensor_params(self, params, values):
@@ -299,11 +301,22 @@ class KingpinFriction(Effect):
     synth_magnitude = {"toe_damping_N_per_radps": 3.0e3}
 
     def linear(self, core, values):
+        from nibble_drake.analysis.gap.forward import HUB
+
         core = core.copy()
-        row = core.output("knuckle_yaw_rate_left")
-        h = core.frf(14.0)[row, 0]
-        sign = 1.0 if h.real >= 0 else -1.0  # collocated: dissipative for -sign * c
-        return feedback(core, 0, row, -sign * values["toe_damping_N_per_radps"])
+        c = values["toe_damping_N_per_radps"]
+        if c == 0:
+            return core
+        H = core.frf(14.0)
+        gains = []
+        for side in core.sides:  # both corners' kingpins
+            row = core.output(f"knuckle_yaw_rate_{side}")
+            col = HUB[side][0]
+            sign = 1.0 if H[row, col].real >= 0 else -1.0  # collocated: dissipative
+            gains.append((col, row, -sign * c))
+        for col, row, g in gains:
+            core = feedback(core, col, row, g)
+        return core
 
 
 class TireLateralForce(Effect):
@@ -349,10 +362,14 @@ class SecondOrderExcitation(Effect):
     nominal = {"force_N": 0.0, "phase_deg": 0.0}
     synth_magnitude = {"force_N": 120.0, "phase_deg": 60.0}
 
-    def excitation(self, forces, values, *, run=None, wheel_hz=None):
+    def excitation(self, forces, values, *, run=None, wheel_hz=None, side="left"):
+        from nibble_drake.analysis.gap.forward import HUB, INPUTS
+
         out = dict(forces)
         f2 = values["force_N"] * np.exp(1j * math.radians(values["phase_deg"]))
-        out[2] = out.get(2, np.zeros(2, dtype=complex)) + np.array([0.0, f2])
+        u = np.array(out.get(2, np.zeros(len(INPUTS), dtype=complex)), dtype=complex)
+        u[HUB[side][1]] += f2  # radial force on the reference wheel, in its angle
+        out[2] = u
         return out
 
 

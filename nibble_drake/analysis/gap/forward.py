@@ -1,26 +1,39 @@
-"""Fast forward model of a measured run: order-1/2 phasors of every channel.
+"""Fast forward model of a measured run: order-1/2 (or shaker-frequency) channel phasors.
 
 The time domain costs ~25 s of wall time per simulated second, far too slow to
-fit effects on many runs. The nibble response to wheel weights is small and,
-with the steering friction stuck (``friction="linear"``), linear about the
-rolling equilibrium; so a run's steady order-k response is exactly the
-frequency response of the linearised vehicle at ``k * wheel_hz`` times the
-excitation phasor:
+fit effects on many runs. The nibble response to wheel weights and to a shaker
+is small and, with the steering friction stuck, linear about the straight-running
+(or standing) equilibrium; so a run's steady response is exactly the frequency
+response of the linearised **front axle** (both corners on one rack, the tested
+configuration) times the excitation phasor:
 
-* a wheel weight ``m`` (kg) at angle ``a`` on the rim (radius ``R_H``) is a
-  rotating hub force of magnitude ``m R_H Omega^2``; in the tire model
-  (:mod:`nibble_drake.systems.tire`) ``Fx = -m R_H Omega^2 sin(theta + a)`` and
-  ``Fz = -m R_H Omega^2 cos(theta + a)`` with ``theta`` the wheel angle, i.e.
-  cosine phasors ``m R_H Omega^2 e^{i(a + pi/2)}`` and ``m R_H Omega^2 e^{i(a + pi)}``
-  on the ``hub_force_input_left`` port [Fx, Fz];
+* the model is :func:`nibble_drake.analysis.vehicle_linear.linearize_vehicle`
+  with ``model="axle"`` (uniform tires, friction stuck); its ``base`` state space
+  is the :class:`LinearCore` the effects transform (``A, B, C, D`` with named
+  states, inputs :data:`INPUTS` and outputs);
+* a wheel weight ``m`` (kg) at angle ``a`` on a rim (radius ``R_H``) is that
+  side's blocked hub force ``m R_H Omega^2 [j, -1] e^{j a}`` ([Fx, Fz] cosine
+  phasors relative to *that wheel's* angle, tested equal to
+  :func:`~nibble_drake.analysis.vehicle_linear.blocked_hub_force` for both sides)
+  on ``hub_force_input_{side}``;
+* a modal run's shaker force (outer tie-rod end, along the tie rod, vehicle
+  standing) is the rack force input (``shaker_force`` of vehicle_linear) at the
+  shaker frequency, on the axle linearised at zero speed;
 * order-2 content has no source in the nominal (uniform tire) model; effects
   may add one.
 
-The linearisation (uniform tire, friction stuck) is done once per (vehicle,
-condition, speed rounded to :data:`SPEED_STEP_MPH`) with
-:func:`nibble_drake.analysis.linear.linearize` and cached; the FRF is evaluated
-at the run's own wheel frequency. Phasors follow the toolkit convention
-(:mod:`nibble_drake.analysis.signals`): cosine phase relative to wheel angle 0.
+Phase references (:class:`PhaseReference`): a road/shop phasor is relative to the
+reference wheel's angle (``wheel_angle_left`` when logged, else
+``wheel_angle_right``); the other wheel's weights enter with the measured offset
+``delta = theta_right - theta_left`` (both wheels turn at the same speed on a
+straight road). When that offset is unknown (only one wheel angle logged, both
+wheels weighted) or there is no phase reference at all (no wheel angle, or a modal
+run without a ``shaker_force`` channel), :meth:`ForwardModel.predict` can return
+the two wheels' parts separately and the diagnosis fits the unknown offset /
+common phase per run (diagnose.py: ``align``).
+
+Linearisations are cached per (vehicle, condition, speed rounded to
+:data:`SPEED_STEP_MPH`); the FRF is evaluated at the run's own frequency.
 Predicted phasors pass through the sensor models
 (:func:`nibble_drake.systems.sensors.frequency_response`) so they compare
 directly with what a logged channel holds.
@@ -31,45 +44,77 @@ import math
 
 import numpy as np
 
-from nibble_drake.analysis.linear import frf_matrix, linearize
+from nibble_drake.analysis.linear import frf_matrix
 from nibble_drake.errors import InputError
-from nibble_drake.params import Nonuniformity
 from nibble_drake.systems.sensors import CHANNEL_SENSORS, frequency_response
 from nibble_drake.units import MPH_TO_MPS
 
-__all__ = ["MODEL_OUTPUTS", "SPEED_STEP_MPH", "LinearCore", "Excitation", "ForwardModel",
-           "excitation_of"]
+__all__ = ["INPUTS", "MODEL_OUTPUTS", "SPEED_STEP_MPH", "Excitation", "ForwardModel",
+           "LinearCore", "PhaseReference", "excitation_of", "linearise_core",
+           "reference_of"]
 
 SPEED_STEP_MPH = 1.0
-"""Speed grid (mph) of the cached linearisations; the FRF uses the exact wheel frequency."""
+"""Speed grid (mph) of the cached linearisations; the FRF uses the exact frequency."""
 
-# measured channel -> (model output port, component)
-MODEL_OUTPUTS = {
-    "sw_angular_acceleration": ("sw_angular_acceleration", 0),
-    "sw_angular_rate": ("sw_angular_rate", 0),
-    "pinion_angular_rate": ("pinion_angular_rate", 0),
-    "tie_rod_force_left": ("tie_rod_force_left", 0),
-    "rack_acceleration": ("rack_acceleration", 0),
-    "rack_housing_acceleration": ("rack_housing_acceleration", 0),
-    "uca_acceleration_x": ("uca_acceleration_left", 0),
-    "uca_acceleration_y": ("uca_acceleration_left", 1),
-    "lca_acceleration_x": ("lca_acceleration_left", 0),
-    "lca_acceleration_y": ("lca_acceleration_left", 1),
-    "knuckle_yaw_rate": ("knuckle_yaw_rate_left", 0),
+# vehicle_linear output name -> core output name
+_CORE_OUTPUTS = {
+    "sw_accel": "sw_angular_acceleration",
+    "sw_rate": "sw_angular_rate",
+    "pinion_rate": "pinion_angular_rate",
+    "tie_rod_force": "tie_rod_force_left",
+    "tie_rod_force_right": "tie_rod_force_right",
+    "rack_acceleration": "rack_acceleration",
+    "rack_housing_acceleration": "rack_housing_acceleration",
+    "rack_force": "rack_force",
+    "knuckle_yaw_rate": "knuckle_yaw_rate_left",
+    "knuckle_yaw_rate_right": "knuckle_yaw_rate_right",
+    "uca_acceleration_x": "uca_acceleration_x_left",
+    "uca_acceleration_x_right": "uca_acceleration_x_right",
+    "uca_acceleration_y": "uca_acceleration_y_left",
+    "uca_acceleration_y_right": "uca_acceleration_y_right",
+    "lca_acceleration_x": "lca_acceleration_x_left",
+    "lca_acceleration_x_right": "lca_acceleration_x_right",
+    "lca_acceleration_y": "lca_acceleration_y_left",
+    "lca_acceleration_y_right": "lca_acceleration_y_right",
 }
-"""Measured channels the (one-corner) forward model predicts, and their model outputs."""
 
-_EXTRA_OUTPUTS = ("rack_force", "rack_state")  # used by effects (feedback paths)
-_INPUTS = ("hub_force_input_left", "rack_force_input")
+MODEL_OUTPUTS = {
+    "sw_angular_acceleration": "sw_angular_acceleration",
+    "sw_angular_rate": "sw_angular_rate",
+    "pinion_angular_rate": "pinion_angular_rate",
+    "tie_rod_force_left": "tie_rod_force_left",
+    "tie_rod_force_right": "tie_rod_force_right",
+    "rack_acceleration": "rack_acceleration",
+    "rack_housing_acceleration": "rack_housing_acceleration",
+    "uca_acceleration_x": "uca_acceleration_x_left",
+    "uca_acceleration_y": "uca_acceleration_y_left",
+    "lca_acceleration_x": "lca_acceleration_x_left",
+    "lca_acceleration_y": "lca_acceleration_y_left",
+    "knuckle_yaw_rate": "knuckle_yaw_rate_left",
+}
+"""Measured channels the (axle) forward model predicts -> core output. The control-arm
+accelerometers and the knuckle yaw gyro have no side in the channel list; they are on the
+left corner (the thesis's instrumented corner, docs/measured-data.md)."""
+
+INPUTS = ("hub_fore_aft_force_left", "hub_vertical_force_left", "rack_force",
+          "hub_fore_aft_force_right", "hub_vertical_force_right")
+"""Columns of a :class:`LinearCore`'s ``B``/``D`` (N): hub forces [Fx, Fz] per side and
+the external rack force (tie-rod / shaker force on the rack along +x_rack)."""
+
+_VLM_INPUTS = ("hub_fore_aft_force", "hub_vertical_force", "tie_rod_force",
+               "hub_fore_aft_force_right", "hub_vertical_force_right")
+HUB = {"left": (0, 1), "right": (3, 4)}
+"""Input columns of each side's hub force [Fx, Fz]."""
+RACK = 2
 
 
 @dc.dataclass
 class LinearCore:
-    """A linearised corner between the force inputs and the channel outputs.
+    """The linearised front axle between the force inputs and the channel outputs.
 
-    ``A, B, C, D`` with inputs ``[Fx_hub, Fz_hub, F_rack]`` (N) and outputs the
-    rows named in ``outputs`` (SI). ``states`` names the state rows; ``speed`` is
-    m/s. Effects transform copies of it (:mod:`nibble_drake.analysis.gap.effects`).
+    ``A, B, C, D`` with inputs :data:`INPUTS` (N) and outputs the rows named in
+    ``outputs`` (SI). ``states`` names the state rows; ``speed`` is m/s. Effects
+    transform copies of it (:mod:`nibble_drake.analysis.gap.effects`).
     """
 
     A: np.ndarray
@@ -81,6 +126,8 @@ class LinearCore:
     speed: float
     vehicle: object
     condition: str
+    inputs: tuple = INPUTS
+    sides: tuple = ("left", "right")
 
     def copy(self):
         """A deep copy (matrices copied)."""
@@ -92,48 +139,112 @@ class LinearCore:
         return self.states.index(name)
 
     def output(self, name):
-        """Row index of an output (``"port"`` or ``"port[i]"``)."""
+        """Row index of an output."""
         return self.outputs.index(name)
+
+    def input(self, name):
+        """Column index of an input."""
+        return self.inputs.index(name)
 
     def channel_row(self, channel):
         """Row index of a measured channel's model output (see :data:`MODEL_OUTPUTS`)."""
-        port, comp = MODEL_OUTPUTS[channel]
-        name = f"{port}[{comp}]"
-        return self.outputs.index(name if name in self.outputs else port)
+        return self.outputs.index(MODEL_OUTPUTS[channel])
 
     def frf(self, freq_hz):
         """Complex H (ny x nu) at one frequency (Hz)."""
         return frf_matrix(self.A, self.B, self.C, self.D, [freq_hz])[0]
 
 
+@dc.dataclass
+class PhaseReference:
+    """What a run's measured phasors are referenced to (set by features.py).
+
+    Attributes:
+        frequency_hz: the wheel frequency (road/shop) or the shaker frequency (modal), Hz.
+        side: the wheel whose angle is the phase reference ("left"/"right"); None when no
+            wheel angle is logged (road/shop) or for modal runs.
+        offset_rad: ``theta_right - theta_left`` (rad, mean over the record) when both
+            wheel angles are logged; None when unknown.
+        shaker_force: modal: the shaker-force phasor (N, sensor removed) in the record's
+            time reference, from the ``shaker_force`` channel; None when absent.
+        free_phase: the absolute phase is not observed (a common phase is fitted).
+        shaker_logged: ``shaker_force`` is the logged phasor (its load-cell sensor model
+            is divided out), not the metadata amplitude.
+    """
+
+    frequency_hz: float
+    side: str | None = "left"
+    offset_rad: float | None = 0.0
+    shaker_force: complex | None = None
+    free_phase: bool = False
+    shaker_logged: bool = False
+
+    def free_offset(self, run):
+        """True when both wheels carry weights and their angle offset is unknown."""
+        wheels = {i.wheel for i in run.imbalance if i.mass_g > 0}
+        return len(wheels) == 2 and self.offset_rad is None
+
+
+def reference_of(run, vehicle):
+    """Default :class:`PhaseReference` from the metadata alone (synthesis, plain predictions):
+    left wheel angle, offset 0, shaker force = the metadata amplitude at phase 0."""
+    if run.test == "modal":
+        return PhaseReference(frequency_hz=run.shaker.frequency_hz, side=None,
+                              offset_rad=None,
+                              shaker_force=complex(run.shaker.force_amplitude_N))
+    f = getattr(run, "wheel_hz_measured", None)
+    if f is None:
+        f = run.speed_mps / (2 * math.pi * vehicle.tire.rolling_radius)
+    return PhaseReference(frequency_hz=f, side="left", offset_rad=0.0)
+
+
 @dc.dataclass(frozen=True)
 class Excitation:
-    """The known excitation of a road/shop run: hub-force phasors per order (N, [Fx, Fz])."""
+    """Input phasors of a run per part and order: ``parts[part][order]`` = complex array
+    over :data:`INPUTS` (N). Parts: ``"ref"`` (the reference wheel's weights, in its
+    angle; modal: the shaker) and ``"other"`` (the other wheel's weights, in its own angle)."""
 
-    wheel_hz: float
-    hub_force: dict  # order -> complex array (2,)
+    frequency_hz: float
+    parts: dict
 
 
-def excitation_of(run, vehicle, *, wheel_hz=None):
-    """Order-1 hub-force phasors of a run's wheel weights (left wheel; N).
+def _wheel_force(imb, rim, omega):
+    mag = imb.mass_kg * rim * omega**2
+    return mag * np.array([1j * np.exp(1j * imb.angle_rad), -np.exp(1j * imb.angle_rad)])
 
-    Raises InputError for a right-wheel weight (the one-corner model has no right wheel).
-    """
+
+def excitation_of(run, vehicle, *, reference=None):
+    """The :class:`Excitation` of a run (wheel weights per side, or the shaker force)."""
+    ref = reference or reference_of(run, vehicle)
+    f = ref.frequency_hz
+    zero = np.zeros(len(INPUTS), dtype=complex)
     if run.test == "modal":
-        raise InputError(f"{run.name}: modal runs are not modelled by the forward model")
-    radius = vehicle.tire.rolling_radius
-    f_w = wheel_hz if wheel_hz is not None else run.speed_mps / (2 * math.pi * radius)
-    omega = 2 * math.pi * f_w
+        u = zero.copy()
+        force = ref.shaker_force if ref.shaker_force is not None else \
+            complex(run.shaker.force_amplitude_N)
+        u[RACK] = force
+        return Excitation(frequency_hz=f, parts={"ref": {1: u, 2: zero.copy()},
+                                                 "other": {1: zero.copy(), 2: zero.copy()}})
+    omega = 2 * math.pi * f
     rim = vehicle.tire.rim_radius
-    force = np.zeros(2, dtype=complex)
+    side = ref.side or "left"
+    parts = {"ref": {1: zero.copy(), 2: zero.copy()}, "other": {1: zero.copy(),
+                                                                2: zero.copy()}}
     for imb in run.imbalance:
-        if imb.wheel != "left":
-            raise InputError(f"{run.name}: imbalance on the {imb.wheel} wheel: the one-corner "
-                             "forward model has the left wheel only")
-        mag = imb.mass_kg * rim * omega**2
-        force += mag * np.array([np.exp(1j * (imb.angle_rad + math.pi / 2)),
-                                 np.exp(1j * (imb.angle_rad + math.pi))])
-    return Excitation(wheel_hz=f_w, hub_force={1: force, 2: np.zeros(2, dtype=complex)})
+        if imb.wheel not in HUB:
+            raise InputError(f"{run.name}: imbalance wheel {imb.wheel!r}: expected left or "
+                             "right")
+        part = "ref" if imb.wheel == side else "other"
+        parts[part][1][list(HUB[imb.wheel])] += _wheel_force(imb, rim, omega)
+    return Excitation(frequency_hz=f, parts=parts)
+
+
+def other_factor(reference, order=1):
+    """Factor taking the other wheel's phasors (its own angle) to the reference angle."""
+    if reference.offset_rad is None:
+        return None
+    sign = 1.0 if (reference.side or "left") == "left" else -1.0
+    return np.exp(1j * order * sign * reference.offset_rad)
 
 
 def _vehicle_key(vehicle):
@@ -141,7 +252,7 @@ def _vehicle_key(vehicle):
 
 
 class ForwardModel:
-    """Order-1/2 channel phasors of road/shop runs from cached linearisations.
+    """Channel phasors of road, shop and modal runs from cached axle linearisations.
 
     Args:
         vehicle: the nominal :class:`~nibble_drake.params.Vehicle`.
@@ -180,41 +291,52 @@ class ForwardModel:
 
     # ------------------------------------------------------------ linearise
     def core(self, speed_mph, condition, vehicle=None):
-        """The cached :class:`LinearCore` at a speed (rounded) and condition."""
+        """The cached :class:`LinearCore` at a speed (rounded) and condition
+        (``"road"``, ``"shop"``, or ``"modal"``: standing on the ground, speed 0)."""
         vehicle = self.vehicle if vehicle is None else vehicle
-        key_speed = round(speed_mph / SPEED_STEP_MPH) * SPEED_STEP_MPH
-        key = (_vehicle_key(vehicle), condition, key_speed)
+        if condition == "modal":
+            key_speed, cond = 0.0, "road"
+        else:
+            key_speed = round(speed_mph / SPEED_STEP_MPH) * SPEED_STEP_MPH
+            cond = condition
+        key = (_vehicle_key(vehicle), cond, key_speed)
         if key not in self._cache:
             self._cache[key] = linearise_core(vehicle, speed=key_speed * MPH_TO_MPS,
-                                              condition=condition)
+                                              condition=cond)
         return self._cache[key]
 
     # -------------------------------------------------------------- predict
-    def predict(self, run, *, effects=(), channels=None, core_hook=None):
+    def predict(self, run, *, effects=(), channels=None, core_hook=None, reference=None,
+                parts=False):
         """Predicted measured phasors ``{channel: {1: complex, 2: complex}}`` (SI).
 
+        For a modal run order 1 is the shaker frequency (order 2 is zero).
+
         Args:
-            run: a :class:`~nibble_drake.analysis.gap.runs.Run` (only its metadata
-                and wheel frequency are used).
+            run: a :class:`~nibble_drake.analysis.gap.runs.Run` (only its metadata is
+                used).
             effects: ``[(effect, values)]`` applied in order (see effects.py).
             channels: channels to predict (default: all the model knows).
             core_hook: optional callable ``core -> core`` (nuisance scatter).
+            reference: the run's :class:`PhaseReference` (default :func:`reference_of`).
+            parts: return ``{"ref": phasors, "other": phasors}`` (the other wheel's part
+                in its own wheel angle) instead of their combination.
         """
         effects = list(effects)
-        condition = "shop" if run.test == "shop" else "road"
+        ref = reference or reference_of(run, self.vehicle)
+        condition = run.test if run.test in ("shop", "modal") else "road"
         for i, (eff, values) in enumerate(effects):
             if eff.grid is not None and not values.get("_node"):
                 if eff.road_only and condition != "road":
                     rest = effects[:i] + effects[i + 1:]
                     return self.predict(run, effects=rest, channels=channels,
-                                        core_hook=core_hook)
-                return self._interpolated(run, effects, i, channels, core_hook)
+                                        core_hook=core_hook, reference=ref, parts=parts)
+                return self._interpolated(run, effects, i, channels, core_hook, ref, parts)
         vehicle = self.vehicle
         for eff, values in effects:
             vehicle = eff.vehicle(vehicle, values)
-        wheel_hz = getattr(run, "wheel_hz_measured", None)
-        exc = excitation_of(run, vehicle, wheel_hz=wheel_hz)
-        core = self.core(run.speed_mph, condition, vehicle)
+        exc = excitation_of(run, vehicle, reference=ref)
+        core = self.core(run.speed_mph or 0.0, condition, vehicle)
         cached = core_hook is None
         if core_hook is not None:
             core = core_hook(core)
@@ -222,36 +344,44 @@ class ForwardModel:
             changed = eff.linear(core, values)
             cached = cached and changed is core
             core = changed
-        exc_forces = dict(exc.hub_force)
-        for eff, values in effects:
-            exc_forces = eff.excitation(exc_forces, values, run=run, wheel_hz=exc.wheel_hz)
+        inputs = {p: dict(v) for p, v in exc.parts.items()}
+        if condition != "modal":
+            for eff, values in effects:
+                inputs["ref"] = eff.excitation(inputs["ref"], values, run=run,
+                                               wheel_hz=exc.frequency_hz,
+                                               side=ref.side or "left")
         names = [c for c in (channels or MODEL_OUTPUTS) if c in MODEL_OUTPUTS]
-        out = {c: {} for c in names}
-        for order in (1, 2):
-            f = order * exc.wheel_hz
-            force = exc_forces.get(order)
-            if force is None or not np.any(force):
-                for c in names:
-                    out[c][order] = 0j
-                continue
-            H = self._frf(core, f, cached)
-            y = H[:, :2] @ force
-            for c in names:
-                row = core.channel_row(c)
-                out[c][order] = complex(y[row])
+        rows = [core.channel_row(c) for c in names]
         sensor_params = self.sensors
         for eff, values in effects:
             sensor_params = eff.sensor_params(sensor_params, values)
-        for c in names:
-            kind = CHANNEL_SENSORS[c]
+        if condition == "modal" and ref.shaker_logged:
+            h = self.sensor_response(CHANNEL_SENSORS["shaker_force"], sensor_params,
+                                     exc.frequency_hz)
+            inputs["ref"] = {k: u / h for k, u in inputs["ref"].items()}
+        result = {}
+        for part, by_order in inputs.items():
+            out = {c: {} for c in names}
             for order in (1, 2):
-                h = self.sensor_response(kind, sensor_params, order * exc.wheel_hz)
-                out[c][order] *= h
-        for eff, values in effects:
-            out = eff.post(out, values, run=run)
-        return out
+                f = order * exc.frequency_hz
+                u = by_order.get(order)
+                if u is None or not np.any(u) or f <= 0:
+                    for c in names:
+                        out[c][order] = 0j
+                    continue
+                H = self._frf(core, f, cached)
+                y = H[rows] @ u
+                for c, v in zip(names, y, strict=True):
+                    h = self.sensor_response(CHANNEL_SENSORS[c], sensor_params, f)
+                    out[c][order] = complex(v) * h
+            for eff, values in effects:
+                out = eff.post(out, values, run=run)
+            result[part] = out
+        if parts:
+            return result
+        return combine(result, other_factor(ref) if ref.offset_rad is not None else 1.0)
 
-    def _interpolated(self, run, effects, i, channels, core_hook):
+    def _interpolated(self, run, effects, i, channels, core_hook, ref, parts):
         """Blend predictions at the two grid nodes bracketing effect i's value (log scale)."""
         eff, values = effects[i]
         param, nodes = eff.grid
@@ -263,13 +393,25 @@ class ForwardModel:
         def at(node):
             node_values = {**values, param: node, "_node": True}
             eff_list = effects[:i] + [(eff, node_values)] + effects[i + 1:]
-            return self.predict(run, effects=eff_list, channels=channels, core_hook=core_hook)
+            return self.predict(run, effects=eff_list, channels=channels, core_hook=core_hook,
+                                reference=ref, parts=parts)
 
         if w <= 1e-12:
             return at(lo)
         if w >= 1 - 1e-12:
             return at(hi)
-        return _blend(at(lo), at(hi), w)
+        a, b = at(lo), at(hi)
+        if parts:
+            return {p: _blend(a[p], b[p], w) for p in a}
+        return _blend(a, b, w)
+
+
+def combine(parts, factor):
+    """``ref + factor * other`` per channel (order 1; order 2 of the other wheel is zero in
+    the model, it is combined with ``factor**2``)."""
+    ref, other = parts["ref"], parts["other"]
+    return {c: {1: ref[c][1] + factor * other[c][1], 2: ref[c][2] + factor**2 * other[c][2]}
+            for c in ref}
 
 
 def _blend(a, b, w):
@@ -277,15 +419,15 @@ def _blend(a, b, w):
 
 
 def linearise_core(vehicle, *, speed, condition):
-    """Linearise the one-corner model (uniform tire, friction stuck) at ``speed`` (m/s)."""
-    from nibble_drake.diagrams.corner import build_vehicle_model
+    """The :class:`LinearCore` of the front axle (uniform tires, friction stuck) at ``speed``
+    (m/s; 0 = standing, for modal runs), from
+    :func:`~nibble_drake.analysis.vehicle_linear.linearize_vehicle` (``model="axle"``)."""
+    from nibble_drake.analysis.vehicle_linear import linearize_vehicle
 
-    model = build_vehicle_model(vehicle, sides=("left",), speed=speed, condition=condition,
-                                friction="linear", nonuniformity={"left": Nonuniformity()})
-    ctx = model.default_context()
-    ports = sorted({p for p, _ in MODEL_OUTPUTS.values()}) + list(_EXTRA_OUTPUTS)
-    lin = linearize(model.diagram, ctx, input_ports=list(_INPUTS), output_ports=ports,
-                    method="autodiff")
+    vlm = linearize_vehicle(vehicle, model="axle", speed=speed, condition=condition,
+                            friction_model="linear", inputs=list(_VLM_INPUTS),
+                            outputs=list(_CORE_OUTPUTS))
+    lin = vlm.base
     return LinearCore(A=lin.A, B=lin.B, C=lin.C, D=lin.D, states=tuple(lin.state_names),
-                      outputs=tuple(lin.output_names), speed=speed, vehicle=vehicle,
-                      condition=condition)
+                      outputs=tuple(_CORE_OUTPUTS[n] for n in lin.output_names),
+                      speed=speed, vehicle=vehicle, condition=condition)

@@ -43,6 +43,7 @@ LINKS = (
     ("excitation", "knuckle_yaw_rate", "tire"),
     ("knuckle_yaw_rate", "tie_rod_force_left", "suspension"),
     ("tie_rod_force_left", "rack_acceleration", "steering"),
+    ("tie_rod_force_right", "rack_acceleration", "steering"),
     ("rack_acceleration", "pinion_angular_rate", "steering"),
     ("pinion_angular_rate", "sw_angular_rate", "steering"),
     ("sw_angular_rate", "sw_angular_acceleration", "sensor"),
@@ -132,14 +133,22 @@ def _sensor_layer(ratios, speeds_wheel_hz):
     return "sensor"
 
 
-def resonance(features, predictions, channel="sw_angular_acceleration"):
+def _drive(f, per_force):
+    if per_force:  # modal: per unit shaker force
+        ref = f.reference
+        return abs(ref.shaker_force) if ref is not None and ref.shaker_force is not None \
+            else f.run.shaker.force_amplitude_N
+    return sum(i.mass_g for i in f.run.imbalance) * f.wheel_hz**2
+
+
+def resonance(features, predictions, channel="sw_angular_acceleration", *, per_force=False):
     """Measured and simulated resonance (Hz) from a speed series: the wheel frequency at
-    the peak of ``|order 1| / (m R_H Omega^2)`` over the runs, refined by a parabola
-    through the peak and its neighbours; None when the peak is at an end of the series."""
-    rows = [(f.wheel_hz, f.phasors[channel][1], p[channel][1],
-             sum(i.mass_g for i in f.run.imbalance) * f.wheel_hz**2)
+    the peak of ``|order 1| / (m R_H Omega^2)`` over the runs (``per_force``: a series of
+    modal runs, the shaker frequency at the peak of ``|response| / force``), refined by a
+    parabola through the peak and its neighbours; None when the peak is at an end."""
+    rows = [(f.wheel_hz, f.phasors[channel][1], p[channel][1], _drive(f, per_force))
             for f, p in zip(features, predictions, strict=True)
-            if channel in f.phasors and channel in p]
+            if channel in f.phasors and channel in p and _drive(f, per_force) > 0]
     if len(rows) < 3:
         return None
     rows.sort(key=lambda r: r[0])
@@ -165,7 +174,7 @@ def locate(ratios, features):
     "band_hz", "links", "significant"}``; ``"subsystem": "none"`` without a gap."""
     gaps1, sig1 = channel_gaps(ratios, orders=(1,))
     gaps2, sig2 = channel_gaps(ratios, orders=(2,))
-    speeds = [f.speed_mph for f in features]
+    speeds = [None if f.run.test == "modal" else f.speed_mph for f in features]
     wheel = [f.wheel_hz for f in features]
     deps = _link_departures(ratios)
     links = {f"{p}->{c}": round(v[0], 4) for (p, c), v in deps.items()}
@@ -175,7 +184,7 @@ def locate(ratios, features):
         if any(sig2.values()):
             chans = sorted([c for c, s in sig2.items() if s], key=lambda c: -gaps2[c])
             return {"subsystem": "tire", "channels": chans, "order": 2,
-                    "speeds_mph": sorted(set(speeds)),
+                    "speeds_mph": sorted({s for s in speeds if s is not None}),
                     "band_hz": [2 * min(wheel), 2 * max(wheel)], **base}
         return {"subsystem": "none", "channels": [], "speeds_mph": [], "band_hz": [], **base}
     chans = sorted([c for c, s in sig1.items() if s], key=lambda c: -gaps1[c])
@@ -196,6 +205,10 @@ def locate(ratios, features):
         link = f"{parent}->{child}"
     sel = [s for s, ok in zip(speeds, run_sig, strict=True) if ok] or speeds
     band = [w for w, ok in zip(wheel, run_sig, strict=True) if ok] or wheel
-    return {"subsystem": sub, "channels": chans, "link": link, "order": 1,
-            "speeds_mph": sorted(set(round(s, 2) for s in sel)),
-            "band_hz": [round(min(band), 3), round(max(band), 3)], **base}
+    out = {"subsystem": sub, "channels": chans, "link": link, "order": 1,
+           "speeds_mph": sorted(set(round(s, 2) for s in sel if s is not None)),
+           "band_hz": [round(min(band), 3), round(max(band), 3)], **base}
+    modal = [w for w, ok, s in zip(wheel, run_sig, speeds, strict=True) if ok and s is None]
+    if modal:
+        out["modal_band_hz"] = [round(min(modal), 3), round(max(modal), 3)]
+    return out

@@ -9,7 +9,8 @@ __all__ = ["write_report"]
 
 def write_report(out, result, internal):
     """Write ``diagnosis.json`` and ``gap_<channel>.png`` (order-1 amplitude and phase vs
-    speed: measured, nominal model, model with the selected effects) into ``out``."""
+    speed over the road/shop runs: measured, nominal model, model with the selected
+    effects), and ``gap_modal_<channel>.png`` (vs shaker frequency) for modal runs."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -21,28 +22,35 @@ def write_report(out, result, internal):
     idx = list(range(len(features)))
     before = problem.predictions(idx, [])
     after = problem.predictions(idx, combo) if combo else before
-    speeds = np.array([f.speed_mph for f in features])
-    order = np.argsort(speeds)
     files = []
     chans = sorted({c for f in features for c in f.phasors})
-    for c in chans:
-        meas = np.array([features[i].phasors.get(c, {1: np.nan})[1] for i in idx])
-        b = np.array([before[i].get(c, {1: np.nan})[1] for i in idx])
-        a = np.array([after[i].get(c, {1: np.nan})[1] for i in idx])
-        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
-        for y, style, label in ((meas, "ko", "measured"), (b, "b-", "nominal model"),
-                                (a, "r--", "with " + "+".join(result["effects"]))):
-            ax1.plot(speeds[order], np.abs(y[order]), style, label=label)
-            ax2.plot(speeds[order], np.degrees(np.angle(y[order])), style)
-        ax1.set_ylabel(f"{c} order 1 (SI)")
-        ax2.set_ylabel("phase (deg)")
-        ax2.set_xlabel("speed (mph)")
-        ax1.legend(fontsize=7)
-        fig.tight_layout()
-        path = out / f"gap_{c}.png"
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-        files.append(str(path))
+    groups = (("gap", [i for i in idx if not features[i].is_modal], "speed (mph)",
+               lambda f: f.speed_mph),
+              ("gap_modal", [i for i in idx if features[i].is_modal],
+               "shaker frequency (Hz)", lambda f: f.wheel_hz))
+    for prefix, sel, xlabel, xof in groups:
+        if not sel:
+            continue
+        x = np.array([xof(features[i]) for i in sel])
+        order = np.argsort(x)
+        for c in chans:
+            meas = np.array([features[i].phasors.get(c, {1: np.nan})[1] for i in sel])
+            b = np.array([before[i].get(c, {1: np.nan})[1] for i in sel])
+            a = np.array([after[i].get(c, {1: np.nan})[1] for i in sel])
+            fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
+            for y, style, label in ((meas, "ko", "measured"), (b, "b-", "nominal model"),
+                                    (a, "r--", "with " + "+".join(result["effects"]))):
+                ax1.plot(x[order], np.abs(y[order]), style, label=label)
+                ax2.plot(x[order], np.degrees(np.angle(y[order])), style)
+            ax1.set_ylabel(f"{c} {'order 1' if prefix == 'gap' else 'at shaker'} (SI)")
+            ax2.set_ylabel("phase (deg)")
+            ax2.set_xlabel(xlabel)
+            ax1.legend(fontsize=7)
+            fig.tight_layout()
+            path = out / f"{prefix}_{c}.png"
+            fig.savefig(path, dpi=90)
+            plt.close(fig)
+            files.append(str(path))
     js = out / "diagnosis.json"
     js.write_text(json.dumps(result, indent=2, default=float) + "\n")
     return {"json": str(js), "plots": files}

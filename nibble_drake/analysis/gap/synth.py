@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from nibble_drake.analysis.gap.effects import EFFECTS, add_force
-from nibble_drake.analysis.gap.forward import MODEL_OUTPUTS, ForwardModel
+from nibble_drake.analysis.gap.forward import HUB, MODEL_OUTPUTS, ForwardModel
 from nibble_drake.analysis.gap.runs import Imbalance, Run, write_run
 from nibble_drake.errors import InputError
 from nibble_drake.params import SensorParams
@@ -129,8 +129,9 @@ def _scatter_hook(rng, scale):
             core.B[row] *= s
             core.C[o] *= s
             core.D[o] *= s
-        core.B[:, :2] *= 1.0 + e["tire"]
-        core.D[:, :2] *= 1.0 + e["tire"]
+        hub = [*HUB["left"], *HUB["right"]]
+        core.B[:, hub] *= 1.0 + e["tire"]
+        core.D[:, hub] *= 1.0 + e["tire"]
         return core
 
     return hook, e

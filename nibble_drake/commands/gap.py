@@ -92,7 +92,7 @@ def _check(args):
 
 def register(sub):
     """Add ``synth-measured``, ``diagnose`` and ``diagnose-check``."""
-    from nibble_drake.analysis.gap.synth import DEFAULT_RUNS, OUTSIDE
+    from nibble_drake.analysis.gap.synth import DEFAULT_RUNS, OUTSIDE, RUNS_SPEC_HELP
 
     p = sub.add_parser("synth-measured", help="synthetic measured runs from a withheld truth",
                        description="Write runs in the nibble-run/1 format from the nominal "
@@ -103,7 +103,7 @@ def register(sub):
     p.add_argument("--magnitude", default="1", help="0 nominal .. 1 typical size (default 1)")
     p.add_argument("--seed", required=True, help="random seed (integer >= 0)")
     p.add_argument("--runs", default=DEFAULT_RUNS,
-                   help="N road runs 50-80 mph, or TEST:SPEED_MPH:MASS_G:ANGLE_DEG,...")
+                   help=RUNS_SPEC_HELP)
     add_vehicle(p)
     add_out(p)
     add_json(p)

@@ -63,10 +63,9 @@ def run_case(case, vehicle, runs_spec="12"):
     from nibble_drake.analysis.gap.synth import parse_runs, synth_runs, write_synth
 
     forward = _forward(vehicle)
-    spec = ",".join(f"{t}:{s:g}:{m:g}:{(a + case['angle_deg']) % 360:g}"
-                    for t, s, m, a in parse_runs(runs_spec))
+    specs = [r.rotated(case["angle_deg"]) for r in parse_runs(runs_spec)]
     runs, truth = synth_runs(effect=case["effect"], magnitude=case["magnitude"],
-                             seed=case["seed"], runs=spec, vehicle=vehicle, forward=forward)
+                             seed=case["seed"], runs=specs, vehicle=vehicle, forward=forward)
     with tempfile.TemporaryDirectory(prefix="nibble-check-") as tmp:
         write_synth(runs, truth, tmp)
         os.remove(os.path.join(tmp, "truth.json"))  # blind: the key is not even on disk

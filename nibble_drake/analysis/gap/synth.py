@@ -18,6 +18,7 @@ in the units of the issue (deg/s^2, deg/s, N, m/s^2, rad). The truth goes only
 to a separate key file (``truth.json``).
 """
 
+import dataclasses as dc
 import json
 import math
 from pathlib import Path
@@ -25,20 +26,20 @@ from pathlib import Path
 import numpy as np
 
 from nibble_drake.analysis.gap.effects import EFFECTS, add_force
-from nibble_drake.analysis.gap.forward import HUB, MODEL_OUTPUTS, ForwardModel
-from nibble_drake.analysis.gap.runs import Imbalance, Run, write_run
+from nibble_drake.analysis.gap.forward import HUB, MODEL_OUTPUTS, ForwardModel, PhaseReference
+from nibble_drake.analysis.gap.runs import Imbalance, Run, Shaker, write_run
 from nibble_drake.errors import InputError
 from nibble_drake.params import SensorParams
 from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
 from nibble_drake.units import MPH_TO_MPS
 
-__all__ = ["DEFAULT_RUNS", "OUTSIDE", "parse_runs", "synth_runs", "time_domain_runs",
-           "write_synth"]
+__all__ = ["DEFAULT_RUNS", "OUTSIDE", "RUNS_SPEC_HELP", "RunSpec", "parse_runs", "synth_runs",
+           "time_domain_runs", "write_synth"]
 
 DEFAULT_RUNS = "12"
 UNITS_OUT = {"sw_angular_acceleration": "deg/s^2", "sw_angular_rate": "deg/s",
              "pinion_angular_rate": "deg/s", "knuckle_yaw_rate": "deg/s",
-             "wheel_angle_left": "rad"}
+             "wheel_angle_left": "rad", "wheel_angle_right": "rad"}
 
 
 class DaqDelay:
@@ -71,31 +72,94 @@ OUTSIDE = {"daq_delay": DaqDelay(), "excitation_error": ExcitationError()}
 """Truth effects outside the library (for diagnose-check: should come out 'unexplained')."""
 
 
+RUNS_SPEC_HELP = (
+    "N (N road runs 50-80 mph, left-wheel weights 28 g at 0 deg and 20 g at 120 deg) or a "
+    "comma list of items: road|shop:SPEED_MPH:MASS_G:ANGLE_DEG (left wheel), "
+    "road|shop:SPEED_MPH:WEIGHTS with WEIGHTS = L28@0, R28@180 or L28@0+R28@180 "
+    "(wheel L/R, grams @ degrees), modal:FREQ_HZ:FORCE_N (shaker at the outer tie-rod end)")
+"""The ``--runs`` grammar (docs/gap.md)."""
+
+
+@dc.dataclass(frozen=True)
+class RunSpec:
+    """One synthetic run: ``test``, ``speed_mph`` (None for modal), ``weights``
+    ((wheel, mass_g, angle_deg), ...), ``shaker`` ((frequency_hz, force_N) or None)."""
+
+    test: str
+    speed_mph: float | None
+    weights: tuple = ()
+    shaker: tuple | None = None
+
+    def rotated(self, deg):
+        """The same run with every weight angle turned by ``deg``."""
+        return dc.replace(self, weights=tuple((w, m, (a + deg) % 360) for w, m, a in
+                                              self.weights))
+
+    def spec(self):
+        """This run as a ``--runs`` item."""
+        if self.test == "modal":
+            return f"modal:{self.shaker[0]:g}:{self.shaker[1]:g}"
+        w = "+".join(f"{'L' if wh == 'left' else 'R'}{m:g}@{a:g}" for wh, m, a in self.weights)
+        return f"{self.test}:{self.speed_mph:g}:{w}"
+
+
+def _num(text, item):
+    try:
+        x = float(text)
+    except ValueError:
+        raise InputError(f"--runs: expected a number, got {text!r} in {item!r}") from None
+    if not math.isfinite(x):
+        raise InputError(f"--runs: expected a finite number, got {text!r} in {item!r}")
+    return x
+
+
 def parse_runs(spec):
-    """``--runs``: an integer N (N road runs, 50-80 mph, two weight sets) or a comma list
-    of ``TEST:SPEED_MPH:MASS_G:ANGLE_DEG`` items."""
+    """``--runs`` -> list of :class:`RunSpec` (grammar: :data:`RUNS_SPEC_HELP`)."""
     spec = str(spec).strip()
     if spec.isdigit():
         n = int(spec)
         if n < 2:
             raise InputError(f"--runs: expected at least 2 runs, got {n}")
         first = (n + 1) // 2
-        out = [("road", float(s), 28.0, 0.0) for s in np.linspace(50, 80, first)]
-        out += [("road", float(s), 20.0, 120.0) for s in np.linspace(52.5, 77.5, n - first)]
+        out = [RunSpec("road", float(s), (("left", 28.0, 0.0),))
+               for s in np.linspace(50, 80, first)]
+        out += [RunSpec("road", float(s), (("left", 20.0, 120.0),))
+                for s in np.linspace(52.5, 77.5, n - first)]
         return out
     out = []
     for item in spec.split(","):
-        parts = item.strip().split(":")
-        if len(parts) != 4 or parts[0] not in ("road", "shop"):
-            raise InputError(f"--runs: expected N or TEST:SPEED_MPH:MASS_G:ANGLE_DEG items "
-                             f"(TEST road|shop), got {item!r}")
-        try:
-            speed, mass, angle = (float(p) for p in parts[1:])
-        except ValueError:
-            raise InputError(f"--runs: expected numbers in {item!r}") from None
-        if not 5 <= speed <= 120 or mass <= 0:
+        item = item.strip()
+        parts = item.split(":")
+        if parts[0] == "modal":
+            if len(parts) != 3:
+                raise InputError(f"--runs: expected modal:FREQ_HZ:FORCE_N, got {item!r}")
+            f, force = _num(parts[1], item), _num(parts[2], item)
+            if not 1 <= f <= 100 or force <= 0:
+                raise InputError(f"--runs: expected a shaker frequency 1-100 Hz and a force "
+                                 f"> 0 N in {item!r}")
+            out.append(RunSpec("modal", None, (), (f, force)))
+            continue
+        if parts[0] not in ("road", "shop") or len(parts) not in (3, 4):
+            raise InputError(f"--runs: expected N or items {RUNS_SPEC_HELP.split(' or a ')[1]}"
+                             f", got {item!r}")
+        speed = _num(parts[1], item)
+        if len(parts) == 4:
+            weights = [("left", _num(parts[2], item), _num(parts[3], item))]
+        else:
+            weights = []
+            for w in parts[2].split("+"):
+                w = w.strip()
+                if len(w) < 2 or w[0].upper() not in "LR" or "@" not in w:
+                    raise InputError(f"--runs: expected weights like L28@0+R28@180, got "
+                                     f"{parts[2]!r} in {item!r}")
+                mass, angle = w[1:].split("@", 1)
+                weights.append(("left" if w[0].upper() == "L" else "right",
+                                _num(mass, item), _num(angle, item)))
+            if len({wh for wh, _, _ in weights}) != len(weights):
+                raise InputError(f"--runs: one weight per wheel in {item!r}")
+        if not 5 <= speed <= 120 or any(m <= 0 for _, m, _ in weights):
             raise InputError(f"--runs: expected speed 5-120 mph and mass > 0 g in {item!r}")
-        out.append((parts[0], speed, mass, angle))
+        out.append(RunSpec(parts[0], speed, tuple(weights)))
     return out
 
 
@@ -186,37 +250,10 @@ def synth_runs(*, effect="none", magnitude=1.0, seed=0, runs=DEFAULT_RUNS, vehic
     sensors = vehicle.sensors if hasattr(vehicle, "sensors") else SensorParams()
     gain_scatter = {c: 1.0 + rng.normal(0.0, 0.01) for c in MODEL_OUTPUTS}
     out = []
-    for k, (test, speed, mass, angle) in enumerate(parse_runs(runs)):
-        true_speed = speed + rng.uniform(-0.4, 0.4)
-        meta = Run(name=f"run{k:02d}", test=test, sample_rate_hz=sample_rate_hz,
-                   time=np.arange(2.0), channels={}, speed_mph=speed,
-                   imbalance=[Imbalance("left", mass, angle)])
-        wheel_hz = true_speed * MPH_TO_MPS / (2 * math.pi * vehicle.tire.rolling_radius)
-        meta.wheel_hz_measured = wheel_hz
-        lib_effects = [(e, values[e.name]) for e in effs if e.name in EFFECTS]
-        pred = forward.predict(meta, effects=lib_effects, core_hook=hook)
-        for e in effs:
-            if e.name in OUTSIDE:
-                pred = e.post(pred, values[e.name], wheel_hz=wheel_hz)
-        t = np.arange(int(duration_s * sample_rate_hz)) / sample_rate_hz
-        wander_phase = rng.uniform(0, 2 * math.pi)
-        freq = wheel_hz * (1.0 + 0.003 * np.sin(2 * math.pi * 0.4 * t + wander_phase))
-        theta = 2 * math.pi * np.cumsum(freq) / sample_rate_hz
-        theta -= theta[0]
-        channels = {"wheel_angle_left": theta}
-        for c in MODEL_OUTPUTS:
-            p1, p2 = pred[c][1], pred[c][2]
-            noise = sensor_model(CHANNEL_SENSORS[c], sensors)[3]
-            y = gain_scatter[c] * (np.real(p1 * np.exp(1j * theta))
-                                   + np.real(p2 * np.exp(2j * theta)))
-            y += rng.normal(0.0, noise, t.size) + rng.normal(0.0, 0.05 * noise + 1e-9)
-            channels[c] = y
-        units = {c: UNITS_OUT.get(c, "m/s^2" if "acceleration" in c else "N")
-                 for c in channels}
-        out.append(Run(name=f"run{k:02d}", test=test, sample_rate_hz=sample_rate_hz, time=t,
-                       channels=channels, units=units, speed_mph=round(speed, 3),
-                       imbalance=[Imbalance("left", mass, angle)],
-                       notes="synthetic (nibble-drake synth-measured)"))
+    items = runs if isinstance(runs, list | tuple) else parse_runs(runs)
+    for k, spec in enumerate(items):
+        out.append(_synth_one(k, spec, forward, effs, values, hook, gain_scatter, sensors,
+                              rng, vehicle, duration_s, sample_rate_hz))
     truth = {"effect": effect, "effects": [e.name for e in effs], "parameters": values,
              "magnitude": magnitude, "seed": seed,
              "subsystem": effs[0].subsystem if effs else "none",
@@ -224,6 +261,58 @@ def synth_runs(*, effect="none", magnitude=1.0, seed=0, runs=DEFAULT_RUNS, vehic
              "in_library": all(e.name in EFFECTS for e in effs) and bool(effs),
              "scatter": scatter_draw}
     return out, truth
+
+
+def _synth_one(k, spec, forward, effs, values, hook, gain_scatter, sensors, rng, vehicle,
+               duration_s, sample_rate_hz):
+    """One synthetic run (road/shop: wheel angles of both wheels with a random offset;
+    modal: the shaker force logged through its load cell)."""
+    t = np.arange(int(duration_s * sample_rate_hz)) / sample_rate_hz
+    lib_effects = [(e, values[e.name]) for e in effs if e.name in EFFECTS]
+    imbalance = [Imbalance(w, m, a) for w, m, a in spec.weights]
+    if spec.test == "modal":
+        f_true, force = spec.shaker
+        phase0 = rng.uniform(-math.pi, math.pi)
+        meta = Run(name=f"run{k:02d}", test="modal", sample_rate_hz=sample_rate_hz,
+                   time=np.arange(2.0), channels={}, shaker=Shaker(force, f_true))
+        ref = PhaseReference(frequency_hz=f_true, side=None, offset_rad=None,
+                             shaker_force=force * np.exp(1j * phase0))
+        theta = 2 * math.pi * f_true * t
+        h_lc = forward.sensor_response(CHANNEL_SENSORS["shaker_force"], sensors, f_true)
+        extra = {"shaker_force": np.real(h_lc * ref.shaker_force * np.exp(1j * theta))
+                 + rng.normal(0.0, sensor_model("load_cell", sensors)[3], t.size)}
+        wheel_hz = f_true
+    else:
+        true_speed = spec.speed_mph + rng.uniform(-0.4, 0.4)
+        meta = Run(name=f"run{k:02d}", test=spec.test, sample_rate_hz=sample_rate_hz,
+                   time=np.arange(2.0), channels={}, speed_mph=spec.speed_mph,
+                   imbalance=imbalance)
+        wheel_hz = true_speed * MPH_TO_MPS / (2 * math.pi * vehicle.tire.rolling_radius)
+        offset = rng.uniform(0, 2 * math.pi)  # where the right wheel's mark is
+        ref = PhaseReference(frequency_hz=wheel_hz, side="left", offset_rad=offset)
+        wander_phase = rng.uniform(0, 2 * math.pi)
+        freq = wheel_hz * (1.0 + 0.003 * np.sin(2 * math.pi * 0.4 * t + wander_phase))
+        theta = 2 * math.pi * np.cumsum(freq) / sample_rate_hz
+        theta -= theta[0]
+        extra = {"wheel_angle_left": theta, "wheel_angle_right": theta + offset}
+    pred = forward.predict(meta, effects=lib_effects, core_hook=hook, reference=ref)
+    for e in effs:
+        if e.name in OUTSIDE:
+            pred = e.post(pred, values[e.name], wheel_hz=wheel_hz)
+    channels = dict(extra)
+    for c in MODEL_OUTPUTS:
+        p1, p2 = pred[c][1], pred[c][2]
+        noise = sensor_model(CHANNEL_SENSORS[c], sensors)[3]
+        y = gain_scatter[c] * (np.real(p1 * np.exp(1j * theta))
+                               + np.real(p2 * np.exp(2j * theta)))
+        y += rng.normal(0.0, noise, t.size) + rng.normal(0.0, 0.05 * noise + 1e-9)
+        channels[c] = y
+    units = {c: UNITS_OUT.get(c, "m/s^2" if "acceleration" in c else "N") for c in channels}
+    return Run(name=f"run{k:02d}", test=spec.test, sample_rate_hz=sample_rate_hz, time=t,
+               channels=channels, units=units,
+               speed_mph=None if spec.speed_mph is None else round(spec.speed_mph, 3),
+               imbalance=imbalance, shaker=meta.shaker,
+               notes="synthetic (nibble-drake synth-measured)")
 
 
 def write_synth(runs, truth, out):

@@ -259,6 +259,25 @@ def _crossval(problem, effects, folds, previous=None):
     return sq, xs
 
 
+PAIR_CANDIDATES = 4
+"""How many of the best-ranked single effects are paired when none is selected alone."""
+
+
+def _best_pair(problem, ranking, cv, folds, say):
+    """The pair (of the top :data:`PAIR_CANDIDATES`) with the smallest held-out gap."""
+    best = None
+    top = [EFFECTS[r["effect"]] for r in ranking[:PAIR_CANDIDATES]]
+    for i, a in enumerate(top):
+        for b in top[i + 1:]:
+            if a.grid is not None and b.grid is not None:
+                continue
+            say(f"diagnose: trying the pair {a.name}+{b.name}")
+            sq, xs = _crossval(problem, [(a, {}), (b, {})], folds)
+            if sq is not None and (best is None or _overall(sq) < _overall(best[1])):
+                best = ((a, b), sq, xs)
+    return best
+
+
 def _bootstrap(sq_before, sq_after, rng, n=BOOTSTRAP):
     m = len(sq_before)
     before, after, shrink = [], [], []
@@ -362,6 +381,22 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
             selected = [EFFECTS[top["effect"]]]
             sq_sel = sq_top
             x_prev = [np.mean(cv[top["effect"]][1], axis=0)]
+        else:
+            # Two effects whose gaps overlap (each hides the other's signature, e.g. a
+            # gauge gain on top of a damping change) may each fail alone: try the pairs of
+            # the best-ranked candidates, and keep a pair only if it clears the first
+            # threshold and beats each of its members by the step of forward selection.
+            pair = _best_pair(problem, ranking, cv, folds, say)
+            if pair is not None:
+                effs, sq, xs = pair
+                after = _overall(sq)
+                alone = min(_overall(cv[e.name][0]) for e in effs)
+                if 1 - after / gap_before["overall"] >= MIN_SHRINK and \
+                        after < (1 - MIN_STEP) * alone and significant(sq0, sq, MIN_SHRINK):
+                    selected, sq_sel = list(effs), sq
+                    x_mean = np.mean(xs, axis=0)
+                    k = len(effs[0].parameters)
+                    x_prev = [x_mean[:k], x_mean[k:]]
     while selected and len(selected) < max_effects and \
             _overall(sq_sel) > GAP_FLOOR:
         best = None

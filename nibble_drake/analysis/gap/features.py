@@ -48,7 +48,7 @@ class RunFeatures:
 
     ``wheel_hz`` is the excitation frequency (wheel Hz, or the shaker Hz for a modal
     run); ``reference`` the :class:`~nibble_drake.analysis.gap.forward.PhaseReference`;
-    ``band`` the measured band power per channel (``{channel: (power, dof)}``);
+    ``band`` the measured band power per channel (``{channel: (power, log-rms error)}``);
     ``angle`` the reference angle ``theta(t)`` over ``time`` used for the fit
     (for the band comparison); ``warnings`` what was assumed."""
 
@@ -114,17 +114,25 @@ def _refine_frequency(t, ys, f0, rel=0.02, n=81):
 
 
 def _band_power(t, y, band=NIBBLE_BAND_HZ):
-    """(power in band, segments) of the Welch PSD (Hann, ~1 s segments, 50 % overlap)."""
+    """(mean band power, its standard error as a log-rms ratio) from a Welch estimate
+    (Hann, ~1 s segments, 50 % overlap); the error is the scatter of the per-segment
+    band powers over sqrt(segments / 1.5) (overlap), so a band dominated by an order
+    line is precise and a noise-dominated one is not. None if the band is above Nyquist."""
     fs = (t.size - 1) / (t[-1] - t[0])
     if band[1] >= fs / 2:
         return None
     nper = int(min(t.size, max(64, round(fs))))
-    f, p = sps.welch(y - np.mean(y), fs=fs, nperseg=nper)
+    f, _, sxx = sps.spectrogram(y - np.mean(y), fs=fs, window="hann", nperseg=nper,
+                                noverlap=nper // 2, detrend="constant", scaling="density")
     sel = (f >= band[0]) & (f <= band[1])
     if not np.any(sel):
         return None
-    segments = max(1, int((t.size - nper) // (nper // 2)) + 1)
-    return float(np.sum(p[sel]) * (f[1] - f[0])), segments
+    seg = np.sum(sxx[sel], axis=0) * (f[1] - f[0])
+    mean = float(np.mean(seg))
+    k = seg.size
+    rel = float(np.std(seg, ddof=1) / mean / math.sqrt(k / 1.5)) if k > 1 and mean > 0 \
+        else 1.0
+    return mean, 0.5 * max(rel, 1e-3)
 
 
 def _circular_mean(x):
@@ -241,7 +249,7 @@ def band_comparison(features, predictions, sensors, *, floor, band=NIBBLE_BAND_H
     history (so window leakage is the same as the measurement's) plus the sensor
     model's white noise (rms per sample, ``SensorParams``) in the band. The log rms
     ratio ``0.5 ln(P_meas / P_sim)`` is significant when above ``floor`` and three times
-    the estimate's scatter ``1 / (2 sqrt(segments))``.
+    the measured estimate's standard error (scatter over the Welch segments).
 
     Returns:
         ``{"band_hz": [lo, hi], "channels": {channel: {"measured_rms", "simulated_rms",
@@ -255,7 +263,7 @@ def band_comparison(features, predictions, sensors, *, floor, band=NIBBLE_BAND_H
             continue
         t = feat.time
         fs = (t.size - 1) / (t[-1] - t[0])
-        for c, (p_meas, segs) in feat.band.items():
+        for c, (p_meas, err) in feat.band.items():
             if c not in pred:
                 continue
             y = sum(np.real(pred[c][k] * np.exp(1j * k * feat.angle)) for k in (1, 2))
@@ -266,7 +274,7 @@ def band_comparison(features, predictions, sensors, *, floor, band=NIBBLE_BAND_H
             p_sim = sim[0] + sigma**2 * 2 * (band[1] - band[0]) / fs
             if p_sim <= 0 or p_meas <= 0:
                 continue
-            per.setdefault(c, []).append((feat.name, p_meas, p_sim, 1 / (2 * math.sqrt(segs))))
+            per.setdefault(c, []).append((feat.name, p_meas, p_sim, err))
     out = {}
     for c, rows in per.items():
         lr = np.array([0.5 * math.log(m / s) for _, m, s, _ in rows])

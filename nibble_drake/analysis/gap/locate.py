@@ -145,7 +145,7 @@ def resonance(features, predictions, channel="sw_angular_acceleration", *, per_f
     """Measured and simulated resonance (Hz) from a speed series: the wheel frequency at
     the peak of ``|order 1| / (m R_H Omega^2)`` over the runs (``per_force``: a series of
     modal runs, the shaker frequency at the peak of ``|response| / force``), refined by a
-    parabola through the peak and its neighbours; None when the peak is at an end."""
+    parabola through the highest interior peak and its neighbours; None without one."""
     rows = [(f.wheel_hz, f.phasors[channel][1], p[channel][1], _drive(f, per_force))
             for f, p in zip(features, predictions, strict=True)
             if channel in f.phasors and channel in p and _drive(f, per_force) > 0]
@@ -156,10 +156,11 @@ def resonance(features, predictions, channel="sw_angular_acceleration", *, per_f
     out = {"channel": channel}
     for key, k in (("measured_hz", 1), ("simulated_hz", 2)):
         y = np.array([abs(r[k]) / r[3] for r in rows])
-        i = int(np.argmax(y))
-        if i in (0, len(y) - 1):
+        peaks = [j for j in range(1, len(y) - 1) if y[j] >= y[j - 1] and y[j] >= y[j + 1]]
+        if not peaks:
             out[key] = None
             continue
+        i = max(peaks, key=lambda j: y[j])  # the highest interior peak
         x0, x1, x2 = hz[i - 1:i + 2]
         y0, y1, y2 = y[i - 1:i + 2]
         den = (x0 - x1) * (x0 - x2) * (x1 - x2)

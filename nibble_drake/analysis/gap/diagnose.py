@@ -319,7 +319,12 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
     features, skipped = [], []
     for run in runs:
         why = skip_reason(run)
-        f = None if why else run_features(run, vehicle, settle_s=settle_s)
+        f = None
+        if not why:
+            try:
+                f = run_features(run, vehicle, settle_s=settle_s)
+            except InputError as e:  # e.g. a record shorter than a wheel revolution
+                why = str(e)
         if f is None:
             skipped.append((run.name, why or "no usable channel"))
         else:

@@ -16,6 +16,7 @@ from nibble_drake.analysis.gap.forward import (
 )
 from nibble_drake.analysis.gap.runs import Imbalance, Run, Shaker
 from nibble_drake.analysis.signals import order_amplitudes
+from nibble_drake.params import SensorParams
 from nibble_drake.systems.sensors import CHANNEL_SENSORS
 from nibble_drake.units import MPH_TO_MPS
 from nibble_drake.vehicle import load_vehicle
@@ -197,20 +198,35 @@ def test_strain_gauge_gain_scales_only_the_tie_rod(vehicle):
 
 
 @pytest.mark.slow
-def test_forward_model_matches_the_time_domain(vehicle):
-    """Order-1 SW acceleration and tie-rod force: linear FRF vs Drake time domain
-    (simulate_vehicle, linear friction, 28 g left rim weight at 75 mph)."""
+@pytest.mark.parametrize("weights", [(("left", 28.0, 0.0),),
+                                     (("left", 28.0, 30.0), ("right", 28.0, 210.0))])
+def test_forward_model_matches_the_time_domain(vehicle, weights):
+    """Order-1 SW acceleration (amplitude and phase) and both tie-rod forces: the axle's
+    linear FRF vs the Drake time domain of the axle (simulate_vehicle, linear friction),
+    a left weight alone and weights on both rims at 180 deg phasing (the right wheel's
+    angle convention and the mirror symmetry checked against an independent path)."""
     from nibble_drake.analysis.vehicle_run import simulate_vehicle
     from nibble_drake.params import Nonuniformity
 
-    run = simulate_vehicle(vehicle, model="corner", speed=75 * MPH_TO_MPS, condition="road",
-                           friction="linear", duration=3.0, settle_s=2.0,
-                           nonuniformity={"left": Nonuniformity(rim_mass=0.028)})
-    pred = ForwardModel(vehicle).predict(_meta(75.0))
-    sens = np.abs(pred["sw_angular_acceleration"][1])
-    assert math.degrees(sens) == pytest.approx(run.summary["sw_accel_order1_dps2"], rel=0.05)
-    assert abs(pred["tie_rod_force_left"][1]) == pytest.approx(
-        run.summary["tie_rod_force_order1_N"], rel=0.05)
+    nu = {s: Nonuniformity() for s in ("left", "right")}
+    for w, m, a in weights:
+        nu[w] = Nonuniformity(rim_mass=m * 1e-3, rim_angle=math.radians(a))
+    run = simulate_vehicle(vehicle, model="axle", speed=75 * MPH_TO_MPS, condition="road",
+                           friction="linear", duration=3.0, settle_s=2.0, nonuniformity=nu)
+    meta = _meta(75.0)
+    meta.imbalance = [Imbalance(*w) for w in weights]
+    meta.wheel_hz_measured = run.wheel_hz
+    fm = ForwardModel(vehicle)
+    fm.sensors = SensorParams(bandwidth_hz=1e6)  # compare the structure, not the sensors
+    pred = fm.predict(meta)
+    sw = pred["sw_angular_acceleration"][1]
+    assert math.degrees(abs(sw)) == pytest.approx(run.summary["sw_accel_order1_dps2"],
+                                                  rel=0.05)
+    dphase = math.degrees(np.angle(sw)) - run.summary["sw_accel_order1_phase_deg"]
+    assert abs((dphase + 180) % 360 - 180) < 8.0
+    for side in ("left", "right"):
+        assert abs(pred[f"tie_rod_force_{side}"][1]) == pytest.approx(
+            run.summary[f"tie_rod_force_order1_{side}_N"], rel=0.05)
 
 
 def test_resonance_from_a_speed_series_is_the_steering_mode(vehicle, core):

@@ -332,32 +332,36 @@ _TD_NAMES = {"uca_acceleration_x_left": "uca_acceleration_x",
              "knuckle_yaw_rate_left": "knuckle_yaw_rate"}
 
 
-def time_domain_runs(*, vehicle, speeds_mph, mass_g=28.0, angle_deg=0.0, friction="linear",
-                     duration_s=2.5, settle_s=1.5, seed=0, accuracy=1e-5):
+def time_domain_runs(*, vehicle, speeds_mph, mass_g=28.0, angle_deg=0.0, weights=None,
+                     friction="linear", duration_s=2.5, settle_s=1.5, seed=0, accuracy=1e-5):
     """Slow: measured-like runs from the Drake time domain (the nominal vehicle itself).
 
-    Each run is :func:`~nibble_drake.analysis.vehicle_run.simulate_vehicle` (one corner,
-    wheel weight ``mass_g`` at ``angle_deg`` on the left rim) logged at 1 kHz, every
-    channel passed through its sensor model with noise
-    (:func:`~nibble_drake.systems.sensors.apply_sensor`), the first ``settle_s`` cut.
+    Each run is :func:`~nibble_drake.analysis.vehicle_run.simulate_vehicle` of the front
+    axle with wheel weights ``weights`` (``[(wheel, grams, deg)]``, default ``mass_g`` at
+    ``angle_deg`` on the left rim) logged at 1 kHz, every channel passed through its
+    sensor model with noise (:func:`~nibble_drake.systems.sensors.apply_sensor`), the
+    first ``settle_s`` cut. Both wheel angles are logged (the marks coincide).
     """
     from nibble_drake.analysis.vehicle_run import simulate_vehicle
     from nibble_drake.params import Nonuniformity
     from nibble_drake.systems.sensors import apply_sensor
 
+    weights = list(weights or [("left", mass_g, angle_deg)])
     rng = np.random.default_rng(seed)
     sensors = vehicle.sensors
     out = []
     for k, speed in enumerate(speeds_mph):
-        nu = Nonuniformity(rim_mass=mass_g * 1e-3, rim_angle=math.radians(angle_deg))
-        sim = simulate_vehicle(vehicle, model="corner", speed=speed * MPH_TO_MPS,
+        nu = {side: Nonuniformity() for side in ("left", "right")}
+        for wheel, m, a in weights:
+            nu[wheel] = Nonuniformity(rim_mass=m * 1e-3, rim_angle=math.radians(a))
+        sim = simulate_vehicle(vehicle, model="axle", speed=speed * MPH_TO_MPS,
                                condition="road", friction=friction, duration=duration_s,
-                               settle_s=settle_s, accuracy=accuracy,
-                               nonuniformity={"left": nu})
+                               settle_s=settle_s, accuracy=accuracy, nonuniformity=nu)
         raw = sim.scalar_channels()
         t = np.asarray(sim.time)
         keep = t >= t[0] + settle_s
-        channels = {"wheel_angle_left": np.asarray(raw["wheel_angle_left"])[keep]}
+        channels = {w: np.asarray(raw[w])[keep] for w in ("wheel_angle_left",
+                                                           "wheel_angle_right") if w in raw}
         for name, y in raw.items():
             c = _TD_NAMES.get(name, name)
             if c not in MODEL_OUTPUTS:
@@ -369,6 +373,6 @@ def time_domain_runs(*, vehicle, speeds_mph, mass_g=28.0, angle_deg=0.0, frictio
                  for c in channels}
         out.append(Run(name=f"td{k:02d}", test="road", sample_rate_hz=1.0 / np.mean(np.diff(tt)),
                        time=tt, channels=channels, units=units, speed_mph=float(speed),
-                       imbalance=[Imbalance("left", mass_g, angle_deg)],
-                       notes=f"synthetic, Drake time domain, friction {friction}"))
+                       imbalance=[Imbalance(w, m, a) for w, m, a in weights],
+                       notes=f"synthetic, Drake time domain (axle), friction {friction}"))
     return out

@@ -223,8 +223,8 @@ def test_phases_without_a_reference_are_fitted_not_assumed(tmp_path, vehicle, fo
 
 def test_planted_effects_found_on_foreign_runs_with_modal_runs(tmp_path, vehicle, forward):
     """Steering dissipation and both tie-rod gauges x1.8 planted in the same foreign
-    directory: both named, parameters recovered, modal runs used in both folds and in the
-    location of the dissipation."""
+    directory: both named, parameters recovered, modal runs in both folds and in the
+    location (their band)."""
     truth = [(EFFECTS["steering_dissipation"], {"rack_damping_Ns_per_m": 6000.0}),
              (EFFECTS["strain_gauge_gain"], {"gain": 1.8})]
     _mixed_directory(tmp_path, forward, np.random.default_rng(12), effects=truth)
@@ -239,7 +239,9 @@ def test_planted_effects_found_on_foreign_runs_with_modal_runs(tmp_path, vehicle
     gaps = {g["effect"]: g for g in res["location"]["gaps"]}
     assert set(gaps["strain_gauge_gain"]["channels"]) == {"tie_rod_force_left",
                                                           "tie_rod_force_right"}
-    assert "modal_band_hz" in gaps["steering_dissipation"]
+    assert "sw_angular_acceleration" in gaps["steering_dissipation"]["channels"]
+    assert not gaps["steering_dissipation"]["all_speeds"]
+    assert res["location"]["modal_band_hz"][0] == pytest.approx(11.0, abs=0.1)
     assert all(any(n.startswith("modal") for n in fold) for fold in res["folds"])
 
 

@@ -134,7 +134,8 @@ def test_time_domain_runs_of_the_nominal_vehicle_show_no_gap(tmp_path, vehicle, 
                             settle_s=1.5, seed=2)
     for r in runs:
         write_run(r, tmp_path / r.name)
-    res = diagnose(load_runs(tmp_path), vehicle=vehicle, forward=forward)
+    stuck = ForwardModel(vehicle, friction="stuck")  # the runs' linear (stuck) friction
+    res = diagnose(load_runs(tmp_path), vehicle=vehicle, forward=stuck)
     assert res["effects"] == ["unexplained"]
     assert res["gap_before"]["sw_angular_acceleration"] < 0.05
     assert res["gap_before"]["tie_rod_force_left"] < 0.05

@@ -79,8 +79,13 @@ def test_wheel_weight_excitation_equals_vehicle_linear_blocked_hub_force(vehicle
 def test_right_wheel_weight_is_the_mirror_image_of_the_left(vehicle):
     """Axle symmetry: a right-rim weight gives the left weight's steering response with the
     sign reversed (rack and steering wheel mirror) and the tie-rod forces swapped; weights
-    on both rims in phase cancel at the steering wheel, at 180 deg they double it."""
-    fm = ForwardModel(vehicle)
+    on both rims in phase cancel at the steering wheel, at 180 deg they double it (friction
+    stuck: superposition; the mirror part holds at the operating friction too)."""
+    op = ForwardModel(vehicle)
+    a, b = (op.predict(_meta(angle=40.0, wheel=w))["sw_angular_acceleration"][1]
+            for w in ("left", "right"))
+    assert b == pytest.approx(-a, rel=1e-6)
+    fm = ForwardModel(vehicle, friction="stuck")
     left = fm.predict(_meta(angle=40.0))
     right = fm.predict(_meta(angle=40.0, wheel="right"))
     for c in ("sw_angular_acceleration", "rack_acceleration", "pinion_angular_rate"):
@@ -111,12 +116,12 @@ def test_wheel_offset_rotates_the_other_wheels_part(vehicle):
 
 
 def test_modal_prediction_is_the_shaker_force_frf(vehicle):
-    """A modal run's prediction = the standing axle's shaker_force FRF (vehicle_linear)
-    times the force, times the sensor response."""
+    """A modal run's prediction (friction stuck) = the standing axle's shaker_force FRF
+    (vehicle_linear) times the force, times the sensor response."""
     from nibble_drake.analysis.vehicle_linear import linearize_vehicle
     from nibble_drake.systems.sensors import frequency_response
 
-    fm = ForwardModel(vehicle)
+    fm = ForwardModel(vehicle, friction="stuck")
     run = Run(name="modal", test="modal", sample_rate_hz=1000.0, time=np.arange(2.0),
               channels={}, shaker=Shaker(80.0, 13.0))
     pred = fm.predict(run)
@@ -175,8 +180,9 @@ def test_nominal_values_reproduce_the_nominal_model(vehicle):
 
 
 def test_steering_dissipation_damps_most_at_resonance(vehicle):
-    """Added rack damping lowers the SW acceleration most near the nibble resonance."""
-    fm = ForwardModel(vehicle)
+    """Added rack damping lowers the SW acceleration most near the nibble resonance (friction
+    stuck: a linear structure with one resonance)."""
+    fm = ForwardModel(vehicle, friction="stuck")
     eff = EFFECTS["steering_dissipation"]
     speeds = np.arange(50.0, 86.0, 5.0)
     base = np.array([abs(fm.predict(_meta(s))["sw_angular_acceleration"][1]) for s in speeds])
@@ -216,7 +222,7 @@ def test_forward_model_matches_the_time_domain(vehicle, weights):
     meta = _meta(75.0)
     meta.imbalance = [Imbalance(*w) for w in weights]
     meta.wheel_hz_measured = run.wheel_hz
-    fm = ForwardModel(vehicle)
+    fm = ForwardModel(vehicle, friction="stuck")  # as the time domain's linear friction
     fm.sensors = SensorParams(bandwidth_hz=1e6)  # compare the structure, not the sensors
     pred = fm.predict(meta)
     sw = pred["sw_angular_acceleration"][1]
@@ -236,7 +242,7 @@ def test_resonance_from_a_speed_series_is_the_steering_mode(vehicle, core):
     from nibble_drake.analysis.gap.locate import resonance
     from nibble_drake.analysis.vehicle_linear import linearize_vehicle
 
-    fm = ForwardModel(vehicle)
+    fm = ForwardModel(vehicle, friction="stuck")  # the stuck modes below
     feats, preds = [], []
     for s in np.arange(55.0, 90.0, 2.5):
         run = _meta(s)
@@ -253,3 +259,32 @@ def test_resonance_from_a_speed_series_is_the_steering_mode(vehicle, core):
     assert len(modes) == 1
     assert res["simulated_hz"] == pytest.approx(modes[0].frequency_hz, abs=0.3)
     assert res["measured_hz"] == res["simulated_hz"]
+
+
+@pytest.mark.parametrize("speed", [60.0, 72.0])
+def test_operating_friction_is_the_harmonic_balance_of_vehicle_linear(vehicle, speed):
+    """With the vehicle's Iwan friction the forward model's nominal = the first-harmonic
+    balance of vehicle_linear.order1_response(method="periodic") (its own blocked hub
+    force and amplitude iteration), and differs from the stuck-friction model."""
+    from nibble_drake.analysis.vehicle_linear import order1_response
+    from nibble_drake.params import Nonuniformity
+
+    assert vehicle.friction.model == "iwan"
+    fm = ForwardModel(vehicle)
+    assert fm.friction == "operating"
+    fm.sensors = SensorParams(bandwidth_hz=1e6)
+    meta = _meta(speed, mass=28.0, angle=0.0)
+    hb = order1_response(vehicle, model="axle", speed=speed * MPH_TO_MPS, method="periodic",
+                         nonuniformity={"left": Nonuniformity(rim_mass=0.028),
+                                        "right": Nonuniformity()})
+    meta.wheel_hz_measured = hb["wheel_hz"]
+    pred = fm.predict(meta)
+    sw = pred["sw_angular_acceleration"][1]
+    assert math.degrees(abs(sw)) == pytest.approx(hb["sw_accel_order1_dps2"], rel=1e-3)
+    assert math.degrees(np.angle(sw)) == pytest.approx(hb["sw_accel_order1_phase_deg"],
+                                                       abs=0.2)
+    assert abs(pred["tie_rod_force_right"][1]) == pytest.approx(
+        hb["tie_rod_force_order1_right_N"], rel=1e-3)
+    stuck = ForwardModel(vehicle, friction="stuck")
+    stuck.sensors = fm.sensors
+    assert abs(abs(stuck.predict(meta)["sw_angular_acceleration"][1]) / abs(sw) - 1) > 0.05

@@ -252,11 +252,13 @@ class ChassisMode(Effect):
 class PreslidingFriction(Effect):
     """Pre-sliding (partial-slip) friction at the rack-pinion contact instead of stuck.
 
-    The nominal fast model holds the mesh friction stuck (a linear spring of the
-    Iwan's full stiffness). At nibble amplitudes an Iwan contact is partly
-    slipping: its secant stiffness is ``stiffness_scale`` x the stuck one and it
-    dissipates (loss factor ``loss_factor``, as an equivalent viscous torque at
-    15 Hz): the resonance softens and its peak drops.
+    The nominal fast model holds the mesh friction at its nominal state (stuck, or
+    for the Iwan vehicle the describing function at the nominal response's
+    amplitude). A contact slipping more than that (a weaker or more worn mesh,
+    pre-sliding the nominal does not have): its secant stiffness is
+    ``stiffness_scale`` x the nominal one and it dissipates (loss factor
+    ``loss_factor``, as an equivalent viscous torque at 15 Hz): the resonance
+    softens and its peak drops.
     """
 
     name = "presliding_friction"

@@ -128,6 +128,7 @@ class LinearCore:
     condition: str
     inputs: tuple = INPUTS
     sides: tuple = ("left", "right")
+    vlm: object = dc.field(default=None, repr=False)  # the VehicleLinearModel (friction)
 
     def copy(self):
         """A deep copy (matrices copied)."""
@@ -260,12 +261,44 @@ class ForwardModel:
             (default ``vehicle.sensors`` if present, else built-in).
     """
 
-    def __init__(self, vehicle, *, sensors=None):
+    def __init__(self, vehicle, *, sensors=None, friction=None):
         self.vehicle = vehicle
         self.sensors = sensors if sensors is not None else getattr(vehicle, "sensors", None)
+        if friction is None:
+            friction = "operating" if vehicle.friction.model == "iwan" else "stuck"
+        if friction not in ("operating", "stuck"):
+            raise InputError(f"friction: expected operating or stuck, got {friction!r}")
+        self.friction = friction
         self._cache = {}
+        self._op_cache = {}
         self._sensor_cache = {}
         self._frf_cache = {}
+
+    def operating_core(self, core, u, freq_hz):
+        """The core with the friction contacts at the self-consistent (harmonic-balance)
+        amplitudes of the nominal response to the input phasor ``u`` at ``freq_hz``
+        (:func:`~nibble_drake.analysis.vehicle_linear.solve_friction_amplitudes`): the
+        vehicle's own (Iwan) friction at the run's amplitude, as a linear model at that
+        frequency. The stuck core when friction is "stuck" or the contacts stay stuck."""
+        if self.friction != "operating" or core.vlm is None or not np.any(u) or freq_hz <= 0:
+            return core
+        key = (id(core), round(float(freq_hz), 4), np.round(u, 9).tobytes())
+        hit = self._op_cache.get(key)
+        if hit is None:
+            from nibble_drake.analysis.vehicle_linear import solve_friction_amplitudes
+
+            vlm = core.vlm
+            try:
+                model, _ = solve_friction_amplitudes(vlm, np.asarray(u, dtype=complex),
+                                                     float(freq_hz))
+                A, B, C, D = model.matrices(float(freq_hz))
+                hit = dc.replace(core, A=A, B=B, C=C, D=D)
+            except (np.linalg.LinAlgError, ValueError):
+                hit = core
+            if len(self._op_cache) > 20000:
+                self._op_cache.clear()
+            self._op_cache[key] = hit
+        return hit
 
     def sensor_response(self, kind, params, freq_hz):
         """Cached complex sensor response (see sensors.frequency_response)."""
@@ -337,6 +370,15 @@ class ForwardModel:
             vehicle = eff.vehicle(vehicle, values)
         exc = excitation_of(run, vehicle, reference=ref)
         core = self.core(run.speed_mph or 0.0, condition, vehicle)
+        if self.friction == "operating":
+            # the nominal response's friction amplitudes (other wheel at its known offset,
+            # 0 when it is unknown: an approximation for that case)
+            factor = other_factor(ref) if ref.offset_rad is not None else 1.0
+            u_nom = exc.parts["ref"][1] + factor * exc.parts["other"][1]
+            if condition == "modal" and ref.shaker_logged:
+                u_nom = u_nom / self.sensor_response(CHANNEL_SENSORS["shaker_force"],
+                                                     self.sensors, exc.frequency_hz)
+            core = self.operating_core(core, u_nom, exc.frequency_hz)
         cached = core_hook is None
         if core_hook is not None:
             core = core_hook(core)
@@ -424,10 +466,14 @@ def linearise_core(vehicle, *, speed, condition):
     :func:`~nibble_drake.analysis.vehicle_linear.linearize_vehicle` (``model="axle"``)."""
     from nibble_drake.analysis.vehicle_linear import linearize_vehicle
 
-    vlm = linearize_vehicle(vehicle, model="axle", speed=speed, condition=condition,
-                            friction_model="linear", inputs=list(_VLM_INPUTS),
-                            outputs=list(_CORE_OUTPUTS))
+    try:  # the vehicle's own friction elements for the operating state (Iwan, at the mesh)
+        vlm = linearize_vehicle(vehicle, model="axle", speed=speed, condition=condition,
+                                inputs=list(_VLM_INPUTS), outputs=list(_CORE_OUTPUTS))
+    except InputError:  # a friction model the describing functions do not cover: stuck
+        vlm = linearize_vehicle(vehicle, model="axle", speed=speed, condition=condition,
+                                friction_model="linear", inputs=list(_VLM_INPUTS),
+                                outputs=list(_CORE_OUTPUTS))
     lin = vlm.base
     return LinearCore(A=lin.A, B=lin.B, C=lin.C, D=lin.D, states=tuple(lin.state_names),
                       outputs=tuple(_CORE_OUTPUTS[n] for n in lin.output_names),
-                      speed=speed, vehicle=vehicle, condition=condition)
+                      speed=speed, vehicle=vehicle, condition=condition, vlm=vlm)

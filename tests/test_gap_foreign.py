@@ -259,4 +259,4 @@ def test_modal_runs_alone_locate_a_steering_gap_in_band(tmp_path, vehicle, forwa
     assert res["location"]["speeds_mph"] == []
     assert res["location"]["band_hz"][0] >= 10.0 and res["location"]["band_hz"][1] <= 18.0
     mr = res["location"]["modal_resonance"]
-    assert 12.0 < mr["simulated_hz"] < 15.5
+    assert 10.0 < mr["simulated_hz"] < 15.5  # the 100 N shaker lets the Iwan mesh slip

@@ -88,7 +88,7 @@ def _per_channel(sq, idx=None):
 _GRID = np.linspace(0.0, 2 * np.pi, 120, endpoint=False)
 
 
-def align(feat, parts):
+def align(feat, parts, *, with_offset=False, fixed_offset=None):
     """Combine a run's predicted parts with its unknown phases fitted to the measurement.
 
     ``parts`` = ``{"ref", "other"}`` phasors (forward.predict(parts=True)). The other
@@ -102,8 +102,9 @@ def align(feat, parts):
              and abs(feat.phasors[c][1]) > 10 * feat.noise[c][1]]
     free_off = ref.free_offset(feat.run)
     if not chans:
-        return combine(parts, 1.0 if free_off or ref.offset_rad is None
-                       else other_factor(ref))
+        out = combine(parts, 1.0 if free_off or ref.offset_rad is None
+                      else other_factor(ref))
+        return (out, 0.0, 0.0) if with_offset else out
     m = np.array([feat.phasors[c][1] for c in chans])
     w2 = np.array([1.0 / ((feat.noise[c][1] / abs(feat.phasors[c][1])) ** 2 + FIT_FLOOR**2)
                    for c in chans])
@@ -122,20 +123,22 @@ def align(feat, parts):
         return phi, float(np.sum(w2[ok] * np.abs(e) ** 2))
 
     delta = 0.0
-    if free_off:
+    if free_off and fixed_offset is not None:
+        delta = float(fixed_offset)
+    elif free_off:
         costs = [phase_and_cost(d)[1] for d in _GRID]
         d0 = _GRID[int(np.argmin(costs))]
         step = _GRID[1] - _GRID[0]
         sol = minimize_scalar(lambda d: phase_and_cost(d)[1], bounds=(d0 - step, d0 + step),
                               method="bounded", options={"xatol": 1e-5})
         delta = float(sol.x)
-    phi, _ = phase_and_cost(delta)
+    phi, cost = phase_and_cost(delta)
     factor = np.exp(1j * delta) if free_off else (
         other_factor(ref) if ref.offset_rad is not None else 1.0)
     out = combine(parts, factor)
     if phi:
         out = {c: {k: v * np.exp(1j * k * phi) for k, v in d.items()} for c, d in out.items()}
-    return out
+    return (out, delta, cost) if with_offset else out
 
 
 class _Problem:
@@ -145,6 +148,31 @@ class _Problem:
         self.features = features
         self.forward = forward
         self.mask = [set(f.phasors) for f in features]
+        self.friction_offset = {}
+        if forward.friction == "operating":
+            for i, f in enumerate(features):
+                if f.needs_alignment and f.reference.free_offset(f.run):
+                    self.friction_offset[i] = self._nominal_offset(i)
+
+    def _nominal_offset(self, i):
+        """The unknown wheel offset of run i fitted under the nominal model with the friction
+        state re-balanced at every trial offset (the friction amplitude depends on it):
+        a 10-degree grid refined by a bounded scalar search. Kept for the friction state
+        while effects are fitted (the offset itself is re-fitted in ``align``)."""
+        f = self.features[i]
+
+        def cost(d):
+            parts = self.forward.predict(f.run, channels=sorted(self.mask[i]),
+                                         reference=f.reference, parts=True, friction_offset=d)
+            return align(f, parts, with_offset=True, fixed_offset=d)[2]
+
+        grid = np.linspace(0.0, 2 * np.pi, 36, endpoint=False)
+        costs = [cost(d) for d in grid]
+        d0 = grid[int(np.argmin(costs))]
+        step = grid[1] - grid[0]
+        sol = minimize_scalar(cost, bounds=(d0 - step, d0 + step), method="bounded",
+                              options={"xatol": 1e-4})
+        return float(sol.x)
 
     def predictions(self, idx, combo):
         out = []
@@ -153,6 +181,11 @@ class _Problem:
             if f.needs_alignment:
                 parts = self.forward.predict(f.run, effects=combo, channels=sorted(self.mask[i]),
                                              reference=f.reference, parts=True)
+                if i in self.friction_offset:  # friction state at the nominal's offset
+                    parts = self.forward.predict(
+                        f.run, effects=combo, channels=sorted(self.mask[i]),
+                        reference=f.reference, parts=True,
+                        friction_offset=self.friction_offset[i])
                 out.append(align(f, parts))
             else:
                 out.append(self.forward.predict(f.run, effects=combo,

@@ -340,7 +340,7 @@ class ForwardModel:
 
     # -------------------------------------------------------------- predict
     def predict(self, run, *, effects=(), channels=None, core_hook=None, reference=None,
-                parts=False):
+                parts=False, friction_offset=None):
         """Predicted measured phasors ``{channel: {1: complex, 2: complex}}`` (SI).
 
         For a modal run order 1 is the shaker frequency (order 2 is zero).
@@ -354,6 +354,9 @@ class ForwardModel:
             reference: the run's :class:`PhaseReference` (default :func:`reference_of`).
             parts: return ``{"ref": phasors, "other": phasors}`` (the other wheel's part
                 in its own wheel angle) instead of their combination.
+            friction_offset: when the reference's offset is unknown, the phase (rad) by
+                which the other wheel's part is turned into the reference wheel's angle for
+                the friction state (a fitted value, as in diagnose.align; default 0).
         """
         effects = list(effects)
         ref = reference or reference_of(run, self.vehicle)
@@ -363,8 +366,10 @@ class ForwardModel:
                 if eff.road_only and condition != "road":
                     rest = effects[:i] + effects[i + 1:]
                     return self.predict(run, effects=rest, channels=channels,
-                                        core_hook=core_hook, reference=ref, parts=parts)
-                return self._interpolated(run, effects, i, channels, core_hook, ref, parts)
+                                        core_hook=core_hook, reference=ref, parts=parts,
+                                        friction_offset=friction_offset)
+                return self._interpolated(run, effects, i, channels, core_hook, ref, parts,
+                                          friction_offset)
         vehicle = self.vehicle
         for eff, values in effects:
             vehicle = eff.vehicle(vehicle, values)
@@ -373,7 +378,8 @@ class ForwardModel:
         if self.friction == "operating":
             # the nominal response's friction amplitudes (other wheel at its known offset,
             # 0 when it is unknown: an approximation for that case)
-            factor = other_factor(ref) if ref.offset_rad is not None else 1.0
+            factor = other_factor(ref) if ref.offset_rad is not None else \
+                np.exp(1j * (friction_offset or 0.0))
             u_nom = exc.parts["ref"][1] + factor * exc.parts["other"][1]
             if condition == "modal" and ref.shaker_logged:
                 u_nom = u_nom / self.sensor_response(CHANNEL_SENSORS["shaker_force"],
@@ -423,7 +429,8 @@ class ForwardModel:
             return result
         return combine(result, other_factor(ref) if ref.offset_rad is not None else 1.0)
 
-    def _interpolated(self, run, effects, i, channels, core_hook, ref, parts):
+    def _interpolated(self, run, effects, i, channels, core_hook, ref, parts,
+                      friction_offset=None):
         """Blend predictions at the two grid nodes bracketing effect i's value (log scale)."""
         eff, values = effects[i]
         param, nodes = eff.grid
@@ -436,7 +443,7 @@ class ForwardModel:
             node_values = {**values, param: node, "_node": True}
             eff_list = effects[:i] + [(eff, node_values)] + effects[i + 1:]
             return self.predict(run, effects=eff_list, channels=channels, core_hook=core_hook,
-                                reference=ref, parts=parts)
+                                reference=ref, parts=parts, friction_offset=friction_offset)
 
         if w <= 1e-12:
             return at(lo)

@@ -97,7 +97,10 @@ def test_none_control_is_unexplained(tmp_path, vehicle, forward):
 def test_thesis_case_dissipation_and_gauge_gain_both_named_and_located(tmp_path, vehicle,
                                                                        forward):
     """Thesis ch. 7: SW acceleration too high near resonance (missing dissipation) and the
-    tie-rod force half the measured (gauge gain ~2): both located and named."""
+    tie-rod force half the measured (gauge gain ~2): both located and named. Friction
+    stuck, so that "resonance" is the linear structure's (the peak per unit centrifugal
+    force); with the Iwan operating state see docs/gap.md (thesis case)."""
+    forward = ForwardModel(vehicle, friction="stuck")
     truth = [(EFFECTS["steering_dissipation"], {"rack_damping_Ns_per_m": 5000.0}),
              (EFFECTS["strain_gauge_gain"], {"gain": 2.0})]
     runs = _write_hand_runs(tmp_path, forward, truth, speeds=SPEEDS, seed=5)

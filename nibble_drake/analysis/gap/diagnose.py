@@ -545,7 +545,12 @@ def _effect_gaps(problem, selected, fitted, features):
         ranked = [c for c in sorted(chans, key=lambda c: -chans[c]) if chans[c] > GAP_FLOOR]
         entry = {"effect": eff.name, "subsystem": eff.subsystem, "channels": ranked}
         if ranked:
-            top = per_run[ranked[0]]
+            # speeds from the nibble response itself when the effect changes it, else from
+            # the channel it changes most
+            lead = "sw_angular_acceleration" if "sw_angular_acceleration" in ranked \
+                else ranked[0]
+            entry["lead_channel"] = lead
+            top = per_run[lead]
             peak = max(top.values())
             keep = sorted(i for i, v in top.items() if v >= 0.5 * peak)
             rolling = [i for i in keep if not features[i].is_modal]

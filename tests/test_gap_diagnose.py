@@ -97,7 +97,10 @@ def test_none_control_is_unexplained(tmp_path, vehicle, forward):
 def test_thesis_case_dissipation_and_gauge_gain_both_named_and_located(tmp_path, vehicle,
                                                                        forward):
     """Thesis ch. 7: SW acceleration too high near resonance (missing dissipation) and the
-    tie-rod force half the measured (gauge gain ~2): both located and named."""
+    tie-rod force half the measured (gauge gain ~2): both located and named. Friction
+    stuck, so that "resonance" is the linear structure's (the peak per unit centrifugal
+    force); with the Iwan operating state see docs/gap.md (thesis case)."""
+    forward = ForwardModel(vehicle, friction="stuck")
     truth = [(EFFECTS["steering_dissipation"], {"rack_damping_Ns_per_m": 5000.0}),
              (EFFECTS["strain_gauge_gain"], {"gain": 2.0})]
     runs = _write_hand_runs(tmp_path, forward, truth, speeds=SPEEDS, seed=5)
@@ -134,7 +137,8 @@ def test_time_domain_runs_of_the_nominal_vehicle_show_no_gap(tmp_path, vehicle, 
                             settle_s=1.5, seed=2)
     for r in runs:
         write_run(r, tmp_path / r.name)
-    res = diagnose(load_runs(tmp_path), vehicle=vehicle, forward=forward)
+    stuck = ForwardModel(vehicle, friction="stuck")  # the runs' linear (stuck) friction
+    res = diagnose(load_runs(tmp_path), vehicle=vehicle, forward=stuck)
     assert res["effects"] == ["unexplained"]
     assert res["gap_before"]["sw_angular_acceleration"] < 0.05
     assert res["gap_before"]["tie_rod_force_left"] < 0.05

@@ -7,10 +7,17 @@ import numpy as np
 import pytest
 
 from nibble_drake.analysis.gap.effects import EFFECTS, DriverHands, PreslidingFriction
-from nibble_drake.analysis.gap.forward import ForwardModel, excitation_of, linearise_core
-from nibble_drake.analysis.gap.runs import Imbalance, Run
+from nibble_drake.analysis.gap.forward import (
+    HUB,
+    ForwardModel,
+    PhaseReference,
+    excitation_of,
+    linearise_core,
+)
+from nibble_drake.analysis.gap.runs import Imbalance, Run, Shaker
 from nibble_drake.analysis.signals import order_amplitudes
-from nibble_drake.errors import InputError
+from nibble_drake.params import SensorParams
+from nibble_drake.systems.sensors import CHANNEL_SENSORS
 from nibble_drake.units import MPH_TO_MPS
 from nibble_drake.vehicle import load_vehicle
 
@@ -40,7 +47,7 @@ def test_wheel_weight_phasor_matches_the_tire_rim_force(vehicle):
     """excitation_of's phasors = order fit of the tire model's rim force formula."""
     run = _meta(mass=40.0, angle=75.0)
     exc = excitation_of(run, vehicle)
-    om = 2 * math.pi * exc.wheel_hz
+    om = 2 * math.pi * exc.frequency_hz
     t = np.arange(0, 2.0, 1e-3)
     theta = om * t
     m, rh, a = 0.040, vehicle.tire.rim_radius, math.radians(75.0)
@@ -48,12 +55,85 @@ def test_wheel_weight_phasor_matches_the_tire_rim_force(vehicle):
     fz = -m * rh * om**2 * np.cos(theta + a)
     for k, sig in enumerate((fx, fz)):
         fit = order_amplitudes(t, sig, wheel_angle=theta, orders=(1,))
-        assert fit[1].phasor == pytest.approx(exc.hub_force[1][k], rel=1e-6)
+        assert fit[1].phasor == pytest.approx(exc.parts["ref"][1][HUB["left"][k]], rel=1e-6)
 
 
-def test_right_wheel_weight_refused_by_the_corner_model(vehicle):
-    with pytest.raises(InputError, match="right wheel"):
-        excitation_of(_meta(wheel="right"), vehicle)
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_wheel_weight_excitation_equals_vehicle_linear_blocked_hub_force(vehicle, side):
+    """The analytic rim-weight force on each side = blocked_hub_force of the axle's own tire
+    model (vehicle_linear, an independent numerical path through the ring model)."""
+    from nibble_drake.analysis.vehicle_linear import blocked_hub_force, linearize_vehicle
+    from nibble_drake.params import Nonuniformity
+
+    vlm = linearize_vehicle(vehicle, model="axle", speed=SPEED * MPH_TO_MPS, condition="road",
+                            friction_model="linear")
+    run = _meta(mass=35.0, angle=-50.0, wheel=side)
+    run.wheel_hz_measured = vlm.wheel_hz
+    exc = excitation_of(run, vehicle, reference=PhaseReference(vlm.wheel_hz, side=side))
+    ref = blocked_hub_force(vlm.vehicle_model, side,
+                            Nonuniformity(rim_mass=0.035, rim_angle=math.radians(-50.0)))
+    got = exc.parts["ref"][1][list(HUB[side])]
+    assert np.allclose(got, ref, rtol=1e-3, atol=1e-6 * np.abs(ref).max())
+
+
+def test_right_wheel_weight_is_the_mirror_image_of_the_left(vehicle):
+    """Axle symmetry: a right-rim weight gives the left weight's steering response with the
+    sign reversed (rack and steering wheel mirror) and the tie-rod forces swapped; weights
+    on both rims in phase cancel at the steering wheel, at 180 deg they double it (friction
+    stuck: superposition; the mirror part holds at the operating friction too)."""
+    op = ForwardModel(vehicle)
+    a, b = (op.predict(_meta(angle=40.0, wheel=w))["sw_angular_acceleration"][1]
+            for w in ("left", "right"))
+    assert b == pytest.approx(-a, rel=1e-6)
+    fm = ForwardModel(vehicle, friction="stuck")
+    left = fm.predict(_meta(angle=40.0))
+    right = fm.predict(_meta(angle=40.0, wheel="right"))
+    for c in ("sw_angular_acceleration", "rack_acceleration", "pinion_angular_rate"):
+        assert right[c][1] == pytest.approx(-left[c][1], rel=1e-6)
+    assert right["tie_rod_force_right"][1] == pytest.approx(left["tie_rod_force_left"][1],
+                                                            rel=1e-6)
+    assert right["tie_rod_force_left"][1] == pytest.approx(left["tie_rod_force_right"][1],
+                                                           rel=1e-6)
+    both = [Imbalance("left", 28.0, 40.0), Imbalance("right", 28.0, 40.0 + 180.0)]
+    run = _meta(angle=40.0)
+    run.imbalance = both
+    doubled = fm.predict(run)["sw_angular_acceleration"][1]
+    assert doubled == pytest.approx(2 * left["sw_angular_acceleration"][1], rel=1e-6)
+    run.imbalance = [Imbalance("left", 28.0, 40.0), Imbalance("right", 28.0, 40.0)]
+    assert abs(fm.predict(run)["sw_angular_acceleration"][1]) < 1e-6 * abs(doubled)
+
+
+def test_wheel_offset_rotates_the_other_wheels_part(vehicle):
+    """With theta_right = theta_left + delta, a right weight at angle a is, in the left
+    wheel's angle, the right weight at a with its phasor turned by delta."""
+    fm = ForwardModel(vehicle)
+    run = _meta(wheel="right", angle=10.0)
+    f = excitation_of(run, vehicle).frequency_hz
+    plain = fm.predict(run, reference=PhaseReference(f, side="right"))
+    turned = fm.predict(run, reference=PhaseReference(f, side="left", offset_rad=0.7))
+    for c in plain:
+        assert turned[c][1] == pytest.approx(plain[c][1] * np.exp(0.7j), rel=1e-9)
+
+
+def test_modal_prediction_is_the_shaker_force_frf(vehicle):
+    """A modal run's prediction (friction stuck) = the standing axle's shaker_force FRF
+    (vehicle_linear) times the force, times the sensor response."""
+    from nibble_drake.analysis.vehicle_linear import linearize_vehicle
+    from nibble_drake.systems.sensors import frequency_response
+
+    fm = ForwardModel(vehicle, friction="stuck")
+    run = Run(name="modal", test="modal", sample_rate_hz=1000.0, time=np.arange(2.0),
+              channels={}, shaker=Shaker(80.0, 13.0))
+    pred = fm.predict(run)
+    vlm = linearize_vehicle(vehicle, model="axle", speed=0.0, condition="road",
+                            friction_model="linear")
+    for c, out in (("sw_angular_acceleration", "sw_accel"),
+                   ("tie_rod_force_right", "tie_rod_force_right"),
+                   ("rack_acceleration", "rack_acceleration")):
+        h = vlm.frf("shaker_force", out, [13.0]).response[0]
+        s = frequency_response(CHANNEL_SENSORS[c], fm.sensors, [13.0])[0]
+        assert pred[c][1] == pytest.approx(80.0 * h * s, rel=1e-9)
+        assert pred[c][2] == 0
 
 
 def test_driver_hands_equals_the_column_parameters(vehicle, core):
@@ -100,8 +180,9 @@ def test_nominal_values_reproduce_the_nominal_model(vehicle):
 
 
 def test_steering_dissipation_damps_most_at_resonance(vehicle):
-    """Added rack damping lowers the SW acceleration most near the nibble resonance."""
-    fm = ForwardModel(vehicle)
+    """Added rack damping lowers the SW acceleration most near the nibble resonance (friction
+    stuck: a linear structure with one resonance)."""
+    fm = ForwardModel(vehicle, friction="stuck")
     eff = EFFECTS["steering_dissipation"]
     speeds = np.arange(50.0, 86.0, 5.0)
     base = np.array([abs(fm.predict(_meta(s))["sw_angular_acceleration"][1]) for s in speeds])
@@ -118,45 +199,92 @@ def test_strain_gauge_gain_scales_only_the_tie_rod(vehicle):
     base = fm.predict(_meta())
     pred = fm.predict(_meta(), effects=[(EFFECTS["strain_gauge_gain"], {"gain": 2.0})])
     for c in base:
-        want = 2.0 if c == "tie_rod_force_left" else 1.0
+        want = 2.0 if c.startswith("tie_rod_force") else 1.0
         assert pred[c][1] == pytest.approx(want * base[c][1], rel=1e-12)
 
 
 @pytest.mark.slow
-def test_forward_model_matches_the_time_domain(vehicle):
-    """Order-1 SW acceleration and tie-rod force: linear FRF vs Drake time domain
-    (simulate_vehicle, linear friction, 28 g left rim weight at 75 mph)."""
+@pytest.mark.parametrize("weights", [(("left", 28.0, 0.0),),
+                                     (("left", 28.0, 30.0), ("right", 28.0, 210.0))])
+def test_forward_model_matches_the_time_domain(vehicle, weights):
+    """Order-1 SW acceleration (amplitude and phase) and both tie-rod forces: the axle's
+    linear FRF vs the Drake time domain of the axle (simulate_vehicle, linear friction),
+    a left weight alone and weights on both rims at 180 deg phasing (the right wheel's
+    angle convention and the mirror symmetry checked against an independent path)."""
     from nibble_drake.analysis.vehicle_run import simulate_vehicle
     from nibble_drake.params import Nonuniformity
 
-    run = simulate_vehicle(vehicle, model="corner", speed=75 * MPH_TO_MPS, condition="road",
-                           friction="linear", duration=3.0, settle_s=2.0,
-                           nonuniformity={"left": Nonuniformity(rim_mass=0.028)})
-    pred = ForwardModel(vehicle).predict(_meta(75.0))
-    sens = np.abs(pred["sw_angular_acceleration"][1])
-    assert math.degrees(sens) == pytest.approx(run.summary["sw_accel_order1_dps2"], rel=0.05)
-    assert abs(pred["tie_rod_force_left"][1]) == pytest.approx(
-        run.summary["tie_rod_force_order1_N"], rel=0.05)
+    nu = {s: Nonuniformity() for s in ("left", "right")}
+    for w, m, a in weights:
+        nu[w] = Nonuniformity(rim_mass=m * 1e-3, rim_angle=math.radians(a))
+    run = simulate_vehicle(vehicle, model="axle", speed=75 * MPH_TO_MPS, condition="road",
+                           friction="linear", duration=3.0, settle_s=2.0, nonuniformity=nu)
+    meta = _meta(75.0)
+    meta.imbalance = [Imbalance(*w) for w in weights]
+    meta.wheel_hz_measured = run.wheel_hz
+    fm = ForwardModel(vehicle, friction="stuck")  # as the time domain's linear friction
+    fm.sensors = SensorParams(bandwidth_hz=1e6)  # compare the structure, not the sensors
+    pred = fm.predict(meta)
+    sw = pred["sw_angular_acceleration"][1]
+    assert math.degrees(abs(sw)) == pytest.approx(run.summary["sw_accel_order1_dps2"],
+                                                  rel=0.05)
+    dphase = math.degrees(np.angle(sw)) - run.summary["sw_accel_order1_phase_deg"]
+    assert abs((dphase + 180) % 360 - 180) < 8.0
+    for side in ("left", "right"):
+        assert abs(pred[f"tie_rod_force_{side}"][1]) == pytest.approx(
+            run.summary[f"tie_rod_force_order1_{side}_N"], rel=0.05)
 
 
 def test_resonance_from_a_speed_series_is_the_steering_mode(vehicle, core):
     """Peak of SW acceleration per unit centrifugal force over a speed series = the
-    lightly damped ~14 Hz steering mode of the linearised corner."""
+    lightly damped ~14 Hz steering mode of the linearised axle."""
     from nibble_drake.analysis.gap.features import RunFeatures
     from nibble_drake.analysis.gap.locate import resonance
+    from nibble_drake.analysis.vehicle_linear import linearize_vehicle
 
-    fm = ForwardModel(vehicle)
+    fm = ForwardModel(vehicle, friction="stuck")  # the stuck modes below
     feats, preds = [], []
     for s in np.arange(55.0, 90.0, 2.5):
         run = _meta(s)
         p = fm.predict(run)
-        wheel = excitation_of(run, vehicle).wheel_hz
+        wheel = excitation_of(run, vehicle).frequency_hz
         feats.append(RunFeatures(run=run, wheel_hz=wheel, phasors=p, noise={}))
         preds.append(p)
     res = resonance(feats, preds)
-    ev = np.linalg.eigvals(core.A)
-    ev = ev[(ev.imag > 0) & (np.abs(ev) / (2 * np.pi) > 12) & (np.abs(ev) / (2 * np.pi) < 17)
-            & (-ev.real / np.abs(ev) < 0.2)]
-    assert ev.size == 1
-    assert res["simulated_hz"] == pytest.approx(abs(ev[0]) / (2 * np.pi), abs=0.3)
+    vlm = linearize_vehicle(vehicle, model="axle", speed=SPEED * MPH_TO_MPS, condition="road",
+                            friction_model="linear")
+    # the nibble mode of the axle: both knuckles steering together (the rack moves)
+    modes = [m for m in vlm.modes().physical() if m.label.startswith("knuckle steer")
+             and m.label.endswith("L+R") and 10 < m.frequency_hz < 18]
+    assert len(modes) == 1
+    assert res["simulated_hz"] == pytest.approx(modes[0].frequency_hz, abs=0.3)
     assert res["measured_hz"] == res["simulated_hz"]
+
+
+@pytest.mark.parametrize("speed", [60.0, 72.0])
+def test_operating_friction_is_the_harmonic_balance_of_vehicle_linear(vehicle, speed):
+    """With the vehicle's Iwan friction the forward model's nominal = the first-harmonic
+    balance of vehicle_linear.order1_response(method="periodic") (its own blocked hub
+    force and amplitude iteration), and differs from the stuck-friction model."""
+    from nibble_drake.analysis.vehicle_linear import order1_response
+    from nibble_drake.params import Nonuniformity
+
+    assert vehicle.friction.model == "iwan"
+    fm = ForwardModel(vehicle)
+    assert fm.friction == "operating"
+    fm.sensors = SensorParams(bandwidth_hz=1e6)
+    meta = _meta(speed, mass=28.0, angle=0.0)
+    hb = order1_response(vehicle, model="axle", speed=speed * MPH_TO_MPS, method="periodic",
+                         nonuniformity={"left": Nonuniformity(rim_mass=0.028),
+                                        "right": Nonuniformity()})
+    meta.wheel_hz_measured = hb["wheel_hz"]
+    pred = fm.predict(meta)
+    sw = pred["sw_angular_acceleration"][1]
+    assert math.degrees(abs(sw)) == pytest.approx(hb["sw_accel_order1_dps2"], rel=1e-3)
+    assert math.degrees(np.angle(sw)) == pytest.approx(hb["sw_accel_order1_phase_deg"],
+                                                       abs=0.2)
+    assert abs(pred["tie_rod_force_right"][1]) == pytest.approx(
+        hb["tie_rod_force_order1_right_N"], rel=1e-3)
+    stuck = ForwardModel(vehicle, friction="stuck")
+    stuck.sensors = fm.sensors
+    assert abs(abs(stuck.predict(meta)["sw_angular_acceleration"][1]) / abs(sw) - 1) > 0.05

@@ -26,11 +26,11 @@ relative to the order-1 amplitude, weighted likewise.
 import math
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, minimize_scalar
 
 from nibble_drake.analysis.gap.effects import EFFECTS, effect_by_name
-from nibble_drake.analysis.gap.features import run_features
-from nibble_drake.analysis.gap.forward import ForwardModel
+from nibble_drake.analysis.gap.features import band_comparison, run_features, skip_reason
+from nibble_drake.analysis.gap.forward import ForwardModel, combine, other_factor
 from nibble_drake.analysis.gap.locate import (
     GAP_FLOOR,
     channel_gaps,
@@ -85,6 +85,62 @@ def _per_channel(sq, idx=None):
             for c in chans}
 
 
+_GRID = np.linspace(0.0, 2 * np.pi, 120, endpoint=False)
+
+
+def align(feat, parts, *, with_offset=False, fixed_offset=None):
+    """Combine a run's predicted parts with its unknown phases fitted to the measurement.
+
+    ``parts`` = ``{"ref", "other"}`` phasors (forward.predict(parts=True)). The other
+    wheel's offset (when unknown and both wheels are weighted) is found on a 3-degree
+    grid refined by a bounded scalar search; a free common phase (no phase reference)
+    is the weighted circular mean of the phase differences (order k turns by k times
+    it). Weights as in the fit: ``1 / hypot(relative noise, FIT_FLOOR)``.
+    """
+    ref = feat.reference
+    chans = [c for c in feat.phasors if c in parts["ref"]
+             and abs(feat.phasors[c][1]) > 10 * feat.noise[c][1]]
+    free_off = ref.free_offset(feat.run)
+    if not chans:
+        out = combine(parts, 1.0 if free_off or ref.offset_rad is None
+                      else other_factor(ref))
+        return (out, 0.0, 0.0) if with_offset else out
+    m = np.array([feat.phasors[c][1] for c in chans])
+    w2 = np.array([1.0 / ((feat.noise[c][1] / abs(feat.phasors[c][1])) ** 2 + FIT_FLOOR**2)
+                   for c in chans])
+    r = np.array([parts["ref"][c][1] for c in chans])
+    o = np.array([parts["other"][c][1] for c in chans])
+
+    def phase_and_cost(delta):
+        s1 = r + np.exp(1j * delta) * o if free_off else r + (
+            other_factor(ref) if ref.offset_rad is not None else 1.0) * o
+        ok = np.abs(s1) > 0
+        if not np.any(ok):
+            return 0.0, math.inf
+        q = m[ok] / s1[ok]
+        phi = float(np.angle(np.sum(w2[ok] * q / np.abs(q)))) if ref.free_phase else 0.0
+        e = np.log(q * np.exp(-1j * phi))
+        return phi, float(np.sum(w2[ok] * np.abs(e) ** 2))
+
+    delta = 0.0
+    if free_off and fixed_offset is not None:
+        delta = float(fixed_offset)
+    elif free_off:
+        costs = [phase_and_cost(d)[1] for d in _GRID]
+        d0 = _GRID[int(np.argmin(costs))]
+        step = _GRID[1] - _GRID[0]
+        sol = minimize_scalar(lambda d: phase_and_cost(d)[1], bounds=(d0 - step, d0 + step),
+                              method="bounded", options={"xatol": 1e-5})
+        delta = float(sol.x)
+    phi, cost = phase_and_cost(delta)
+    factor = np.exp(1j * delta) if free_off else (
+        other_factor(ref) if ref.offset_rad is not None else 1.0)
+    out = combine(parts, factor)
+    if phi:
+        out = {c: {k: v * np.exp(1j * k * phi) for k, v in d.items()} for c, d in out.items()}
+    return (out, delta, cost) if with_offset else out
+
+
 class _Problem:
     """The runs, their features and the forward model, with fitting helpers."""
 
@@ -92,10 +148,50 @@ class _Problem:
         self.features = features
         self.forward = forward
         self.mask = [set(f.phasors) for f in features]
+        self.friction_offset = {}
+        if forward.friction == "operating":
+            for i, f in enumerate(features):
+                if f.needs_alignment and f.reference.free_offset(f.run):
+                    self.friction_offset[i] = self._nominal_offset(i)
+
+    def _nominal_offset(self, i):
+        """The unknown wheel offset of run i fitted under the nominal model with the friction
+        state re-balanced at every trial offset (the friction amplitude depends on it):
+        a 10-degree grid refined by a bounded scalar search. Kept for the friction state
+        while effects are fitted (the offset itself is re-fitted in ``align``)."""
+        f = self.features[i]
+
+        def cost(d):
+            parts = self.forward.predict(f.run, channels=sorted(self.mask[i]),
+                                         reference=f.reference, parts=True, friction_offset=d)
+            return align(f, parts, with_offset=True, fixed_offset=d)[2]
+
+        grid = np.linspace(0.0, 2 * np.pi, 36, endpoint=False)
+        costs = [cost(d) for d in grid]
+        d0 = grid[int(np.argmin(costs))]
+        step = grid[1] - grid[0]
+        sol = minimize_scalar(cost, bounds=(d0 - step, d0 + step), method="bounded",
+                              options={"xatol": 1e-4})
+        return float(sol.x)
 
     def predictions(self, idx, combo):
-        return [self.forward.predict(self.features[i].run, effects=combo,
-                                     channels=sorted(self.mask[i])) for i in idx]
+        out = []
+        for i in idx:
+            f = self.features[i]
+            if f.needs_alignment:
+                parts = self.forward.predict(f.run, effects=combo, channels=sorted(self.mask[i]),
+                                             reference=f.reference, parts=True)
+                if i in self.friction_offset:  # friction state at the nominal's offset
+                    parts = self.forward.predict(
+                        f.run, effects=combo, channels=sorted(self.mask[i]),
+                        reference=f.reference, parts=True,
+                        friction_offset=self.friction_offset[i])
+                out.append(align(f, parts))
+            else:
+                out.append(self.forward.predict(f.run, effects=combo,
+                                                channels=sorted(self.mask[i]),
+                                                reference=f.reference))
+        return out
 
     def ratios(self, idx, combo):
         feats = [self.features[i] for i in idx]
@@ -151,19 +247,30 @@ def _starts(effects, previous=None):
     return starts
 
 
+def _condition(f):
+    """A run's test condition: (group, frequency-like key, test, weights)."""
+    modal = f.run.test == "modal"
+    key = round(f.wheel_hz, 2) if modal else round(f.speed_mph or 0.0, 1)
+    return ("modal" if modal else "rolling", key, f.run.test,
+            tuple((i.wheel, i.mass_g, i.angle_deg) for i in f.run.imbalance))
+
+
 def _folds(features):
-    """Leave-conditions-out: conditions ranked by speed, dealt into two folds."""
-    conds = sorted({(f.run.test, round(f.speed_mph or 0.0, 1),
-                     tuple((i.mass_g, i.angle_deg) for i in f.run.imbalance))
-                    for f in features}, key=lambda c: (c[1], c[0], c[2]))
+    """Leave-conditions-out: rolling (road/shop) conditions ranked by speed and modal ones
+    by shaker frequency, each group dealt alternately into two folds."""
+    conds = sorted({_condition(f) for f in features}, key=lambda c: (c[0], c[1], c[2], c[3]))
     if len(conds) < 2:
         return None
-    fold_of = {c: k % 2 for k, c in enumerate(conds)}
+    fold_of, count = {}, {}
+    for c in conds:
+        k = count.get(c[0], 0)
+        count[c[0]] = k + 1
+        fold_of[c] = k % 2
+    if len(set(fold_of.values())) < 2:  # one condition per group: split the groups
+        fold_of = {c: k % 2 for k, c in enumerate(conds)}
     folds = [[], []]
     for i, f in enumerate(features):
-        key = (f.run.test, round(f.speed_mph or 0.0, 1),
-               tuple((m.mass_g, m.angle_deg) for m in f.run.imbalance))
-        folds[fold_of[key]].append(i)
+        folds[fold_of[_condition(f)]].append(i)
     return folds
 
 
@@ -183,6 +290,25 @@ def _crossval(problem, effects, folds, previous=None):
         for i, r in zip(test, _sq_gaps(ratios), strict=True):
             sq[i] = r
     return sq, xs
+
+
+PAIR_CANDIDATES = 4
+"""How many of the best-ranked single effects are paired when none is selected alone."""
+
+
+def _best_pair(problem, ranking, cv, folds, say):
+    """The pair (of the top :data:`PAIR_CANDIDATES`) with the smallest held-out gap."""
+    best = None
+    top = [EFFECTS[r["effect"]] for r in ranking[:PAIR_CANDIDATES]]
+    for i, a in enumerate(top):
+        for b in top[i + 1:]:
+            if a.grid is not None and b.grid is not None:
+                continue
+            say(f"diagnose: trying the pair {a.name}+{b.name}")
+            sq, xs = _crossval(problem, [(a, {}), (b, {})], folds)
+            if sq is not None and (best is None or _overall(sq) < _overall(best[1])):
+                best = ((a, b), sq, xs)
+    return best
 
 
 def _bootstrap(sq_before, sq_after, rng, n=BOOTSTRAP):
@@ -225,22 +351,41 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
     forward = forward or ForwardModel(vehicle)
     features, skipped = [], []
     for run in runs:
-        f = run_features(run, vehicle, settle_s=settle_s)
-        (features.append(f) if f is not None else skipped.append(run.name))
+        why = skip_reason(run)
+        f = None
+        if not why:
+            try:
+                f = run_features(run, vehicle, settle_s=settle_s)
+            except InputError as e:  # e.g. a record shorter than a wheel revolution
+                why = str(e)
+        if f is None:
+            skipped.append((run.name, why or "no usable channel"))
+        else:
+            features.append(f)
     if len(features) < 2:
-        raise InputError(f"runs: expected at least 2 road/shop runs with a left-wheel weight "
-                         f"and modelled channels, got {len(features)}")
+        detail = "; ".join(f"{n}: {w}" for n, w in skipped)
+        raise InputError(f"runs: expected at least 2 usable runs (road/shop runs with a wheel "
+                         f"weight, or modal runs, with a channel the model predicts), got "
+                         f"{len(features)}" + (f" (skipped {detail})" if detail else ""))
     problem = _Problem(features, forward)
     all_idx = list(range(len(features)))
     say(f"diagnose: {len(features)} runs, nominal model")
-    ratios0 = problem.ratios(all_idx, [])
+    pred0 = problem.predictions(all_idx, [])
+    ratios0 = log_ratios(features, pred0)
     sq0 = _sq_gaps(ratios0)
     location = locate(ratios0, features)
-    location["resonance"] = resonance(features, problem.predictions(all_idx, []))
+    rolling = [i for i in all_idx if not features[i].is_modal]
+    location["resonance"] = resonance([features[i] for i in rolling],
+                                      [pred0[i] for i in rolling])
+    modal = [i for i in all_idx if features[i].is_modal]
+    if modal:
+        location["modal_resonance"] = resonance([features[i] for i in modal],
+                                                [pred0[i] for i in modal], per_force=True)
+    location["psd_bands"] = band_comparison(features, pred0, forward.sensors, floor=GAP_FLOOR)
     gap_before = {**_per_channel(sq0), "overall": _overall(sq0)}
     folds = _folds(features)
-    warnings = [f"skipped run {nm} (modal, no left-wheel weight, or right-wheel weight)"
-                for nm in skipped]
+    warnings = [f"skipped run {nm}: {why}" for nm, why in skipped]
+    warnings += [w for f in features for w in f.warnings]
     if folds is None:
         warnings.append("one condition only: held-out scores are in-sample")
         folds = [all_idx, all_idx]
@@ -274,6 +419,22 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
             selected = [EFFECTS[top["effect"]]]
             sq_sel = sq_top
             x_prev = [np.mean(cv[top["effect"]][1], axis=0)]
+        else:
+            # Two effects whose gaps overlap (each hides the other's signature, e.g. a
+            # gauge gain on top of a damping change) may each fail alone: try the pairs of
+            # the best-ranked candidates, and keep a pair only if it clears the first
+            # threshold and beats each of its members by the step of forward selection.
+            pair = _best_pair(problem, ranking, cv, folds, say)
+            if pair is not None:
+                effs, sq, xs = pair
+                after = _overall(sq)
+                alone = min(_overall(cv[e.name][0]) for e in effs)
+                if 1 - after / gap_before["overall"] >= MIN_SHRINK and \
+                        after < (1 - MIN_STEP) * alone and significant(sq0, sq, MIN_SHRINK):
+                    selected, sq_sel = list(effs), sq
+                    x_mean = np.mean(xs, axis=0)
+                    k = len(effs[0].parameters)
+                    x_prev = [x_mean[:k], x_mean[k:]]
     while selected and len(selected) < max_effects and \
             _overall(sq_sel) > GAP_FLOOR:
         best = None
@@ -384,13 +545,26 @@ def _effect_gaps(problem, selected, fitted, features):
         ranked = [c for c in sorted(chans, key=lambda c: -chans[c]) if chans[c] > GAP_FLOOR]
         entry = {"effect": eff.name, "subsystem": eff.subsystem, "channels": ranked}
         if ranked:
-            top = per_run[ranked[0]]
+            # speeds from the nibble response itself when the effect changes it, else from
+            # the channel it changes most
+            lead = "sw_angular_acceleration" if "sw_angular_acceleration" in ranked \
+                else ranked[0]
+            entry["lead_channel"] = lead
+            top = per_run[lead]
             peak = max(top.values())
             keep = sorted(i for i, v in top.items() if v >= 0.5 * peak)
-            entry["speeds_mph"] = sorted({round(features[i].speed_mph, 2) for i in keep})
-            entry["peak_speed_mph"] = round(features[max(top, key=top.get)].speed_mph, 2)
+            rolling = [i for i in keep if not features[i].is_modal]
+            entry["speeds_mph"] = sorted({round(features[i].speed_mph, 2) for i in rolling})
+            peak = max(top, key=top.get)
+            entry["peak_speed_mph"] = (None if features[peak].is_modal
+                                       else round(features[peak].speed_mph, 2))
             entry["band_hz"] = [round(min(features[i].wheel_hz for i in keep), 3),
                                 round(max(features[i].wheel_hz for i in keep), 3)]
-            entry["all_speeds"] = len(keep) == len(features)
+            n_rolling = sum(1 for i in top if not features[i].is_modal)
+            entry["all_speeds"] = bool(rolling) and len(rolling) == n_rolling
+            modal = [i for i in keep if features[i].is_modal]
+            if modal:
+                entry["modal_band_hz"] = [round(min(features[i].wheel_hz for i in modal), 3),
+                                          round(max(features[i].wheel_hz for i in modal), 3)]
         out.append(entry)
     return out

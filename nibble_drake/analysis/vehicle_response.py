@@ -193,11 +193,7 @@ class Order1:
 
 def respond(vlm, u, frequency_hz):
     """(state phasors x, output phasors y) of ``vlm`` (contacts at its amplitudes)."""
-    A, B, C, D = vlm.matrices(frequency_hz)
-    if not frequency_hz > 0:
-        return np.zeros(A.shape[0], dtype=complex), np.zeros(C.shape[0], dtype=complex)
-    x = np.linalg.solve(2j * math.pi * frequency_hz * np.eye(A.shape[0]) - A, B @ u)
-    return x, C @ x + D @ u
+    return vl._respond(vlm, u, frequency_hz)
 
 
 def order1(vlm, u, *, method=DEFAULT_METHOD, frequency_hz=None):

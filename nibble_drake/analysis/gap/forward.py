@@ -45,6 +45,7 @@ import math
 import numpy as np
 
 from nibble_drake.analysis.linear import frf_matrix
+from nibble_drake.analysis.vehicle_response import rim_weight_phasor
 from nibble_drake.errors import InputError
 from nibble_drake.systems.sensors import CHANNEL_SENSORS, frequency_response
 from nibble_drake.units import MPH_TO_MPS
@@ -210,8 +211,8 @@ class Excitation:
 
 
 def _wheel_force(imb, rim, omega):
-    mag = imb.mass_kg * rim * omega**2
-    return mag * np.array([1j * np.exp(1j * imb.angle_rad), -np.exp(1j * imb.angle_rad)])
+    return rim_weight_phasor(mass_kg=imb.mass_kg, omega=omega, rim_radius=rim,
+                             angle_rad=imb.angle_rad)
 
 
 def excitation_of(run, vehicle, *, reference=None):

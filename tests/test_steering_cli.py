@@ -38,6 +38,7 @@ def test_steering_rig_json_contract(tmp_path):
     (["steering-rig", "--freq-hz", "abc"], "--freq-hz"),
     (["backbone", "--forces-lbf", "0:10:2"], "--forces-lbf"),
     (["backbone", "--jobs", "0"], "--jobs"),
+    (["steering-identify", "--rig", "vehicle", "--verify"], "--verify"),
 ])
 def test_bad_input_exits_2_naming_the_option(capsys, args, option):
     assert main(args + ["--json"]) == 2

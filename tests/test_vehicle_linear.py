@@ -1,5 +1,6 @@
 """Linear analysis of the integrated vehicle (nibble_drake.analysis.vehicle_linear)."""
 
+import dataclasses as dc
 import math
 
 import numpy as np
@@ -142,6 +143,23 @@ def test_acceptance_order1_crosses_steering_torsion_between_70_and_80_mph(vehicl
     m = vl.steering_mode(model.modes())
     crossing_mph = 75.0 * m.frequency_hz / model.wheel_hz  # modes are speed-independent
     assert 70.0 <= crossing_mph <= 80.0
+
+
+def test_crossing_window_is_set_by_the_toe_mode(vehicle):
+    """What places the issue-7 crossing (what-if, not applied to the vehicle file): with
+    the kingpin inertia at 0.8 kg m^2 instead of T4.2's 1.2 the rig's toe mode is near the
+    thesis's "above 20 Hz" (19.7 Hz) and the same check lands inside 70-80 mph; with the
+    tabulated value the knuckle's mode in the band pulls the steering-wheel mode down to
+    ~12 Hz (benchmarks/toe_mode_whatif.py; docs/analysis.md)."""
+    crossing = {}
+    for inertia in (vehicle.suspension.kingpin_inertia, 0.8):
+        v = dc.replace(vehicle, suspension=dc.replace(vehicle.suspension,
+                                                      kingpin_inertia=inertia))
+        model, _ = vl.operating_friction_model(v, model="corner", speed=SPEED)
+        m = vl.steering_mode(model.modes())
+        crossing[inertia] = 75.0 * m.frequency_hz / model.wheel_hz
+    assert crossing[vehicle.suspension.kingpin_inertia] < 70.0
+    assert 70.0 <= crossing[0.8] <= 80.0
 
 
 def test_order1_linear_matches_reference_and_periodic_is_self_consistent(vehicle, stuck):

@@ -18,10 +18,12 @@ differential evolution (seeded, reproducible) over the stiffnesses of the discre
 element's Jenkins elements (fixed log-spaced slip grid), its residual stiffness and the
 column-bearing viscous damping; the breakaway stays within a factor 2 of 0.452 N m. Rerun:
 
-    python -m nibble_drake.analysis.identify_steering [--json] [--verify]
+    python -m nibble_drake.analysis.identify_steering [--json] [--verify] [--rig vehicle]
 
 ``--verify`` checks the fitted element in the time domain (the ``backbone`` command's
-method) at a few force levels.
+method) at a few force levels. ``--rig vehicle`` fits on the other reading of the modal
+test (:class:`VehicleRig`: the far knuckle on its tie rod); docs/decisions.md "Which modal
+test eq. 5.6 describes".
 """
 
 import argparse
@@ -97,6 +99,101 @@ def df_response(vehicle, force_n, frequencies_hz, *, iwan=None, amplitudes=None)
     return theta, w[None, :] ** 2 * theta
 
 
+RIGS = ("steering", "vehicle")
+"""Models of the modal test the fit can use: ``steering`` (the steering isolated, both
+tie rods off their knuckles: the thesis's reading, the default) and ``vehicle`` (only the
+shaker's tie rod off its knuckle, the other still on its knuckle, the car standing: the
+letter of Appendix D, "the outer tie rod ball joint, which was removed from the steering
+knuckle")."""
+
+
+@dc.dataclass(frozen=True)
+class VehicleRig:
+    """The Appendix D modal test on the linearised vehicle, reduced to the Iwan contact.
+
+    The one-corner model standing on the ground (speed 0), its knuckle on the tie rod and
+    the rack's other end free (the shaker's end: the outer tie-rod end off its knuckle,
+    ``steering.other_side_stiffness`` ~ 0), shaker force on the rack (``shaker_force``),
+    rack-housing element stuck. Per frequency of ``frequencies_hz``: ``z0`` the contact's
+    deflection (steering-wheel angle, rad/N) and ``y0`` the steering-wheel acceleration
+    (rad/s^2/N) per unit shaker force with the contact at its stuck stiffness ``k0``
+    (N m/rad); ``g`` the deflection and ``h`` the acceleration per unit extra contact
+    torque. With the contact at a complex stiffness K the response is exact (rank one):
+    ``z = z0 F / (1 - g (K - k0))``, ``y = y0 F + h (K - k0) z``. The rig is built with
+    the column-bearing damping C_b2 at zero: it acts on the same coordinate (the wheel
+    against ground), so :meth:`response` adds it to the contact as ``i omega C_b2``.
+    """
+
+    frequencies_hz: np.ndarray
+    z0: np.ndarray
+    g: np.ndarray
+    y0: np.ndarray
+    h: np.ndarray
+    k0: float
+
+    @classmethod
+    def build(cls, vehicle, frequencies_hz):
+        """Linearise the rig (about 1 s) and reduce it on ``frequencies_hz`` (Hz)."""
+        from nibble_drake.analysis.vehicle_linear import linearize_vehicle
+
+        free = dc.replace(vehicle, steering=dc.replace(
+            vehicle.steering, other_side_stiffness=FREE_RACK_END, column_bearing_damping=0.0))
+        vlm = linearize_vehicle(free, model="corner", speed=0.0, condition="road",
+                                friction_model="iwan", inputs=["shaker_force"],
+                                outputs=["sw_accel"])
+        lin, c = vlm.base, vlm.contacts["rack_pinion"]
+        i, k0 = c.state_index, c.stuck_stiffness
+        b_f, d_f = lin.A[:, i] / k0, lin.C[:, i] / k0
+        o = lin.output_index("sw_accel")
+        u = np.zeros(len(lin.input_names))
+        u[lin.input_index("shaker_force")] = 1.0
+        f = np.asarray(frequencies_hz, dtype=float)
+        rows = []
+        eye = np.eye(lin.A.shape[0])
+        for fk in f:
+            S = np.linalg.solve(2j * math.pi * fk * eye - lin.A,
+                                np.column_stack([lin.B @ u, b_f]))
+            rows.append((S[i, 0], S[i, 1], lin.C[o] @ S[:, 0] + lin.D[o] @ u,
+                         lin.C[o] @ S[:, 1] + d_f[o]))
+        z0, g, y0, h = (np.array(col) for col in zip(*rows, strict=True))
+        return cls(frequencies_hz=f, z0=z0, g=g, y0=y0, h=h, k0=float(k0))
+
+    def response(self, iwan, force_n, *, column_damping, amplitudes=None):
+        """Upper-branch describing-function response, as :func:`df_response`.
+
+        Args:
+            iwan: :class:`~nibble_drake.params.IwanFrictionParams`.
+            force_n: shaker force amplitude(s), N.
+            column_damping: the column-bearing viscous damping C_b2, N m s/rad.
+            amplitudes: steering-wheel angle grid to solve on, rad.
+        """
+        A = np.geomspace(1e-7, 0.2, 700) if amplitudes is None else np.asarray(amplitudes)
+        k, fs = iwan_bank(iwan)
+        w = 2 * math.pi * self.frequencies_hz
+        dk = (bank_complex_stiffness(A, k, fs, n=iwan.smoothing_exponent)[None, :]
+              + 1j * w[:, None] * column_damping - self.k0)
+        need = A[None, :] * np.abs(1 - self.g[:, None] * dk) / np.abs(self.z0[:, None])
+        forces = np.atleast_1d(np.asarray(force_n, dtype=float))
+        theta = np.full((forces.size, self.frequencies_hz.size), np.nan)
+        acc = np.full_like(theta, np.nan)
+        rows = np.arange(self.frequencies_hz.size)
+        for m, F in enumerate(forces):
+            d = need - F
+            cross = d[:, :-1] * d[:, 1:] < 0
+            has = cross.any(axis=1)
+            j = cross.shape[1] - 1 - np.argmax(cross[:, ::-1], axis=1)
+            t = -d[rows, j] / (d[rows, j + 1] - d[rows, j])
+            kk = dk[rows, j] + t * (dk[rows, j + 1] - dk[rows, j])
+            z = F * self.z0 / (1 - self.g * kk)
+            theta[m] = np.where(has, np.abs(z), np.nan)
+            acc[m] = np.where(has, np.abs(F * self.y0 + self.h * kk * z), np.nan)
+        return theta, acc
+
+
+FREE_RACK_END = 1e-6
+"""N/m: the far tie rod's end off its knuckle (a zero would mean "derive the far side")."""
+
+
 def _parabolic_peak(f, a):
     i = int(np.nanargmax(a))
     if 0 < i < len(a) - 1 and np.all(np.isfinite(a[i - 1:i + 2])):
@@ -138,7 +235,7 @@ def _params_from(x, vehicle):
 
 
 def identify(vehicle, *, forces_lbf=FIT_FORCES_LBF, seed=3, maxiter=150, popsize=10,
-             workers=1):
+             workers=1, rig="steering"):
     """Fit the discrete Iwan element to eq. 5.6; returns a dict with the fitted values.
 
     Unknowns: the stiffness of each Jenkins element at the vehicle file's slip grid
@@ -148,7 +245,12 @@ def identify(vehicle, *, forces_lbf=FIT_FORCES_LBF, seed=3, maxiter=150, popsize
     only a residual remains, which the fit finds). The breakaway sum(k_i phi_i) is kept
     within a factor 2 of the thesis's 0.452 N m by a penalty. Objective: the largest
     |f_model - f_eq5.6| over the forces plus 0.1 x the RMS error. Deterministic per seed.
+
+    ``rig`` (:data:`RIGS`): the model of the modal test the law is fitted on, the isolated
+    steering (default) or :class:`VehicleRig` (the far knuckle on its tie rod).
     """
+    if rig not in RIGS:
+        raise InputError(f"--rig: expected one of {', '.join(RIGS)}, got {rig!r}")
     from scipy.optimize import differential_evolution
 
     forces = np.asarray(forces_lbf, dtype=float)
@@ -156,14 +258,19 @@ def identify(vehicle, *, forces_lbf=FIT_FORCES_LBF, seed=3, maxiter=150, popsize
     f_grid = np.arange(4.0, 30.0, 0.1)
     slip = np.asarray(vehicle.friction.iwan.element_slip, dtype=float)
     n = slip.size
+    vrig = VehicleRig.build(vehicle, f_grid) if rig == "vehicle" else None
+
+    def accel(v, amplitudes):
+        if vrig is None:
+            return df_response(v, forces * LBF_TO_N, f_grid, amplitudes=amplitudes)[1]
+        return vrig.response(v.friction.iwan, forces * LBF_TO_N, amplitudes=amplitudes,
+                             column_damping=v.steering.column_bearing_damping)[1]
 
     def cost(x):
         breakaway = float(np.dot(x[:n], slip))
         lo, hi = BREAKAWAY_BOUNDS_NM
         penalty = 10.0 * (max(0.0, lo - breakaway) + max(0.0, breakaway - hi)) / lo
-        v = _params_from(x, vehicle)
-        _, acc = df_response(v, forces * LBF_TO_N, f_grid,
-                             amplitudes=np.geomspace(1e-7, 0.2, 300))
+        acc = accel(_params_from(x, vehicle), np.geomspace(1e-7, 0.2, 300))
         if not np.all(np.isfinite(np.nanmax(acc, axis=1))):
             return 1e3
         peaks = np.array([_parabolic_peak(f_grid, row) for row in acc])
@@ -175,7 +282,10 @@ def identify(vehicle, *, forces_lbf=FIT_FORCES_LBF, seed=3, maxiter=150, popsize
                                  tol=1e-8, polish=False, workers=workers,
                                  updating="deferred" if workers != 1 else "immediate")
     fitted = _params_from(res.x, vehicle)
-    peaks = df_resonance_hz(fitted, forces * LBF_TO_N)
+    if vrig is None:
+        peaks = df_resonance_hz(fitted, forces * LBF_TO_N)
+    else:
+        peaks = np.array([_parabolic_peak(f_grid, row) for row in accel(fitted, None)])
     summary = iwan_summary(fitted.friction.iwan)
     return {
         "iwan": dc.asdict(fitted.friction.iwan),
@@ -186,7 +296,8 @@ def identify(vehicle, *, forces_lbf=FIT_FORCES_LBF, seed=3, maxiter=150, popsize
         "df_resonance_hz": peaks,
         "empirical_hz": target,
         "df_max_abs_error_hz": float(np.max(np.abs(peaks - target))),
-        "method": "differential evolution on the describing-function rig, seed "
+        "rig": rig,
+        "method": f"differential evolution on the describing-function {rig} rig, seed "
                   f"{seed}, peak of SW acceleration",
     }
 
@@ -200,8 +311,11 @@ def main(argv=None):
                     help="check the fit in the time domain at 2, 8, 14, 20 lbf")
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--jobs", type=int, default=1, help="processes for the search")
+    ap.add_argument("--rig", choices=RIGS, default="steering",
+                    help="model of the modal test: the steering isolated (default) or the "
+                         "vehicle with the far knuckle on its tie rod")
     args = ap.parse_args(argv)
-    result = run(seed=args.seed, verify=args.verify, workers=args.jobs)
+    result = run(seed=args.seed, verify=args.verify, workers=args.jobs, rig=args.rig)
     if args.json:
         print(json.dumps(result))
     else:
@@ -210,12 +324,15 @@ def main(argv=None):
     return 0
 
 
-def run(*, seed=3, verify=False, vehicle=None, workers=1):
+def run(*, seed=3, verify=False, vehicle=None, workers=1, rig="steering"):
     """Identification (and optional time-domain check) as a JSON-able dict."""
     from nibble_drake.vehicle import load_vehicle
 
+    if verify and rig != "steering":
+        raise InputError(f"--verify: the time-domain check runs on the steering rig; got "
+                         f"--rig {rig}")
     vehicle = load_vehicle() if vehicle is None else vehicle
-    r = identify(vehicle, seed=seed, workers=workers)
+    r = identify(vehicle, seed=seed, workers=workers, rig=rig)
     out = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()}
     iw = r["iwan"]
     out["yaml"] = {"friction.iwan": {k: iw[k] for k in ("element_stiffness", "stiffness",

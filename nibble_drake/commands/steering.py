@@ -218,7 +218,7 @@ def _identify(args):
 
     vehicle = vehicle_from_args(args)
     jobs = _jobs(args)
-    r = run(seed=args.seed, verify=args.verify, vehicle=vehicle, workers=jobs)
+    r = run(seed=args.seed, verify=args.verify, vehicle=vehicle, workers=jobs, rig=args.rig)
     y = r["yaml"]
     lines = ["fitted (paste into the vehicle file):", "friction:", "  iwan:"]
     ks = ", ".join(f"{x:.2f}" for x in y["friction.iwan"]["element_stiffness"])
@@ -263,6 +263,10 @@ def register(sub):
                                    "domain.")
     i.add_argument("--verify", action="store_true", help="time-domain check at 4 forces")
     i.add_argument("--seed", type=int, default=3, help="search seed (default 3)")
+    i.add_argument("--rig", choices=("steering", "vehicle"), default="steering",
+                   help="model of the modal test fitted: steering (isolated, both tie rods "
+                        "off their knuckles; default) or vehicle (the far knuckle on its "
+                        "tie rod, the car standing)")
     _add_jobs(i, default=1)
     add_vehicle(i)
     add_json(i)

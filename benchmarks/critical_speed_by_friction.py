@@ -77,11 +77,14 @@ def measure(vehicle, model, frictions, speeds_mph):
     return out
 
 
-def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--models", default="axle,corner")
-    p.add_argument("--frictions", default="thesis,iwan,linear")
-    p.add_argument("--speeds-mph", default="60:85:1")
+def study_arguments(argv, *, description, frictions, speeds_mph, extra=()):
+    """Parse the studies' common options; returns (args, vehicle with the left-rim weight,
+    speeds in mph, friction model names). ``extra``: (flag, default) pairs to add."""
+    p = argparse.ArgumentParser(description=description)
+    for flag, default in extra:
+        p.add_argument(flag, default=default)
+    p.add_argument("--frictions", default=frictions)
+    p.add_argument("--speeds-mph", default=speeds_mph)
     p.add_argument("--imbalance-g", type=float, default=28.0)
     args = p.parse_args(argv)
     vehicle = load_vehicle()
@@ -89,7 +92,13 @@ def main(argv=None):
     vehicle = dc.replace(vehicle, operating=dc.replace(
         op, left=dc.replace(op.left, rim_mass=units.g_to_kg(args.imbalance_g))))
     speeds = [float(s) for s in parse_grid(args.speeds_mph, "--speeds-mph", positive=True)]
-    frictions = args.frictions.split(",")
+    return args, vehicle, speeds, args.frictions.split(",")
+
+
+def main(argv=None):
+    args, vehicle, speeds, frictions = study_arguments(
+        argv, description=__doc__, frictions="thesis,iwan,linear", speeds_mph="60:85:1",
+        extra=[("--models", "axle,corner")])
     result = {m: measure(vehicle, m, frictions, speeds) for m in args.models.split(",")}
     print(json.dumps({"imbalance_g": args.imbalance_g, "speeds_mph": speeds,
                       "results": result}, default=float))

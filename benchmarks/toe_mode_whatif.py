@@ -10,7 +10,9 @@ than the range of consideration"; with its own Table 4.2 values (I_t = 1.2 kg m^
 650 kN/m) this model puts that mode at 16.2 Hz on the suspension rig (inner tie rod
 fixed), and on the front axle the steering-wheel mode veers with the in-phase knuckle
 steer (docs/analysis.md). This script raises the toe mode the two ways the rig's
-sensitivities name (a smaller kingpin inertia, a stiffer tie rod) and reports, on the
+sensitivities name (a smaller kingpin inertia, a stiffer tie rod), and changes it by the
+two tire effects the thesis's steady F_y = -C_alpha psi leaves out (the self-aligning
+moment, the relaxation length), and reports, on the
 front axle with the 28 g left-rim weight:
 
 * the rig's toe-mode frequency (inner tie rod fixed, the thesis's stand-alone check);
@@ -23,24 +25,26 @@ Every variant is a what-if: none of them is applied to the vehicle file (the the
 values stand). Prints one JSON object; docs/analysis.md "What the crossing window needs".
 """
 
-import argparse
 import dataclasses as dc
 import json
 import sys
 
-from nibble_drake import units
-from nibble_drake.commands.common import parse_grid
 from nibble_drake.diagrams.suspension_rig import rig_modes
-from nibble_drake.vehicle import load_vehicle
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from critical_speed_by_friction import measure  # noqa: E402  (a sibling script)
+from critical_speed_by_friction import measure, study_arguments  # noqa: E402  (sibling)
 
 VARIANTS = {
     "thesis values (I_t 1.2 kg m^2, K_tr 650 kN/m)": {},
-    "I_t 0.8 kg m^2": {"kingpin_inertia": 0.8},
-    "I_t 0.6 kg m^2": {"kingpin_inertia": 0.6},
-    "K_tr 1300 kN/m": {"tie_rod_stiffness": 1.3e6},
+    "I_t 0.8 kg m^2": {"suspension": {"kingpin_inertia": 0.8}},
+    "I_t 0.6 kg m^2": {"suspension": {"kingpin_inertia": 0.6}},
+    "K_tr 1300 kN/m": {"suspension": {"tie_rod_stiffness": 1.3e6}},
+    # the tire's self-aligning moment, which the thesis's F_y-only tire leaves out:
+    # pneumatic trail 40 mm times C_alpha (quasi-static, no relaxation)
+    "aligning moment 2750 N m/rad": {"tire": {"aligning_stiffness": 2750.0}},
+    # the lateral force's first-order lag (absent from the thesis's steady F_y)
+    "lateral relaxation 0.3 m": {"tire": {"relaxation_length": 0.3}},
+    "lateral relaxation 0.45 m": {"tire": {"relaxation_length": 0.45}},
 }
 
 
@@ -52,24 +56,17 @@ def rig_toe_hz(vehicle):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--frictions", default="iwan,thesis")
-    p.add_argument("--speeds-mph", default="55:95:1")
-    p.add_argument("--imbalance-g", type=float, default=28.0)
-    args = p.parse_args(argv)
-    base = load_vehicle()
-    op = base.operating
-    base = dc.replace(base, operating=dc.replace(
-        op, left=dc.replace(op.left, rim_mass=units.g_to_kg(args.imbalance_g))))
-    speeds = [float(s) for s in parse_grid(args.speeds_mph, "--speeds-mph", positive=True)]
-    frictions = args.frictions.split(",")
+    args, base, speeds, frictions = study_arguments(
+        argv, description=__doc__.split("\n\n")[0], frictions="iwan,thesis",
+        speeds_mph="55:95:1")
     out = {}
     for name, change in VARIANTS.items():
-        vehicle = dc.replace(base, suspension=dc.replace(base.suspension, **change))
+        vehicle = dc.replace(base, **{part: dc.replace(getattr(base, part), **values)
+                                      for part, values in change.items()})
         sys.stderr.write(f"variant: {name}\n")
         res = measure(vehicle, "axle", frictions, speeds)
         out[name] = {
-            "suspension": change, "rig_toe_mode_hz": rig_toe_hz(vehicle),
+            "changes": change, "rig_toe_mode_hz": rig_toe_hz(vehicle),
             "by_friction": {fm: {
                 "critical_speed_mph": r["critical_speed_mph"], "peak_dps2": r["peak_dps2"],
                 "at_75_mph_dps2": (r["at_75_mph"] or {}).get("sw_accel_order1_dps2"),

@@ -85,7 +85,7 @@ class TireParams:
     contact_damping: float = 624.8562  # N s/m, c_T
     cornering_stiffness: float = 68755.0  # N/rad, C_alpha (not tabulated)
     aligning_stiffness: float = 0.0  # N m/rad, self-aligning moment per slip angle
-    relaxation_length: float = 0.0  # m, lateral relaxation length (0: none)
+    relaxation_length: float = 0.0  # m, lateral relaxation length sigma (0: steady F_y)
     literature: LiteratureTireParams = dc.field(default_factory=LiteratureTireParams)
 
 

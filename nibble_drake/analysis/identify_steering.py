@@ -86,17 +86,22 @@ def df_response(vehicle, force_n, frequencies_hz, *, iwan=None, amplitudes=None)
     need = A[None, :] * np.abs(1 + ke[None, :] * h33[:, None]) / np.abs(h31[:, None])
     forces = np.atleast_1d(np.asarray(force_n, dtype=float))
     theta = np.full((forces.size, f.size), np.nan)
-    rows = np.arange(f.size)
     lA = np.log(A)
     for m, F in enumerate(forces):
-        d = need - F
-        cross = d[:, :-1] * d[:, 1:] < 0
-        has = cross.any(axis=1)
-        j = cross.shape[1] - 1 - np.argmax(cross[:, ::-1], axis=1)
-        r0, r1 = d[rows, j], d[rows, j + 1]
-        la = lA[j] - r0 * (lA[j + 1] - lA[j]) / (r1 - r0)
-        theta[m] = np.where(has, np.exp(la), np.nan)
+        has, j, t = _upper_branch(need - F)
+        theta[m] = np.where(has, np.exp(lA[j] + t * (lA[j + 1] - lA[j])), np.nan)
     return theta, w[None, :] ** 2 * theta
+
+
+def _upper_branch(d):
+    """Largest-amplitude root of ``d(A) = 0`` per row (frequency) of ``d`` (amplitude
+    grid along axis 1): (has a root, grid index j below it, fraction t in [j, j + 1])."""
+    rows = np.arange(d.shape[0])
+    cross = d[:, :-1] * d[:, 1:] < 0
+    has = cross.any(axis=1)
+    j = cross.shape[1] - 1 - np.argmax(cross[:, ::-1], axis=1)
+    r0, r1 = d[rows, j], d[rows, j + 1]
+    return has, j, -r0 / (r1 - r0)
 
 
 RIGS = ("steering", "vehicle")
@@ -178,11 +183,7 @@ class VehicleRig:
         acc = np.full_like(theta, np.nan)
         rows = np.arange(self.frequencies_hz.size)
         for m, F in enumerate(forces):
-            d = need - F
-            cross = d[:, :-1] * d[:, 1:] < 0
-            has = cross.any(axis=1)
-            j = cross.shape[1] - 1 - np.argmax(cross[:, ::-1], axis=1)
-            t = -d[rows, j] / (d[rows, j + 1] - d[rows, j])
+            has, j, t = _upper_branch(need - F)
             kk = dk[rows, j] + t * (dk[rows, j + 1] - dk[rows, j])
             z = F * self.z0 / (1 - self.g * kk)
             theta[m] = np.where(has, np.abs(z), np.nan)

@@ -568,7 +568,7 @@ def _closure_stiffness(vm, ctx, lin, M, P, V, method):
 def _state_groups(lin):
     groups = {g: [] for g in GROUPS}
     for key, idx in lin.state_layout.items():
-        if key.startswith("tire"):
+        if key.startswith("tire") or key == "suspension_loads":  # the lateral lag
             g = "tire"
         elif key == "plant":
             g = "suspension"

@@ -294,7 +294,8 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
     # The tread ring is a body of the tire system; the knuckle carries the rest.
     hub_load = default_static_wheel_load(vehicle, include_tread_ring_mass=False)
     susp = add_suspension(builder, vehicle, sides=sides, include_tread_ring_mass=False,
-                          static_wheel_load=0.0 if road else hub_load, lateral_force=road)
+                          static_wheel_load=0.0 if road else hub_load, lateral_force=road,
+                          speed=speed)
     plant, loads = susp.plant, susp.loads
     omega = speed / vehicle.tire.rolling_radius
     tires = {}

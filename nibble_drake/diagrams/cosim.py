@@ -199,7 +199,8 @@ def build_corner_cosim(vehicle, *, exchange_rate_hz=250.0, speed=None, condition
 
     b = DiagramBuilder()
     susp = add_suspension(b, vehicle, sides=("left",), include_tread_ring_mass=False,
-                          static_wheel_load=0.0 if road else hub_load, lateral_force=road)
+                          static_wheel_load=0.0 if road else hub_load, lateral_force=road,
+                          speed=speed)
     loads = susp.loads
     b.ExportInput(loads.GetInputPort("left_hub_force"), "hub_force")
     b.ExportInput(loads.GetInputPort("rack_state"), "rack_state")

@@ -420,8 +420,21 @@ def SuspensionLoads_(T):
                 the vehicle's vertical (right-hand, up), as a knuckle-mounted
                 gyro reads it (App. D channel ``knuckle_yaw_rate``; state only).
             rack_force: N, net force of all tie rods on the rack along +x_rack.
+            {side}_tire_lateral: [F_y (N), v_cp (m/s)]: the lateral tire force on
+                the wheel at the contact point and the contact point's lateral
+                velocity, both along the corner's y axis (outboard +).
 
         Numeric parameter 0: the strut free lengths (m), one per side.
+
+        Lateral tire force. Without relaxation (``relaxation_length`` 0, the thesis's
+        eq. 4.25) ``F_y = -C_alpha psi``, psi the toe-in. With a relaxation length
+        sigma > 0 the force is the standard first-order (stretched-string) one,
+        ``(sigma / V) dF_y/dt + F_y = -C_alpha (psi + v_cp / V)``, written for any
+        speed V >= 0 with one continuous state per corner, the lag
+        ``w = (F_y + C_alpha psi) sigma / C_alpha`` (m, 0 in every static state):
+        ``dw/dt = sigma dpsi/dt - v_cp - (V / sigma) w``. Standing (V = 0) it is a
+        lateral spring C_alpha / sigma on the contact point. The aligning moment
+        ``K_M`` acts on the same lagged slip ``-F_y / C_alpha``.
         """
 
         def _construct(self, corners, consts, strut_free_lengths, converter=None):
@@ -470,6 +483,14 @@ def SuspensionLoads_(T):
             self.DeclareVectorOutputPort(
                 "rack_force", 1, self._calc_rack_force,
                 prerequisites_of_calc=kin | {self.input_port_ticket(self._rack)})
+            self._relax = consts["relaxation_length"] > 0 and consts["cornering_stiffness"] > 0
+            state = {self.xc_ticket()} if self._relax else set()
+            for i, c in enumerate(corners):
+                self.DeclareVectorOutputPort(
+                    f"{c['side']}_tire_lateral", 2, functools.partial(self._calc_lateral, i),
+                    prerequisites_of_calc=kin | state)
+            if self._relax:
+                self.DeclareContinuousState(len(corners))
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, *other._args, converter=converter)
@@ -529,7 +550,48 @@ def SuspensionLoads_(T):
             compression = self._c["strut_k"] * (L0 - length) - self._c["strut_c"] * (u @ vq)
             return compression, u, q
 
+        def _lateral(self, context, i, rates=True):
+            """(F_y, v_cp, toe, toe rate, contact point in knuckle frame) of corner i;
+            without ``rates`` v_cp and the toe rate are None (the force needs neither)."""
+            c = self._corners[i]
+            k = self._c
+            R, p, w, v = self._kin(context, i)
+            toe = self._toe(R, c)
+            wc = p + R @ c["wheel_centre_K"]
+            cp = wc - np.array([0.0, 0.0, k["rolling_radius"]])
+            cp_K = R.T @ (cp - p)
+            fy = -k["cornering_stiffness"] * toe
+            if self._relax:
+                lag = context.get_continuous_state_vector().GetAtIndex(i)
+                fy = fy + k["cornering_stiffness"] / k["relaxation_length"] * lag
+            if not rates:
+                return fy, None, toe, None, cp_K
+            _, v_cp = self._point(R, p, w, v, cp_K)
+            v_cp = (c["S"] @ v_cp)[1]
+            a = c["S"] @ (R @ c["spin_axis_K"])
+            wa = c["S"] @ w  # the corner frame is a reflection at most: w x a mirrors
+            rot = c["sign"] * np.array([wa[1] * a[2] - wa[2] * a[1], wa[2] * a[0] - wa[0] * a[2],
+                                        wa[0] * a[1] - wa[1] * a[0]])
+            toe_rate = (a[1] * rot[0] - a[0] * rot[1]) / (a[0] * a[0] + a[1] * a[1])
+            return fy, v_cp, toe, toe_rate, cp_K
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            if not self._relax:
+                return
+            k = self._c
+            sigma, speed = k["relaxation_length"], k["speed"]
+            x = context.get_continuous_state_vector()
+            out = []
+            for i in range(len(self._corners)):
+                _, v_cp, _, toe_rate, _ = self._lateral(context, i)
+                out.append(sigma * toe_rate - v_cp - speed / sigma * x.GetAtIndex(i))
+            derivatives.get_mutable_vector().SetFromVector(np.array(out))
+
         # ---- outputs
+        def _calc_lateral(self, i, context, output):
+            fy, v_cp, *_ = self._lateral(context, i)
+            output.SetFromVector(np.array([fy, v_cp]))
+
         def _calc_hub_state(self, i, context, output):
             c = self._corners[i]
             R, p, w, v = self._kin(context, i)
@@ -584,13 +646,11 @@ def SuspensionLoads_(T):
                 f_w = c["S"] @ f_c + np.array([0.0, 0.0, k["static_wheel_load"]])
                 forces.append(self._force(c["knuckle"], c["wheel_centre_K"], zero, f_w))
                 # lateral tire force (eq. 4.25) and aligning moment at the contact point
-                toe = self._toe(R, c)
-                wc = p + R @ c["wheel_centre_K"]
-                cp = wc - np.array([0.0, 0.0, k["rolling_radius"]])
-                cp_K = R.T @ (cp - p)
-                fy_c = -k["cornering_stiffness"] * toe
+                fy_c, _, toe, _, cp_K = self._lateral(context, i, rates=False)
                 f_lat = c["S"] @ np.array([0.0 * fy_c, fy_c, 0.0 * fy_c])
-                m_al = np.array([0.0 * toe, 0.0 * toe, c["sign"] * k["aligning_stiffness"] * toe])
+                slip = (-fy_c / k["cornering_stiffness"] if k["cornering_stiffness"] > 0
+                        else toe)  # the (lagged) slip the force answers to
+                m_al = np.array([0.0 * toe, 0.0 * toe, c["sign"] * k["aligning_stiffness"] * slip])
                 forces.append(self._force(c["knuckle"], cp_K, m_al, f_lat))
                 # optional toe lock: a torsional spring-damper about the kingpin to
                 # ground (the thesis's "toe fixed" comparison, fig. 6.10)
@@ -676,8 +736,11 @@ class SuspensionModel:
 
 
 def _loads_constants(vehicle, *, static_wheel_load, hub_force_size, lateral_force,
-                     toe_lock_stiffness=0.0, toe_lock_damping=0.0):
+                     toe_lock_stiffness=0.0, toe_lock_damping=0.0, speed=None):
     s, t = vehicle.suspension, vehicle.tire
+    speed = vehicle.operating.speed if speed is None else float(speed)
+    if not (math.isfinite(speed) and speed >= 0):
+        raise InputError(f"speed: expected a finite speed >= 0 m/s, got {speed!r}")
     return {
         "hub_force_size": int(hub_force_size),
         "static_wheel_load": float(static_wheel_load),
@@ -687,6 +750,8 @@ def _loads_constants(vehicle, *, static_wheel_load, hub_force_size, lateral_forc
         "rolling_radius": t.rolling_radius,
         "cornering_stiffness": t.cornering_stiffness if lateral_force else 0.0,
         "aligning_stiffness": t.aligning_stiffness if lateral_force else 0.0,
+        "relaxation_length": t.relaxation_length if lateral_force else 0.0,
+        "speed": speed,
         "toe_lock_stiffness": float(toe_lock_stiffness),
         "toe_lock_damping": float(toe_lock_damping),
     }
@@ -694,7 +759,7 @@ def _loads_constants(vehicle, *, static_wheel_load, hub_force_size, lateral_forc
 
 def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass=True,
                    static_wheel_load=None, hub_force_size=2, lateral_force=True,
-                   curb=None, toe_lock_stiffness=0.0, toe_lock_damping=0.0):
+                   curb=None, toe_lock_stiffness=0.0, toe_lock_damping=0.0, speed=None):
     """Add a plant named "plant" with the corner(s) and the loads system.
 
     The plant's applied-spatial-force input and the loads system's kinematic
@@ -720,6 +785,8 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
         toe_lock_stiffness, toe_lock_damping: N m/rad, N m s/rad; > 0 blocks
             the knuckle's rotation about the kingpin by a torsional spring to
             ground (toe "locked"), centred on the curb toe. 0: toe free.
+        speed: m/s, the rolling speed the lateral tire force's relaxation uses
+            (``tire.relaxation_length`` > 0 only); default the operating speed.
 
     Returns:
         :class:`SuspensionModel`.
@@ -747,7 +814,7 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
     consts = _loads_constants(vehicle, static_wheel_load=static_wheel_load,
                               hub_force_size=hub_force_size, lateral_force=lateral_force,
                               toe_lock_stiffness=toe_lock_stiffness,
-                              toe_lock_damping=toe_lock_damping)
+                              toe_lock_damping=toe_lock_damping, speed=speed)
     descr = []
     for side, c in corners.items():
         descr.append({

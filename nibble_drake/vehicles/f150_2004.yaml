@@ -48,7 +48,8 @@ tire:
   # ~1200 N/deg = 68755 N/rad. The suspension issue may revise it.
   cornering_stiffness: 68755.0     # N/rad, public-figure estimate (see comment)
   aligning_stiffness: 0.0          # N m/rad, not modelled by the thesis (F_y only)
-  relaxation_length: 0.0           # m, thesis uses a steady F_y = C_alpha psi
+  relaxation_length: 0.0           # m, thesis uses a steady F_y = C_alpha psi; > 0: first-order lag
+                                   # (sigma/V) dF_y/dt + F_y = -C_alpha (psi + v_cp/V), one state per wheel
   literature:                # Table 3.1, literature values (tire Models 1-4)
     ring_mass: 7.57                # kg, m_T
     ring_radius: 0.272             # m, R

@@ -115,3 +115,21 @@ def test_lagging_lateral_force_destabilises_the_stuck_axle_and_friction_holds_it
                                            friction_model="iwan")
     assert info["converged"]
     assert np.max(np.linalg.eigvals(op.linear_model().A).real) < 1e-6
+
+
+def test_sweep_flags_the_self_excited_speeds(tmp_path, capsys):
+    import json
+
+    from nibble_drake.cli import main
+
+    path = tmp_path / "relaxed.yaml"
+    path.write_text(f"tire:\n  relaxation_length: {SIGMA}\n")
+    runs = {}
+    for name, extra in (("relaxed", ["--vehicle", str(path)]), ("steady", [])):
+        assert main(["sweep", "--method", "linear", "--model", "axle", "--friction", "linear",
+                     "--speeds-mph", "60", "--imbalance-g", "28", "--json", *extra]) == 0
+        runs[name] = json.loads(capsys.readouterr().out)
+    assert runs["relaxed"]["unstable_speeds_mph"] == [60.0]
+    assert runs["relaxed"]["results"][0]["growth_rate_per_s"] > 0.1
+    assert runs["steady"]["unstable_speeds_mph"] == []
+    assert runs["steady"]["results"][0]["stable"] is True

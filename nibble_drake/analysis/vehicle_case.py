@@ -78,9 +78,11 @@ def _order1(vehicle_yaml, *, model, speed_mph, condition, friction, method, nonu
 
     t1h = out("hub_force_x") + u[lin.input_index("hub_fore_aft_force")]
     r1h = out("hub_force_z") + u[lin.input_index("hub_vertical_force")]
+    growth = r.growth_rate()
     return {"sw_accel_order1_dps2": r.sw_accel_dps2,
             "tie_rod_force_order1_N": float(abs(out("tie_rod_force"))),
-            "t1h_N": float(abs(t1h)), "r1h_N": float(abs(r1h))}
+            "t1h_N": float(abs(t1h)), "r1h_N": float(abs(r1h)),
+            "growth_rate_per_s": growth, "stable": bool(growth < 1e-6)}
 
 
 def check_method(method):
@@ -112,7 +114,10 @@ def speed_case(*, speed_mph, imbalance_g, vehicle_yaml, model="axle", method="ti
 
     Returns:
         dict: ``sw_accel_deg_s2`` (= ``sw_accel_order1_dps2``, the study response),
-        ``tie_rod_force_order1_N``, ``t1h_N``, ``r1h_N``, ``wall_time_s``.
+        ``tie_rod_force_order1_N``, ``t1h_N``, ``r1h_N``, ``wall_time_s``; for the
+        periodic and linear methods also ``growth_rate_per_s`` (1/s, the largest real
+        part of the linear model's eigenvalues at the solution) and ``stable`` (False:
+        the model oscillates by itself there, the forced steady state is not reached).
     """
     check_method(method)
     vehicle = _vehicle(vehicle_yaml)
@@ -139,4 +144,7 @@ def speed_case(*, speed_mph, imbalance_g, vehicle_yaml, model="axle", method="ti
            "tie_rod_force_order1_N": float(s["tie_rod_force_order1_N"]),
            "t1h_N": float(s.get("t1h_N", math.nan)), "r1h_N": float(s.get("r1h_N", math.nan)),
            "wall_time_s": float(s.get("wall_time_s", 0.0))}
+    if "stable" in s:  # linear / periodic: the stability of the computed steady state
+        out["growth_rate_per_s"] = float(s["growth_rate_per_s"])
+        out["stable"] = bool(s["stable"])
     return out

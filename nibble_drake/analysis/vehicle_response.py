@@ -186,6 +186,18 @@ class Order1:
     model: object
     info: dict
 
+    def growth_rate(self):
+        """Largest real part of the linear model's eigenvalues at the solution, 1/s.
+
+        Zero eigenvalues (constant offsets: the wheel's spin angle, friction states, a
+        standing tire's contact) are left out. Positive: the steady state computed here is
+        not the one a run settles to; the model oscillates by itself (e.g. shimmy of the
+        toe mode with a lagging lateral tire force), the quasi-linear Floquet test of
+        :func:`~nibble_drake.analysis.vehicle_linear.quasi_floquet_multipliers`."""
+        lam = np.linalg.eigvals(self.model.linear_model().A)
+        lam = lam[np.abs(lam) > 1e-6]
+        return float(np.max(lam.real)) if lam.size else 0.0
+
     @property
     def sw_accel_dps2(self):
         return units.rad_to_deg(abs(self.sw_accel))

@@ -148,12 +148,15 @@ def _run(args):
         "speeds_above_threshold_mph": above[0] if len(imbalances) == 1 else above,
         "method": getattr(args, "method", "time"),
     }
+    unstable = sorted({r["params"]["speed_mph"] for r in records if r["status"] == "done"
+                       and (r["result"] or {}).get("stable") is False})
     payload = {"model": model.name, **contract, **outcome.summary(),
                "response": model.response,
                "speeds_mph": speeds, "imbalances_g": imbalances,
                "peaks": _peaks(records, speeds, imbalances, model.response),
                "results": [{**r["params"], "status": r["status"], **(r["result"] or {})}
                            for r in records],
+               "unstable_speeds_mph": unstable,
                "out": directory, "plots": []}
     if directory is not None:
         payload["plots"].append(_plot(records, speeds, imbalances, model.response,
@@ -164,6 +167,9 @@ def _run(args):
     lines += [f"  {p['imbalance_g']:g} g: peak {p['peak']:.1f} deg/s^2 at "
               f"{p['speed_of_peak_mph']:g} mph" for p in payload["peaks"]]
     lines += [f"  failed {f['params']}: {f['error']}" for f in payload["failures"]]
+    if unstable:
+        lines += [f"  unstable (self-excited; the steady state is not reached) at "
+                  f"{', '.join(f'{v:g}' for v in unstable)} mph"]
     return payload, "\n".join(lines)
 
 

@@ -219,8 +219,11 @@ def far_side_equivalent(vehicle, *, condition="road"):
     the suspension), from the DC gain of the linearised corner with the tie
     rod's inner end driven; and its static tie-rod load on the rack at curb,
     which by symmetry cancels the near side's, so that the curb is a static
-    equilibrium with the rack centred, as on the truck.
+    equilibrium with the rack centred, as on the truck. Static, so without the
+    lateral force's relaxation (which settles on the steady force when rolling and
+    has no static state when standing).
     """
+    vehicle = dc.replace(vehicle, tire=dc.replace(vehicle.tire, relaxation_length=0.0))
     builder = DiagramBuilder()
     model = add_suspension(builder, vehicle, sides=("left",), include_tread_ring_mass=True,
                            lateral_force=(condition == "road"))

@@ -16,7 +16,6 @@ from nibble_drake.analysis.gap.effects import EFFECTS
 from nibble_drake.analysis.gap.forward import ForwardModel
 from nibble_drake.analysis.gap.runs import Imbalance, Run, load_runs
 from nibble_drake.errors import InputError
-from nibble_drake.vehicle import load_vehicle
 
 _FILE_UNITS = {"sw_angular_acceleration": ("deg/s^2", math.pi / 180),
                "sw_angular_rate": ("deg/s", math.pi / 180),
@@ -26,11 +25,6 @@ _FILE_UNITS = {"sw_angular_acceleration": ("deg/s^2", math.pi / 180),
                "rack_acceleration": ("g", 9.80665),
                "uca_acceleration_x": ("m/s^2", 1.0), "uca_acceleration_y": ("m/s^2", 1.0),
                "lca_acceleration_x": ("m/s^2", 1.0), "lca_acceleration_y": ("m/s^2", 1.0)}
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
 
 
 @pytest.fixture(scope="module")

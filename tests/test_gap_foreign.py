@@ -24,7 +24,6 @@ from nibble_drake.analysis.gap.locate import GAP_FLOOR
 from nibble_drake.analysis.gap.runs import Imbalance, Run, Shaker, load_run, load_runs
 from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
 from nibble_drake.units import MPH_TO_MPS
-from nibble_drake.vehicle import load_vehicle
 
 # file unit -> factor to SI
 FACTOR = {"deg/s^2": math.pi / 180, "rad/s^2": 1.0, "deg/s": math.pi / 180,
@@ -36,11 +35,6 @@ ALL_UNITS = {"sw_angular_acceleration": "rad/s^2", "sw_angular_rate": "deg/s",
              "tie_rod_force_right": "lbf", "rack_acceleration": "g",
              "rack_housing_acceleration": "g", "knuckle_yaw_rate": "rad/s",
              "uca_acceleration_x": "m/s^2", "lca_acceleration_x": "g"}
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
 
 
 @pytest.fixture(scope="module")

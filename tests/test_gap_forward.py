@@ -19,14 +19,8 @@ from nibble_drake.analysis.signals import order_amplitudes
 from nibble_drake.params import SensorParams
 from nibble_drake.systems.sensors import CHANNEL_SENSORS
 from nibble_drake.units import MPH_TO_MPS
-from nibble_drake.vehicle import load_vehicle
 
 SPEED = 70.0  # mph
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
 
 
 @pytest.fixture(scope="module")

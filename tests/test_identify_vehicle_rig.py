@@ -22,14 +22,8 @@ from nibble_drake.analysis.identify_steering import (
 )
 from nibble_drake.errors import InputError
 from nibble_drake.units import LBF_TO_N
-from nibble_drake.vehicle import load_vehicle
 
 FREQS = np.arange(4.0, 30.0, 0.02)
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
 
 
 @pytest.fixture(scope="module")

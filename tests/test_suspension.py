@@ -19,12 +19,7 @@ from nibble_drake.diagrams.suspension_rig import (
     wheel_travel_study,
 )
 from nibble_drake.systems.suspension import add_suspension, corner_report
-from nibble_drake.vehicle import load_vehicle, with_parameter
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
+from nibble_drake.vehicle import with_parameter
 
 
 @pytest.fixture(scope="module")

@@ -19,15 +19,9 @@ from nibble_drake import units
 from nibble_drake.analysis import vehicle_linear as vl
 from nibble_drake.analysis.linear import frf_matrix, linearize
 from nibble_drake.params import Nonuniformity
-from nibble_drake.vehicle import load_vehicle
 
 SPEED = units.mph_to_mps(75.0)
 LBF = 4.4482216152605
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
 
 
 @pytest.fixture(scope="module")

@@ -26,15 +26,10 @@ from nibble_drake.analysis.sensitivity import central_difference_gradient
 from nibble_drake.analysis.vehicle_response import rim_weight_phasor, speed_sweep
 from nibble_drake.analysis.vehicle_tolerance import hsu_pass_fail, tolerance
 from nibble_drake.params import ForceVariationHarmonic, HsuResults, Nonuniformity
-from nibble_drake.vehicle import load_vehicle, with_parameter
+from nibble_drake.vehicle import with_parameter
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEEDS = np.arange(60.0, 86.0, 1.0)
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
 
 
 @pytest.fixture(scope="module")

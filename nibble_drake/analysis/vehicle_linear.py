@@ -1040,17 +1040,23 @@ def order1_response(vehicle, *, model="corner", speed=None, nonuniformity=None,
     return res
 
 
+def nonzero_eigenvalues(vlm):
+    """Eigenvalues (1/s) of the describing-function model at its amplitudes, without the
+    zero ones: constant offsets (the wheel's spin angle, friction states, a standing
+    tire's lateral contact) that neither grow nor decay."""
+    lam = np.linalg.eigvals(vlm.linear_model().A)
+    return lam[np.abs(lam) > 1e-6]
+
+
 def quasi_floquet_multipliers(vlm):
     """``exp(lambda T)`` of the describing-function model over one wheel period T.
 
     The Floquet multipliers of the orbit in the quasi-linear (describing-function)
     approximation: inside the unit circle = the harmonic-balance orbit is stable.
-    Zero eigenvalues (constant offsets of the friction states) give multipliers 1.
+    Zero eigenvalues (constant offsets, multipliers 1) are left out.
     """
-    lam = np.linalg.eigvals(vlm.linear_model().A)
     T = 1.0 / vlm.wheel_hz if vlm.wheel_hz > 0 else 0.0
-    mult = np.exp(lam * T)
-    return mult[np.abs(lam) > 1e-6]
+    return np.exp(nonzero_eigenvalues(vlm) * T)
 
 
 # --------------------------------------------------------------------- operating friction
@@ -1144,5 +1150,6 @@ __all__ = [
     "CONTACTS", "FrictionContact", "INPUTS", "OUTPUTS", "STEERING_LABEL",
     "VehicleLinearModel", "blocked_hub_force", "campbell_vehicle", "excitation_vector",
     "linearize_vehicle", "mac", "operating_friction_model", "order1_response",
-    "quasi_floquet_multipliers", "solve_friction_amplitudes", "steering_mode",
+    "nonzero_eigenvalues", "quasi_floquet_multipliers", "solve_friction_amplitudes",
+    "steering_mode",
 ]

@@ -187,15 +187,13 @@ class Order1:
     info: dict
 
     def growth_rate(self):
-        """Largest real part of the linear model's eigenvalues at the solution, 1/s.
+        """Largest real part of the linear model's nonzero eigenvalues at the solution,
+        1/s (:func:`~nibble_drake.analysis.vehicle_linear.nonzero_eigenvalues`).
 
-        Zero eigenvalues (constant offsets: the wheel's spin angle, friction states, a
-        standing tire's contact) are left out. Positive: the steady state computed here is
-        not the one a run settles to; the model oscillates by itself (e.g. shimmy of the
-        toe mode with a lagging lateral tire force), the quasi-linear Floquet test of
-        :func:`~nibble_drake.analysis.vehicle_linear.quasi_floquet_multipliers`."""
-        lam = np.linalg.eigvals(self.model.linear_model().A)
-        lam = lam[np.abs(lam) > 1e-6]
+        Positive: the steady state computed here is not the one a run settles to; the
+        model oscillates by itself (e.g. shimmy of the toe mode with a lagging lateral
+        tire force). The same test as the quasi-Floquet multipliers' unit circle."""
+        lam = vl.nonzero_eigenvalues(self.model)
         return float(np.max(lam.real)) if lam.size else 0.0
 
     @property

@@ -98,7 +98,8 @@ def check_method(method):
 def speed_case(*, speed_mph, imbalance_g, vehicle_yaml, model="axle", method="time",
                friction=None, condition="road", duration_s=4.0, accuracy=1e-5,
                imbalance_angle_deg=0.0, imbalance_phase_rad=None, right_imbalance_g=0.0,
-               right_imbalance_angle_deg=0.0, runout_m=0.0, runout_phase_rad=0.0):
+               right_imbalance_angle_deg=0.0, runout_m=0.0, runout_phase_rad=0.0,
+               leaf="compiled"):
     """Order-1 responses of the vehicle at one speed with wheel weights on the rims.
 
     Args:
@@ -111,6 +112,7 @@ def speed_case(*, speed_mph, imbalance_g, vehicle_yaml, model="axle", method="ti
             (the phase in rad wins when given, as drawn by population studies).
         right_imbalance_g, right_imbalance_angle_deg: the right wheel (axle).
         runout_m, runout_phase_rad: left radial run-out.
+        leaf: time domain: "compiled" (default) or "python" leaf systems.
 
     Returns:
         dict: ``sw_accel_deg_s2`` (= ``sw_accel_order1_dps2``, the study response),
@@ -133,7 +135,7 @@ def speed_case(*, speed_mph, imbalance_g, vehicle_yaml, model="axle", method="ti
 
         s = simulate_vehicle(vehicle, model=model, speed=speed, condition=condition,
                              friction=friction, nonuniformity=nu, duration=duration_s,
-                             accuracy=accuracy).summary
+                             accuracy=accuracy, leaf=leaf).summary
     else:
         start = time.perf_counter()
         s = _order1(vehicle_yaml, model=model, speed_mph=speed_mph, condition=condition,

@@ -75,7 +75,7 @@ PER_SIDE = ("tie_rod_force", "hub_force", "toe_angle", "wheel_angle", "knuckle_y
 def simulate_vehicle(vehicle, *, model="corner", speed=None, condition=None, friction=None,
                      nonuniformity=None, duration=4.0, settle_s=None, accuracy=1e-5,
                      scheme="radau3", sample_rate_hz=1000.0, max_wall_s=3600.0,
-                     progress=None, force_variation=None):
+                     progress=None, force_variation=None, leaf="compiled"):
     """Simulate the corner or front axle at constant speed; fit the wheel orders.
 
     Args:
@@ -92,6 +92,8 @@ def simulate_vehicle(vehicle, *, model="corner", speed=None, condition=None, fri
         progress: optional callable(t_sim) called as the run advances.
         force_variation: dict side -> HsuResults (measured force variation
             instead of the tire), see ``build_vehicle_model``.
+        leaf: "compiled" (default: the leaf systems' equations evaluated in C++) or
+            "python" (the readable reference systems; same results, slower).
 
     Returns:
         :class:`VehicleRun`.
@@ -102,7 +104,7 @@ def simulate_vehicle(vehicle, *, model="corner", speed=None, condition=None, fri
         raise InputError(f"--duration-s: expected > 0, got {duration}")
     vm = build_vehicle_model(vehicle, sides=MODELS[model], speed=speed, condition=condition,
                              friction=friction, nonuniformity=nonuniformity,
-                             force_variation=force_variation)
+                             force_variation=force_variation, leaf=leaf)
     wheel_hz = vm.wheel_hz
     if settle_s is None:
         settle_s = max(0.5 * duration, 0.0)
@@ -138,7 +140,7 @@ def simulate_vehicle(vehicle, *, model="corner", speed=None, condition=None, fri
     integ = sim.get_integrator()
     stats = {"steps": int(integ.get_num_steps_taken()),
              "derivative_evaluations": int(integ.get_num_derivative_evaluations()),
-             "scheme": scheme, "accuracy": accuracy, "wall_time_s": wall}
+             "scheme": scheme, "accuracy": accuracy, "wall_time_s": wall, "leaf": leaf}
 
     channels = {}
     t = None
@@ -155,7 +157,7 @@ def simulate_vehicle(vehicle, *, model="corner", speed=None, condition=None, fri
                             sides=vm.sides)
     summary.update({"speed_mph": units.mps_to_mph(vm.speed), "wheel_hz": wheel_hz,
                     "model": model, "condition": vm.condition,
-                    "friction": vm.friction_model, "duration_s": duration,
+                    "friction": vm.friction_model, "leaf": leaf, "duration_s": duration,
                     "settle_s": settle_s, "wall_time_s": wall,
                     "real_time_factor": duration / wall if wall > 0 else None,
                     "integrator": stats})

@@ -15,6 +15,7 @@ from nibble_drake.commands.common import (
 )
 from nibble_drake.errors import InputError
 from nibble_drake.params import Nonuniformity
+from nibble_drake.systems.compiled import LEAF_FORMS
 
 
 def add_run_condition_options(p):
@@ -35,6 +36,10 @@ def add_run_condition_options(p):
     p.add_argument("--accuracy", default="1e-5",
                    help="time domain: integrator accuracy (radau3, error-controlled; "
                         "default 1e-5)")
+    p.add_argument("--leaf", choices=list(LEAF_FORMS), default="compiled",
+                   help="time domain: the leaf systems' form: compiled (their equations "
+                        "evaluated in C++ by Drake, default) or python (the readable "
+                        "reference systems; same results, about 4x slower)")
 
 
 def add_vehicle_run_options(p, *, speed=True, imbalance=True):
@@ -157,7 +162,7 @@ def _simulate(args):
     run = simulate_vehicle(vehicle, model=args.model, speed=units.mph_to_mps(speed_mph),
                            condition=args.condition, friction=args.friction,
                            nonuniformity=nu, duration=duration, accuracy=accuracy,
-                           progress=progress)
+                           progress=progress, leaf=args.leaf)
     s = run.summary
     if directory is not None:
         s["files"] = _write_outputs(run, directory)

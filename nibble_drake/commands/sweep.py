@@ -61,6 +61,8 @@ def model_fixed(args, model):
                                                       "--right-imbalance-angle-deg"),
             "duration_s": duration, "accuracy": accuracy,
         })
+        if args.method == "time":
+            fixed["leaf"] = args.leaf
     return fixed, vehicle_hash(vehicle)
 
 

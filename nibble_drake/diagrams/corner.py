@@ -47,8 +47,10 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource, Linearize
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from nibble_drake.errors import InputError
+from nibble_drake.systems.compiled import check_leaf
 from nibble_drake.systems.force_variation import ForceVariationSource
 from nibble_drake.systems.friction import add_steering_friction
+from nibble_drake.systems.plant_compiled import compile_plant_diagram
 from nibble_drake.systems.steering import Steering
 from nibble_drake.systems.suspension import add_suspension, default_static_wheel_load
 from nibble_drake.systems.tire import NonuniformTire, set_periodic_initial_state
@@ -163,6 +165,13 @@ class VehicleModel:
         steering: the steering system; friction: dict of friction systems.
         speed: m/s; wheel_hz: first wheel order, Hz; condition: road|shop.
         friction_model: iwan|thesis|linear.
+        leaf: "python" (the Python leaf systems; ``tires``, ``steering``,
+            ``friction`` and ``suspension.loads`` are subsystems of ``diagram``) or
+            "compiled" (``diagram`` is the compiled form of :attr:`python`, the Python
+            model it was traced from: same ports, same state with dummy states appended,
+            :func:`~nibble_drake.systems.plant_compiled.compile_plant_diagram`; the
+            handles above are the Python model's).
+        python: for a compiled model, the Python :class:`VehicleModel` it comes from.
     """
 
     diagram: object
@@ -177,6 +186,8 @@ class VehicleModel:
     condition: str
     friction_model: str
     vehicle: object
+    leaf: str = "python"
+    python: object = None
 
     def default_context(self):
         """A context at the consistent initial state: curb, tire periodic, rack centred,
@@ -196,12 +207,31 @@ class VehicleModel:
 
     def set_initial_state(self, ctx):
         """Curb configuration of the plant, periodic hub-held tire state, friction unloaded."""
+        if self.leaf == "compiled":
+            pctx = self.python.diagram.CreateDefaultContext()
+            pctx.SetTime(ctx.get_time())
+            self.python.set_initial_state(pctx)
+            self.set_python_state(ctx, pctx.get_continuous_state_vector().CopyToVector())
+            return ctx
         plant_ctx = self.plant.GetMyMutableContextFromRoot(ctx)
         self.suspension.set_curb_state(plant_ctx)
         for tire in self.tires.values():
             if isinstance(tire, NonuniformTire):  # not an HSU force-variation source
                 set_periodic_initial_state(tire, ctx)
         return ctx
+
+    def set_python_state(self, ctx, x):
+        """Write a state of the Python model's layout into ``ctx`` (the compiled model's
+        dummy states after it are 0)."""
+        x = np.asarray(x, dtype=float)
+        n = ctx.num_continuous_states()
+        ctx.SetContinuousState(np.concatenate([x, np.zeros(n - x.size)]))
+
+    def python_state(self, ctx):
+        """The state of ``ctx`` in the Python model's layout."""
+        x = ctx.get_continuous_state_vector().CopyToVector()
+        n = (self.python or self).diagram.num_continuous_states()
+        return x[:n]
 
     def output_names(self):
         """Names of the exported output ports."""
@@ -251,7 +281,7 @@ def far_side_rack_stiffness(vehicle, *, condition="road"):
 
 def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
                         friction=None, nonuniformity=None, split_contributions=False,
-                        force_variation=None):
+                        force_variation=None, leaf="python"):
     """Build the integrated corner / front-axle Diagram.
 
     Args:
@@ -270,10 +300,23 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
             drive that side with measured HSU force variation (a
             :class:`~nibble_drake.systems.force_variation.ForceVariationSource`
             with the tire's ports) instead of the rigid-ring tire.
+        leaf: "python" (the readable reference, default here: linearisation and the
+            analyses read its subsystems) or "compiled" (the same equations in C++, for
+            the time domain; see :class:`VehicleModel`).
 
     Returns:
         :class:`VehicleModel`.
     """
+    check_leaf(leaf)
+    if leaf == "compiled":
+        py = build_vehicle_model(vehicle, sides=sides, speed=speed, condition=condition,
+                                 friction=friction, nonuniformity=nonuniformity,
+                                 split_contributions=split_contributions,
+                                 force_variation=force_variation)
+        diagram = compile_plant_diagram(py.diagram)
+        plant = diagram.GetSubsystemByName("plant")
+        return dc.replace(py, diagram=diagram, plant=plant, leaf="compiled", python=py,
+                          suspension=dc.replace(py.suspension, plant=plant))
     op = vehicle.operating
     speed = op.speed if speed is None else float(speed)
     condition = op.condition if condition is None else condition

@@ -1,0 +1,149 @@
+"""The compiled leaf systems against the Python ones they are traced from (the oracle).
+
+Two independent evaluations of the same equations: the Python systems (float, numpy)
+and Drake's C++ ``SymbolicVectorSystem`` evaluation of the expressions traced from them.
+Every output and every time derivative must agree to rounding at a random state and
+time, for each model variant that changes the equations (friction models, the thesis
+amplitude estimator, the lateral relaxation state, the shop condition, HSU force
+variation in place of the tire), and a run in the time domain must give the same
+order-1 results.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+import pytest
+
+from nibble_drake.analysis.vehicle_run import simulate_vehicle
+from nibble_drake.diagrams.corner import build_vehicle_model
+from nibble_drake.errors import InputError
+from nibble_drake.params import ForceVariationHarmonic, HsuResults
+from nibble_drake.systems.compiled import check_leaf, compile_leaf
+
+RTOL = 1e-9  # rounding of expression evaluation vs numpy (measured <= 6e-13)
+
+
+def _randomized(vm, seed=3, t=0.137):
+    """A consistent context of the Python model, then a random state near it."""
+    ctx = vm.python.default_context() if vm.python else vm.default_context()
+    rng = np.random.default_rng(seed)
+    x = ctx.get_continuous_state_vector().CopyToVector()
+    # positive steps: the thesis estimator's mean square must stay >= 0
+    x = x + 1e-4 * np.abs(rng.standard_normal(x.size)) * (1.0 + np.abs(x))
+    ctx.SetTime(t)
+    ctx.SetContinuousState(x)
+    return ctx, x
+
+
+def _compare(vm):
+    """Max relative differences (outputs, derivatives) between the two forms."""
+    pvm = vm.python
+    pctx, x = _randomized(vm)
+    cctx = vm.diagram.CreateDefaultContext()
+    vm.fix_inputs(cctx)
+    cctx.SetTime(pctx.get_time())
+    vm.set_python_state(cctx, x)
+    worst_out = 0.0
+    for i in range(pvm.diagram.num_output_ports()):
+        port = pvm.diagram.get_output_port(i)
+        a = np.asarray(port.Eval(pctx))
+        b = np.asarray(vm.diagram.GetOutputPort(port.get_name()).Eval(cctx))
+        worst_out = max(worst_out, float(np.max(np.abs(a - b) / (1.0 + np.abs(a)))))
+    dp = pvm.diagram.AllocateTimeDerivatives()
+    pvm.diagram.CalcTimeDerivatives(pctx, dp)
+    dc_ = vm.diagram.AllocateTimeDerivatives()
+    vm.diagram.CalcTimeDerivatives(cctx, dc_)
+    a = dp.CopyToVector()
+    b = dc_.CopyToVector()
+    assert np.all(b[a.size:] == 0.0)  # the dummy states never move
+    return worst_out, float(np.max(np.abs(a - b[:a.size]) / (1.0 + np.abs(a))))
+
+
+def _variant(vehicle, name):
+    if name == "relaxation":
+        return dc.replace(vehicle, tire=dc.replace(vehicle.tire, relaxation_length=0.3)), {}
+    if name == "hsu":
+        hsu = HsuResults(reference_speed=33.3, harmonics=[
+            ForceVariationHarmonic(direction="radial", order=1, amplitude=40.0, phase=0.3,
+                                   source="runout"),
+            ForceVariationHarmonic(direction="tangential", order=2, amplitude=8.0, phase=1.0,
+                                   source="imbalance")])
+        return vehicle, {"force_variation": {"left": hsu}}
+    return vehicle, {}
+
+
+@pytest.mark.parametrize("sides,friction,condition,variant", [
+    (("left",), "iwan", "road", None),
+    (("left", "right"), "thesis", "road", None),
+    (("left",), "linear", "shop", None),
+    (("left",), "iwan", "road", "relaxation"),
+    (("left",), "iwan", "road", "hsu"),
+])
+def test_compiled_vehicle_equals_python(vehicle, sides, friction, condition, variant):
+    v, extra = _variant(vehicle, variant)
+    vm = build_vehicle_model(v, sides=sides, friction=friction, condition=condition,
+                             leaf="compiled", **extra)
+    assert vm.leaf == "compiled" and vm.python.leaf == "python"
+    assert vm.output_names() == vm.python.output_names()
+    out, der = _compare(vm)
+    assert out < RTOL and der < RTOL, (out, der)
+
+
+def test_comparison_detects_a_changed_parameter(vehicle):
+    """The check bites: a compiled model of a slightly different vehicle disagrees."""
+    vm = build_vehicle_model(vehicle, leaf="compiled")
+    other = dc.replace(vehicle, suspension=dc.replace(
+        vehicle.suspension, tie_rod_stiffness=1.001 * vehicle.suspension.tie_rod_stiffness))
+    vm.python = build_vehicle_model(other)
+    out, der = _compare(vm)
+    assert max(out, der) > 1e3 * RTOL
+
+
+def test_compiled_leaf_tire_is_bit_close(vehicle):
+    """One leaf on its own: the tire's derivatives and every output, same ports."""
+    vm = build_vehicle_model(vehicle)
+    tire = vm.tires["left"]
+    comp = compile_leaf(tire)
+    pctx, _ = _randomized(vm)
+    tctx = tire.GetMyContextFromRoot(pctx)
+    cctx = comp.CreateDefaultContext()
+    cctx.SetTime(tctx.get_time())
+    x = tctx.get_continuous_state_vector().CopyToVector()
+    cctx.SetContinuousState(np.concatenate([x, np.zeros(cctx.num_continuous_states()
+                                                        - x.size)]))
+    hub = np.array([1e-3, -2e-3, 0.05, -0.02])
+    own = tire.CreateDefaultContext()
+    own.SetTime(tctx.get_time())
+    own.SetContinuousState(x)
+    tire.GetInputPort("hub_state").FixValue(own, hub)
+    comp.GetInputPort("hub_state").FixValue(cctx, hub)
+    names = [tire.get_output_port(i).get_name() for i in range(tire.num_output_ports())]
+    assert names == [comp.get_output_port(i).get_name()
+                     for i in range(comp.num_output_ports())]
+    for n in names:
+        a = tire.GetOutputPort(n).Eval(own)
+        np.testing.assert_allclose(comp.GetOutputPort(n).Eval(cctx), a, rtol=1e-12,
+                                   atol=1e-9)
+    d1 = tire.AllocateTimeDerivatives()
+    tire.CalcTimeDerivatives(own, d1)
+    d2 = comp.AllocateTimeDerivatives()
+    comp.CalcTimeDerivatives(cctx, d2)
+    np.testing.assert_allclose(d2.CopyToVector()[:x.size], d1.CopyToVector(), rtol=1e-12,
+                               atol=1e-9)
+
+
+def test_time_domain_same_orders_both_forms(vehicle):
+    """A short run of each form: same steps taken, order-1 results within 0.1 %."""
+    kw = {"model": "corner", "duration": 0.3, "settle_s": 0.1, "accuracy": 1e-3}
+    py = simulate_vehicle(vehicle, leaf="python", **kw)
+    co = simulate_vehicle(vehicle, leaf="compiled", **kw)
+    for key in ("sw_accel_order1_dps2", "tie_rod_force_order1_N", "t1h_N"):
+        a, b = py.summary[key], co.summary[key]
+        assert abs(b - a) <= 1e-3 * abs(a), (key, a, b)  # measured 1e-9 relative
+    assert co.summary["leaf"] == "compiled" and py.summary["leaf"] == "python"
+
+
+def test_leaf_choice_is_checked():
+    assert check_leaf("compiled") == "compiled"
+    with pytest.raises(InputError, match="--leaf"):
+        check_leaf("numba")

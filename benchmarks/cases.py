@@ -52,11 +52,12 @@ def _run_summary(run):
             "tie_rod_force_order1_N": s["tie_rod_force_order1_N"]}
 
 
-def _derivative_cost_s(vehicle, *, n=200):
-    """Wall time (s) of one derivative evaluation of the corner diagram at its curb state."""
+def _derivative_cost_s(vehicle, *, n=200, sides=("left",), leaf="python"):
+    """CPU time (s) of one derivative evaluation of the corner (or axle) diagram near its
+    curb state, and the number of continuous states."""
     from nibble_drake.diagrams.corner import build_vehicle_model
 
-    vm = build_vehicle_model(vehicle, sides=("left",))
+    vm = build_vehicle_model(vehicle, sides=sides, leaf=leaf)
     ctx = vm.default_context()
     deriv = vm.diagram.AllocateTimeDerivatives()
     x0 = ctx.get_continuous_state_vector().CopyToVector()
@@ -91,36 +92,65 @@ def time_domain(quick=False):
         row = _run_summary(_simulate(truck, accuracy=chosen, scheme=scheme, **kw))
         row["order1_error"] = abs(row["sw_accel_order1_dps2"] - r_ref) / r_ref
         alternatives.append(row)
-    main = _simulate(truck, model="corner", duration=cfg["main_duration"],
-                            accuracy=chosen)
-    m = _run_summary(main)
-    per_eval, n_states = _derivative_cost_s(truck)
     sim_s = cfg["main_duration"]
-    evals_per_step = m["derivative_evaluations"] / max(m["steps"], 1)
+    forms = {}
+    for model, sides in (("corner", ("left",)), ("axle", ("left", "right"))):
+        for leaf in ("compiled", "python"):
+            run = _simulate(truck, model=model, duration=sim_s, accuracy=chosen, leaf=leaf)
+            m = _run_summary(run)
+            per_eval, n_states = _derivative_cost_s(truck, sides=sides, leaf=leaf)
+            forms[f"{model}_{leaf}"] = {
+                **m, "model": model, "leaf": leaf, "duration_s": sim_s,
+                "wall_per_simulated_s": m["wall_s"] / sim_s,
+                "cpu_per_simulated_s": m["cpu_s"] / sim_s,
+                "real_time_factor": sim_s / m["wall_s"],
+                "real_time_factor_cpu": sim_s / m["cpu_s"],
+                "evaluations_per_step": m["derivative_evaluations"] / max(m["steps"], 1),
+                "steps_per_simulated_s": m["steps"] / sim_s,
+                "continuous_states": n_states,
+                "derivative_evaluation_s": per_eval,
+                "evaluation_share_of_cpu": per_eval * m["derivative_evaluations"] / m["cpu_s"],
+            }
+    agreement = {}
+    for model in ("corner", "axle"):
+        c, p = forms[f"{model}_compiled"], forms[f"{model}_python"]
+        agreement[model] = {
+            key: abs(c[key] - p[key]) / abs(p[key])
+            for key in ("sw_accel_order1_dps2", "tie_rod_force_order1_N")}
+        agreement[model]["speedup_cpu"] = p["cpu_s"] / c["cpu_s"]
+        agreement[model]["speedup_per_evaluation"] = (p["derivative_evaluation_s"]
+                                                      / c["derivative_evaluation_s"])
+    main = forms["corner_compiled"]
+    targets = {"corner_real_time_factor_cpu": 1.0, "axle_real_time_factor_cpu": 0.25,
+               "forms_agree_within": 1e-3}
+    met = {"corner_real_time_factor_cpu": main["real_time_factor_cpu"] >= 1.0,
+           "axle_real_time_factor_cpu": forms["axle_compiled"]["real_time_factor_cpu"] >= 0.25,
+           "forms_agree_within": all(v <= 1e-3 for a in agreement.values()
+                                     for k, v in a.items() if not k.startswith("speedup"))}
     return {
-        "what": f"corner 75 mph, 28 g left rim, {main.summary['friction']} friction, "
-                f"{sim_s:g} s simulated, radau3",
+        "what": f"corner and axle, 75 mph, 28 g left rim, iwan friction, {sim_s:g} s "
+                f"simulated, radau3 at the ladder's accuracy, compiled and python leaf "
+                f"systems in the same run",
         "reference": {**_run_summary(ref), "duration_s": cfg["duration"]},
         "ladder": ladder,
         "ladder_duration_s": cfg["duration"],
         "chosen_accuracy": chosen,
         "scheme_alternatives": alternatives,
-        "run": {**m, "duration_s": sim_s,
-                "wall_per_simulated_s": m["wall_s"] / sim_s,
-                "cpu_per_simulated_s": m["cpu_s"] / sim_s,
-                "real_time_factor": sim_s / m["wall_s"],
-                "real_time_factor_cpu": sim_s / m["cpu_s"],
-                "evaluations_per_step": evals_per_step,
-                "steps_per_simulated_s": m["steps"] / sim_s},
+        "forms": forms,
+        "agreement_compiled_vs_python": agreement,
+        "run": main,
         "profile": {
-            "continuous_states": n_states,
-            "derivative_evaluation_s": per_eval,
-            "evaluation_share_of_cpu": per_eval * m["derivative_evaluations"] / m["cpu_s"],
-            "evaluations_per_simulated_s": m["derivative_evaluations"] / sim_s,
+            "continuous_states": main["continuous_states"],
+            "derivative_evaluation_s": main["derivative_evaluation_s"],
+            "evaluation_share_of_cpu": main["evaluation_share_of_cpu"],
+            "evaluations_per_simulated_s": main["derivative_evaluations"] / sim_s,
             "wall_if_real_time_s": sim_s,
         },
-        "target": "real time or faster (real_time_factor >= 1)",
-        "target_met": m["cpu_s"] <= sim_s,
+        "target": "compiled: corner real_time_factor_cpu >= 1, axle >= 0.25; the two forms' "
+                  "order-1 results within 0.1 %",
+        "targets": targets,
+        "targets_met": met,
+        "target_met": all(met.values()),
     }
 
 

@@ -9,22 +9,29 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from nibble_drake.diagrams.steering_rig import build_steering_rig
+from nibble_drake.systems.plant_compiled import compile_plant_diagram
 
 
 def rig_sine_response(vehicle, *, amplitude_n, frequency_hz, duration_s, sample_hz=1000.0,
-                      accuracy=1e-9, scheme="radau3", friction_model="linear"):
+                      accuracy=1e-9, scheme="radau3", friction_model="linear",
+                      leaf="compiled"):
     """Drive the Drake steering rig from rest with F_a sin(2 pi f t) (N) on the tie rod.
 
     Returns:
         dict: "t" (s), "x" rack (m), "y" housing (m), "theta_sw" (rad),
         "sw_angular_acceleration" (rad/s^2) sampled at ``sample_hz``; "wall_s", "cpu_s",
-        "steps", "derivative_evaluations".
+        "steps", "derivative_evaluations". ``leaf``: "compiled" (the rig's equations
+        traced into C++, :func:`~nibble_drake.systems.plant_compiled.compile_plant_diagram`)
+        or "python".
     """
     b = DiagramBuilder()
     rig = build_steering_rig(vehicle, friction_model=friction_model,
                              force_amplitude_n=amplitude_n, frequency_hz=frequency_hz,
                              with_projector=False)
-    d = b.AddSystem(rig.diagram)
+    diagram = rig.diagram
+    if leaf == "compiled":
+        diagram = compile_plant_diagram(diagram)
+    d = b.AddSystem(diagram)
     period = 1.0 / sample_hz
     logs = {name: LogVectorOutput(d.GetOutputPort(name), b, period)
             for name in ("rack_state", "housing_state", "steering_wheel_state",

@@ -38,6 +38,16 @@ def _rows(name, r):
              f"{_f(run['evaluations_per_step'])} evals/step", ""),
             (name, "one derivative evaluation (ms)", _f(1e3 * prof["derivative_evaluation_s"]),
              "", f"{_f(100 * prof['evaluation_share_of_cpu'])} % of CPU", ""),
+            *[(name, f"{f['model']}, {f['leaf']} leaves: CPU for {f['duration_s']:g} s "
+               "simulated (s); one evaluation (ms)",
+               f"{_f(f['cpu_s'])}; {_f(1e3 * f['derivative_evaluation_s'])}",
+               "python form" if f["leaf"] == "compiled" else "",
+               f"real-time factor {_f(f['real_time_factor_cpu'])} (CPU)", "")
+              for f in r.get("forms", {}).values()],
+            *[(name, f"{m}: compiled vs python, order-1 SW accel / tie rod (rel.)",
+               f"{a['sw_accel_order1_dps2']:.1e} / {a['tie_rod_force_order1_N']:.1e}", "",
+               f"speed-up {_f(a['speedup_cpu'])}x CPU", "")
+              for m, a in r.get("agreement_compiled_vs_python", {}).items()],
             *[(name, f"{a['scheme']} at {a['accuracy']:g}: CPU (s), order-1 error",
                f"{_f(a['cpu_s'])}, {100 * a['order1_error']:.2g} %",
                f"radau3 at {a['accuracy']:g}: "
@@ -147,13 +157,15 @@ def gaps(doc):
             f"simulated second ({_f(run['steps_per_simulated_s'])} steps/s x "
             f"{_f(run['evaluations_per_step'])} evaluations per step: radau3's Newton "
             f"iterations plus finite-difference Jacobians over {prof['continuous_states']} "
-            f"states) at {_f(1e3 * prof['derivative_evaluation_s'])} ms each (Python "
-            "LeafSystems: tire, suspension loads, steering, friction), i.e. "
+            f"states) at {_f(1e3 * prof['derivative_evaluation_s'])} ms each (compiled "
+            "leaf systems: Drake's SymbolicVectorSystem evaluation of the traced "
+            "expressions, about 30-40 ns per expression node, plus the plant), i.e. "
             f"{_f(100 * prof['evaluation_share_of_cpu'])} % of the CPU time.{alt_txt} "
-            "What would close it: the leaf systems in C++ (or compiled symbolic "
-            "expressions) to cut the per-evaluation cost by ~50-100x, and analytic or "
-            "AutoDiff Jacobians reused across steps to cut evaluations per step; the "
-            "periodic/linear methods avoid the time domain for steady states.")
+            "What would close it: fewer evaluations per step (AutoDiff or analytic "
+            "Jacobians: the implicit integrators' Jacobian scheme is not exposed in "
+            "pydrake 1.51's SimulatorConfig), or generated and compiled C code for the "
+            "expressions with shared subexpressions; the periodic/linear methods avoid "
+            "the time domain for steady states.")
     co = c.get("coupling", {})
     if "runs" in co and not co["target_met"]:
         out.append(

@@ -21,12 +21,14 @@ C++ primitives:
 
 Measured on the corner (48 states, 75 mph, state changed every call): one
 ``CalcTimeDerivatives`` 336 us in the Python form, 86 us compiled (the plant 16 us of it);
-the axle 652 -> 172 us. Two forms that were measured and not kept: the generalized
-forces ``sum J^T F`` as expressions (100 us alone: a Jacobian per force point, no shared
-subexpressions) and the forces written against the plant state directly (1.4 ms: every
-force re-evaluates the kinematics). Drake's ``Expression`` evaluation costs about 30-40 ns
-per node and shares nothing between outputs, so the stages are where subexpressions are
-shared.
+the axle 652 -> 172 us. Drake's ``Expression`` evaluation costs about 1-4 ns per character
+of an expression's text and shares nothing between outputs; a ``SymbolicVectorSystem``
+costs about 2 us plus 0.1 us per input variable per evaluation (its stateless dummy
+derivative included). Forms measured and not kept: the generalized forces ``sum J^T F``
+as expressions (100 us alone: a Jacobian per force point); the forces written against
+the plant state directly (1.4 ms: every force re-evaluates the kinematics); and common
+subexpressions hoisted into 1-4 stages of their own (123-350 us: each stage's input
+population costs more than the sharing saves).
 """
 
 import numpy as np
@@ -119,11 +121,14 @@ def compile_plant_diagram(diagram):
     conns = diagram.connection_map()
     systems = list(diagram.GetSystems())
     plants = [x for x in systems if isinstance(x, MultibodyPlant)]
-    if len(plants) != 1 or systems[0] is not plants[0]:
-        raise InputError(f"{diagram.get_name()}: expected one MultibodyPlant, added first")
-    plant = plants[0]
-    kin_ports = {int(getattr(plant, m)().get_index()): k for k, m in KINEMATIC_PORTS.items()}
-    loggers = [x for x in systems if x is not plant and _reads_acceleration(x, conns, plant)]
+    if len(plants) > 1 or (plants and systems[0] is not plants[0]):
+        raise InputError(f"{diagram.get_name()}: expected at most one MultibodyPlant, "
+                         "added first")
+    plant = plants[0] if plants else None
+    kin_ports = ({int(getattr(plant, m)().get_index()): k for k, m in KINEMATIC_PORTS.items()}
+                 if plant is not None else {})
+    loggers = [x for x in systems if plant is not None and x is not plant
+               and _reads_acceleration(x, conns, plant)]
     rest = [x for x in systems if x is not plant and x not in loggers]
 
     # 1. The rest as one Diagram, its plant-side ports exported.
@@ -167,9 +172,9 @@ def compile_plant_diagram(diagram):
     rest_diagram = rb.Build()
 
     # 2. Trace it, the plant kinematics as variables.
-    psym = plant.ToSymbolic()
-    pctx = psym.CreateDefaultContext()
-    nb = psym.num_bodies()
+    psym = plant.ToSymbolic() if plant is not None else None
+    pctx = psym.CreateDefaultContext() if plant is not None else None
+    nb = psym.num_bodies() if plant is not None else 0
     sym = rest_diagram.ToSymbolic()
     ctx = sym.CreateDefaultContext()
     t = Variable("t")
@@ -223,7 +228,7 @@ def compile_plant_diagram(diagram):
 
     # 3. The compiled Diagram: plant, equations, kinematics, propellers, instruments.
     b = DiagramBuilder()
-    new_plant = b.AddNamedSystem(plant.get_name(), plant.Clone())
+    new_plant = b.AddNamedSystem(plant.get_name(), plant.Clone()) if plant else None
     # The equations: state, derivatives and the forces (every derivative evaluation).
     # The exported channels: a second system, evaluated when something reads them.
     # Only the kinematic quantities something reads (of 18 per body).
@@ -329,7 +334,7 @@ def compile_plant_diagram(diagram):
         if id(src) in log_copies:
             b.ExportOutput(log_copies[id(src)].get_output_port(j),
                            diagram.get_output_port(i).get_name())
-        elif src is plant:
+        elif plant is not None and src is plant:
             b.ExportOutput(new_plant.get_output_port(j), diagram.get_output_port(i).get_name())
     out = b.Build()
     out.set_name(diagram.get_name())

@@ -147,3 +147,17 @@ def test_leaf_choice_is_checked():
     assert check_leaf("compiled") == "compiled"
     with pytest.raises(InputError, match="--leaf"):
         check_leaf("numba")
+
+
+def test_steering_rig_sweep_same_on_both_forms(vehicle):
+    """The modal-test rig (shaker, steering, iwan friction, projector): the compiled
+    steering and friction give the Python rig's steady amplitudes (to the settling
+    tolerance, 3e-3; measured <= 1e-4)."""
+    from nibble_drake.diagrams.steering_rig import SweepSettings, sweep
+
+    freqs = [12.5, 13.5]
+    kw = {"force_amplitude_n": 66.7, "friction_model": "iwan"}
+    py = sweep(vehicle, freqs, settings=SweepSettings(leaf="python"), **kw)
+    co = sweep(vehicle, freqs, settings=SweepSettings(leaf="compiled"), **kw)
+    np.testing.assert_allclose(co["sw_accel_amplitude"], py["sw_accel_amplitude"], rtol=3e-3)
+    np.testing.assert_allclose(co["sw_accel_phase"], py["sw_accel_phase"], atol=3e-3)

@@ -48,7 +48,8 @@ class _Measurer:
 
     def __init__(self, vehicle, force_n, friction_model, settings, start_hz):
         rig = build_steering_rig(vehicle, friction_model=friction_model,
-                                 force_amplitude_n=force_n, frequency_hz=start_hz)
+                                 force_amplitude_n=force_n, frequency_hz=start_hz,
+                                 leaf=(settings or SweepSettings()).leaf)
         self.sim = RigSimulator(rig, settings, vehicle=vehicle, force_amplitude_n=force_n)
         self.force_n = force_n
         self.points = {}

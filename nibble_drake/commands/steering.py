@@ -24,6 +24,7 @@ from nibble_drake.commands.common import (
     vehicle_from_args,
 )
 from nibble_drake.errors import InputError
+from nibble_drake.systems.compiled import LEAF_FORMS
 from nibble_drake.systems.friction import MODELS
 from nibble_drake.units import LBF_TO_N, rad_to_deg
 
@@ -35,6 +36,15 @@ RESONANCE_DEFINITION = ("peak of the steady first-harmonic steering-wheel angula
 def _add_friction(p):
     p.add_argument("--friction", choices=MODELS, default=None,
                    help="friction model (default: the vehicle file's friction.model)")
+    p.add_argument("--leaf", choices=list(LEAF_FORMS), default="compiled",
+                   help="time domain: the steering and friction systems compiled (their "
+                        "equations evaluated in C++, default) or python (the reference)")
+
+
+def _settings(args):
+    from nibble_drake.diagrams.steering_rig import SweepSettings
+
+    return SweepSettings(leaf=args.leaf)
 
 
 def _add_jobs(p, default=2):
@@ -74,7 +84,7 @@ def _steering_rig(args):
     print(f"steering-rig: {freqs.size} frequencies, {force_lbf:g} lbf, friction {model}",
           file=sys.stderr)
     r = sweep_parallel(vehicle, freqs, force_amplitude_n=force_n, friction_model=model,
-                       jobs=jobs)
+                       jobs=jobs, settings=_settings(args))
     acc = rad_to_deg(r["sw_accel_amplitude"])
     f_peak, a_peak = peak_of(freqs, acc)
     lin = linear_resonance_hz(vehicle, friction_model=model, force_amplitude_n=force_n)
@@ -137,7 +147,8 @@ def _backbone(args):
     model = _model(args, vehicle)
     jobs = _jobs(args)
     print(f"backbone: {forces_lbf.size} force levels, friction {model}", file=sys.stderr)
-    r = backbone(vehicle, forces_lbf * LBF_TO_N, friction_model=model, jobs=jobs)
+    r = backbone(vehicle, forces_lbf * LBF_TO_N, friction_model=model, jobs=jobs,
+                 settings=_settings(args))
     err = r["resonance_hz"] - r["empirical_hz"]
     measured = (forces_lbf >= 2.0) & (forces_lbf <= 20.0)
     result = {

@@ -26,6 +26,7 @@ from pydrake.systems.primitives import Multiplexer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from nibble_drake.errors import SimulationError
+from nibble_drake.systems.compiled import check_leaf, compile_leaves, set_leaf_state
 from nibble_drake.systems.friction import add_steering_friction
 from nibble_drake.systems.steering import Steering, steering_matrices
 
@@ -119,7 +120,8 @@ class SteeringRig:
 
 
 def build_steering_rig(vehicle, *, friction_model=None, force_amplitude_n=66.723,
-                       frequency_hz=14.0, with_projector=True, export_force_input=False):
+                       frequency_hz=14.0, with_projector=True, export_force_input=False,
+                       leaf="python"):
     """Build the modal-test diagram.
 
     Args:
@@ -130,7 +132,11 @@ def build_steering_rig(vehicle, *, friction_model=None, force_amplitude_n=66.723
         with_projector: add the first-harmonic integrators of :data:`CHANNELS`.
         export_force_input: no shaker; export the steering's ``tie_rod_force`` as the
             diagram input ``shaker_force`` (N), for linearisation.
+        leaf: "python" or "compiled" (the steering and its friction elements evaluated in
+            C++, :func:`~nibble_drake.systems.compiled.compile_leaves`; the shaker and the
+            projector stay Python, their parameters are set per frequency).
     """
+    check_leaf(leaf)
     model = vehicle.friction.model if friction_model is None else friction_model
     b = DiagramBuilder()
     steering = b.AddNamedSystem("steering", Steering(params=vehicle.steering))
@@ -172,6 +178,14 @@ def build_steering_rig(vehicle, *, friction_model=None, force_amplitude_n=66.723
         b.ExportOutput(steering.GetOutputPort(name), name)
     diagram = b.Build()
     diagram.set_name("steering_rig")
+    if leaf == "compiled":
+        names = ["steering"] + [f.get_name() for f in friction.values() if f is not None]
+        diagram, new = compile_leaves(diagram, names)
+        steering = new["steering"]
+        friction = {k: (new[f.get_name()] if f is not None else None)
+                    for k, f in friction.items()}
+        shaker = new["shaker"] if shaker is not None else None
+        projector = new["projector"] if projector is not None else None
     return SteeringRig(diagram, steering, shaker, projector, friction, model)
 
 
@@ -265,6 +279,9 @@ class SweepSettings:
     # these amplitudes to need the implicit scheme. radau3 stays selectable.
     integrator: str = "runge_kutta3"
     first_settle_periods: int = 25  # from rest, the first frequency settles longer
+    # compiled: the steering and friction evaluated in C++ (traced from the Python
+    # systems, same results); python: the readable reference systems.
+    leaf: str = "compiled"
 
 
 class RigSimulator:
@@ -379,7 +396,7 @@ class _LinearStart:
         self.ctx.SetContinuousState(X.imag)  # F sin(wt) = Im(F e^{iwt}), at t = 0
         for mine, theirs in zip(self._systems(self.rig), self._systems(rig), strict=True):
             x = mine.GetMyContextFromRoot(self.ctx).get_continuous_state_vector().CopyToVector()
-            theirs.GetMyMutableContextFromRoot(context).SetContinuousState(x)
+            set_leaf_state(theirs, context, x)
 
 
 def sweep(vehicle, frequencies_hz, *, force_amplitude_n, friction_model=None,
@@ -391,9 +408,11 @@ def sweep(vehicle, frequencies_hz, *, force_amplitude_n, friction_model=None,
         (rad, relative to the force), "sw_angle_phase" (rad), plus per-channel amplitudes
         (SI) under "amplitudes" and the settled flags.
     """
+    settings = settings or SweepSettings()
     rig = build_steering_rig(vehicle, friction_model=friction_model,
                              force_amplitude_n=force_amplitude_n,
-                             frequency_hz=float(np.atleast_1d(frequencies_hz)[0]))
+                             frequency_hz=float(np.atleast_1d(frequencies_hz)[0]),
+                             leaf=settings.leaf)
     sim = RigSimulator(rig, settings, vehicle=vehicle, force_amplitude_n=force_amplitude_n)
     return _run(sim, frequencies_hz, force_amplitude_n)
 

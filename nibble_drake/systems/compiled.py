@@ -33,7 +33,7 @@ import dataclasses as dc
 
 import numpy as np
 from pydrake.symbolic import Expression, MakeVectorVariable, Variable
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, InputPortIndex, OutputPortIndex
 from pydrake.systems.primitives import Demultiplexer, Multiplexer, SymbolicVectorSystem
 
 from nibble_drake.errors import InputError
@@ -281,3 +281,66 @@ def compile_leaf(system, *, zero_inputs=(), outputs=None):
     """
     eq = leaf_equations(system, zero_inputs=zero_inputs, outputs=outputs)
     return build_compiled(eq, name=system.get_name())
+
+
+def compile_leaves(diagram, names):
+    """``diagram`` rebuilt with the leaf systems ``names`` compiled (:func:`compile_leaf`),
+    every other subsystem a copy, every connection and exported port kept.
+
+    A compiled leaf's continuous state is its Python state followed by the dummy states
+    of its stateless parts (0). Inputs of a named leaf that nothing drives are fixed at 0
+    (as the Python systems read an unconnected input).
+
+    Returns:
+        (the new Diagram, dict subsystem name -> its new system).
+    """
+    from nibble_drake.systems.plant_compiled import _copy
+
+    conns = diagram.connection_map()
+    driven = {(id(s), int(i)) for (s, i) in conns}
+    for i in range(diagram.num_input_ports()):
+        for s, j in diagram.GetInputPortLocators(InputPortIndex(i)):
+            driven.add((id(s), int(j)))
+    b = DiagramBuilder()
+    new, by_name = {}, {}
+    missing = set(names) - {s.get_name() for s in diagram.GetSystems()}
+    if missing:
+        raise InputError(f"{diagram.get_name()}: no subsystem named {sorted(missing)}")
+    for s in diagram.GetSystems():
+        if s.get_name() in names:
+            zero = [s.get_input_port(i).get_name() for i in range(s.num_input_ports())
+                    if (id(s), i) not in driven]
+            sub = compile_leaf(s, zero_inputs=zero)
+        else:
+            sub = _copy(s)
+        new[id(s)] = by_name[s.get_name()] = b.AddNamedSystem(s.get_name(), sub)
+
+    def port_in(s, i):
+        return new[id(s)].GetInputPort(s.get_input_port(i).get_name())
+
+    def port_out(s, j):
+        return new[id(s)].GetOutputPort(s.get_output_port(j).get_name())
+
+    for (dst, i), (src, j) in conns.items():
+        b.Connect(port_out(src, j), port_in(dst, i))
+    for i in range(diagram.num_input_ports()):
+        name = diagram.get_input_port(i).get_name()
+        for k, (s, j) in enumerate(diagram.GetInputPortLocators(InputPortIndex(i))):
+            if k == 0:
+                b.ExportInput(port_in(s, j), name)
+            else:
+                b.ConnectInput(name, port_in(s, j))
+    for i in range(diagram.num_output_ports()):
+        s, j = diagram.get_output_port_locator(OutputPortIndex(i))
+        b.ExportOutput(port_out(s, j), diagram.get_output_port(i).get_name())
+    out = b.Build()
+    out.set_name(diagram.get_name())
+    return out, by_name
+
+
+def set_leaf_state(system, context, x):
+    """Set a (Python or compiled) leaf's continuous state from its Python state ``x``
+    (a compiled leaf's dummy states after it are set to 0)."""
+    sub = system.GetMyMutableContextFromRoot(context)
+    x = np.asarray(x, dtype=float)
+    sub.SetContinuousState(np.concatenate([x, np.zeros(sub.num_continuous_states() - x.size)]))

@@ -16,8 +16,9 @@ C++ primitives:
   axes, applied by Drake's ``Propeller`` (six unit "propellers" per body, exact);
 - ``channels``: the exported outputs (evaluated only when something reads them, i.e.
   when a logger samples);
-- systems that read the plant's accelerations (the arm accelerometers, log-only) stay as
-  Python copies.
+- ``instruments`` (systems that read the plant's accelerations: the arm accelerometers,
+  logged only): their outputs as expressions of ``[q, v, vdot]``, ``vdot`` the plant's
+  generalized acceleration output.
 
 Measured on the corner (48 states, 75 mph, state changed every call): one
 ``CalcTimeDerivatives`` 336 us in the Python form, 86 us compiled (the plant 16 us of it);
@@ -110,10 +111,12 @@ def compile_plant_diagram(diagram):
     *kinematics*: the plant state -> pose and spatial velocity of the bodies read), the
     spatial forces it applies go to the plant as a body-axes wrench at each body's origin
     through Drake's ``Propeller`` (six unit "propellers" per body: exact, C++). Systems
-    that read the plant's accelerations (instruments, logged only) stay as Python copies.
+    that read the plant's accelerations (instruments, logged only) are compiled against
+    the plant's state and generalized accelerations.
 
     The compiled Diagram's continuous state is the source Diagram's (the plant first) and
-    one constant dummy state of the kinematics (:func:`~nibble_drake.systems.compiled.svs`).
+    the constant dummy states of its stateless stages
+    (:func:`~nibble_drake.systems.compiled.svs`).
 
     Returns:
         The compiled Diagram (same exported port names and sizes).
@@ -323,22 +326,63 @@ def compile_plant_diagram(diagram):
         b.Connect(ch_sys.get_output_port(0), dmc.get_input_port(0))
         for k, n in enumerate(out_names):
             b.ExportOutput(dmc.get_output_port(k), n)
-    log_copies = {id(x): b.AddNamedSystem(x.get_name(), _python_copy(x)) for x in loggers}
-    for (dst, i), (src, j) in conns.items():
-        if id(dst) in log_copies:
-            if src is not plant:
-                raise InputError(f"{dst.get_name()}: an instrument must read the plant only")
-            b.Connect(new_plant.get_output_port(j), log_copies[id(dst)].get_input_port(i))
+    log_ports = {}
+    for x_sys in loggers:
+        log_ports[id(x_sys)] = _add_compiled_instrument(b, x_sys, conns, plant, new_plant, t)
     for i in range(diagram.num_output_ports()):
         src, j = diagram.get_output_port_locator(OutputPortIndex(i))
-        if id(src) in log_copies:
-            b.ExportOutput(log_copies[id(src)].get_output_port(j),
+        if id(src) in log_ports:
+            b.ExportOutput(log_ports[id(src)][src.get_output_port(j).get_name()],
                            diagram.get_output_port(i).get_name())
         elif plant is not None and src is plant:
             b.ExportOutput(new_plant.get_output_port(j), diagram.get_output_port(i).get_name())
     out = b.Build()
     out.set_name(diagram.get_name())
     return out
+
+
+def _add_compiled_instrument(b, system, conns, plant, new_plant, t):
+    """A system that reads only the plant's kinematics (accelerations included), compiled:
+    its outputs as expressions of [q, v, vdot] (the plant's state and generalized
+    acceleration outputs), one stateless ``SymbolicVectorSystem``. Returns its output
+    ports by name."""
+    psym = plant.ToSymbolic()
+    pctx = psym.CreateDefaultContext()
+    nq, nv = psym.num_positions(), psym.num_velocities()
+    qv = np.concatenate([MakeVectorVariable(nq, "q"), MakeVectorVariable(nv, "v")])
+    vdot = MakeVectorVariable(nv, "vdot")
+    psym.SetPositionsAndVelocities(pctx, [Expression(e) for e in qv])
+    values = {
+        "body_poses": lambda: list(psym.get_body_poses_output_port().Eval(pctx)),
+        "body_spatial_velocities": lambda: list(
+            psym.get_body_spatial_velocities_output_port().Eval(pctx)),
+        "body_spatial_accelerations": lambda: list(psym.CalcSpatialAccelerationsFromVdot(
+            pctx, [Expression(e) for e in vdot])),
+    }
+    kin_ports = {int(getattr(plant, m)().get_index()): k for k, m in KINEMATIC_PORTS.items()}
+    sym = system.ToSymbolic()
+    ctx = sym.CreateDefaultContext()
+    ctx.SetTime(Expression(t))
+    for (dst, i), (src, j) in conns.items():
+        if dst is system:
+            if src is not plant or int(j) not in kin_ports:
+                raise InputError(f"{system.get_name()}: an instrument must read the plant's "
+                                 "kinematics only")
+            sym.get_input_port(i).FixValue(ctx, AbstractValue.Make(values[kin_ports[int(j)]]()))
+    names, ys = [], []
+    for k in range(sym.num_output_ports()):
+        port = sym.get_output_port(k)
+        names.append(port.get_name())
+        ys.append(np.array(port.Eval(ctx), dtype=object).reshape(-1))
+    inst = b.AddNamedSystem(system.get_name(), svs(
+        time=t, input=np.concatenate([qv, vdot]), output=[e for y in ys for e in y]))
+    mux = b.AddSystem(Multiplexer([nq + nv, nv]))
+    b.Connect(new_plant.get_state_output_port(), mux.get_input_port(0))
+    b.Connect(new_plant.get_generalized_acceleration_output_port(), mux.get_input_port(1))
+    b.Connect(mux.get_output_port(0), inst.get_input_port(0))
+    dm = b.AddSystem(Demultiplexer([len(y) for y in ys]))
+    b.Connect(inst.get_output_port(0), dm.get_input_port(0))
+    return {n: dm.get_output_port(k) for k, n in enumerate(names)}
 
 
 def _axis_frame(axis):

@@ -161,3 +161,28 @@ def test_steering_rig_sweep_same_on_both_forms(vehicle):
     co = sweep(vehicle, freqs, settings=SweepSettings(leaf="compiled"), **kw)
     np.testing.assert_allclose(co["sw_accel_amplitude"], py["sw_accel_amplitude"], rtol=3e-3)
     np.testing.assert_allclose(co["sw_accel_phase"], py["sw_accel_phase"], atol=3e-3)
+
+
+def test_simulate_cli_leaf_option_same_result():
+    """``simulate --leaf python|compiled``: one JSON object each, the form named in it,
+    the same order-1 result; a bad choice exits 2."""
+    import json
+    import subprocess
+    import sys
+
+    def run(*argv):
+        p = subprocess.run([sys.executable, "-m", "nibble_drake.cli", "simulate", "--model",
+                            "corner", "--duration-s", "0.4", "--accuracy", "1e-3", "--json",
+                            *argv], capture_output=True, text=True, timeout=300)
+        return p.returncode, p.stdout, p.stderr
+
+    out = {}
+    for leaf in ("python", "compiled"):
+        rc, stdout, stderr = run("--leaf", leaf)
+        assert rc == 0, stderr
+        out[leaf] = json.loads(stdout)
+        assert out[leaf]["leaf"] == leaf
+    a, b = (out[k]["sw_accel_order1_dps2"] for k in ("python", "compiled"))
+    assert abs(a - b) <= 1e-6 * a  # measured 1e-12 relative
+    rc, stdout, stderr = run("--leaf", "numba")
+    assert rc == 2 and stdout == "" and "--leaf" in stderr

@@ -43,10 +43,7 @@ from pydrake.systems.framework import DiagramBuilder, InputPortIndex, OutputPort
 from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from nibble_drake.errors import InputError
-from nibble_drake.systems.compiled import (
-    _ids,
-    svs,
-)
+from nibble_drake.systems.compiled import _connect, _expr, _ids, svs
 
 KINEMATIC_PORTS = {
     "body_poses": "get_body_poses_output_port",
@@ -72,10 +69,6 @@ def _pose_of(vars18):
 def _force_flat(F):
     """[p_BoBq_B (3), torque (3), force (3)] of an ExternallyAppliedSpatialForce."""
     return list(F.p_BoBq_B) + list(F.F_Bq_W.rotational()) + list(F.F_Bq_W.translational())
-
-
-def _expr(e):
-    return e if isinstance(e, Expression) else Expression(e)
 
 
 # ------------------------------------------------------------------ diagrams
@@ -275,16 +268,9 @@ def compile_plant_diagram(diagram):
         mux = b.AddSystem(Multiplexer([len(v) for _, v in names]))
         b.Connect(mux.get_output_port(0), system.get_input_port(0))
         for k, (n, _) in enumerate(names):
-            port = mux.get_input_port(k)
-            if n == "__kinematics__":
-                b.Connect(kin.get_output_port(0), port)
-            elif n == "__state__":
-                b.Connect(state_port, port)
-            elif n in exported:
-                b.ConnectInput(n, port)
-            else:
-                b.ExportInput(port, n)
-                exported.add(n)
+            source = {"__kinematics__": kin.get_output_port(0) if kin else None,
+                      "__state__": state_port}.get(n, n)
+            _connect(b, exported, source, mux.get_input_port(k))
 
     feed(eq_sys, eq_pieces)
     if ch_sys is not None:

@@ -23,7 +23,7 @@ AMPLITUDE_N = 20.0
 
 def _time_domain(vehicle, *, duration, window):
     vm = build_vehicle_model(vehicle, sides=("left",), speed=SPEED, friction="linear",
-                             nonuniformity={"left": Nonuniformity()})
+                             nonuniformity={"left": Nonuniformity()}, leaf="compiled")
     b = DiagramBuilder()
     inner = b.AddSystem(vm.diagram)
     sine = b.AddSystem(Sine(amplitudes=np.full(FREQS.size, AMPLITUDE_N),
@@ -51,7 +51,10 @@ def _time_domain(vehicle, *, duration, window):
 
 
 def test_frf_matches_time_domain_steady_state():
-    """Five sines at once on the rack, linear friction: each harmonic within 3 %."""
+    """Five sines at once on the rack, linear friction: each harmonic within 3 %.
+
+    The time domain runs the compiled leaf systems; the FRF comes from linearising the
+    Python ones (two independent paths and both forms)."""
     vehicle = load_vehicle()
     td = _time_domain(vehicle, duration=1.5, window=0.5)
     vlm = vl.linearize_vehicle(vehicle, model="corner", speed=SPEED, friction_model="linear")

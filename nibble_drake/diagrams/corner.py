@@ -209,7 +209,7 @@ class VehicleModel:
         """Curb configuration of the plant, periodic hub-held tire state, friction unloaded."""
         if self.leaf == "compiled":
             pctx = self.python.diagram.CreateDefaultContext()
-            pctx.SetTime(ctx.get_time())
+            pctx.SetTime(ctx.get_time())  # the tire's periodic state is taken at this time
             self.python.set_initial_state(pctx)
             self.set_python_state(ctx, pctx.get_continuous_state_vector().CopyToVector())
             return ctx
@@ -221,15 +221,17 @@ class VehicleModel:
         return ctx
 
     def set_python_state(self, ctx, x):
-        """Write a state of the Python model's layout into ``ctx`` (the compiled model's
-        dummy states after it are 0)."""
+        """Write a state of the Python model's layout into the model's part of ``ctx`` (its
+        own context or a root context that contains it; a compiled model's dummy states
+        after it are 0)."""
         x = np.asarray(x, dtype=float)
-        n = ctx.num_continuous_states()
-        ctx.SetContinuousState(np.concatenate([x, np.zeros(n - x.size)]))
+        sub = self.diagram.GetMyMutableContextFromRoot(ctx)
+        n = sub.num_continuous_states()
+        sub.SetContinuousState(np.concatenate([x, np.zeros(n - x.size)]))
 
     def python_state(self, ctx):
-        """The state of ``ctx`` in the Python model's layout."""
-        x = ctx.get_continuous_state_vector().CopyToVector()
+        """The model's state in ``ctx`` (own or root context) in the Python model's layout."""
+        x = self.diagram.GetMyContextFromRoot(ctx).get_continuous_state_vector().CopyToVector()
         n = (self.python or self).diagram.num_continuous_states()
         return x[:n]
 

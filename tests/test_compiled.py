@@ -35,10 +35,11 @@ def _randomized(vm, seed=3, t=0.137):
     return ctx, x
 
 
-def _compare(vm):
-    """Max relative differences (outputs, derivatives) between the two forms."""
-    pvm = vm.python
-    pctx, x = _randomized(vm)
+def _compare(vm, pvm):
+    """Max relative differences (outputs, derivatives) between a compiled model and a
+    Python one (the default form: the strut's force applied by the loads system, where
+    the compiled form has it as a force element of the plant)."""
+    pctx, x = _randomized(pvm)
     cctx = vm.diagram.CreateDefaultContext()
     vm.fix_inputs(cctx)
     cctx.SetTime(pctx.get_time())
@@ -83,9 +84,11 @@ def test_compiled_vehicle_equals_python(vehicle, sides, friction, condition, var
     v, extra = _variant(vehicle, variant)
     vm = build_vehicle_model(v, sides=sides, friction=friction, condition=condition,
                              leaf="compiled", **extra)
+    oracle = build_vehicle_model(v, sides=sides, friction=friction, condition=condition,
+                                 **extra)
     assert vm.leaf == "compiled" and vm.python.leaf == "python"
-    assert vm.output_names() == vm.python.output_names()
-    out, der = _compare(vm)
+    assert vm.output_names() == oracle.output_names()
+    out, der = _compare(vm, oracle)
     assert out < RTOL and der < RTOL, (out, der)
 
 
@@ -94,8 +97,7 @@ def test_comparison_detects_a_changed_parameter(vehicle):
     vm = build_vehicle_model(vehicle, leaf="compiled")
     other = dc.replace(vehicle, suspension=dc.replace(
         vehicle.suspension, tie_rod_stiffness=1.001 * vehicle.suspension.tie_rod_stiffness))
-    vm.python = build_vehicle_model(other)
-    out, der = _compare(vm)
+    out, der = _compare(vm, build_vehicle_model(other))
     assert max(out, der) > 1e3 * RTOL
 
 

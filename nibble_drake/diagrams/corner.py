@@ -283,7 +283,7 @@ def far_side_rack_stiffness(vehicle, *, condition="road"):
 
 def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
                         friction=None, nonuniformity=None, split_contributions=False,
-                        force_variation=None, leaf="python"):
+                        force_variation=None, leaf="python", strut_element=False):
     """Build the integrated corner / front-axle Diagram.
 
     Args:
@@ -305,6 +305,9 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
         leaf: "python" (the readable reference, default here: linearisation and the
             analyses read its subsystems) or "compiled" (the same equations in C++, for
             the time domain; see :class:`VehicleModel`).
+        strut_element: the strut as a force element of the plant (see
+            :func:`~nibble_drake.systems.suspension.add_suspension`); the compiled form
+            is always traced from such a model.
 
     Returns:
         :class:`VehicleModel`.
@@ -314,7 +317,7 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
         py = build_vehicle_model(vehicle, sides=sides, speed=speed, condition=condition,
                                  friction=friction, nonuniformity=nonuniformity,
                                  split_contributions=split_contributions,
-                                 force_variation=force_variation)
+                                 force_variation=force_variation, strut_element=True)
         diagram = compile_plant_diagram(py.diagram)
         plant = diagram.GetSubsystemByName("plant")
         return dc.replace(py, diagram=diagram, plant=plant, leaf="compiled", python=py,
@@ -343,7 +346,7 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
     hub_load = default_static_wheel_load(vehicle, include_tread_ring_mass=False)
     susp = add_suspension(builder, vehicle, sides=sides, include_tread_ring_mass=False,
                           static_wheel_load=0.0 if road else hub_load, lateral_force=road,
-                          speed=speed)
+                          speed=speed, strut_element=strut_element)
     plant, loads = susp.plant, susp.loads
     omega = speed / vehicle.tire.rolling_radius
     tires = {}

@@ -46,6 +46,7 @@ from pydrake.multibody.tree import (
     BodyIndex,
     FixedOffsetFrame,
     LinearBushingRollPitchYaw,
+    LinearSpringDamper,
     PrismaticJoint,
     PrismaticSpring,
     RevoluteJoint,
@@ -663,9 +664,11 @@ def SuspensionLoads_(T):
                 tension, u, _ = self._tie_rod(context, i)
                 forces.append(self._force(c["knuckle"], c["tie_rod_outer_K"], zero,
                                           -tension * u))
-                # strut on the lower arm
-                compression, us, _ = self._strut(context, i)
-                forces.append(self._force(c["lca"], c["strut_lca_L"], zero, compression * us))
+                # strut on the lower arm (unless it is a force element of the plant)
+                if not k.get("strut_element", False):
+                    compression, us, _ = self._strut(context, i)
+                    forces.append(self._force(c["lca"], c["strut_lca_L"], zero,
+                                              compression * us))
             output.set_value(forces)
 
         @staticmethod
@@ -759,7 +762,8 @@ def _loads_constants(vehicle, *, static_wheel_load, hub_force_size, lateral_forc
 
 def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass=True,
                    static_wheel_load=None, hub_force_size=2, lateral_force=True,
-                   curb=None, toe_lock_stiffness=0.0, toe_lock_damping=0.0, speed=None):
+                   curb=None, toe_lock_stiffness=0.0, toe_lock_damping=0.0, speed=None,
+                   strut_element=False):
     """Add a plant named "plant" with the corner(s) and the loads system.
 
     The plant's applied-spatial-force input and the loads system's kinematic
@@ -787,6 +791,12 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
             ground (toe "locked"), centred on the curb toe. 0: toe free.
         speed: m/s, the rolling speed the lateral tire force's relaxation uses
             (``tire.relaxation_length`` > 0 only); default the operating speed.
+        strut_element: False (default): the loads system applies the strut's force;
+            True: the strut is a ``LinearSpringDamper`` of the plant (the same law:
+            k (L - L0) + c dL/dt along the mounts' line, L0 the solved curb free length,
+            fixed), and the loads system only reports it (``{side}_strut_force``). The
+            compiled form uses it (the plant's C++ element is cheaper than the strut's
+            kinematics as expressions); the two give the same dynamics (tests).
 
     Returns:
         :class:`SuspensionModel`.
@@ -810,11 +820,19 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
     corners = {side: add_corner(plant, vehicle, side=side,
                                 include_tread_ring_mass=include_tread_ring_mass)
                for side in sides}
+    if strut_element:
+        s_ = vehicle.suspension
+        for c in corners.values():
+            plant.AddForceElement(LinearSpringDamper(
+                plant.world_body(), c.to_world(c.kin.strut_chassis), c.lca_body,
+                c.strut_lca_L, curb.strut_free_length, s_.spring_stiffness,
+                s_.damper_coefficient))
     plant.Finalize()
     consts = _loads_constants(vehicle, static_wheel_load=static_wheel_load,
                               hub_force_size=hub_force_size, lateral_force=lateral_force,
                               toe_lock_stiffness=toe_lock_stiffness,
                               toe_lock_damping=toe_lock_damping, speed=speed)
+    consts["strut_element"] = bool(strut_element)
     descr = []
     for side, c in corners.items():
         descr.append({

@@ -59,9 +59,11 @@ def advance(simulator, t_final, *, max_wall_s=600.0, max_abs_state=1e6, label="s
 
     def monitor(context):
         x = context.get_continuous_state_vector().CopyToVector()
-        if x.size and not np.all(np.isfinite(x)):
-            return EventStatus.Failed(None, "non-finite state")
-        if x.size and np.max(np.abs(x)) > max_abs_state:
+        # One reduction per step: a NaN makes the maximum NaN, so "not <=" catches it too.
+        peak = np.max(np.abs(x)) if x.size else 0.0
+        if not peak <= max_abs_state:
+            if not np.isfinite(peak):
+                return EventStatus.Failed(None, "non-finite state")
             return EventStatus.Failed(None, f"state exceeded {max_abs_state:g} (divergence)")
         if time.perf_counter() - start > max_wall_s:
             return EventStatus.Failed(None, f"wall-time budget {max_wall_s:g} s exceeded")

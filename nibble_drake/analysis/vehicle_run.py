@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Multiplexer
 
 from nibble_drake import units
 from nibble_drake.analysis.signals import dominant_frequency, order_amplitudes
@@ -118,7 +118,12 @@ def simulate_vehicle(vehicle, *, model="corner", speed=None, condition=None, fri
     inner = builder.AddSystem(vm.diagram)
     names = list(LOGGED) + [f"{n}_{s}" for s in vm.sides for n in PER_SIDE]
     period = 1.0 / sample_rate_hz
-    loggers = {n: LogVectorOutput(inner.GetOutputPort(n), builder, period) for n in names}
+    # One logger for every channel (one publish event per sample, not one per channel).
+    sizes = [inner.GetOutputPort(n).size() for n in names]
+    mux = builder.AddSystem(Multiplexer(sizes))
+    for k, n in enumerate(names):
+        builder.Connect(inner.GetOutputPort(n), mux.get_input_port(k))
+    logger = LogVectorOutput(mux.get_output_port(0), builder, period)
     for i in range(vm.diagram.num_input_ports()):  # external forces: zero
         port = vm.diagram.get_input_port(i)
         src = builder.AddSystem(ConstantVectorSource(np.zeros(port.size())))
@@ -143,12 +148,12 @@ def simulate_vehicle(vehicle, *, model="corner", speed=None, condition=None, fri
              "scheme": scheme, "accuracy": accuracy, "wall_time_s": wall, "leaf": leaf}
 
     channels = {}
-    t = None
-    for n, lg in loggers.items():
-        log = lg.FindLog(ctx)
-        t = log.sample_times()
-        data = log.data()
-        channels[n] = data[0] if data.shape[0] == 1 else data.T
+    log = logger.FindLog(ctx)
+    t = log.sample_times()
+    rows = np.cumsum([0] + sizes)
+    for k, n in enumerate(names):
+        data = log.data()[rows[k]:rows[k + 1]]
+        channels[n] = data[0].copy() if data.shape[0] == 1 else data.T.copy()
     for n, y in channels.items():
         if not np.all(np.isfinite(y)):
             from nibble_drake.errors import SimulationError

@@ -37,8 +37,9 @@ def _randomized(vm, seed=3, t=0.137):
 
 def _compare(vm, pvm):
     """Max relative differences (outputs, derivatives) between a compiled model and a
-    Python one (the default form: the strut's force applied by the loads system, where
-    the compiled form has it as a force element of the plant)."""
+    Python one (the default form: the strut and tie-rod forces applied by the loads
+    system and the rack a state of the steering, where the compiled form has the rack as a
+    body of the plant and the strut and tie rods as its force elements)."""
     pctx, x = _randomized(pvm)
     cctx = vm.diagram.CreateDefaultContext()
     vm.fix_inputs(cctx)
@@ -57,7 +58,9 @@ def _compare(vm, pvm):
     a = dp.CopyToVector()
     b = dc_.CopyToVector()
     assert np.all(b[a.size:] == 0.0)  # the dummy states never move
-    return worst_out, float(np.max(np.abs(a - b[:a.size]) / (1.0 + np.abs(a))))
+    b = vm.to_python_layout(b)
+    np.testing.assert_array_equal(vm.python_state(cctx), x)  # the layout maps both ways
+    return worst_out, float(np.max(np.abs(a - b) / (1.0 + np.abs(a))))
 
 
 def _variant(vehicle, name):

@@ -43,7 +43,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform_
 from pydrake.multibody.math import SpatialAcceleration_, SpatialVelocity_
 from pydrake.systems.framework import DiagramBuilder, LeafSystem_
-from pydrake.systems.primitives import Adder, ConstantVectorSource, Linearize
+from pydrake.systems.primitives import Adder, ConstantVectorSource, Linearize, MatrixGain
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from nibble_drake.errors import InputError
@@ -51,7 +51,7 @@ from nibble_drake.systems.compiled import check_leaf
 from nibble_drake.systems.force_variation import ForceVariationSource
 from nibble_drake.systems.friction import add_steering_friction
 from nibble_drake.systems.plant_compiled import compile_plant_diagram
-from nibble_drake.systems.steering import Steering
+from nibble_drake.systems.steering import Steering, steering_matrices
 from nibble_drake.systems.suspension import add_suspension, default_static_wheel_load
 from nibble_drake.systems.tire import NonuniformTire, set_periodic_initial_state
 
@@ -171,7 +171,11 @@ class VehicleModel:
             model it was traced from: same ports, same state with dummy states appended,
             :func:`~nibble_drake.systems.plant_compiled.compile_plant_diagram`; the
             handles above are the Python model's).
-        python: for a compiled model, the Python :class:`VehicleModel` it comes from.
+        python: for a compiled model, the Python :class:`VehicleModel` (default form)
+            whose state layout it shares through :attr:`layout`.
+        layout: for a compiled model, an index array: compiled state ``k`` (before the
+            dummy states) is the Python model's state ``layout[k]`` (the rack's coordinate
+            is a plant state in the compiled form, a steering state in the Python one).
     """
 
     diagram: object
@@ -188,6 +192,7 @@ class VehicleModel:
     vehicle: object
     leaf: str = "python"
     python: object = None
+    layout: object = None  # compiled: index into the Python state of each compiled state
 
     def default_context(self):
         """A context at the consistent initial state: curb, tire periodic, rack centred,
@@ -225,6 +230,8 @@ class VehicleModel:
         own context or a root context that contains it; a compiled model's dummy states
         after it are 0)."""
         x = np.asarray(x, dtype=float)
+        if self.layout is not None:
+            x = x[self.layout]
         sub = self.diagram.GetMyMutableContextFromRoot(ctx)
         n = sub.num_continuous_states()
         sub.SetContinuousState(np.concatenate([x, np.zeros(n - x.size)]))
@@ -232,13 +239,58 @@ class VehicleModel:
     def python_state(self, ctx):
         """The model's state in ``ctx`` (own or root context) in the Python model's layout."""
         x = self.diagram.GetMyContextFromRoot(ctx).get_continuous_state_vector().CopyToVector()
-        n = (self.python or self).diagram.num_continuous_states()
-        return x[:n]
+        return self.to_python_layout(x)
+
+    def to_python_layout(self, vector):
+        """A vector over this model's states (a state or its time derivative) in the Python
+        model's layout (a compiled model's dummy states dropped)."""
+        vector = np.asarray(vector)
+        if self.layout is None:
+            return vector[:self.diagram.num_continuous_states()]
+        out = np.zeros(self.layout.size, dtype=vector.dtype)
+        out[self.layout] = vector[:self.layout.size]
+        return out
 
     def output_names(self):
         """Names of the exported output ports."""
         return [self.diagram.get_output_port(i).get_name()
                 for i in range(self.diagram.num_output_ports())]
+
+
+def _layout(py, source):
+    """Index of each state of ``source`` (rack in the plant) in ``py``'s state vector."""
+    def offsets(vm):
+        out, k = {}, 0
+        for system in vm.diagram.GetSystems():
+            out[system.get_name()] = k
+            k += system.num_continuous_states()
+        return out, k
+
+    op, n = offsets(py)
+    os_, m = offsets(source)
+    if n != m:
+        raise AssertionError(f"state layouts differ in size: {n} vs {m}")
+    perm = np.full(n, -1)
+    names_py = py.plant.GetStateNames()
+    index_py = {name: i for i, name in enumerate(names_py)}
+    steer = op["steering"]
+    rack = {"q": steer + 0, "v": steer + 3}  # x_rack, xdot_rack in the Python steering
+    for k, name in enumerate(source.plant.GetStateNames()):
+        if name in index_py:
+            perm[os_["plant"] + k] = op["plant"] + index_py[name]
+        else:  # the rack joint: its position, then its velocity
+            perm[os_["plant"] + k] = rack["q" if name.endswith("_x") else "v"]
+    for k, i in enumerate((1, 2, 4, 5)):  # y, theta_sw and their rates
+        perm[os_["steering"] + k] = steer + i
+    for system in source.diagram.GetSystems():
+        name = system.get_name()
+        if name in ("plant", "steering"):
+            continue
+        for k in range(system.num_continuous_states()):
+            perm[os_[name] + k] = op[name] + k
+    if np.any(perm < 0) or np.unique(perm).size != n:
+        raise AssertionError("the compiled state layout is not a permutation")
+    return perm
 
 
 def far_side_equivalent(vehicle, *, condition="road"):
@@ -283,7 +335,8 @@ def far_side_rack_stiffness(vehicle, *, condition="road"):
 
 def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
                         friction=None, nonuniformity=None, split_contributions=False,
-                        force_variation=None, leaf="python", strut_element=False):
+                        force_variation=None, leaf="python", strut_element=False,
+                        rack_in_plant=False):
     """Build the integrated corner / front-axle Diagram.
 
     Args:
@@ -305,23 +358,29 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
         leaf: "python" (the readable reference, default here: linearisation and the
             analyses read its subsystems) or "compiled" (the same equations in C++, for
             the time domain; see :class:`VehicleModel`).
-        strut_element: the strut as a force element of the plant (see
-            :func:`~nibble_drake.systems.suspension.add_suspension`); the compiled form
-            is always traced from such a model.
+        strut_element, rack_in_plant: the strut, and the rack with the tie rods, as a
+            force element and a body of the plant (the same physics; see
+            :func:`~nibble_drake.systems.suspension.add_suspension` and the steering's
+            ``external_rack``); the compiled form is traced from such a model, whose
+            state layout differs from the default one by where the rack's coordinate
+            lives (:meth:`VehicleModel.set_python_state` maps).
 
     Returns:
         :class:`VehicleModel`.
     """
     check_leaf(leaf)
     if leaf == "compiled":
-        py = build_vehicle_model(vehicle, sides=sides, speed=speed, condition=condition,
-                                 friction=friction, nonuniformity=nonuniformity,
-                                 split_contributions=split_contributions,
-                                 force_variation=force_variation, strut_element=True)
-        diagram = compile_plant_diagram(py.diagram)
+        kw = {"sides": sides, "speed": speed, "condition": condition, "friction": friction,
+              "nonuniformity": nonuniformity, "split_contributions": split_contributions,
+              "force_variation": force_variation}
+        py = build_vehicle_model(vehicle, **kw)
+        # Traced from the same model with the strut, the rack and the tie rods in the plant.
+        source = build_vehicle_model(vehicle, strut_element=True, rack_in_plant=True, **kw)
+        diagram = compile_plant_diagram(source.diagram)
         plant = diagram.GetSubsystemByName("plant")
         return dc.replace(py, diagram=diagram, plant=plant, leaf="compiled", python=py,
-                          suspension=dc.replace(py.suspension, plant=plant))
+                          suspension=dc.replace(source.suspension, plant=plant),
+                          layout=_layout(py, source))
     op = vehicle.operating
     speed = op.speed if speed is None else float(speed)
     condition = op.condition if condition is None else condition
@@ -344,9 +403,10 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
     builder = DiagramBuilder()
     # The tread ring is a body of the tire system; the knuckle carries the rest.
     hub_load = default_static_wheel_load(vehicle, include_tread_ring_mass=False)
+    rack_mass = steering_matrices(vehicle.steering)[0][0, 0] if rack_in_plant else None
     susp = add_suspension(builder, vehicle, sides=sides, include_tread_ring_mass=False,
                           static_wheel_load=0.0 if road else hub_load, lateral_force=road,
-                          speed=speed, strut_element=strut_element)
+                          speed=speed, strut_element=strut_element, rack_mass=rack_mass)
     plant, loads = susp.plant, susp.loads
     omega = speed / vehicle.tire.rolling_radius
     tires = {}
@@ -380,16 +440,43 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
                 if tire.HasOutputPort(port):
                     builder.ExportOutput(tire.GetOutputPort(port), f"{port}_{side}")
 
-    steering = builder.AddNamedSystem("steering", Steering(params=vehicle.steering))
+    steering = builder.AddNamedSystem("steering", Steering(params=vehicle.steering,
+                                                           external_rack=rack_in_plant))
     # Net rack force: the tie rods, the far side's static load (one corner) and
     # the exported ``rack_force_input`` (an external force on the rack, N).
     rack_in = builder.AddNamedSystem("rack_forces", Adder(3, 1))
     far = builder.AddNamedSystem("far_side_preload", ConstantVectorSource([far_preload]))
-    builder.Connect(loads.GetOutputPort("rack_force"), rack_in.get_input_port(0))
     builder.Connect(far.get_output_port(), rack_in.get_input_port(1))
     builder.ExportInput(rack_in.get_input_port(2), "rack_force_input")
-    builder.Connect(rack_in.get_output_port(), steering.GetInputPort("tie_rod_force"))
-    builder.Connect(steering.GetOutputPort("rack_state"), loads.GetInputPort("rack_state"))
+    if rack_in_plant:
+        # The rack joint carries the steering's forces, the far side's and the external
+        # one; the tie rods pull on it as force elements of the plant.
+        j = susp.rack_joint
+        nq, nv = plant.num_positions(), plant.num_velocities()
+        pick = np.zeros((2, nq + nv))
+        pick[0, j.position_start()] = pick[1, nq + j.velocity_start()] = 1.0
+        rack_state = builder.AddNamedSystem("rack_state_of_plant", MatrixGain(pick))
+        builder.Connect(plant.get_state_output_port(), rack_state.get_input_port())
+        pick_a = np.zeros((1, nv))
+        pick_a[0, j.velocity_start()] = 1.0
+        rack_acc = builder.AddNamedSystem("rack_acceleration_of_plant", MatrixGain(pick_a))
+        builder.Connect(plant.get_generalized_acceleration_output_port(),
+                        rack_acc.get_input_port())
+        builder.Connect(rack_state.get_output_port(), steering.GetInputPort("rack_state"))
+        builder.Connect(rack_acc.get_output_port(), steering.GetInputPort("rack_acceleration"))
+        builder.Connect(steering.GetOutputPort("rack_generalized_force"),
+                        rack_in.get_input_port(0))
+        spread = np.zeros((nv, 1))
+        spread[j.velocity_start(), 0] = 1.0
+        to_joint = builder.AddNamedSystem("rack_joint_force", MatrixGain(spread))
+        builder.Connect(rack_in.get_output_port(), to_joint.get_input_port())
+        builder.Connect(to_joint.get_output_port(),
+                        plant.get_applied_generalized_force_input_port())
+        builder.Connect(rack_state.get_output_port(), loads.GetInputPort("rack_state"))
+    else:
+        builder.Connect(loads.GetOutputPort("rack_force"), rack_in.get_input_port(0))
+        builder.Connect(rack_in.get_output_port(), steering.GetInputPort("tie_rod_force"))
+        builder.Connect(steering.GetOutputPort("rack_state"), loads.GetInputPort("rack_state"))
     friction_model = vehicle.friction.model if friction is None else friction
     fric = add_steering_friction(builder, steering, vehicle, model=friction_model,
                                  tie_rod_force_port=loads.GetOutputPort("rack_force"))

@@ -131,18 +131,30 @@ def compile_plant_diagram(diagram):
     rb = DiagramBuilder()
     copies = {id(x): rb.AddNamedSystem(x.get_name(), _copy(x)) for x in rest}
     reads, exported_in = {}, []  # abstract reads of the plant; source exported inputs
-    force_out = None
+    force_out = gen_out = None
+    if plant is not None:
+        kin_ports[int(plant.get_state_output_port().get_index())] = "state"
+        kin_ports[int(plant.get_generalized_acceleration_output_port().get_index())] = \
+            "generalized_acceleration"
+        spatial_in = int(plant.get_applied_spatial_force_input_port().get_index())
+        generalized_in = int(plant.get_applied_generalized_force_input_port().get_index())
     for (dst, i), (src, j) in conns.items():
         if id(dst) in copies and src is plant:
             name = f"{dst.get_name()}.{dst.get_input_port(i).get_name()}"
             rb.ExportInput(copies[id(dst)].get_input_port(i), name)
+            if int(j) not in kin_ports:
+                raise InputError(f"{name}: cannot compile a read of the plant's "
+                                 f"{plant.get_output_port(j).get_name()}")
             reads[name] = kin_ports[int(j)]
         elif dst is plant and id(src) in copies:
-            if force_out is not None or int(i) != int(
-                    plant.get_applied_spatial_force_input_port().get_index()):
-                raise InputError(f"{diagram.get_name()}: only one spatial-force source "
-                                 "into the plant can be compiled")
-            force_out = rb.ExportOutput(copies[id(src)].get_output_port(j), "__forces__")
+            if int(i) == spatial_in and force_out is None:
+                force_out = rb.ExportOutput(copies[id(src)].get_output_port(j), "__forces__")
+            elif int(i) == generalized_in and gen_out is None:
+                gen_out = rb.ExportOutput(copies[id(src)].get_output_port(j),
+                                          "__generalized_forces__")
+            else:
+                raise InputError(f"{diagram.get_name()}: one spatial-force and one "
+                                 "generalized-force source into the plant can be compiled")
         elif id(dst) in copies and id(src) in copies:
             rb.Connect(copies[id(src)].get_output_port(j), copies[id(dst)].get_input_port(i))
     for i in range(diagram.num_input_ports()):
@@ -181,12 +193,21 @@ def compile_plant_diagram(diagram):
         ctx.SetContinuousState([Expression(e) for e in x])
     body_vars = [MakeVectorVariable(18, f"body{i}_") for i in range(nb)]
     inputs = {}
+    # The plant's state and generalized accelerations, where something reads them as vectors.
+    plant_x = (MakeVectorVariable(psym.num_multibody_states(), "plant_x")
+               if plant is not None else np.array([], dtype=object))
+    plant_vdot = (MakeVectorVariable(psym.num_velocities(), "plant_vdot")
+                  if plant is not None else np.array([], dtype=object))
     for name, kind in reads.items():
         port = sym.GetInputPort(name)
         if kind == "body_poses":
             port.FixValue(ctx, AbstractValue.Make([_pose_of(bv)[0] for bv in body_vars]))
         elif kind == "body_spatial_velocities":
             port.FixValue(ctx, AbstractValue.Make([_pose_of(bv)[1] for bv in body_vars]))
+        elif kind == "state":
+            port.FixValue(ctx, [Expression(e) for e in plant_x])
+        elif kind == "generalized_acceleration":
+            port.FixValue(ctx, [Expression(e) for e in plant_vdot])
         else:
             raise InputError(f"{name}: cannot compile a read of the plant's {kind}")
     for name in exported_in:
@@ -217,6 +238,13 @@ def compile_plant_diagram(diagram):
                 comps.append(Expression(v))
         forces_v.append((int(F.body_index), comps))
     wrench_bodies, wrenches = _body_wrenches(forces_v, body_vars)
+    gen = ([_expr(e) for e in sym.get_output_port(gen_out).Eval(ctx)]
+           if gen_out is not None else [])
+    if _ids(list(f) + flat + gen) & _ids(plant_vdot):
+        raise InputError(f"{diagram.get_name()}: a derivative or a force reads the plant's "
+                         "accelerations (an algebraic loop)")
+    n_flat = len(flat)
+    flat = flat + gen  # the generalized forces ride with the forces' components
     used = _ids(list(f) + [e for y in outs for e in y] + flat)
     r_ids = {v.get_id() for i, _ in forces_v for v in body_vars[i][:9]}
     used = used | r_ids  # the wrench assembly reads the force bodies' rotations
@@ -230,7 +258,12 @@ def compile_plant_diagram(diagram):
     # Only the kinematic quantities something reads (of 18 per body).
     kin_index = [(i, k) for i in bodies for k in range(18) if body_vars[i][k].get_id() in used]
     kin_vars = np.array([body_vars[i][k] for i, k in kin_index], dtype=object)
-    pieces = ([("__kinematics__", kin_vars)] if bodies else []) + [
+    used_all = used | _ids(plant_vdot) & _ids([e for y in outs for e in y])
+    plant_x_used = [k for k, v in enumerate(plant_x) if v.get_id() in used_all]
+    plant_vdot_used = [k for k, v in enumerate(plant_vdot) if v.get_id() in used_all]
+    pieces = ([("__kinematics__", kin_vars)] if bodies else []) + (
+        [("__plant_state__", plant_x[plant_x_used])] if plant_x_used else []) + (
+        [("__plant_vdot__", plant_vdot[plant_vdot_used])] if plant_vdot_used else []) + [
         (n, inputs[n]) for n in exported_in]
     need = _ids(list(f) + flat)
     eq_pieces = [(n, v) for n, v in pieces if need & _ids(v)]
@@ -256,10 +289,28 @@ def compile_plant_diagram(diagram):
         ch_sys = b.AddNamedSystem("channels", svs(
             time=t, input=np.concatenate([v for _, v in ch_pieces]) if ch_pieces else (),
             output=[e for y in outs for e in y]))
-    dm = b.AddSystem(Demultiplexer([nx] * bool(nx) + [len(flat)] * bool(flat)))
+    parts = [(n, m) for n, m in (("x", nx), ("forces", n_flat), ("generalized", len(gen)))
+             if m]
+    dm = b.AddSystem(Demultiplexer([m for _, m in parts]))
     b.Connect(eq_sys.get_output_port(0), dm.get_input_port(0))
-    state_port = dm.get_output_port(0) if nx else None
-    flat_port = dm.get_output_port(1 if nx else 0) if flat else None
+    part = {n: dm.get_output_port(k) for k, (n, _) in enumerate(parts)}
+    state_port, flat_port = part.get("x"), part.get("forces")
+    if "generalized" in part:
+        b.Connect(part["generalized"], new_plant.get_applied_generalized_force_input_port())
+    picks = {}
+    for name, rows, port in (("__plant_state__", plant_x_used,
+                              new_plant.get_state_output_port() if plant else None),
+                             ("__plant_vdot__", plant_vdot_used,
+                              new_plant.get_generalized_acceleration_output_port()
+                              if plant else None)):
+        if rows:
+            from pydrake.systems.primitives import MatrixGain
+
+            sel = np.zeros((len(rows), port.size()))
+            sel[np.arange(len(rows)), rows] = 1.0
+            g = b.AddSystem(MatrixGain(sel))
+            b.Connect(port, g.get_input_port(0))
+            picks[name] = g.get_output_port(0)
     exported = set()
 
     def feed(system, names):
@@ -269,7 +320,7 @@ def compile_plant_diagram(diagram):
         b.Connect(mux.get_output_port(0), system.get_input_port(0))
         for k, (n, _) in enumerate(names):
             source = {"__kinematics__": kin.get_output_port(0) if kin else None,
-                      "__state__": state_port}.get(n, n)
+                      "__state__": state_port, **picks}.get(n, n)
             _connect(b, exported, source, mux.get_input_port(k))
 
     feed(eq_sys, eq_pieces)
@@ -292,7 +343,7 @@ def compile_plant_diagram(diagram):
         r_vars = [v for i in r_bodies for v in body_vars[i][:9]]
         wsys = b.AddNamedSystem("wrenches", svs(
             time=t, input=np.array(r_vars + flat_vars, dtype=object), output=wrenches))
-        wmux = b.AddSystem(Multiplexer([9 * len(r_bodies), len(flat)]))
+        wmux = b.AddSystem(Multiplexer([9 * len(r_bodies), n_flat]))
         b.Connect(wmux.get_output_port(0), wsys.get_input_port(0))
         b.Connect(flat_port, wmux.get_input_port(1))
         rsel = np.zeros((9 * len(r_bodies), len(kin_index)))

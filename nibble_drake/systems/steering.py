@@ -26,6 +26,14 @@ steering-wheel side (eq. 5.11), reacted by ground; both come from the friction s
 (:mod:`nibble_drake.systems.friction`) and read as 0 when unconnected. ``B`` is the
 thesis's linear assist rate (N/rad, rack force per torsion-bar windup), with the thesis's
 signs. ``K_o`` is ``other_side_stiffness`` (corner model; 0 in the rig).
+
+With ``external_rack`` the rack is a body of a MultibodyPlant (a prismatic joint, mass
+``M_r + I_p / r_p^2``, the tie rods as force elements of that plant): the system's state is
+then ``[y, theta_sw, y', theta_sw']``, the rack's ``[x, x']`` and ``x''`` are inputs
+(``rack_state``, ``rack_acceleration``), and the output ``rack_generalized_force`` is the
+right-hand side of the rack's equation above without ``F_tr`` (N, along +x), for the plant's
+rack joint. Same matrices, same equations; every other output is the same. The compiled
+vehicle is traced from that arrangement (:mod:`nibble_drake.systems.plant_compiled`).
 """
 
 import numpy as np
@@ -69,17 +77,27 @@ def Steering_(T):
     """Rack, housing, pinion (constrained) and steering wheel; see the module docstring."""
 
     class Impl(LeafSystem_[T]):
-        def _construct(self, params: SteeringParams = None, converter=None):
+        def _construct(self, params: SteeringParams = None, external_rack=False,
+                       converter=None):
             LeafSystem_[T].__init__(self, converter)
             p = params if params is not None else SteeringParams()
             self._params = p
+            self._external = bool(external_rack)
             self._M, self._K, self._C = steering_matrices(p)
             self._Minv = np.diag(1.0 / np.diag(self._M))
-            self.DeclareContinuousState(3, 3, 0)
+            if self._external:
+                self.DeclareContinuousState(2, 2, 0)
+                self._rack_in = self.DeclareVectorInputPort("rack_state", 2)
+                self._rack_acc_in = self.DeclareVectorInputPort("rack_acceleration", 1)
+                self.DeclareVectorOutputPort("rack_generalized_force", 1,
+                                             self._calc_rack_force)
+            else:
+                self.DeclareContinuousState(3, 3, 0)
             self._tie_rod = self.DeclareVectorInputPort("tie_rod_force", 1)
             self._f_rh = self.DeclareVectorInputPort("rack_housing_friction_force", 1)
             self._f_rp = self.DeclareVectorInputPort("rack_pinion_friction_torque", 1)
-            xc = {self.xc_ticket()}
+            xc = ({self.xc_ticket(), self.input_port_ticket(self._rack_in.get_index())}
+                  if self._external else {self.xc_ticket()})
             rp = p.pinion_radius
 
             def state_out(name, size, fn):
@@ -110,11 +128,16 @@ def Steering_(T):
             self.DeclareVectorOutputPort("power", 2, self._calc_power)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._params, converter=converter)
+            Impl._construct(self, other._params, other._external, converter=converter)
 
         # ------------------------------------------------------------ helpers
         def _x(self, context):
-            return context.get_continuous_state_vector().CopyToVector()
+            """[x, y, theta_sw, x', y', theta_sw'] (the rack from the input if external)."""
+            s = context.get_continuous_state_vector().CopyToVector()
+            if not self._external:
+                return s
+            r = self._rack_in.Eval(context)
+            return np.array([r[0], s[0], s[1], r[1], s[2], s[3]])
 
         def _input(self, port, context):
             if port.HasValue(context):
@@ -128,11 +151,21 @@ def Steering_(T):
             f_rp = self._input(self._f_rp, context)
             return np.array([f_tr - f_rh, f_rh, -f_rp])
 
-        def _acc(self, context):
+        def _rhs(self, context):
             s = self._x(context)
             q, v = s[:3], s[3:]
-            rhs = self._forces(context) - self._K @ q - self._C @ v
-            return self._Minv @ rhs
+            return self._forces(context) - self._K @ q - self._C @ v
+
+        def _acc(self, context):
+            acc = self._Minv @ self._rhs(context)
+            if self._external:  # the rack's acceleration is the plant's
+                acc = np.array([self._rack_acc_in.Eval(context)[0], acc[1], acc[2]])
+            return acc
+
+        def _calc_rack_force(self, context, output):
+            """N: the rack equation's right-hand side without the tie rods' force."""
+            rhs = self._rhs(context)
+            output.SetAtIndex(0, rhs[0] - self._input(self._tie_rod, context))
 
         def _energy(self, s):
             """Kinetic + elastic energy (J) of the steering's own springs (not friction)."""
@@ -149,6 +182,11 @@ def Steering_(T):
         # ------------------------------------------------------------ calcs
         def DoCalcTimeDerivatives(self, context, derivatives):
             s = self._x(context)
+            if self._external:
+                acc = self._Minv @ self._rhs(context)
+                derivatives.get_mutable_vector().SetFromVector(
+                    np.array([s[4], s[5], acc[1], acc[2]]))
+                return
             derivatives.get_mutable_vector().SetFromVector(
                 np.concatenate([s[3:], self._acc(context)]))
 

@@ -660,10 +660,11 @@ def SuspensionLoads_(T):
                     m_lock = (c["sign"] * k["toe_lock_stiffness"] * (toe - c["toe_curb"])
                               - k["toe_lock_damping"] * (w @ axis)) * axis
                     forces.append(self._force(c["knuckle"], zero, m_lock, zero))
-                # tie rod on the knuckle
-                tension, u, _ = self._tie_rod(context, i)
-                forces.append(self._force(c["knuckle"], c["tie_rod_outer_K"], zero,
-                                          -tension * u))
+                # tie rod on the knuckle (unless a force element of the plant)
+                if not k.get("tie_rod_elements", False):
+                    tension, u, _ = self._tie_rod(context, i)
+                    forces.append(self._force(c["knuckle"], c["tie_rod_outer_K"], zero,
+                                              -tension * u))
                 # strut on the lower arm (unless it is a force element of the plant)
                 if not k.get("strut_element", False):
                     compression, us, _ = self._strut(context, i)
@@ -701,6 +702,7 @@ class SuspensionModel:
     loads: object
     corners: dict
     curb: object
+    rack_joint: object = None  # the rack's PrismaticJoint (tie_rod_elements only)
 
     def state_indices(self, side):
         """Indices into the plant state [q; v] of one corner's coordinates.
@@ -763,7 +765,7 @@ def _loads_constants(vehicle, *, static_wheel_load, hub_force_size, lateral_forc
 def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass=True,
                    static_wheel_load=None, hub_force_size=2, lateral_force=True,
                    curb=None, toe_lock_stiffness=0.0, toe_lock_damping=0.0, speed=None,
-                   strut_element=False):
+                   strut_element=False, rack_mass=None):
     """Add a plant named "plant" with the corner(s) and the loads system.
 
     The plant's applied-spatial-force input and the loads system's kinematic
@@ -797,6 +799,14 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
             fixed), and the loads system only reports it (``{side}_strut_force``). The
             compiled form uses it (the plant's C++ element is cheaper than the strut's
             kinematics as expressions); the two give the same dynamics (tests).
+        rack_mass: None (default): the rack is the steering system's, its state the
+            ``rack_state`` input; a mass (kg, the steering's M_r + I_p / r_p^2): the rack
+            is a body of the plant on a prismatic joint along the vehicle's y axis
+            (``rack_slide``, ``SuspensionModel.rack_joint``), the tie rods are
+            ``LinearSpringDamper`` elements between it and the knuckles (the same law:
+            k (L - L0) + c dL/dt), and the loads system only reports their forces (its
+            ``rack_state`` input must then carry the rack joint's state). The steering's
+            ``external_rack`` arrangement goes with it.
 
     Returns:
         :class:`SuspensionModel`.
@@ -820,19 +830,30 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
     corners = {side: add_corner(plant, vehicle, side=side,
                                 include_tread_ring_mass=include_tread_ring_mass)
                for side in sides}
+    s_ = vehicle.suspension
     if strut_element:
-        s_ = vehicle.suspension
         for c in corners.values():
             plant.AddForceElement(LinearSpringDamper(
                 plant.world_body(), c.to_world(c.kin.strut_chassis), c.lca_body,
                 c.strut_lca_L, curb.strut_free_length, s_.spring_stiffness,
                 s_.damper_coefficient))
+    rack_joint = None
+    if rack_mass is not None:
+        rack = plant.AddRigidBody("rack", SpatialInertia(
+            float(rack_mass), np.zeros(3), UnitInertia(1e-4, 1e-4, 1e-4)))
+        rack_joint = plant.AddJoint(PrismaticJoint(
+            "rack_slide", plant.world_frame(), rack.body_frame(), [0.0, 1.0, 0.0]))
+        for c in corners.values():  # the rack frame is the world frame at x_rack = 0
+            plant.AddForceElement(LinearSpringDamper(
+                c.knuckle_body, c.tie_rod_outer_K, rack, c.to_world(c.kin.tie_rod_inner),
+                s_.tie_rod_free_length, s_.tie_rod_stiffness, s_.tie_rod_damping))
     plant.Finalize()
     consts = _loads_constants(vehicle, static_wheel_load=static_wheel_load,
                               hub_force_size=hub_force_size, lateral_force=lateral_force,
                               toe_lock_stiffness=toe_lock_stiffness,
                               toe_lock_damping=toe_lock_damping, speed=speed)
     consts["strut_element"] = bool(strut_element)
+    consts["tie_rod_elements"] = rack_mass is not None
     descr = []
     for side, c in corners.items():
         descr.append({
@@ -856,7 +877,8 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
                     loads.GetInputPort("body_spatial_velocities"))
     builder.Connect(loads.GetOutputPort("spatial_forces"),
                     plant.get_applied_spatial_force_input_port())
-    model = SuspensionModel(plant=plant, loads=loads, corners=corners, curb=curb)
+    model = SuspensionModel(plant=plant, loads=loads, corners=corners, curb=curb,
+                            rack_joint=rack_joint)
     for side, c in corners.items():
         q = side_coordinates(curb.q, side)
         for name in ("lca_slide", "uca_slide"):

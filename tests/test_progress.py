@@ -43,10 +43,17 @@ def test_rate_limited_one_line_per_interval(monkeypatch):
         clock.now += 0.01  # 10 s in total
         p.update()
     p.close()
-    lines = stream.getvalue().splitlines()
+    raw = stream.getvalue()
+    lines = raw.splitlines()
     # first update, then about one per second, then the final line
     assert 10 <= len(lines) <= 12
-    assert all(line.count("\n") == 0 for line in lines)
+    # each write is one whole line: newline-terminated, no carriage returns, no two
+    # lines run together (measured: 11 lines, 11 newlines, one "cases:" per line)
+    assert raw.endswith("\n") and raw.count("\n") == len(lines) and "\r" not in raw
+    assert all(line.startswith("cases: ") and line.count("cases:") == 1 for line in lines)
+    # one line per 1 s interval = per 100 items at 0.01 s each (measured steps: all 100)
+    done = [int(line.split()[1].split("/")[0]) for line in lines]
+    assert all(99 <= b - a <= 101 for a, b in zip(done[:-2], done[1:-1], strict=True))
     assert lines[-1].startswith("cases: 1000/1000 (100%), 10 s elapsed")
 
 

@@ -125,12 +125,16 @@ def test_thesis_check_linearised_15_lbf():
 
 def test_linearised_rig_matches_small_amplitude_time_domain():
     f_lin = linear_resonance_hz(VEHICLE)  # friction stuck
-    grid = f_lin + np.array([-0.4, -0.2, 0.0, 0.2, 0.4])
+    # A 0.2 Hz grid deliberately not centred on f_lin (offset 0.05 Hz), so the parabolic
+    # vertex through the top three points is not pulled onto f_lin by construction.
+    grid = f_lin + np.array([-0.35, -0.15, 0.05, 0.25, 0.45])
     r = sweep(VEHICLE, grid, force_amplitude_n=0.002 * LBF_TO_N, friction_model="iwan",
               settings=SweepSettings(first_settle_periods=40, settle_periods=20,
                                      block_periods=8))
-    f_td, _ = peak_of(grid, r["sw_accel_amplitude"])
-    assert f_td == pytest.approx(f_lin, rel=0.02)
+    f_td, _ = peak_of(grid, r["sw_accel_amplitude"])  # parabolic peak, between grid points
+    # measured f_td - f_lin = +0.0066 Hz (+0.03 %; +0.0032 Hz on the centred grid);
+    # tolerance 0.03 Hz, under a sixth of the 0.2 Hz grid step
+    assert f_td == pytest.approx(f_lin, abs=0.03)
     assert 0 < np.argmax(r["sw_accel_amplitude"]) < grid.size - 1  # a real peak
 
 

@@ -54,8 +54,14 @@ def test_initial_state_carries_the_corner_load(truck):
     vm = build_corner(truck, friction="linear", nonuniformity=nu)
     ctx = vm.default_context()
     fz = vm.diagram.GetOutputPort("hub_force_left").Eval(ctx)[1]
-    assert fz == pytest.approx(default_static_wheel_load(truck, include_tread_ring_mass=False),
-                               rel=1e-9)
+    # Independent of the helper: the documented corner load (road on tire) less the weight
+    # of the tread ring, a tire body of its own, at Drake's default |g| = 9.81 m/s^2.
+    # measured 6891.7224 N = 6960 - 6.96 * 9.81 to 1e-16 rel; tolerance 1e-9 (9.80665
+    # instead of 9.81 is off by 3.4e-6 and fails)
+    want = truck.suspension.corner_load - truck.tire.ring_mass * 9.81
+    assert fz == pytest.approx(want, rel=1e-9)
+    assert want == pytest.approx(
+        default_static_wheel_load(truck, include_tread_ring_mass=False), rel=1e-12)
     # Uniform tire, rack centred: the curb is (nearly) static, no nibble at all.
     run = simulate_vehicle(truck, model="corner", friction="linear", nonuniformity=nu,
                            duration=0.6, accuracy=1e-5)
@@ -131,9 +137,19 @@ def test_shop_condition_runs(truck):
                            duration=1.0)
     s = run.summary
     assert s["condition"] == "shop" and math.isfinite(s["sw_accel_order1_dps2"])
-    # On stands the rim weight's force reaches the hub unreduced by the contact patch.
+    # On stands no contact patch holds the tread ring: the hub feels the rim weight's
+    # centrifugal force m_w R_H Omega^2 plus the sidewall force of the free ring as it
+    # follows the moving hub, here a share taken off (the old "unreduced" 1.0x fails).
+    # Independent path: the linearised shop corner's steady order-1 hub force.
     analytic = 0.028 * truck.tire.rim_radius * (run.speed / truck.tire.rolling_radius) ** 2
-    assert s["sw_accel_order1_dps2"] > 0 and 0.5 * analytic < s["t1h_N"] < 3 * analytic
+    from nibble_drake.analysis.vehicle_linear import order1_response
+
+    lin = order1_response(truck, model="corner", friction="linear", condition="shop")
+    assert s["sw_accel_order1_dps2"] > 0
+    # measured 42.68 N against 42.97 N linearised (-0.7 %, the 1 s run's transient; a 2 s
+    # run agrees to 0.002 %) = 0.865 x m_w R_H Omega^2; tolerance 2 %
+    assert s["t1h_N"] == pytest.approx(lin["t1h_N"], rel=0.02)
+    assert 0.8 * analytic < lin["t1h_N"] < analytic  # measured 0.871 x
 
 
 @pytest.mark.slow

@@ -83,8 +83,10 @@ def test_bank_loop_matches_describing_function():
     in_phase = 2 * np.trapezoid(ff * np.sin(w * tt), tt) / (tt[-1] - tt[0])
     quad = 2 * np.trapezoid(ff * np.cos(w * tt), tt) / (tt[-1] - tt[0])
     ke = bank_complex_stiffness(amp, k, f, n=8.0)
-    assert in_phase / amp == pytest.approx(ke.real, rel=0.03)
-    assert quad / amp == pytest.approx(ke.imag, rel=0.06)
+    # measured in-phase -0.25 %, quadrature +1.26 % (projection on the logged steps);
+    # tolerances 0.75 % (3x) and 2.5 % (2x)
+    assert in_phase / amp == pytest.approx(ke.real, rel=0.0075)
+    assert quad / amp == pytest.approx(ke.imag, rel=0.025)
     assert ke.imag > 0  # energy lost per cycle pi Im(k) A^2 > 0
 
 
@@ -93,7 +95,8 @@ def test_bank_force_saturates_at_breakaway():
     k, f = iwan_elements(p)
     _, force = _drive(JenkinsBank(stiffness=k, slip_force=f, smoothing_exponent=8.0),
                       0.05, 10.0, periods=2.0)
-    assert np.max(np.abs(force)) == pytest.approx(0.45, rel=0.02)
+    # measured +1.3e-4 above the breakaway 0.45 N; tolerance 5e-4 (4x)
+    assert np.max(np.abs(force)) == pytest.approx(0.45, rel=5e-4)
 
 
 def test_thesis_mesh_stiffness_eq_5_7():

@@ -71,6 +71,7 @@ def _hand_geometry(vehicle, lca_angle=None):
         "trail_mm": 1e3 * (ground[0] - contact[0]),
         "tie_rod_distance": float(np.linalg.norm(tr_outer - np.array(g.tie_rod_inner_joint))),
         "theta": theta,
+        "kingpin": k, "lower_joint": lbj, "tie_rod_outer": tr_outer,
     }
 
 
@@ -79,17 +80,35 @@ def test_curb_alignment_matches_hand_calculation(rig, curb, vehicle):
     al = corner_report(curb, rig.model, "left")["alignment"]
     # The static solution carries bushing and tie-rod compliance under the
     # curb load, so agree to a few hundredths of a degree / a fraction of a mm.
-    assert math.degrees(al["caster"]) == pytest.approx(hand["caster_deg"], abs=0.15)
-    assert math.degrees(al["kpi"]) == pytest.approx(hand["kpi_deg"], abs=0.15)
-    assert 1e3 * al["scrub"] == pytest.approx(hand["scrub_mm"], abs=1.0)
-    assert 1e3 * al["trail"] == pytest.approx(hand["trail_mm"], abs=1.0)
+    # measured +0.064 deg, +0.027 deg, -0.19 mm, +0.21 mm; tolerances 1.4-1.8x that
+    assert math.degrees(al["caster"]) == pytest.approx(hand["caster_deg"], abs=0.1)
+    assert math.degrees(al["kpi"]) == pytest.approx(hand["kpi_deg"], abs=0.05)
+    assert 1e3 * al["scrub"] == pytest.approx(hand["scrub_mm"], abs=0.3)
+    assert 1e3 * al["trail"] == pytest.approx(hand["trail_mm"], abs=0.3)
     # Spin axis = corner y at the rigid curb configuration: camber and toe are
     # only what compliance adds (small), toe from the tie rod's static stretch.
     assert abs(math.degrees(al["camber"])) < 0.1
-    lever = np.hypot(*vehicle.suspension.geometry.knuckle_tie_rod_joint[:2])
+    # Signs (systems/suspension.py): tie-rod force tension positive, toe > 0 toe-in. The
+    # outer tie-rod joint is ahead of the kingpin (knuckle x = +0.131 m), so a compressed
+    # (shortened) rod pulls the front of the wheel inboard: toe-in. toe = G * stretch with
+    # G = d(toe)/d(rod length) < 0 for a rigid turn about the kingpin (a convention of
+    # opposite signs, not a bug; measured G = -7.40 /m, about -1/lever, lever 0.141 m).
     stretch = corner_report(curb, rig.model, "left")["tie_rod_force"] \
         / vehicle.suspension.tie_rod_stiffness
-    assert abs(al["toe"]) == pytest.approx(abs(stretch) / lever, rel=0.5)
+    k, lbj, outer = hand["kingpin"], hand["lower_joint"], hand["tie_rod_outer"]
+    rod = outer - np.asarray(vehicle.suspension.geometry.tie_rod_inner_joint)
+    G = np.cross(k, [0.0, 1.0, 0.0])[0] / (np.cross(k, outer - lbj) @ rod / np.linalg.norm(rod))
+    assert stretch < 0 and al["toe"] > 0  # measured -0.385 mm, +3.42e-3 rad
+    # The rest of the toe is the arms' and joints' compliance: what remains with a 30x
+    # stiffer rod (the stiff rod's own small stretch taken off), measured +0.67e-3 rad.
+    stiff = with_parameter(vehicle, "suspension.tie_rod_stiffness",
+                           30 * vehicle.suspension.tie_rod_stiffness)
+    stiff_rig = build_suspension_rig(stiff)
+    rep = corner_report(solve_static(stiff_rig), stiff_rig.model, "left")
+    rest = rep["alignment"]["toe"] - G * rep["tie_rod_force"] / stiff.suspension.tie_rod_stiffness
+    # measured 3.416e-3 against 2.849e-3 (rod) + 0.667e-3 (rest) = 3.517e-3: -2.9 %;
+    # tolerance 6 % (a wrong sign of the rod's share gives -2.2e-3)
+    assert al["toe"] == pytest.approx(G * stretch + rest, rel=0.06)
     # Sanity of the hand numbers themselves (Table 4.1 read as documented).
     assert 5.0 < hand["caster_deg"] < 8.0 and 12.0 < hand["kpi_deg"] < 17.0
 

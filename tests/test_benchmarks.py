@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -25,9 +27,18 @@ def test_quick_benchmark_prints_one_json_object_and_a_table(tmp_path):
         < 1e-12
     assert peer["peak_rss_mb"] > 50 and doc["cases"]["baseline"]["peak_rss_mb"] > 50
     sweep = doc["cases"]["sweep"]
-    # Either the placeholder (module missing) or the real comparison.
-    assert sweep.get("status") == "not available" or (
-        "periodic" in sweep and sweep["time_domain_checks"][0]["time_sw_accel_order1_dps2"] > 0)
+    # The real comparison (the sweep case has no placeholder): the harmonic balance
+    # against the time domain at 75 mph (quick mode's one check), within the case's 5 %.
+    assert "status" not in sweep
+    (check,) = sweep["time_domain_checks"]
+    assert check["speed_mph"] == 75.0 and check["time_sw_accel_order1_dps2"] > 0
+    assert check["rel_diff"] == pytest.approx(
+        check["periodic_sw_accel_order1_dps2"] / check["time_sw_accel_order1_dps2"] - 1.0,
+        abs=1e-12)
+    assert sweep["max_rel_diff_periodic_vs_time"] == abs(check["rel_diff"])
+    assert abs(check["rel_diff"]) <= 0.05  # measured +0.71 % (1299.0 vs 1289.9 deg/s^2)
+    # the study path's shared linearisation = the per-speed one (measured 6.7e-14)
+    assert sweep["periodic"]["shared_max_rel_diff"] < 1e-9
     text = md.read_text()
     assert text.startswith("# Benchmark results (quick)")
     table = [ln for ln in text.splitlines() if ln.startswith("|")]

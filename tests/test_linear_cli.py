@@ -38,6 +38,37 @@ def test_frf_json_and_peak():
     assert f.size == 581 and f[0] == 1.0 and f[-1] == pytest.approx(30.0)
     assert data["units"] == "rad/s^2 / N"
     assert len(data["magnitude"]) == f.size == len(data["phase_deg"])
+    # The peak: the grid's largest magnitude ...
+    peak, mag = data["peak"], np.array(data["magnitude"])
+    k = int(np.argmax(mag))
+    assert peak["frequency_hz"] == f[k] and peak["magnitude"] == mag[k]
+    # ... against an independent path: the same linearised corner (75 mph, stuck) by modal
+    # superposition H(s) = sum_i C v_i (w_i^T B) / (s - lambda_i) + D, on a 0.5 mHz grid.
+    import math
+
+    from nibble_drake.analysis import vehicle_linear as vl
+    from nibble_drake.units import mph_to_mps
+    from nibble_drake.vehicle import load_vehicle
+
+    vlm = vl.linearize_vehicle(load_vehicle(), model="corner", speed=mph_to_mps(75.0))
+    A, B, C, D = vlm.matrices(peak["frequency_hz"])
+    i, o = vlm.base.input_index("tie_rod_force"), vlm.base.output_index("sw_accel")
+    lam, V = np.linalg.eig(A)
+    cv, wb = C[o] @ V, np.linalg.solve(V, B[:, i])
+
+    def modal(hz):
+        return abs(cv @ (wb / (2j * math.pi * hz - lam)) + D[o, i])
+
+    fine = np.arange(peak["frequency_hz"] - 0.1, peak["frequency_hz"] + 0.1, 5e-4)
+    h = np.array([modal(x) for x in fine])
+    # measured reported 1.966659 vs modal 1.966659 at 23.75 Hz (6.6e-14); tolerance 1e-9
+    assert peak["magnitude"] == pytest.approx(modal(peak["frequency_hz"]), rel=1e-9)
+    # measured fine peak 23.766 Hz, 1.967420: the 0.05 Hz grid's 23.75 Hz is 0.016 Hz off
+    # and 0.039 % low; tolerances half the grid step and 0.1 %
+    assert abs(peak["frequency_hz"] - fine[np.argmax(h)]) <= 0.025
+    assert peak["magnitude"] == pytest.approx(h.max(), rel=1e-3) and peak["magnitude"] <= h.max()
+    # and it is the steering-wheel torsion mode (measured 23.739 Hz, zeta 0.024: 0.011 Hz)
+    assert abs(peak["frequency_hz"] - vl.steering_mode(vlm.modes()).frequency_hz) < 0.05
 
 
 def test_campbell_json_crossings():

@@ -235,15 +235,24 @@ def test_resonance_from_a_speed_series_is_the_steering_mode(vehicle, core):
     from nibble_drake.analysis.gap.features import RunFeatures
     from nibble_drake.analysis.gap.locate import resonance
     from nibble_drake.analysis.vehicle_linear import linearize_vehicle
+    from nibble_drake.analysis.vehicle_response import speed_sweep
 
     fm = ForwardModel(vehicle, friction="stuck")  # the stuck modes below
+    speeds = np.arange(55.0, 90.0, 2.5)
+    # "Measured": an independent path to the same series, vehicle_linear's axle (linear
+    # friction, stuck) swept by vehicle_response.speed_sweep with the same 28 g weight.
+    other = speed_sweep(vehicle, speeds, imbalance_g=28.0, model="axle", method="linear",
+                        friction_model="linear")
     feats, preds = [], []
-    for s in np.arange(55.0, 90.0, 2.5):
+    for s, y in zip(speeds, other.phasor, strict=True):
         run = _meta(s)
         p = fm.predict(run)
         wheel = excitation_of(run, vehicle).frequency_hz
-        feats.append(RunFeatures(run=run, wheel_hz=wheel, phasors=p, noise={}))
+        feats.append(RunFeatures(run=run, wheel_hz=wheel, noise={},
+                                 phasors={"sw_angular_acceleration": {1: complex(y)}}))
         preds.append(p)
+        # measured: the two paths' order-1 SW acceleration within 0.09-0.56 %; tolerance 1 %
+        assert abs(y) == pytest.approx(abs(p["sw_angular_acceleration"][1]), rel=0.01)
     res = resonance(feats, preds)
     vlm = linearize_vehicle(vehicle, model="axle", speed=SPEED * MPH_TO_MPS, condition="road",
                             friction_model="linear")
@@ -252,7 +261,9 @@ def test_resonance_from_a_speed_series_is_the_steering_mode(vehicle, core):
              and m.label.endswith("L+R") and 10 < m.frequency_hz < 18]
     assert len(modes) == 1
     assert res["simulated_hz"] == pytest.approx(modes[0].frequency_hz, abs=0.3)
-    assert res["measured_hz"] == res["simulated_hz"]
+    # measured 13.780 Hz (vehicle_linear path) against 13.779 Hz (forward model); tolerance
+    # 0.01 Hz (a 1 mph shift of the speed series moves the peak by ~0.19 Hz)
+    assert res["measured_hz"] == pytest.approx(res["simulated_hz"], abs=0.01)
 
 
 @pytest.mark.parametrize("speed", [60.0, 72.0])

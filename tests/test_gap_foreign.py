@@ -251,6 +251,24 @@ def test_modal_runs_alone_locate_a_steering_gap_in_band(tmp_path, vehicle, forwa
                    effects=["steering_dissipation", "strain_gauge_gain"])
     assert res["effects"] == ["steering_dissipation"]
     assert res["location"]["speeds_mph"] == []
-    assert res["location"]["band_hz"][0] >= 10.0 and res["location"]["band_hz"][1] <= 18.0
+    # The resonance region of the standing axle: the half-power band of the nominal
+    # model's SW acceleration per shaker force (100 N), on a 0.1 Hz grid independent of
+    # the runs; measured peak 10.45 Hz, half-power band 9.5-13.4 Hz. The dissipation's
+    # band is the shaker frequencies inside it (10, 11, 12, 13 Hz of the 10-18 Hz runs):
+    # measured [10.001, 12.999] Hz; tolerance 0.05 Hz (the runs' frequency estimate).
+    grid = np.arange(8.0, 20.0, 0.1)
+    frf = []
+    for f in grid:
+        meta = Run(name="x", test="modal", sample_rate_hz=2048.0, time=np.arange(2.0),
+                   channels={}, shaker=Shaker(100.0, float(f)))
+        ref = PhaseReference(frequency_hz=float(f), side=None, offset_rad=None,
+                             shaker_force=100.0 + 0j)
+        frf.append(abs(forward.predict(meta, reference=ref)["sw_angular_acceleration"][1]))
+    frf = np.array(frf)
+    half = grid[frf >= frf.max() / math.sqrt(2)]
+    inside = [f for f in np.arange(10.0, 18.5, 1.0) if half.min() <= f <= half.max()]
+    band = res["location"]["gaps"][0]["band_hz"]
+    assert res["location"]["gaps"][0]["effect"] == "steering_dissipation"
+    assert band == pytest.approx([min(inside), max(inside)], abs=0.05)
     mr = res["location"]["modal_resonance"]
     assert 10.0 < mr["simulated_hz"] < 15.5  # the 100 N shaker lets the Iwan mesh slip

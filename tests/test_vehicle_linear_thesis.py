@@ -190,7 +190,7 @@ def _cli(*argv):
     return json.loads(p.stdout)
 
 
-def test_cli_modes_and_periodic_sweep_with_thesis_friction(tmp_path, periodic):
+def test_cli_modes_and_periodic_sweep_with_thesis_friction(tmp_path, vehicle, periodic):
     """``modes --friction thesis`` (operating state: F_TR in N) and ``sweep --method
     periodic --friction thesis`` give the library's numbers."""
     data = _cli("modes", "--speed-mph", "75", "--model", "corner", "--friction", "thesis")
@@ -200,8 +200,20 @@ def test_cli_modes_and_periodic_sweep_with_thesis_friction(tmp_path, periodic):
         periodic["thesis_mesh"]["tie_rod_force_amplitude_N"], rel=1e-6)
     # stuck = eq. 5.6 at zero force; softened at the operating force
     assert data["stuck_steering_mode"]["frequency_hz"] > data["steering_mode"]["frequency_hz"]
-    sw = _cli("sweep", "--speeds-mph", "75", "--method", "periodic", "--friction", "thesis",
-              "--model", "corner", "--out", str(tmp_path / "sweep"))
+    # 75 mph (the library's case) and three speeds around the peak: with the thesis
+    # friction the softening response climbs to 81 mph and drops at 82 (the branch ends).
+    sw = _cli("sweep", "--speeds-mph", "75,80,81,82", "--method", "periodic", "--friction",
+              "thesis", "--model", "corner", "--out", str(tmp_path / "sweep"))
     assert sw["sw_accel_order1_dps2"][0] == pytest.approx(periodic["sw_accel_order1_dps2"],
                                                           rel=1e-6)
-    assert sw["critical_speed_mph"] == 75.0
+    # Independent path: the study sweep (vehicle_response.speed_sweep, one shared
+    # linearisation) on a 1 mph grid 76-84 mph peaks at the same grid speed; measured
+    # 2294.7 / 2347.6 / 1571.7 deg/s^2 at 80 / 81 / 82 mph by both paths (1e-12 apart).
+    from nibble_drake.analysis.vehicle_response import speed_sweep
+
+    grid = np.arange(76.0, 85.0, 1.0)
+    lib = speed_sweep(vehicle, grid, imbalance_g=28.0, model="corner", method="periodic",
+                      friction_model="thesis")
+    assert 0 < np.argmax(lib.sw_accel_dps2) < grid.size - 1  # an interior peak
+    assert sw["critical_speed_mph"] == grid[np.argmax(lib.sw_accel_dps2)] == 81.0
+    assert sw["sw_accel_order1_dps2"][1:] == pytest.approx(lib.sw_accel_dps2[4:7], rel=1e-6)

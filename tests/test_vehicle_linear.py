@@ -130,13 +130,22 @@ def test_acceptance_steering_torsion_in_nibble_band(vehicle):
         {n: 0.0 for n in model.contacts}).modes()).frequency_hz > 16.0
 
 
-@pytest.mark.xfail(strict=False, reason="issue-7 acceptance not met by the model: order 1 "
-                   "meets the 28 g steering-wheel branch at 65-69 mph (docs/analysis.md)")
 def test_acceptance_order1_crosses_steering_torsion_between_70_and_80_mph(vehicle):
-    model, _ = vl.operating_friction_model(vehicle, model="corner", speed=SPEED)
+    """Issue 7's acceptance (order 1 crosses the steering-wheel torsion at the 28 g
+    amplitude between 70 and 80 mph) is a known, documented limitation of this model
+    (docs/analysis.md, issue 7 blocked): with the amplitude held at its 75 mph value the
+    steering-wheel mode is at 12.15 Hz, which order 1 meets at 65.2 mph. This test pins
+    what the model gives, so a change is noticed either way: a drift of the mode, or the
+    model reaching the window (then this test fails and the acceptance is met: make it
+    the 70-80 mph check). It was a non-strict xfail, which no outcome could fail."""
+    model, info = vl.operating_friction_model(vehicle, model="corner", speed=SPEED)
+    assert info["converged"]
     m = vl.steering_mode(model.modes())
+    assert m.label == "steering-wheel torsion"
     crossing_mph = 75.0 * m.frequency_hz / model.wheel_hz  # modes are speed-independent
-    assert 70.0 <= crossing_mph <= 80.0
+    # measured 12.145 Hz at the 13.971 Hz order 1 of 75 mph: 65.20 mph; tolerance 0.3 mph
+    assert crossing_mph == pytest.approx(65.2, abs=0.3)
+    assert crossing_mph < 70.0  # the acceptance window is not met (documented)
 
 
 def test_crossing_window_is_set_by_the_toe_mode(vehicle):

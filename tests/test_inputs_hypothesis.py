@@ -25,7 +25,12 @@ from nibble_drake.cli import main
 from nibble_drake.commands.common import parse_grid, parse_number
 from nibble_drake.errors import InputError
 from nibble_drake.params import Vehicle
-from nibble_drake.vehicle import VehicleFileError, default_vehicle_path, load_vehicle
+from nibble_drake.vehicle import (
+    VehicleFileError,
+    default_vehicle_path,
+    load_vehicle,
+    validation_errors,
+)
 
 COUNTS = {}
 
@@ -293,6 +298,33 @@ def _yaml(doc):
     return yaml.safe_dump(doc, allow_unicode=True)
 
 
+LOADED = {}
+
+
+def _assert_valid_vehicle(vehicle, name):
+    """What a loaded vehicle must be (module docstring: a valid result): a Vehicle, no
+    rule broken (vehicle.validation_errors), and, checked here independently of those
+    rules, every leaf of the type of the built-in's leaf (a number stays a finite
+    number, a list keeps its length, a string stays a string)."""
+    LOADED[name] = LOADED.get(name, 0) + 1
+    assert isinstance(vehicle, Vehicle)
+    assert validation_errors(vehicle) == []
+    for path, default in _leaf_paths(load_vehicle()):
+        leaf = vehicle
+        for key in path:
+            leaf = getattr(leaf, key)
+        if isinstance(default, bool):
+            assert isinstance(leaf, bool), path
+        elif isinstance(default, int | float):
+            assert isinstance(leaf, int | float) and not isinstance(leaf, bool), path
+            assert math.isfinite(leaf), path
+        elif isinstance(default, list):
+            assert isinstance(leaf, list) and len(leaf) == len(default), path
+            assert all(math.isfinite(x) for x in leaf), path
+        elif isinstance(default, str):
+            assert isinstance(leaf, str), path
+
+
 @st.composite
 def bad_vehicle_docs(draw):
     """A partial vehicle document with one definite error."""
@@ -391,15 +423,21 @@ def test_mutated_full_vehicle_file(data):
     node = raw
     for key in path[:-1]:
         node = node[key]
-    if data.draw(st.booleans()):
+    how = data.draw(st.sampled_from(["value", "key", "scale"]))
+    if how == "value":
         node[path[-1]] = data.draw(json_values)
-    else:
+    elif how == "key":
         node.pop(path[-1])
         node[data.draw(st.text(min_size=1, max_size=8))] = data.draw(json_values)
+    else:  # a plausible edit that may well load: a number scaled by 0.5-2
+        value = node.get(path[-1])
+        assume(isinstance(value, int | float) and not isinstance(value, bool))
+        node[path[-1]] = type(value)(value * data.draw(st.floats(0.5, 2.0)))
     try:
-        load_vehicle(data=_yaml(raw))
+        vehicle = load_vehicle(data=_yaml(raw))
     except VehicleFileError:
-        pass
+        return
+    _assert_valid_vehicle(vehicle, "vehicle_full")
 
 
 @_settings(150)
@@ -410,26 +448,31 @@ def test_mutated_full_vehicle_file(data):
     "friction: {iwan: {n_elements: 1e30}}", "friction: {iwan: {n_elements: 99999999999999999999}}",
     "name: [1]", "2004: f150", "null: 1", "~: ~", "tire:\n  tangential: [1]",
 ]))
+@example(text="tire:\n  ring_mass: 7.5\n")  # loads: checked to be a valid vehicle
 def test_random_yaml_text_fails_cleanly(text):
     _count("vehicle_text")
     try:
-        load_vehicle(data=text)
+        vehicle = load_vehicle(data=text)
     except VehicleFileError:
-        pass
+        return
+    _assert_valid_vehicle(vehicle, "vehicle_text")
 
 
 @_settings(60)
 @given(content=st.binary(max_size=200) | st.text(max_size=60).map(
     lambda t: t.encode("utf-16")))
 @example(content=b"tire:\n  ring_mass: \xff\xfe\n")  # once an internal UnicodeDecodeError
+@example(content=b"steering:\n  sw_inertia: 0.07\n")  # loads: checked to be valid
 def test_vehicle_files_of_random_bytes_fail_cleanly(run_dir, content):
     _count("vehicle_bytes")
     path = run_dir / "b.yaml"
     path.write_bytes(content)
     try:
-        load_vehicle(path)
+        vehicle = load_vehicle(path)
     except VehicleFileError as e:
         assert str(path) in str(e)
+        return
+    _assert_valid_vehicle(vehicle, "vehicle_bytes")
 
 
 # ---------------------------------------------------------------------- grids

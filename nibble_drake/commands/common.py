@@ -1,11 +1,9 @@
 """Options and parsing shared by the commands (grids, vehicle, --json, --out)."""
 
-import math
 from pathlib import Path
 
-import numpy as np
-
 from nibble_drake.errors import InputError
+from nibble_drake.parsing import parse_grid, parse_number  # noqa: F401 - re-exported
 from nibble_drake.vehicle import load_vehicle
 
 
@@ -42,66 +40,3 @@ def out_dir(args):
     except OSError as e:
         raise InputError(f"--out {args.out}: cannot create directory ({e.strerror})") from None
     return path
-
-
-def parse_grid(spec, option, *, minimum=None, maximum=None, positive=False):
-    """Parse a grid option: ``start:stop:step`` (stop included), ``a,b,c`` or ``a``.
-
-    Args:
-        spec: the option's text.
-        option: the option's name, for error messages (e.g. ``--speeds-mph``).
-        minimum, maximum: allowed range (inclusive) of every value.
-        positive: require every value > 0.
-
-    Returns:
-        A numpy array of floats.
-
-    Raises:
-        InputError: naming the option and what was expected.
-    """
-    text = str(spec).strip()
-    expected = f"{option}: expected start:stop:step, a comma list or a number, got {spec!r}"
-    try:
-        if ":" in text:
-            parts = [float(p) for p in text.split(":")]
-            if len(parts) != 3:
-                raise InputError(expected)
-            start, stop, step = parts
-            if not all(math.isfinite(p) for p in parts):
-                raise InputError(f"{option}: values must be finite, got {spec!r}")
-            if step <= 0:
-                raise InputError(f"{option}: step must be > 0, got {step:g}")
-            if stop < start:
-                raise InputError(f"{option}: stop {stop:g} is below start {start:g}")
-            count = (stop - start) / step
-            if not count < 100000:  # also an overflowing (inf) count
-                raise InputError(f"{option}: {spec!r} gives too many points (at most 100000)")
-            n = int(math.floor(count + 1e-9)) + 1
-            values = start + step * np.arange(n)
-        else:
-            values = np.array([float(p) for p in text.split(",") if p.strip() != ""])
-            if values.size == 0:
-                raise InputError(expected)
-    except InputError:
-        raise  # a specific message (InputError is a ValueError too)
-    except ValueError:
-        raise InputError(expected) from None
-    if not np.all(np.isfinite(values)):
-        raise InputError(f"{option}: values must be finite, got {spec!r}")
-    if positive and np.any(values <= 0):
-        raise InputError(f"{option}: values must be > 0, got {spec!r}")
-    if minimum is not None and np.any(values < minimum):
-        raise InputError(f"{option}: values must be >= {minimum:g}, got {spec!r}")
-    if maximum is not None and np.any(values > maximum):
-        raise InputError(f"{option}: values must be <= {maximum:g}, got {spec!r}")
-    with np.errstate(over="ignore", invalid="ignore"):  # rounding huge values overflows
-        rounded = np.round(values, 12)
-    return np.where(np.isfinite(rounded), rounded, values)
-
-
-def parse_number(spec, option, *, minimum=None, maximum=None, positive=False):
-    """Parse one finite number with the same rules as :func:`parse_grid`."""
-    values = parse_grid(spec, option, minimum=minimum, maximum=maximum, positive=positive)
-    if values.size != 1:
-        raise InputError(f"{option}: expected one number, got {spec!r}")
-    return float(values[0])

@@ -13,7 +13,7 @@ import numpy as np
 
 from nibble_drake import units
 from nibble_drake.analysis.signals import order_amplitudes
-from nibble_drake.analysis.vehicle_run import simulate_vehicle
+from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
 from nibble_drake.vehicle import load_vehicle
 
 LADDER = (1e-3, 1e-4, 1e-5, 1e-6)
@@ -300,7 +300,7 @@ def sweep(quick=False):
     quick mode) with the same settings as ``simulate`` and gives the per-case speed-up and
     the agreement there.
     """
-    from nibble_drake.analysis.vehicle_linear import order1_response
+    from nibble_drake.analysis.linear.vehicle import order1_response
 
     vehicle = load_vehicle()
     speeds = [71.0 + 2 * k for k in range(6)] if quick else [60.0 + k for k in range(26)]
@@ -323,7 +323,7 @@ def sweep(quick=False):
     # The study path (analysis.vehicle_response.speed_sweep, used by sensitivity,
     # tolerance and population): one linearisation checked speed-independent at the
     # sweep's ends serves every speed, then one harmonic-balance solve per speed.
-    from nibble_drake.analysis.vehicle_response import speed_sweep
+    from nibble_drake.analysis.linear.vehicle.response import speed_sweep
 
     t0, c0 = time.perf_counter(), time.process_time()
     shared = speed_sweep(vehicle, speeds, imbalance_g=28.0, model="corner", method="periodic",

@@ -23,8 +23,8 @@ import sys
 import numpy as np
 
 from nibble_drake import units
-from nibble_drake.analysis import vehicle_linear as vl
 from nibble_drake.analysis.linear import campbell, track_modes
+from nibble_drake.analysis.linear import vehicle as vl
 from nibble_drake.commands.common import parse_grid
 from nibble_drake.systems.friction import empirical_resonance_hz
 from nibble_drake.vehicle import load_vehicle

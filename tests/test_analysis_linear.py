@@ -347,7 +347,7 @@ def test_campbell_crossings_of_known_lines(tmp_path):
 
 # ----------------------------------------------------------------- animation
 def test_mode_animation_writes_standalone_html(tmp_path):
-    from nibble_drake.analysis.mode_animation import animate_mode_html
+    from nibble_drake.analysis.linear.mode_animation import animate_mode_html
 
     try:
         from pydrake.geometry import Meshcat

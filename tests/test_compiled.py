@@ -14,7 +14,7 @@ import dataclasses as dc
 import numpy as np
 import pytest
 
-from nibble_drake.analysis.vehicle_run import simulate_vehicle
+from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
 from nibble_drake.diagrams.corner import build_vehicle_model
 from nibble_drake.errors import InputError
 from nibble_drake.params import ForceVariationHarmonic, HsuResults

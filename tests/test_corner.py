@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from nibble_drake import units
-from nibble_drake.analysis.vehicle_run import simulate_vehicle
+from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
 from nibble_drake.diagrams.corner import build_corner, build_vehicle_model
 from nibble_drake.diagrams.cosim import build_corner_cosim, initialize_corner_cosim
 from nibble_drake.params import ForceVariationHarmonic, HsuResults, Nonuniformity

@@ -56,7 +56,7 @@ def test_wheel_weight_phasor_matches_the_tire_rim_force(vehicle):
 def test_wheel_weight_excitation_equals_vehicle_linear_blocked_hub_force(vehicle, side):
     """The analytic rim-weight force on each side = blocked_hub_force of the axle's own tire
     model (vehicle_linear, an independent numerical path through the ring model)."""
-    from nibble_drake.analysis.vehicle_linear import blocked_hub_force, linearize_vehicle
+    from nibble_drake.analysis.linear.vehicle import blocked_hub_force, linearize_vehicle
     from nibble_drake.params import Nonuniformity
 
     vlm = linearize_vehicle(vehicle, model="axle", speed=SPEED * MPH_TO_MPS, condition="road",
@@ -112,7 +112,7 @@ def test_wheel_offset_rotates_the_other_wheels_part(vehicle):
 def test_modal_prediction_is_the_shaker_force_frf(vehicle):
     """A modal run's prediction (friction stuck) = the standing axle's shaker_force FRF
     (vehicle_linear) times the force, times the sensor response."""
-    from nibble_drake.analysis.vehicle_linear import linearize_vehicle
+    from nibble_drake.analysis.linear.vehicle import linearize_vehicle
     from nibble_drake.systems.sensors import frequency_response
 
     fm = ForwardModel(vehicle, friction="stuck")
@@ -205,7 +205,7 @@ def test_forward_model_matches_the_time_domain(vehicle, weights):
     linear FRF vs the Drake time domain of the axle (simulate_vehicle, linear friction),
     a left weight alone and weights on both rims at 180 deg phasing (the right wheel's
     angle convention and the mirror symmetry checked against an independent path)."""
-    from nibble_drake.analysis.vehicle_run import simulate_vehicle
+    from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
     from nibble_drake.params import Nonuniformity
 
     nu = {s: Nonuniformity() for s in ("left", "right")}
@@ -234,7 +234,7 @@ def test_resonance_from_a_speed_series_is_the_steering_mode(vehicle, core):
     lightly damped ~14 Hz steering mode of the linearised axle."""
     from nibble_drake.analysis.gap.features import RunFeatures
     from nibble_drake.analysis.gap.locate import resonance
-    from nibble_drake.analysis.vehicle_linear import linearize_vehicle
+    from nibble_drake.analysis.linear.vehicle import linearize_vehicle
 
     fm = ForwardModel(vehicle, friction="stuck")  # the stuck modes below
     feats, preds = [], []
@@ -260,7 +260,7 @@ def test_operating_friction_is_the_harmonic_balance_of_vehicle_linear(vehicle, s
     """With the vehicle's Iwan friction the forward model's nominal = the first-harmonic
     balance of vehicle_linear.order1_response(method="periodic") (its own blocked hub
     force and amplitude iteration), and differs from the stuck-friction model."""
-    from nibble_drake.analysis.vehicle_linear import order1_response
+    from nibble_drake.analysis.linear.vehicle import order1_response
     from nibble_drake.params import Nonuniformity
 
     assert vehicle.friction.model == "iwan"

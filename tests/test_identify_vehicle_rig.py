@@ -12,14 +12,13 @@ import math
 import numpy as np
 import pytest
 
-from nibble_drake.analysis import vehicle_linear as vl
-from nibble_drake.analysis.identify_steering import (
+from nibble_drake.analysis.identification.identify_steering import (
     FREE_RACK_END,
     VehicleRig,
-    _parabolic_peak,
-    df_resonance_hz,
     identify,
 )
+from nibble_drake.analysis.identification.rig_response import _parabolic_peak, df_resonance_hz
+from nibble_drake.analysis.linear import vehicle as vl
 from nibble_drake.errors import InputError
 from nibble_drake.units import LBF_TO_N
 

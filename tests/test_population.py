@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 from scipy.stats import norm
 
-from nibble_drake.analysis import standin_cases
-from nibble_drake.analysis.population import (
+from nibble_drake.analysis.studies import standin_cases
+from nibble_drake.analysis.studies.population import (
     draw_tires,
     plot_distribution,
     population_cases,
     summarize,
 )
-from nibble_drake.analysis.sweep import ProcessExecutor, SerialExecutor, Study, run_study
+from nibble_drake.analysis.studies.sweep import ProcessExecutor, SerialExecutor, Study, run_study
 from nibble_drake.errors import InputError
 
 SPEEDS = [float(s) for s in np.arange(60.0, 86.0, 1.0)]
@@ -38,7 +38,7 @@ def test_population_fraction_matches_truncated_normal(tmp_path):
     """Linear stand-in: peak = imbalance * G_max, so P(peak > thr) is a normal tail."""
     mu, sd, n = 20.0, 8.0, 1000
     tires = draw_tires(n, imbalance_mean_g=mu, imbalance_sd_g=sd, seed=11)
-    study = Study("population", "nibble_drake.analysis.standin_cases:two_dof_peak",
+    study = Study("population", "nibble_drake.analysis.studies.standin_cases:two_dof_peak",
                   population_cases(tires), fixed={"speeds_mph": SPEEDS})
     pool = ProcessExecutor(2)
     try:
@@ -69,9 +69,9 @@ def test_vehicle_speed_case_reuses_one_linearisation_per_speed_and_matches_order
     ``order1_response`` (its own linearisation and blocked forces), also with run-out,
     and a population of tires linearises once per speed."""
     from nibble_drake import units
-    from nibble_drake.analysis import vehicle_case
-    from nibble_drake.analysis.population import peak_over_speeds
-    from nibble_drake.analysis.vehicle_linear import order1_response
+    from nibble_drake.analysis.linear.vehicle import order1_response
+    from nibble_drake.analysis.studies import vehicle_case
+    from nibble_drake.analysis.studies.population import peak_over_speeds
     from nibble_drake.params import Nonuniformity
     from nibble_drake.vehicle import dump_vehicle, load_vehicle
 
@@ -93,7 +93,7 @@ def test_vehicle_speed_case_reuses_one_linearisation_per_speed_and_matches_order
     assert vehicle_case.linear_model.cache_info().misses == 1
     speeds = [66.0, 74.0, 82.0]
     tires = draw_tires(6, imbalance_mean_g=10.0, imbalance_sd_g=5.0, seed=2)
-    peaks = [peak_over_speeds(speed_case="nibble_drake.analysis.vehicle_case:speed_case",
+    peaks = [peak_over_speeds(speed_case="nibble_drake.analysis.studies.vehicle_case:speed_case",
                               response="sw_accel_deg_s2", speeds_mph=speeds,
                               fixed={"vehicle_yaml": yaml, "model": "axle",
                                      "method": "periodic"}, **t)["peak"] for t in tires]

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from nibble_drake.analysis.sensitivity import (
+from nibble_drake.analysis.studies.sensitivity import (
     central_difference_gradient,
     finite_variations,
     rank,
@@ -104,7 +104,7 @@ def test_sobol_study_on_dict_model_and_additive_truth():
 
 
 def test_study_runner_gives_the_same_variations_as_direct_calls():
-    runner = study_runner("nibble_drake.analysis.standin_cases:oscillator_response",
+    runner = study_runner("nibble_drake.analysis.studies.standin_cases:oscillator_response",
                           fixed={"scale": 1.0})
     direct = finite_variations(oscillator, BASE, ["k", "c"], 5.0)
     via_study = finite_variations(None, BASE, ["k", "c"], 5.0, evaluate_many=runner)
@@ -122,7 +122,7 @@ def resonance(speed, fn_mph=75.3, zeta=0.05):
 def test_speed_sweep_metrics_refine_the_peak_between_grid_points():
     from scipy.optimize import minimize_scalar
 
-    from nibble_drake.analysis.sensitivity import speed_sweep_metrics
+    from nibble_drake.analysis.studies.sensitivity import speed_sweep_metrics
 
     speeds = np.arange(60.0, 86.0, 1.0)
     values = [resonance(s) for s in speeds]
@@ -138,7 +138,7 @@ def test_speed_sweep_metrics_refine_the_peak_between_grid_points():
 
 
 def test_variations_by_vehicle_file_name():
-    from nibble_drake.analysis.sensitivity import vehicle_parameters, vehicle_with
+    from nibble_drake.analysis.studies.sensitivity import vehicle_parameters, vehicle_with
     from nibble_drake.vehicle import get_parameter, load_vehicle
 
     truck = load_vehicle()

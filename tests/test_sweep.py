@@ -14,8 +14,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nibble_drake.analysis import standin_cases
-from nibble_drake.analysis.sweep import (
+from nibble_drake.analysis.studies import standin_cases
+from nibble_drake.analysis.studies.sweep import (
     Case,
     ProcessExecutor,
     ResultStore,
@@ -29,9 +29,9 @@ from nibble_drake.analysis.sweep import (
 from nibble_drake.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
-TWO_DOF = "nibble_drake.analysis.standin_cases:two_dof_response"
-FLAKY = "nibble_drake.analysis.standin_cases:flaky_response"
-HANG = "nibble_drake.analysis.standin_cases:hanging_case"
+TWO_DOF = "nibble_drake.analysis.studies.standin_cases:two_dof_response"
+FLAKY = "nibble_drake.analysis.studies.standin_cases:flaky_response"
+HANG = "nibble_drake.analysis.studies.standin_cases:hanging_case"
 
 
 def acceptance_grid():
@@ -146,8 +146,8 @@ def test_dask_local_cluster_agrees_with_serial(tmp_path, dask_executor):
 
 def _driver(out_dir, counter, *, resume=False, jobs=2, sleep_s=0.0):
     target = ["--resume", str(out_dir)] if resume else ["--out", str(out_dir)]
-    return [sys.executable, "-m", "nibble_drake.analysis.sweep", "--case-function", TWO_DOF,
-            "--name", "speed_sweep", "--grid", "speed_mph=60:85:1", "--grid",
+    return [sys.executable, "-m", "nibble_drake.analysis.studies.sweep", "--case-function",
+            TWO_DOF, "--name", "speed_sweep", "--grid", "speed_mph=60:85:1", "--grid",
             "imbalance_g=10:40:10", "--fixed", f"sleep_s={sleep_s!r}", "--fixed",
             f"counter_file={json.dumps(str(counter))}", "--jobs", str(jobs), "--json",
             *target]
@@ -292,9 +292,10 @@ def test_make_executor_rejects_bad_options():
 
 
 def test_driver_bad_input_is_one_line_exit_2(tmp_path):
-    p = subprocess.run([sys.executable, "-m", "nibble_drake.analysis.sweep", "--case-function",
-                        "nibble_drake.analysis.standin_cases:nope", "--grid", "speed_mph=70",
-                        "--json"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    p = subprocess.run([sys.executable, "-m", "nibble_drake.analysis.studies.sweep",
+                        "--case-function", "nibble_drake.analysis.studies.standin_cases:nope",
+                        "--grid", "speed_mph=70", "--json"], cwd=ROOT, capture_output=True,
+                       text=True, timeout=60)
     assert p.returncode == 2 and p.stdout == ""
     assert len(p.stderr.strip().splitlines()) == 1 and "nope" in p.stderr
 
@@ -302,7 +303,7 @@ def test_driver_bad_input_is_one_line_exit_2(tmp_path):
 def test_absurd_stiffness_drake_case_fails_clearly_in_bounded_time():
     """A real Drake simulation crawling on an explicit integrator is stopped by the
     wall-clock monitor; the case is recorded as failed with the reason, the sane case runs."""
-    drake = "nibble_drake.analysis.standin_cases:drake_oscillator_case"
+    drake = "nibble_drake.analysis.studies.standin_cases:drake_oscillator_case"
     cases = [Case.of({"stiffness_n_m": 1e4}), Case.of({"stiffness_n_m": 1e14})]
     study = Study("stiff", drake, cases, fixed={"integrator": "runge_kutta3", "budget_s": 1.0,
                                                   "accuracy": 1e-8})
@@ -339,7 +340,7 @@ def test_a_directory_in_use_is_refused(tmp_path):
 
 
 def test_a_crashing_case_is_pinned_on_itself_and_the_others_complete():
-    crash = "nibble_drake.analysis.standin_cases:crashing_case"
+    crash = "nibble_drake.analysis.studies.standin_cases:crashing_case"
     cases = [Case.of({"value": float(i), "crash": i == 2}) for i in range(6)]
     pool = ProcessExecutor(2)
     try:

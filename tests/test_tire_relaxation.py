@@ -99,7 +99,7 @@ def test_lagging_lateral_force_destabilises_the_stuck_axle_and_friction_holds_it
     # Shimmy: with the friction stuck (no hysteresis) the in-phase knuckle-steer mode
     # of the front axle gains energy from the lagging force; the Iwan friction at the
     # 28 g operating amplitude damps it (all describing-function eigenvalues stable).
-    from nibble_drake.analysis import vehicle_linear as vl
+    from nibble_drake.analysis.linear import vehicle as vl
 
     speed = units.mph_to_mps(60.0)
     vehicle = _vehicle(SIGMA, speed)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from nibble_drake.analysis.tolerance import (
+from nibble_drake.analysis.studies.tolerance import (
     admissible_amplitude,
     admissible_at_speed,
     is_proportional,

@@ -1,4 +1,4 @@
-"""Linear analysis of the integrated vehicle (nibble_drake.analysis.vehicle_linear)."""
+"""Linear analysis of the integrated vehicle (nibble_drake.analysis.linear.vehicle)."""
 
 import dataclasses as dc
 import math
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from nibble_drake import units
-from nibble_drake.analysis import vehicle_linear as vl
 from nibble_drake.analysis.linear import frf_matrix, linearize
+from nibble_drake.analysis.linear import vehicle as vl
 from nibble_drake.params import Nonuniformity
 
 SPEED = units.mph_to_mps(75.0)

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from nibble_drake import units
-from nibble_drake.analysis import vehicle_linear as vl
 from nibble_drake.analysis.linear import frf_matrix, linearize
+from nibble_drake.analysis.linear import vehicle as vl
 from nibble_drake.params import Nonuniformity
 
 SPEED = units.mph_to_mps(75.0)

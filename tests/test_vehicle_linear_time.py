@@ -6,7 +6,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, MatrixGain, Sine
 
 from nibble_drake import units
-from nibble_drake.analysis import vehicle_linear as vl
+from nibble_drake.analysis.linear import vehicle as vl
 from nibble_drake.analysis.periodic import harmonic_fit
 from nibble_drake.diagrams.corner import build_vehicle_model
 from nibble_drake.params import Nonuniformity

@@ -10,8 +10,8 @@ Iwan element (docs/analysis.md, "The vehicle: ..."): time domain 101.6 / 923.9 /
 import pytest
 
 from nibble_drake import units
-from nibble_drake.analysis.vehicle_linear import order1_response
-from nibble_drake.analysis.vehicle_run import simulate_vehicle
+from nibble_drake.analysis.linear.vehicle import order1_response
+from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
 from nibble_drake.vehicle import load_vehicle
 
 

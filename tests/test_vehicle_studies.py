@@ -19,12 +19,12 @@ import numpy as np
 import pytest
 
 from nibble_drake import units
-from nibble_drake.analysis import vehicle_linear as vl
-from nibble_drake.analysis import vehicle_response as vr
-from nibble_drake.analysis import vehicle_sensitivity as vs
-from nibble_drake.analysis.sensitivity import central_difference_gradient
-from nibble_drake.analysis.vehicle_response import rim_weight_phasor, speed_sweep
-from nibble_drake.analysis.vehicle_tolerance import hsu_pass_fail, tolerance
+from nibble_drake.analysis.linear import vehicle as vl
+from nibble_drake.analysis.linear.vehicle import response as vr
+from nibble_drake.analysis.linear.vehicle.response import rim_weight_phasor, speed_sweep
+from nibble_drake.analysis.studies import vehicle_sensitivity as vs
+from nibble_drake.analysis.studies.sensitivity import central_difference_gradient
+from nibble_drake.analysis.studies.vehicle_tolerance import hsu_pass_fail, tolerance
 from nibble_drake.params import ForceVariationHarmonic, HsuResults, Nonuniformity
 from nibble_drake.vehicle import with_parameter
 
@@ -295,7 +295,7 @@ def test_time_domain_round_trip_at_the_limiting_speed(vehicle, tol):
     the vehicle's (iwan) friction on the axle, gives the threshold within 5 %. 2 s
     simulated, order fit on the last 0.5 s. Measured: 12.524 g at 74 mph -> 397.9
     deg/s^2 (-0.52 %), ~6 min wall on the loaded 2-core box."""
-    from nibble_drake.analysis.vehicle_run import simulate_vehicle
+    from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
 
     speed, grams = tol["limiting_speed_mph"], tol["max_imbalance_g"]
     run = simulate_vehicle(vehicle, model="axle", speed=units.mph_to_mps(speed),

@@ -22,8 +22,8 @@ import dataclasses as dc
 import pytest
 
 from nibble_drake import units
-from nibble_drake.analysis.vehicle_linear import order1_response
-from nibble_drake.analysis.vehicle_run import simulate_vehicle
+from nibble_drake.analysis.linear.vehicle import order1_response
+from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
 from nibble_drake.vehicle import load_vehicle
 
 

@@ -1,7 +1,7 @@
 """``nibble-drake modes | frf | campbell``: linear analysis of the corner / front axle.
 
 All three linearise the integrated vehicle Diagram at straight running (uniform tires,
-curb, AutoDiffXd through every system; :mod:`nibble_drake.analysis.vehicle_linear`).
+curb, AutoDiffXd through every system; :mod:`nibble_drake.analysis.linear.vehicle`).
 """
 
 import csv
@@ -9,7 +9,7 @@ import csv
 import numpy as np
 
 from nibble_drake import units
-from nibble_drake.analysis import vehicle_linear as vl
+from nibble_drake.analysis.linear import vehicle as vl
 from nibble_drake.commands.common import (
     add_json,
     add_out,
@@ -120,7 +120,7 @@ def _run_modes(args):
                            + [m.energy_fractions[g] for g in vl.GROUPS])
         payload["files"] = [str(path)]
         if args.animate_mode is not None:
-            from nibble_drake.analysis.vehicle_animation import animate_vehicle_mode
+            from nibble_drake.analysis.linear.vehicle.animation import animate_vehicle_mode
 
             k = int(args.animate_mode)
             if not 0 <= k < len(res.modes):

@@ -2,15 +2,15 @@
 
 from pathlib import Path
 
-from nibble_drake.analysis.population import (
+from nibble_drake.analysis.studies.population import (
     draw_tires,
     plot_distribution,
     population_cases,
     summarize,
 )
-from nibble_drake.analysis.study_models import resolve_model
-from nibble_drake.analysis.sweep import Study, add_study_options, run_study_from_args
-from nibble_drake.analysis.tolerance import DEFAULT_THRESHOLD_DEG_S2
+from nibble_drake.analysis.studies.study_models import resolve_model
+from nibble_drake.analysis.studies.sweep import Study, add_study_options, run_study_from_args
+from nibble_drake.analysis.studies.tolerance import DEFAULT_THRESHOLD_DEG_S2
 from nibble_drake.commands.common import add_json, add_vehicle, parse_grid, parse_number
 from nibble_drake.commands.sweep import add_model_option, model_fixed
 from nibble_drake.errors import InputError
@@ -37,7 +37,7 @@ def _run(args):
     tires = draw_tires(args.n, imbalance_mean_g=mean, imbalance_sd_g=sd,
                        runout_mean_m=runout_mean, runout_sd_m=runout_sd or 0.0,
                        random_phase=not args.no_random_phase, seed=args.seed)
-    study = Study("population", "nibble_drake.analysis.population:peak_over_speeds",
+    study = Study("population", "nibble_drake.analysis.studies.population:peak_over_speeds",
                   population_cases(tires),
                   fixed={"speed_case": model.speed_case, "response": model.response,
                          "speeds_mph": speeds, "fixed": fixed},

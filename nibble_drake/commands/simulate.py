@@ -144,7 +144,7 @@ def _write_outputs(run, directory):
 def _simulate(args):
     import sys
 
-    from nibble_drake.analysis.vehicle_run import simulate_vehicle
+    from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
 
     vehicle = vehicle_from_args(args)
     speed_mph = parse_number(args.speed_mph, "--speed-mph", minimum=0.0, maximum=200.0)

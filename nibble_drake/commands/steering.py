@@ -140,7 +140,7 @@ def _plot_rig(out, freqs, acc, f_peak, a_peak, model, force_lbf):
 
 # --------------------------------------------------------------- backbone
 def _backbone(args):
-    from nibble_drake.analysis.backbone import METHOD, backbone
+    from nibble_drake.analysis.identification.backbone import METHOD, backbone
 
     forces_lbf = parse_grid(args.forces_lbf, "--forces-lbf", positive=True, maximum=500)
     vehicle = vehicle_from_args(args)
@@ -184,7 +184,7 @@ def _backbone(args):
 
 def _iwan_report(vehicle, r):
     """Loss factor and energy per cycle of the Iwan element at the amplitude at resonance."""
-    from nibble_drake.analysis.identify_steering import loss_factor
+    from nibble_drake.analysis.identification.identify_steering import loss_factor
     from nibble_drake.systems.friction import iwan_summary
 
     iw = vehicle.friction.iwan
@@ -225,7 +225,7 @@ def _plot_backbone(out, forces_lbf, r, model):
 
 # ------------------------------------------------------- steering-identify
 def _identify(args):
-    from nibble_drake.analysis.identify_steering import run
+    from nibble_drake.analysis.identification.identify_steering import run
 
     vehicle = vehicle_from_args(args)
     jobs = _jobs(args)

@@ -1,6 +1,6 @@
 """``nibble-drake sensitivity`` and ``nibble-drake tolerance``: design studies on the fast
 order-1 response (harmonic balance with the friction, or friction stuck; see
-:mod:`nibble_drake.analysis.vehicle_response`)."""
+:mod:`nibble_drake.analysis.linear.vehicle.response`)."""
 
 import csv
 
@@ -43,8 +43,8 @@ def _plt():
 
 # ------------------------------------------------------------------ sensitivity
 def _sensitivity(args):
-    from nibble_drake.analysis import vehicle_sensitivity as vs
-    from nibble_drake.analysis.sensitivity import rank, tornado_plot
+    from nibble_drake.analysis.studies import vehicle_sensitivity as vs
+    from nibble_drake.analysis.studies.sensitivity import rank, tornado_plot
     vehicle = vehicle_from_args(args)
     speeds = _speeds(args)
     if speeds.size < 3:
@@ -161,14 +161,14 @@ def _sensitivity(args):
 
 
 def _response_model(vehicle, args):
-    from nibble_drake.analysis.vehicle_response import response_model
+    from nibble_drake.analysis.linear.vehicle.response import response_model
 
     return response_model(args.method, args.friction or vehicle.friction.model)
 
 
 def _invalid_variation(vehicle, name, pct):
     """None when ``name`` at (1 -/+ pct/100) x its value validates, else the reason."""
-    from nibble_drake.analysis.vehicle_sensitivity import parameter_value, vehicle_with
+    from nibble_drake.analysis.studies.vehicle_sensitivity import parameter_value, vehicle_with
 
     value = parameter_value(vehicle, name)
     for f in (1 - pct / 100, 1 + pct / 100):
@@ -195,7 +195,7 @@ def _gradient_plot(rows, path):
 
 # ------------------------------------------------------------------ tolerance
 def _tolerance(args):
-    from nibble_drake.analysis.vehicle_tolerance import tolerance
+    from nibble_drake.analysis.studies.vehicle_tolerance import tolerance
 
     vehicle = vehicle_from_args(args)
     speeds = _speeds(args)
@@ -235,7 +235,7 @@ def _tolerance(args):
 def _round_trip(vehicle, result, args):
     """Simulate the admissible imbalance at the limiting speed in the time domain."""
     from nibble_drake import units
-    from nibble_drake.analysis.vehicle_run import simulate_vehicle
+    from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
     from nibble_drake.params import Nonuniformity
 
     duration = parse_number(args.round_trip_duration_s, "--round-trip-duration-s",

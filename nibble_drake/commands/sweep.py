@@ -2,15 +2,15 @@
 
 import argparse
 
-from nibble_drake.analysis.study_models import MODELS, resolve_model
-from nibble_drake.analysis.sweep import (
+from nibble_drake.analysis.studies.study_models import MODELS, resolve_model
+from nibble_drake.analysis.studies.sweep import (
     Study,
     add_study_options,
     product_cases,
     run_study_from_args,
     vehicle_hash,
 )
-from nibble_drake.analysis.vehicle_case import METHODS, check_method
+from nibble_drake.analysis.studies.vehicle_case import METHODS, check_method
 from nibble_drake.commands.common import (
     add_json,
     add_vehicle,

@@ -7,14 +7,14 @@ is small and, with the steering friction stuck, linear about the straight-runnin
 response of the linearised **front axle** (both corners on one rack, the tested
 configuration) times the excitation phasor:
 
-* the model is :func:`nibble_drake.analysis.vehicle_linear.linearize_vehicle`
+* the model is :func:`nibble_drake.analysis.linear.vehicle.linearize_vehicle`
   with ``model="axle"`` (uniform tires, friction stuck); its ``base`` state space
   is the :class:`LinearCore` the effects transform (``A, B, C, D`` with named
   states, inputs :data:`INPUTS` and outputs);
 * a wheel weight ``m`` (kg) at angle ``a`` on a rim (radius ``R_H``) is that
   side's blocked hub force ``m R_H Omega^2 [j, -1] e^{j a}`` ([Fx, Fz] cosine
   phasors relative to *that wheel's* angle, tested equal to
-  :func:`~nibble_drake.analysis.vehicle_linear.blocked_hub_force` for both sides)
+  :func:`~nibble_drake.analysis.linear.vehicle.blocked_hub_force` for both sides)
   on ``hub_force_input_{side}``;
 * a modal run's shaker force (outer tie-rod end, along the tie rod, vehicle
   standing) is the rack force input (``shaker_force`` of vehicle_linear) at the
@@ -45,7 +45,7 @@ import math
 import numpy as np
 
 from nibble_drake.analysis.linear import frf_matrix
-from nibble_drake.analysis.vehicle_response import rim_weight_phasor
+from nibble_drake.analysis.linear.vehicle.response import rim_weight_phasor
 from nibble_drake.errors import InputError
 from nibble_drake.systems.sensors import CHANNEL_SENSORS, frequency_response
 from nibble_drake.units import MPH_TO_MPS
@@ -278,7 +278,7 @@ class ForwardModel:
     def operating_core(self, core, u, freq_hz):
         """The core with the friction contacts at the self-consistent (harmonic-balance)
         amplitudes of the nominal response to the input phasor ``u`` at ``freq_hz``
-        (:func:`~nibble_drake.analysis.vehicle_linear.solve_friction_amplitudes`): the
+        (:func:`~nibble_drake.analysis.linear.vehicle.solve_friction_amplitudes`): the
         vehicle's own (Iwan) friction at the run's amplitude, as a linear model at that
         frequency. The stuck core when friction is "stuck" or the contacts stay stuck."""
         if self.friction != "operating" or core.vlm is None or not np.any(u) or freq_hz <= 0:
@@ -286,7 +286,7 @@ class ForwardModel:
         key = (id(core), round(float(freq_hz), 4), np.round(u, 9).tobytes())
         hit = self._op_cache.get(key)
         if hit is None:
-            from nibble_drake.analysis.vehicle_linear import solve_friction_amplitudes
+            from nibble_drake.analysis.linear.vehicle import solve_friction_amplitudes
 
             vlm = core.vlm
             try:
@@ -471,8 +471,8 @@ def _blend(a, b, w):
 def linearise_core(vehicle, *, speed, condition):
     """The :class:`LinearCore` of the front axle (uniform tires, friction stuck) at ``speed``
     (m/s; 0 = standing, for modal runs), from
-    :func:`~nibble_drake.analysis.vehicle_linear.linearize_vehicle` (``model="axle"``)."""
-    from nibble_drake.analysis.vehicle_linear import linearize_vehicle
+    :func:`~nibble_drake.analysis.linear.vehicle.linearize_vehicle` (``model="axle"``)."""
+    from nibble_drake.analysis.linear.vehicle import linearize_vehicle
 
     try:  # the vehicle's own friction elements for the operating state (Iwan, at the mesh)
         vlm = linearize_vehicle(vehicle, model="axle", speed=speed, condition=condition,

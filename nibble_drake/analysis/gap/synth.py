@@ -336,13 +336,13 @@ def time_domain_runs(*, vehicle, speeds_mph, mass_g=28.0, angle_deg=0.0, weights
                      friction="linear", duration_s=2.5, settle_s=1.5, seed=0, accuracy=1e-5):
     """Slow: measured-like runs from the Drake time domain (the nominal vehicle itself).
 
-    Each run is :func:`~nibble_drake.analysis.vehicle_run.simulate_vehicle` of the front
+    Each run is :func:`~nibble_drake.analysis.time_domain.vehicle_run.simulate_vehicle` of the front
     axle with wheel weights ``weights`` (``[(wheel, grams, deg)]``, default ``mass_g`` at
     ``angle_deg`` on the left rim) logged at 1 kHz, every channel passed through its
     sensor model with noise (:func:`~nibble_drake.systems.sensors.apply_sensor`), the
     first ``settle_s`` cut. Both wheel angles are logged (the marks coincide).
     """
-    from nibble_drake.analysis.vehicle_run import simulate_vehicle
+    from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
     from nibble_drake.params import Nonuniformity
     from nibble_drake.systems.sensors import apply_sensor
 

@@ -34,7 +34,7 @@ METHOD = ("time domain, warm-started sweep on a 0.3 Hz grid about a describing-f
 def estimate_resonance_hz(vehicle, force_n, *, friction_model):
     """A cheap estimate to bracket the time-domain search (Hz)."""
     if friction_model == "iwan" and vehicle.friction.iwan.location == "mesh":
-        from nibble_drake.analysis.identify_steering import df_resonance_hz
+        from nibble_drake.analysis.identification.rig_response import df_resonance_hz
 
         f = float(df_resonance_hz(vehicle, [force_n])[0])
         if math.isfinite(f):

@@ -2,7 +2,7 @@
 
 A :class:`Case` is a flat dict of parameters with an id from the SHA-256 of its canonical
 JSON; a :class:`Study` names the cases and the importable ``"module:function"`` that
-evaluates each (see :mod:`nibble_drake.analysis.sweep`).
+evaluates each (see :mod:`nibble_drake.analysis.studies.sweep`).
 """
 
 import dataclasses

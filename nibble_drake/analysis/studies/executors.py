@@ -2,7 +2,7 @@
 
 Each yields ``(case, record)`` as cases finish; a record is ``{"status", "result",
 "error", "wall_time_s"}`` from :func:`run_case`, which never raises for a failing case.
-See :mod:`nibble_drake.analysis.sweep` and ``docs/studies.md``.
+See :mod:`nibble_drake.analysis.studies.sweep` and ``docs/studies.md``.
 """
 
 import collections
@@ -14,7 +14,7 @@ import uuid
 from collections.abc import Iterator, Mapping
 from concurrent import futures
 
-from nibble_drake.analysis.cases import _plain, _to_json, import_function
+from nibble_drake.analysis.studies.cases import _plain, _to_json, import_function
 from nibble_drake.errors import InputError, SimulationError
 
 STATUS_DONE = "done"

@@ -1,7 +1,7 @@
 """Tire-population studies: draw a production population, one case per tire, summarise.
 
 The tires are drawn up front from a seeded generator and each tire's nonuniformity is
-written into its :class:`~nibble_drake.analysis.sweep.Case`, so the study is the same set
+written into its :class:`~nibble_drake.analysis.studies.sweep.Case`, so the study is the same set
 of cases on every executor and on resume. The case function (the vehicle's speed sweep,
 later) returns the tire's peak response; :func:`summarize` gives the fraction above the
 threshold and percentiles, :func:`plot_distribution` the histogram.
@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from nibble_drake.analysis.sweep import Case
+from nibble_drake.analysis.studies.sweep import Case
 from nibble_drake.errors import InputError
 
 PERCENTILES = (5.0, 50.0, 90.0, 95.0, 99.0)
@@ -134,7 +134,7 @@ def peak_over_speeds(*, speed_case, response, speeds_mph, fixed=None, tire=None,
     ``speed_case`` (``"module:function"``) is called at every speed with the tire's
     ``nonuniformity`` keywords and ``fixed``. Returns ``{"peak", "speed_of_peak_mph"}``.
     """
-    from nibble_drake.analysis.cases import import_function
+    from nibble_drake.analysis.studies.cases import import_function
     from nibble_drake.errors import SimulationError
 
     fn = import_function(speed_case)

@@ -5,7 +5,7 @@ names such as ``"steering.sw_inertia"``, SI values) to a dict of named responses
 (``{"peak_sw_accel_deg_s2": ..., "critical_speed_mph": ...}``). Evaluations are independent,
 so every function here takes an optional ``evaluate_many(list_of_param_dicts) ->
 list_of_response_dicts``; :func:`study_runner` builds one on the study executors of
-:mod:`nibble_drake.analysis.sweep` (process pool, Dask, resumable store).
+:mod:`nibble_drake.analysis.studies.sweep` (process pool, Dask, resumable store).
 
 Global variance-based indices (:func:`saltelli_sample`, :func:`sobol_indices`) are our own
 ~60 lines of numpy: Saltelli's A/B/AB_i design on a scrambled Sobol' sequence
@@ -298,7 +298,7 @@ def study_runner(case_function, *, name="sensitivity", executor=None, store=None
     vehicle-file names, so they travel as one dict). A failed case raises
     :class:`SimulationError` naming it.
     """
-    from nibble_drake.analysis.sweep import Case, Study, run_study
+    from nibble_drake.analysis.studies.sweep import Case, Study, run_study
 
     def evaluate_many(batch):
         cases = []
@@ -306,7 +306,7 @@ def study_runner(case_function, *, name="sensitivity", executor=None, store=None
             case = Case.of({"params_json": _canonical(p)})
             if case not in cases:
                 cases.append(case)
-        study = Study(name, "nibble_drake.analysis.sensitivity:_call_with_params",
+        study = Study(name, "nibble_drake.analysis.studies.sensitivity:_call_with_params",
                       cases, fixed={"case_function": case_function, "fixed": dict(fixed or {})})
         outcome = run_study(study, executor, store, resume=resume, progress=progress,
                             timeout_s=timeout_s)
@@ -321,7 +321,7 @@ def study_runner(case_function, *, name="sensitivity", executor=None, store=None
 
 
 def _canonical(params):
-    from nibble_drake.analysis.sweep import canonical_json
+    from nibble_drake.analysis.studies.sweep import canonical_json
 
     return canonical_json({k: float(v) for k, v in params.items()})
 
@@ -329,7 +329,7 @@ def _canonical(params):
 def _call_with_params(*, params_json, case_function, fixed):
     import json
 
-    from nibble_drake.analysis.sweep import import_function
+    from nibble_drake.analysis.studies.sweep import import_function
 
     return import_function(case_function)(params=json.loads(params_json), **fixed)
 

@@ -96,7 +96,7 @@ def drake_oscillator_case(*, stiffness_n_m, mass_kg=1.0, damping_n_s_m=20.0, for
     ``Sine`` force -> ``LinearSystem`` (x'' = (f - c x' - k x) / m), run with
     ``SimulatorConfig`` (``integrator``, ``accuracy``) for ``periods`` forcing periods; the
     displacement amplitude is fitted on the last 20 periods. ``budget_s`` installs
-    :func:`~nibble_drake.analysis.sweep.wall_clock_monitor`, so an absurdly stiff system on
+    :func:`~nibble_drake.analysis.studies.sweep.wall_clock_monitor`, so an absurdly stiff system on
     an explicit integrator fails with a clear message in bounded time.
 
     Returns ``{"x_amplitude_m", "x_analytic_m"}``.
@@ -109,7 +109,7 @@ def drake_oscillator_case(*, stiffness_n_m, mass_kg=1.0, damping_n_s_m=20.0, for
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import LinearSystem, LogVectorOutput, Sine
 
-    from nibble_drake.analysis.sweep import wall_clock_monitor
+    from nibble_drake.analysis.studies.sweep import wall_clock_monitor
 
     w = 2 * math.pi * frequency_hz
     builder = DiagramBuilder()

@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from nibble_drake.analysis.cases import _to_json
+from nibble_drake.analysis.studies.cases import _to_json
 from nibble_drake.errors import InputError
 
 

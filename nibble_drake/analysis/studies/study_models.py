@@ -32,13 +32,13 @@ class StudyModel:
 
 MODELS = {
     "axle": StudyModel(
-        "axle", "nibble_drake.analysis.vehicle_case:speed_case", "sw_accel_deg_s2",
+        "axle", "nibble_drake.analysis.studies.vehicle_case:speed_case", "sw_accel_deg_s2",
         "the front axle (both corners on one rack, as tested)", (("model", "axle"),)),
     "corner": StudyModel(
-        "corner", "nibble_drake.analysis.vehicle_case:speed_case", "sw_accel_deg_s2",
+        "corner", "nibble_drake.analysis.studies.vehicle_case:speed_case", "sw_accel_deg_s2",
         "one corner, the rack's far end held by its equivalent", (("model", "corner"),)),
     "standin-2dof": StudyModel(
-        "standin-2dof", "nibble_drake.analysis.standin_cases:torsional_response",
+        "standin-2dof", "nibble_drake.analysis.studies.standin_cases:torsional_response",
         "sw_accel_deg_s2",
         "a 2-DOF torsional stand-in (not the vehicle) for exercising the study machinery"),
 }

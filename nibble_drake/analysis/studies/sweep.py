@@ -18,10 +18,10 @@ via a temporary file and ``os.replace``) plus a ``study.json`` manifest and an o
 ``results.csv`` summary; see ``docs/studies.md`` for the format and the resume rules.
 
 :func:`run_study` ties them together and returns the records in case order. The pieces live
-in :mod:`~nibble_drake.analysis.cases`, :mod:`~nibble_drake.analysis.executors` and
-:mod:`~nibble_drake.analysis.store` and are re-exported here.
+in :mod:`~nibble_drake.analysis.studies.cases`, :mod:`~nibble_drake.analysis.studies.executors` and
+:mod:`~nibble_drake.analysis.studies.store` and are re-exported here.
 
-Run ``python -m nibble_drake.analysis.sweep --help`` for a generic driver that sweeps any
+Run ``python -m nibble_drake.analysis.studies.sweep --help`` for a generic driver that sweeps any
 importable case function over a product grid.
 """
 
@@ -32,7 +32,7 @@ import math
 import sys
 import time
 
-from nibble_drake.analysis.cases import (  # noqa: F401 - re-exported: the public API
+from nibble_drake.analysis.studies.cases import (  # noqa: F401 - re-exported: the public API
     STORE_FORMAT,
     Case,
     Study,
@@ -42,7 +42,7 @@ from nibble_drake.analysis.cases import (  # noqa: F401 - re-exported: the publi
     source_hash,
     vehicle_hash,
 )
-from nibble_drake.analysis.executors import (  # noqa: F401 - re-exported
+from nibble_drake.analysis.studies.executors import (  # noqa: F401 - re-exported
     EXECUTORS,
     KILL_GRACE_S,
     STATUS_DONE,
@@ -56,7 +56,7 @@ from nibble_drake.analysis.executors import (  # noqa: F401 - re-exported
     make_executor,
     run_case,
 )
-from nibble_drake.analysis.store import ResultStore  # noqa: F401 - re-exported
+from nibble_drake.analysis.studies.store import ResultStore  # noqa: F401 - re-exported
 from nibble_drake.errors import InputError
 
 # --------------------------------------------------------------------------------------
@@ -214,7 +214,7 @@ def wall_clock_monitor(budget_s, *, start=None):
 
 
 # --------------------------------------------------------------------------------------
-# Generic driver: python -m nibble_drake.analysis.sweep
+# Generic driver: python -m nibble_drake.analysis.studies.sweep
 
 
 def add_study_options(parser):
@@ -267,7 +267,7 @@ def run_study_from_args(study, args, *, label=None):
 
 
 def _parse_assignments(items, option, *, grid):
-    from nibble_drake.commands.common import parse_grid
+    from nibble_drake.parsing import parse_grid
 
     out = {}
     for item in items or []:
@@ -287,7 +287,7 @@ def _parse_assignments(items, option, *, grid):
 def main(argv=None):
     """Sweep an importable case function over a product grid (a generic study driver)."""
     parser = argparse.ArgumentParser(
-        prog="python -m nibble_drake.analysis.sweep", description=main.__doc__)
+        prog="python -m nibble_drake.analysis.studies.sweep", description=main.__doc__)
     parser.add_argument("--case-function", required=True, metavar="MODULE:FUNCTION")
     parser.add_argument("--grid", action="append", metavar="NAME=SPEC",
                         help="a grid axis, SPEC as start:stop:step, a,b,c or a number")

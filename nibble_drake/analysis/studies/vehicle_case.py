@@ -1,17 +1,17 @@
 """The vehicle's speed case: one speed and one set of wheel weights -> order-1 responses.
 
 The case function of the ``sweep`` and ``population`` studies
-(:mod:`nibble_drake.analysis.study_models`). Pure function of its keyword
+(:mod:`nibble_drake.analysis.studies.study_models`). Pure function of its keyword
 arguments (the vehicle travels as YAML text), so process pools and Dask
 workers can run it and a resumed study gives identical results.
 
 Methods:
     ``time``: the integrated Diagram in the time domain
-        (:func:`nibble_drake.analysis.vehicle_run.simulate_vehicle`), the reference.
+        (:func:`nibble_drake.analysis.time_domain.vehicle_run.simulate_vehicle`), the reference.
     ``linear`` / ``periodic``: the linearised model / the periodic steady state with
         describing functions for the friction (the response of
-        :func:`nibble_drake.analysis.vehicle_linear.order1_response`, evaluated through
-        :mod:`nibble_drake.analysis.vehicle_response`).
+        :func:`nibble_drake.analysis.linear.vehicle.order1_response`, evaluated through
+        :mod:`nibble_drake.analysis.linear.vehicle.response`).
 
 The linear model of each (vehicle, model, speed, condition, friction) is built once per
 process and reused (:func:`linear_model`, an LRU cache): a population of N tires over K
@@ -43,7 +43,7 @@ def _vehicle(vehicle_yaml):
 @functools.lru_cache(maxsize=256)
 def linear_model(vehicle_yaml, model, speed_mph, condition, friction):
     """The vehicle's linear model at ``speed_mph`` (cached per process; see module doc)."""
-    from nibble_drake.analysis.vehicle_linear import linearize_vehicle
+    from nibble_drake.analysis.linear.vehicle import linearize_vehicle
 
     return linearize_vehicle(_vehicle(vehicle_yaml), model=model,
                              speed=units.mph_to_mps(speed_mph), condition=condition,
@@ -52,8 +52,8 @@ def linear_model(vehicle_yaml, model, speed_mph, condition, friction):
 
 def _order1(vehicle_yaml, *, model, speed_mph, condition, friction, method, nonuniformity):
     """Order-1 responses on the cached linear model (the keys of ``order1_response``)."""
-    from nibble_drake.analysis import vehicle_linear as vl
-    from nibble_drake.analysis import vehicle_response as vr
+    from nibble_drake.analysis.linear import vehicle as vl
+    from nibble_drake.analysis.linear.vehicle import response as vr
 
     vehicle = _vehicle(vehicle_yaml)
     vlm = linear_model(vehicle_yaml, model, float(speed_mph), condition, friction)
@@ -90,7 +90,7 @@ def check_method(method):
     if method not in METHODS:
         raise InputError(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
     if method != "time" and importlib.util.find_spec(
-            "nibble_drake.analysis.vehicle_linear") is None:
+            "nibble_drake.analysis.linear.vehicle") is None:
         raise InputError(f"--method {method}: the linear/periodic solver is not in this "
                          "build; --method time runs the time domain")
 
@@ -131,7 +131,7 @@ def speed_case(*, speed_mph, imbalance_g, vehicle_yaml, model="axle", method="ti
                                  rim_angle=units.deg_to_rad(right_imbalance_angle_deg))}
     speed = units.mph_to_mps(speed_mph)
     if method == "time":
-        from nibble_drake.analysis.vehicle_run import simulate_vehicle
+        from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
 
         s = simulate_vehicle(vehicle, model=model, speed=speed, condition=condition,
                              friction=friction, nonuniformity=nu, duration=duration_s,

@@ -1,13 +1,13 @@
 """Parameter sensitivity of the vehicle's speed-sweep response, with implicit gradients.
 
 The response is the order-1 steering-wheel acceleration of a rim weight over a speed
-sweep (:mod:`nibble_drake.analysis.vehicle_response`): by default (``method="periodic"``)
+sweep (:mod:`nibble_drake.analysis.linear.vehicle.response`): by default (``method="periodic"``)
 the harmonic balance with the vehicle's friction (iwan: describing functions at the
 self-consistent amplitudes), or with ``method="linear"`` the friction stuck. Its metrics
 (:func:`sweep_metrics`): the peak (deg/s^2), the critical speed (mph) and the resonance
 frequency (Hz, the wheel frequency at the critical speed), with the maximum refined by
 the parabola through the grid maximum and its neighbours
-(:func:`~nibble_drake.analysis.sensitivity.speed_sweep_metrics`).
+(:func:`~nibble_drake.analysis.studies.sensitivity.speed_sweep_metrics`).
 
 Gradients (:func:`gradients`), how they are obtained:
 
@@ -45,8 +45,8 @@ import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 
 from nibble_drake import units
-from nibble_drake.analysis import vehicle_response as vr
-from nibble_drake.analysis.sensitivity import speed_sweep_metrics
+from nibble_drake.analysis.linear.vehicle import response as vr
+from nibble_drake.analysis.studies.sensitivity import speed_sweep_metrics
 from nibble_drake.errors import InputError
 
 DEFAULT_SPEEDS_MPH = tuple(float(s) for s in range(60, 86))
@@ -183,8 +183,9 @@ def sweep_metrics(vehicle, *, speeds_mph=DEFAULT_SPEEDS_MPH, imbalance_g=DEFAULT
 
 
 def metrics_function(vehicle, **kwargs):
-    """``fn(params) -> metrics`` for :func:`~nibble_drake.analysis.sensitivity.finite_variations`
-    (``params``: names -> values, applied over ``vehicle`` by :func:`vehicle_with`)."""
+    """``fn(params) -> metrics`` for
+    :func:`~nibble_drake.analysis.studies.sensitivity.finite_variations` (``params``: names
+    -> values, applied over ``vehicle`` by :func:`vehicle_with`)."""
 
     def fn(params):
         m = sweep_metrics(vehicle_with(vehicle, params), **kwargs)
@@ -320,9 +321,9 @@ def run_variations(vehicle, names, variation_pct, *, speeds_mph=DEFAULT_SPEEDS_M
                    friction_model=None):
     """Finite +-``variation_pct`` variations of ``names`` (one at a time) on the sweep.
 
-    Returns the :class:`~nibble_drake.analysis.sensitivity.Variation` list.
+    Returns the :class:`~nibble_drake.analysis.studies.sensitivity.Variation` list.
     """
-    from nibble_drake.analysis.sensitivity import finite_variations
+    from nibble_drake.analysis.studies.sensitivity import finite_variations
 
     fn = metrics_function(vehicle, speeds_mph=speeds_mph, imbalance_g=imbalance_g,
                           model=model, method=method, friction_model=friction_model)
@@ -359,11 +360,11 @@ def sobol(vehicle, ranges_pct, n, *, speeds_mph=DEFAULT_SPEEDS_MPH,
     independent. ``n`` base samples (a power of two), ``n (d + 2)`` sweeps with one
     linearisation each: the speed independence of the linearisation is checked once at
     the base vehicle and assumed for the samples. Uses our Saltelli/Jansen estimators
-    (:func:`~nibble_drake.analysis.sensitivity.sobol_study`).
+    (:func:`~nibble_drake.analysis.studies.sensitivity.sobol_study`).
 
     Returns ``{response: sobol_study result}`` for the peak and the critical speed.
     """
-    from nibble_drake.analysis.sensitivity import sobol_study
+    from nibble_drake.analysis.studies.sensitivity import sobol_study
 
     names = list(ranges_pct)
     base = parameters(vehicle, names)

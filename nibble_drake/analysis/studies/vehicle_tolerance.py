@@ -1,14 +1,14 @@
 """Admissible tire nonuniformity for the vehicle: imbalance (g) and T1H (N) per speed.
 
 The response is the order-1 steering-wheel acceleration of
-:mod:`nibble_drake.analysis.vehicle_response`:
+:mod:`nibble_drake.analysis.linear.vehicle.response`:
 
 - ``method="periodic"`` (default): harmonic balance with the vehicle's friction (iwan:
   the Iwan bank's describing function at the self-consistent amplitude). The response
   grows faster than the excitation (the element slips more, the steering-wheel mode
   softens toward the wheel band), so the admissible amplitude is found per speed by
   bracketing (doubling from a probe) and ``scipy.optimize.brentq`` on the monotone
-  response (:func:`~nibble_drake.analysis.tolerance.admissible_at_speed`).
+  response (:func:`~nibble_drake.analysis.studies.tolerance.admissible_at_speed`).
 - ``method="linear"``: friction stuck, response proportional to the amplitude, one
   evaluation per speed. For comparison: with the fitted iwan element it overestimates
   the admissible imbalance near the limiting speed (docs/sensitivity.md).
@@ -30,8 +30,12 @@ ends of the sweep) and every amplitude: each evaluation is one harmonic-balance 
 import numpy as np
 
 from nibble_drake import units
-from nibble_drake.analysis import vehicle_response as vr
-from nibble_drake.analysis.tolerance import DEFAULT_THRESHOLD_DEG_S2, admissible_at_speed, passes
+from nibble_drake.analysis.linear.vehicle import response as vr
+from nibble_drake.analysis.studies.tolerance import (
+    DEFAULT_THRESHOLD_DEG_S2,
+    admissible_at_speed,
+    passes,
+)
 from nibble_drake.errors import InputError
 
 PROBE_G = 10.0  # g, first bracket of the imbalance search

@@ -20,7 +20,7 @@ def animate_vehicle_mode(vlm, mode, path, *, amplitude=0.05, cycles=2, frames_pe
     """Write ``path`` (HTML) animating ``mode`` of a :class:`VehicleLinearModel`.
 
     Args:
-        vlm: the :class:`~nibble_drake.analysis.vehicle_linear.VehicleLinearModel`.
+        vlm: the :class:`~nibble_drake.analysis.linear.vehicle.VehicleLinearModel`.
         mode: a :class:`~nibble_drake.analysis.linear.Mode` of ``vlm.modes()``.
         path: output file.
         amplitude: largest coordinate excursion drawn (m or rad; exaggerated).

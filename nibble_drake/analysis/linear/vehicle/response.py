@@ -3,9 +3,9 @@
 The design studies (tolerance, sensitivity, populations) need hundreds to thousands of
 order-1 responses; a time-domain run costs ~20-30 s of wall time per simulated second.
 This module evaluates the same quantity on the linearised vehicle of
-:mod:`nibble_drake.analysis.vehicle_linear` (the one linearisation path of the project):
+:mod:`nibble_drake.analysis.linear.vehicle` (the one linearisation path of the project):
 
-1. :func:`linear_models`: one :class:`~nibble_drake.analysis.vehicle_linear.VehicleLinearModel`
+1. :func:`linear_models`: one :class:`~nibble_drake.analysis.linear.vehicle.VehicleLinearModel`
    per speed (uniform tires, curb, the friction contacts carrying their describing
    functions). The F-150's matrices do not depend on speed (the hub spin is prescribed,
    the tire has no speed-dependent terms): the ends of the sweep are compared (to 1e-10)
@@ -36,7 +36,7 @@ import math
 import numpy as np
 
 from nibble_drake import units
-from nibble_drake.analysis import vehicle_linear as vl
+from nibble_drake.analysis.linear import vehicle as vl
 from nibble_drake.errors import InputError, SimulationError
 
 MODELS = vl.MODELS
@@ -83,7 +83,7 @@ def wheel_hz(vehicle, speed):
 
 
 def linearize(vehicle, *, speed, model=DEFAULT_MODEL, friction_model=None, condition=None):
-    """The :class:`~nibble_drake.analysis.vehicle_linear.VehicleLinearModel` at ``speed`` m/s."""
+    """The :class:`~nibble_drake.analysis.linear.vehicle.VehicleLinearModel` at ``speed`` m/s."""
     if model not in MODELS:
         raise InputError(f"--model: expected corner or axle, got {model!r}")
     return vl.linearize_vehicle(vehicle, model=model, speed=float(speed), condition=condition,
@@ -188,7 +188,7 @@ class Order1:
 
     def growth_rate(self):
         """Largest real part of the linear model's nonzero eigenvalues at the solution,
-        1/s (:func:`~nibble_drake.analysis.vehicle_linear.nonzero_eigenvalues`).
+        1/s (:func:`~nibble_drake.analysis.linear.vehicle.nonzero_eigenvalues`).
 
         Positive: the steady state computed here is not the one a run settles to; the
         model oscillates by itself (e.g. shimmy of the toe mode with a lagging lateral

@@ -1,0 +1,8 @@
+"""Deprecated alias (moved in issue 19), kept for one release: use the module below."""
+
+from nibble_drake.analysis._deprecated import moved
+
+_module, __getattr__, __dir__, __all__ = moved(
+    "nibble_drake.analysis.vehicle_linear",
+    "nibble_drake.analysis.linear.vehicle",
+)

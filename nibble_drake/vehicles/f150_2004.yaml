@@ -198,7 +198,7 @@ friction:
   iwan:
     # The physical pre-sliding element, fitted to eq. 5.6 over 2-20 lbf on the full
     # steering rig (peak SW acceleration) by
-    #   nibble-drake steering-identify --json   (= python -m nibble_drake.analysis.identify_steering)
+    #   nibble-drake steering-identify --json   (= python -m nibble_drake.analysis.identification.identify_steering)
     # DF-fit, checked in the time domain by `nibble-drake backbone --friction iwan`.
     # It sits where the thesis puts f_rp (on the steering wheel, eq. 5.11): only
     # there can an element stiffen the wheel mode to 21 Hz (the rack path reaches

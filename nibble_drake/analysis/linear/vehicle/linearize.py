@@ -160,6 +160,20 @@ def _uniform(sides):
     return {s: Nonuniformity() for s in sides}
 
 
+def _named_ports(table, sides, units_):
+    """Ports and names of :data:`INPUTS` or :data:`OUTPUTS` for ``sides`` (a per-side entry
+    once per side, suffixed; the others once); each name's unit goes into ``units_``."""
+    ports, names = [], []
+    for name, (port, unit) in table.items():
+        for s in sides:
+            if "{s}" not in port and s != sides[0]:
+                continue
+            ports.append(port.format(s=s))
+            names.append(_side_name(name, s) if "{s}" in port else name)
+            units_[names[-1]] = unit
+    return ports, names
+
+
 def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, friction="stuck",
                       friction_model=None, method="autodiff", reference_frequency_hz=None,
                       inputs=None, outputs=None):
@@ -200,24 +214,11 @@ def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, fr
     vm = build_vehicle_model(vehicle, sides=sides, speed=speed, condition=condition,
                              friction="linear", nonuniformity=_uniform(sides))
     ctx = vm.default_context()
-    in_ports, in_names, units_ = [], [], {}
-    for name, (port, unit) in INPUTS.items():
-        for s in sides:
-            if "{s}" not in port and s != sides[0]:
-                continue
-            in_ports.append(port.format(s=s))
-            in_names.append(_side_name(name, s) if "{s}" in port else name)
-            units_[in_names[-1]] = unit
+    units_ = {}
+    in_ports, in_names = _named_ports(INPUTS, sides, units_)
     # one column per distinct port component (two names may share one port)
     unique = list(dict.fromkeys(in_ports))
-    out_ports, out_names = [], []
-    for name, (port, unit) in OUTPUTS.items():
-        for s in sides:
-            if "{s}" not in port and s != sides[0]:
-                continue
-            out_ports.append(port.format(s=s))
-            out_names.append(_side_name(name, s) if "{s}" in port else name)
-            units_[out_names[-1]] = unit
+    out_ports, out_names = _named_ports(OUTPUTS, sides, units_)
     try:
         with warnings.catch_warnings():
             # ToAutoDiffXd evaluates outputs on NaN-filled scratch contexts; the result

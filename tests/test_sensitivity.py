@@ -138,7 +138,8 @@ def test_speed_sweep_metrics_refine_the_peak_between_grid_points():
 
 
 def test_variations_by_vehicle_file_name():
-    from nibble_drake.analysis.studies.sensitivity import vehicle_parameters, vehicle_with
+    from nibble_drake.analysis.studies.vehicle_sensitivity import parameters as vehicle_parameters
+    from nibble_drake.analysis.studies.vehicle_sensitivity import vehicle_with
     from nibble_drake.vehicle import get_parameter, load_vehicle
 
     truck = load_vehicle()

@@ -335,7 +335,8 @@ def _call_with_params(*, params_json, case_function, fixed):
 
 
 # --------------------------------------------------------------------------------------
-# Speed-sweep responses and vehicle-file parameters
+# Speed-sweep responses (the vehicle-file parameters: the vehicle adapter,
+# :mod:`~nibble_drake.analysis.studies.vehicle_sensitivity`)
 
 
 def speed_sweep_metrics(speeds_mph, values, *, frequencies_hz=None):
@@ -377,25 +378,3 @@ def speed_sweep_metrics(speeds_mph, values, *, frequencies_hz=None):
         freq = float(np.interp(crit, s, f))
     return {"peak": peak, "critical_speed_mph": crit, "resonance_frequency_hz": freq,
             "on_edge": bool(on_edge)}
-
-
-def vehicle_parameters(vehicle, names):
-    """``{name: value}`` of numeric vehicle-file parameters (dotted names, SI values)."""
-    from nibble_drake.vehicle import get_parameter
-
-    out = {}
-    for n in names:
-        value = get_parameter(vehicle, n)
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise InputError(f"parameter '{n}': not a number (got {type(value).__name__})")
-        out[n] = float(value)
-    return out
-
-
-def vehicle_with(vehicle, params):
-    """A copy of ``vehicle`` with each ``{dotted name: value}`` replaced (validated)."""
-    from nibble_drake.vehicle import with_parameter
-
-    for n, value in params.items():
-        vehicle = with_parameter(vehicle, n, float(value))
-    return vehicle

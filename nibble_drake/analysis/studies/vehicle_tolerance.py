@@ -33,7 +33,7 @@ from nibble_drake import units
 from nibble_drake.analysis.linear.vehicle import response as vr
 from nibble_drake.analysis.studies.tolerance import (
     DEFAULT_THRESHOLD_DEG_S2,
-    admissible_at_speed,
+    admissible_amplitude,
     passes,
 )
 from nibble_drake.errors import InputError
@@ -43,14 +43,21 @@ PROBE_T1H_N = 10.0  # N, first bracket of the T1H search
 
 
 def _admissible(response_of, speeds, models, threshold, *, probe, linear, progress=None):
-    per = []
-    for s, vlm in zip(speeds, models, strict=True):
-        per.append(admissible_at_speed(lambda a, _s, vlm=vlm: response_of(vlm, a), float(s),
-                                       threshold, probe=probe, linear=linear, rtol=1e-9))
-        if progress is not None:
-            progress()
-    worst = min(range(len(per)), key=lambda i: per[i].admissible)
-    return per, worst
+    """(per speed, index of the limiting speed): the generic search of
+    :func:`~nibble_drake.analysis.studies.tolerance.admissible_amplitude`, each speed on its
+    own linear model."""
+    model_at = dict(zip((float(s) for s in speeds), models, strict=True))
+
+    def mapper(fn, speeds):
+        for s in speeds:
+            yield fn(s)
+            if progress is not None:
+                progress()
+
+    out = admissible_amplitude(lambda a, s: response_of(model_at[s], a), speeds, threshold,
+                               mapper=mapper, probe=probe, linear=linear, rtol=1e-9)
+    per = out["per_speed"]
+    return per, [p.speed for p in per].index(out["limiting_speed"])
 
 
 def tolerance(vehicle, *, speeds_mph, threshold_dps2=DEFAULT_THRESHOLD_DEG_S2,

@@ -17,6 +17,15 @@ module (``_respond`` included: the tests drive it directly).
 Units: SI inside; phasors ``y(t) = Re(Y e^{j Omega t})``, t = 0 the wheel-angle origin.
 """
 
+__all__ = [
+    "CONTACTS", "CONTACT_UNITS", "FRICTION_MODELS", "FrictionContact", "GROUPS", "INPUTS",
+    "MODELS", "OUTPUTS", "PLANT_LABELS", "STEERING_LABEL", "STEERING_LABELS", "TIRE_LABELS",
+    "ThesisMeshStiffness", "VehicleLinearModel", "_respond", "blocked_hub_force",
+    "campbell_vehicle", "excitation_vector", "linearize_vehicle", "mac",
+    "nonzero_eigenvalues", "operating_friction_model", "order1_response",
+    "quasi_floquet_multipliers", "solve_friction_amplitudes", "steering_mode",
+]
+
 from nibble_drake.analysis.linear import mac
 from nibble_drake.analysis.linear.vehicle.balance import (
     _respond,
@@ -52,12 +61,3 @@ from nibble_drake.analysis.linear.vehicle.model import (
     OUTPUTS,
     VehicleLinearModel,
 )
-
-__all__ = [
-    "CONTACTS", "CONTACT_UNITS", "FRICTION_MODELS", "FrictionContact", "GROUPS", "INPUTS",
-    "MODELS", "OUTPUTS", "PLANT_LABELS", "STEERING_LABEL", "STEERING_LABELS", "TIRE_LABELS",
-    "ThesisMeshStiffness", "VehicleLinearModel", "_respond", "blocked_hub_force",
-    "campbell_vehicle", "excitation_vector", "linearize_vehicle", "mac",
-    "nonzero_eigenvalues", "operating_friction_model", "order1_response",
-    "quasi_floquet_multipliers", "solve_friction_amplitudes", "steering_mode",
-]

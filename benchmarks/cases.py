@@ -320,7 +320,7 @@ def sweep(quick=False):
         order1_response(vehicle, model="corner", speed=units.mph_to_mps(v), method="periodic",
                         friction="iwan")
     out["periodic"]["warm_wall_s"] = time.perf_counter() - t0
-    # The study path (analysis.vehicle_response.speed_sweep, used by sensitivity,
+    # The study path (analysis.linear.vehicle.response.speed_sweep, used by sensitivity,
     # tolerance and population): one linearisation checked speed-independent at the
     # sweep's ends serves every speed, then one harmonic-balance solve per speed.
     from nibble_drake.analysis.linear.vehicle.response import speed_sweep

@@ -17,7 +17,7 @@ configuration) times the excitation phasor:
   :func:`~nibble_drake.analysis.linear.vehicle.blocked_hub_force` for both sides)
   on ``hub_force_input_{side}``;
 * a modal run's shaker force (outer tie-rod end, along the tie rod, vehicle
-  standing) is the rack force input (``shaker_force`` of vehicle_linear) at the
+  standing) is the rack force input (``shaker_force`` of linear.vehicle) at the
   shaker frequency, on the axle linearised at zero speed;
 * order-2 content has no source in the nominal (uniform tire) model; effects
   may add one.
@@ -57,7 +57,7 @@ __all__ = ["INPUTS", "MODEL_OUTPUTS", "SPEED_STEP_MPH", "Excitation", "ForwardMo
 SPEED_STEP_MPH = 1.0
 """Speed grid (mph) of the cached linearisations; the FRF uses the exact frequency."""
 
-# vehicle_linear output name -> core output name
+# linear.vehicle output name -> core output name
 _CORE_OUTPUTS = {
     "sw_accel": "sw_angular_acceleration",
     "sw_rate": "sw_angular_rate",

@@ -18,7 +18,7 @@ process and reused (:func:`linear_model`, an LRU cache): a population of N tires
 speeds costs K linearisations per worker, not N K. A case is then a phasor sum
 (``linear``) or one harmonic-balance solve (``periodic``). A wheel weight enters as its
 exact blocked force ``m R_H Omega^2 e^{ja} [j, -1]``; any other nonuniformity (run-out)
-through ``vehicle_linear.blocked_hub_force`` on the tire of that speed's model.
+through ``linear.vehicle.blocked_hub_force`` on the tire of that speed's model.
 """
 
 import functools

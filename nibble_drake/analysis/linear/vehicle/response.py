@@ -1,4 +1,4 @@
-"""Fast order-1 steering-wheel response over a speed sweep: a thin layer on vehicle_linear.
+"""Fast order-1 steering-wheel response over a speed sweep: a thin layer on linear.vehicle.
 
 The design studies (tolerance, sensitivity, populations) need hundreds to thousands of
 order-1 responses; a time-domain run costs ~20-30 s of wall time per simulated second.
@@ -13,14 +13,14 @@ This module evaluates the same quantity on the linearised vehicle of
 2. The excitation is the blocked hub force injected at ``hub_force_input_{side}``
    (the tire stays in the model with its dynamic stiffness against hub motion): a wheel
    weight m at the rim radius R_H is exactly ``m R_H Omega^2 e^{ja} [j, -1]``
-   (:func:`rim_weight_phasor`, equal to ``vehicle_linear.blocked_hub_force``, tested);
+   (:func:`rim_weight_phasor`, equal to ``linear.vehicle.blocked_hub_force``, tested);
    a first-harmonic tangential force of amplitude T1H is ``[T1H, 0]``; HSU results give
    their measured phasors (:func:`hsu_phasor`).
 3. :func:`order1` at the wheel frequency ``Omega = v / R``:
 
    - ``method="periodic"`` (default): first-harmonic balance with the vehicle's friction
      (the Iwan bank's describing function at the amplitude the response produces,
-     ``vehicle_linear.solve_friction_amplitudes``). Amplitude dependent: within ~1.2 % of
+     ``linear.vehicle.solve_friction_amplitudes``). Amplitude dependent: within ~1.2 % of
      the time domain with the iwan friction.
    - ``method="linear"``: the friction **stuck** (the linear springs of the
      small-amplitude state), response proportional to the excitation. With the fitted

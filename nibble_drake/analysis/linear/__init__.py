@@ -11,9 +11,9 @@ fractions, labels, penalty flags), :mod:`~.tracking` (:func:`mac`, :func:`track_
 and its describing-function response are in :mod:`nibble_drake.analysis.linear.vehicle`.
 It may import the foundation modules (``errors``, ``params``, ``units``, ``vehicle``),
 :mod:`nibble_drake.systems`, :mod:`nibble_drake.diagrams` and
-:mod:`nibble_drake.analysis.signals`; never ``periodic``, ``studies``, ``identification``,
-``gap`` or the commands (they use it). The names below are the public API of the former
-``nibble_drake.analysis.linear`` module and stay importable from here.
+:mod:`nibble_drake.analysis.signals`; never ``periodic``, ``time_domain``, ``studies``,
+``identification``, ``gap`` or the commands (they use it). The names below are the public
+API of the former ``nibble_drake.analysis.linear`` module and stay importable from here.
 
 Units: SI throughout; frequencies in Hz at the interfaces, rad/s inside.
 """

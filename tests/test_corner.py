@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from nibble_drake import units
-from nibble_drake.analysis.vehicle_run import simulate_vehicle
+from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
 from nibble_drake.diagrams.corner import build_corner, build_vehicle_model
 from nibble_drake.diagrams.cosim import build_corner_cosim, initialize_corner_cosim
 from nibble_drake.params import ForceVariationHarmonic, HsuResults, Nonuniformity
@@ -142,7 +142,7 @@ def test_shop_condition_runs(truck):
     # follows the moving hub, here a share taken off (the old "unreduced" 1.0x fails).
     # Independent path: the linearised shop corner's steady order-1 hub force.
     analytic = 0.028 * truck.tire.rim_radius * (run.speed / truck.tire.rolling_radius) ** 2
-    from nibble_drake.analysis.vehicle_linear import order1_response
+    from nibble_drake.analysis.linear.vehicle import order1_response
 
     lin = order1_response(truck, model="corner", friction="linear", condition="shop")
     assert s["sw_accel_order1_dps2"] > 0

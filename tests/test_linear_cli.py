@@ -46,7 +46,7 @@ def test_frf_json_and_peak():
     # superposition H(s) = sum_i C v_i (w_i^T B) / (s - lambda_i) + D, on a 0.5 mHz grid.
     import math
 
-    from nibble_drake.analysis import vehicle_linear as vl
+    from nibble_drake.analysis.linear import vehicle as vl
     from nibble_drake.units import mph_to_mps
     from nibble_drake.vehicle import load_vehicle
 

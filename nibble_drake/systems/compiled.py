@@ -283,6 +283,22 @@ def compile_leaf(system, *, zero_inputs=(), outputs=None):
     return build_compiled(eq, name=system.get_name())
 
 
+def _is_python_leaf(system):
+    return type(system).__module__.startswith("nibble_drake")
+
+
+def _python_copy(system):
+    """A new instance of a Python TemplateSystem leaf with ``system``'s arguments."""
+    copy = type(system).__new__(type(system))
+    copy._construct_copy(system, converter=system.get_system_scalar_converter())
+    copy.set_name(system.get_name())
+    return copy
+
+
+def _copy(system):
+    return _python_copy(system) if _is_python_leaf(system) else system.Clone()
+
+
 def compile_leaves(diagram, names):
     """``diagram`` rebuilt with the leaf systems ``names`` compiled (:func:`compile_leaf`),
     every other subsystem a copy, every connection and exported port kept.
@@ -294,8 +310,6 @@ def compile_leaves(diagram, names):
     Returns:
         (the new Diagram, dict subsystem name -> its new system).
     """
-    from nibble_drake.systems.plant_compiled import _copy
-
     conns = diagram.connection_map()
     driven = {(id(s), int(i)) for (s, i) in conns}
     for i in range(diagram.num_input_ports()):

@@ -43,7 +43,7 @@ from pydrake.systems.framework import DiagramBuilder, InputPortIndex, OutputPort
 from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from nibble_drake.errors import InputError
-from nibble_drake.systems.compiled import _connect, _expr, _ids, svs
+from nibble_drake.systems.compiled import _connect, _copy, _expr, _ids, svs
 
 KINEMATIC_PORTS = {
     "body_poses": "get_body_poses_output_port",
@@ -72,22 +72,6 @@ def _force_flat(F):
 
 
 # ------------------------------------------------------------------ diagrams
-def _is_python_leaf(system):
-    return type(system).__module__.startswith("nibble_drake")
-
-
-def _python_copy(system):
-    """A new instance of a Python TemplateSystem leaf with ``system``'s arguments."""
-    copy = type(system).__new__(type(system))
-    copy._construct_copy(system, converter=system.get_system_scalar_converter())
-    copy.set_name(system.get_name())
-    return copy
-
-
-def _copy(system):
-    return _python_copy(system) if _is_python_leaf(system) else system.Clone()
-
-
 def _reads_acceleration(system, conns, plant):
     acc = int(plant.get_body_spatial_accelerations_output_port().get_index())
     return any(dst is system and src is plant and int(j) == acc

@@ -209,7 +209,7 @@ def test_cli_modes_and_periodic_sweep_with_thesis_friction(tmp_path, vehicle, pe
     # Independent path: the study sweep (vehicle_response.speed_sweep, one shared
     # linearisation) on a 1 mph grid 76-84 mph peaks at the same grid speed; measured
     # 2294.7 / 2347.6 / 1571.7 deg/s^2 at 80 / 81 / 82 mph by both paths (1e-12 apart).
-    from nibble_drake.analysis.vehicle_response import speed_sweep
+    from nibble_drake.analysis.linear.vehicle.response import speed_sweep
 
     grid = np.arange(76.0, 85.0, 1.0)
     lib = speed_sweep(vehicle, grid, imbalance_g=28.0, model="corner", method="periodic",

@@ -21,8 +21,10 @@ C++ primitives:
   generalized acceleration output.
 
 Measured on the corner (48 states, 75 mph, state changed every call): one
-``CalcTimeDerivatives`` 336 us in the Python form, 86 us compiled (the plant 16 us of it);
-the axle 652 -> 172 us. Drake's ``Expression`` evaluation costs about 1-4 ns per character
+``CalcTimeDerivatives`` 383 us in the Python form, 85 us compiled from it, 60 us compiled
+from the arrangement with the strut, the rack and the tie rods in the plant (what
+``build_vehicle_model(leaf="compiled")`` traces; the plant 16 us of it); the axle 861 ->
+104 us (benchmarks/results.md). Drake's ``Expression`` evaluation costs about 1-4 ns per character
 of an expression's text and shares nothing between outputs; a ``SymbolicVectorSystem``
 costs about 2 us plus 0.1 us per input variable per evaluation (its stateless dummy
 derivative included). Forms measured and not kept: the generalized forces ``sum J^T F``

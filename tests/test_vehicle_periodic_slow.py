@@ -28,4 +28,8 @@ def test_periodic_matches_time_domain_with_iwan_friction(mph):
     assert per["tie_rod_force_order1_N"] == pytest.approx(s["tie_rod_force_order1_N"],
                                                           rel=0.05)
     assert per["t1h_N"] == pytest.approx(s["t1h_N"], rel=0.05)
-    assert per["wall_time_s"] * 20.0 < s["wall_time_s"]
+    # Speed is measured in benchmarks, not here (`python -m benchmarks.run --cases sweep`:
+    # periodic vs time domain per case, target 20x, measured 101x with the compiled time
+    # domain). The wall-time ratio this test asserted before (20x, first call including the
+    # one-off linearisation) stopped holding when the time domain became 5x faster: 1.29 s
+    # vs 8.2 s at 60 mph.

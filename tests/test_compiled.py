@@ -191,3 +191,19 @@ def test_simulate_cli_leaf_option_same_result():
     assert abs(a - b) <= 1e-6 * a  # measured 1e-12 relative
     rc, stdout, stderr = run("--leaf", "numba")
     assert rc == 2 and stdout == "" and "--leaf" in stderr
+
+
+def test_rack_in_the_plant_is_the_same_model(vehicle):
+    """The arrangement the compiled form is traced from (strut and tie rods as plant force
+    elements, the rack a plant body, the steering's external_rack), in Python, against the
+    default one: same outputs and derivatives at a random state (the rack's coordinate
+    mapped from the steering to the plant)."""
+    import dataclasses as dc_
+
+    for sides in (("left",), ("left", "right")):
+        py = build_vehicle_model(vehicle, sides=sides)
+        src = build_vehicle_model(vehicle, sides=sides, strut_element=True, rack_in_plant=True)
+        mapped = dc_.replace(src, layout=build_vehicle_model(
+            vehicle, sides=sides, leaf="compiled").layout, python=py)
+        out, der = _compare(mapped, py)
+        assert out < RTOL and der < RTOL, (sides, out, der)

@@ -105,14 +105,15 @@ def road_run(tmp, name, forward, *, speed, weights, rng, rate=1000.0, duration=3
 
 
 def modal_run(tmp, name, forward, *, freq, force, rng, rate=2048.0, duration=4.0,
-              with_force=True, units=None, fmt="csv", effects=()):
-    """A modal run: shaker at the outer tie-rod end at ``freq``, vehicle standing."""
+              with_force=True, units=None, fmt="csv", effects=(), rig=None):
+    """A modal run: shaker at the outer tie-rod end at ``freq``, vehicle standing, on the
+    test setup ``rig`` (None: the default, no key written)."""
     units = dict(units or ALL_UNITS)
     t = np.arange(int(duration * rate)) / rate
     theta = 2 * math.pi * freq * t
     phase0 = rng.uniform(-math.pi, math.pi)
     meta = Run(name=name, test="modal", sample_rate_hz=rate, time=np.arange(2.0), channels={},
-               shaker=Shaker(force, freq))
+               shaker=Shaker(force, freq), rig=rig)
     ref = PhaseReference(frequency_hz=freq, side=None, offset_rad=None,
                          shaker_force=force * np.exp(1j * phase0))
     cols = _signals(forward, meta, ref, theta, units, rng, effects)
@@ -122,7 +123,8 @@ def modal_run(tmp, name, forward, *, freq, force, rng, rate=2048.0, duration=4.0
                                 + rng.normal(0, 0.2, t.size)) / FACTOR["lbf"]
         units["shaker_force"] = "lbf"
     _write(tmp / name, {"test": "modal", "sample_rate_hz": rate,
-                        "shaker": {"force_amplitude_N": force, "frequency_hz": freq}},
+                        "shaker": {"force_amplitude_N": force, "frequency_hz": freq},
+                        **({"rig": rig} if rig else {})},
            t, cols, units, fmt)
     return tmp / f"{name}.json"
 
@@ -235,23 +237,30 @@ def test_planted_effects_found_on_foreign_runs_with_modal_runs(tmp_path, vehicle
                                                           "tie_rod_force_right"}
     assert "sw_angular_acceleration" in gaps["steering_dissipation"]["channels"]
     assert not gaps["steering_dissipation"]["all_speeds"]
-    assert res["location"]["modal_band_hz"][0] == pytest.approx(11.0, abs=0.1)
+    # The location's link is the left tie rod's (road runs); on the default modal rig that
+    # rod is off its knuckle and carries nothing, so the modal runs show the gauge gap on
+    # the right (shaker's) rod: in the effect's modal band.
+    assert gaps["strain_gauge_gain"]["modal_band_hz"][0] == pytest.approx(11.0, abs=0.1)
     assert all(any(n.startswith("modal") for n in fold) for fold in res["folds"])
 
 
-def test_modal_runs_alone_locate_a_steering_gap_in_band(tmp_path, vehicle, forward):
+@pytest.mark.parametrize("rig", ["axle", None])
+def test_modal_runs_alone_locate_a_steering_gap_in_band(tmp_path, vehicle, forward, rig):
     """Modal runs only (no wheel rotation): the dissipation is found from the shaker FRF and
-    its band is the resonance region of the standing axle."""
+    its band is the resonance region of the rig: on the standing axle (``rig: axle``)
+    exactly the runs in the nominal's half-power band; on the isolated steering (the
+    default), whose resonance is broad and which the rack damper acts on directly, at least
+    those."""
     rng = np.random.default_rng(3)
     truth = [(EFFECTS["steering_dissipation"], {"rack_damping_Ns_per_m": 6000.0})]
     for k, f in enumerate(np.arange(10.0, 18.5, 1.0)):
         modal_run(tmp_path, f"m{k}", forward, freq=float(f), force=100.0, rng=rng,
-                  effects=truth)
+                  effects=truth, rig=rig)
     res = diagnose(load_runs(tmp_path), vehicle=vehicle, forward=forward,
                    effects=["steering_dissipation", "strain_gauge_gain"])
     assert res["effects"] == ["steering_dissipation"]
     assert res["location"]["speeds_mph"] == []
-    # The resonance region of the standing axle: the half-power band of the nominal
+    # The resonance region of the rig (axle: below): the half-power band of the nominal
     # model's SW acceleration per shaker force (100 N), on a 0.1 Hz grid independent of
     # the runs; measured peak 10.45 Hz, half-power band 9.5-13.4 Hz. The dissipation's
     # band is the shaker frequencies inside it (10, 11, 12, 13 Hz of the 10-18 Hz runs):
@@ -260,7 +269,7 @@ def test_modal_runs_alone_locate_a_steering_gap_in_band(tmp_path, vehicle, forwa
     frf = []
     for f in grid:
         meta = Run(name="x", test="modal", sample_rate_hz=2048.0, time=np.arange(2.0),
-                   channels={}, shaker=Shaker(100.0, float(f)))
+                   channels={}, shaker=Shaker(100.0, float(f)), rig=rig)
         ref = PhaseReference(frequency_hz=float(f), side=None, offset_rad=None,
                              shaker_force=100.0 + 0j)
         frf.append(abs(forward.predict(meta, reference=ref)["sw_angular_acceleration"][1]))
@@ -269,6 +278,9 @@ def test_modal_runs_alone_locate_a_steering_gap_in_band(tmp_path, vehicle, forwa
     inside = [f for f in np.arange(10.0, 18.5, 1.0) if half.min() <= f <= half.max()]
     band = res["location"]["gaps"][0]["band_hz"]
     assert res["location"]["gaps"][0]["effect"] == "steering_dissipation"
-    assert band == pytest.approx([min(inside), max(inside)], abs=0.05)
+    if rig == "axle":
+        assert band == pytest.approx([min(inside), max(inside)], abs=0.05)
+    else:  # measured band [10.0, 18.0]; the nominal: peak 11.5 Hz, half power 10.2-19.9 Hz
+        assert band[0] <= min(inside) + 0.05 and band[1] >= max(inside) - 0.05
     mr = res["location"]["modal_resonance"]
     assert 10.0 < mr["simulated_hz"] < 15.5  # the 100 N shaker lets the Iwan mesh slip

@@ -110,14 +110,14 @@ def test_wheel_offset_rotates_the_other_wheels_part(vehicle):
 
 
 def test_modal_prediction_is_the_shaker_force_frf(vehicle):
-    """A modal run's prediction (friction stuck) = the standing axle's shaker_force FRF
-    (vehicle_linear) times the force, times the sensor response."""
+    """A modal run read as ``rig: axle`` (friction stuck) = the standing axle's shaker_force
+    FRF (vehicle_linear) times the force, times the sensor response."""
     from nibble_drake.analysis.linear.vehicle import linearize_vehicle
     from nibble_drake.systems.sensors import frequency_response
 
     fm = ForwardModel(vehicle, friction="stuck")
     run = Run(name="modal", test="modal", sample_rate_hz=1000.0, time=np.arange(2.0),
-              channels={}, shaker=Shaker(80.0, 13.0))
+              channels={}, shaker=Shaker(80.0, 13.0), rig="axle")
     pred = fm.predict(run)
     vlm = linearize_vehicle(vehicle, model="axle", speed=0.0, condition="road",
                             friction_model="linear")

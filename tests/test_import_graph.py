@@ -5,8 +5,9 @@ is a circle whenever it closes) and on an import against the written direction
 (``nibble_drake/analysis/__init__.py``): foundation modules -> systems -> diagrams ->
 analysis -> commands -> cli, and within analysis ``signals`` first, ``linear`` and
 ``time_domain`` on it, ``periodic`` on ``linear``, ``identification`` and ``studies`` on
-those, ``gap`` also on ``studies``. Deprecated aliases of moved modules are imported by
-nobody in the package. Also: no module in ``analysis/`` over 600 lines.
+those, ``gap`` also on ``identification`` (the modal test's rig model) and ``studies``.
+Deprecated aliases of moved modules are imported by nobody in the package. Also: no module
+in ``analysis/`` over 600 lines.
 """
 
 import ast
@@ -29,7 +30,7 @@ ANALYSIS_ROOMS = {
     "periodic": {"signals", "linear"},
     "identification": {"signals", "linear", "periodic", "time_domain"},
     "studies": {"signals", "linear", "periodic", "time_domain"},
-    "gap": {"signals", "linear", "periodic", "time_domain", "studies"},
+    "gap": {"signals", "linear", "periodic", "time_domain", "identification", "studies"},
 }
 """Analysis room -> the other rooms it may import."""
 

@@ -15,7 +15,8 @@
 Direction: systems -> diagrams -> analysis -> commands (a module imports only from its own
 layer or the ones before it). Within analysis: ``signals`` first; ``linear`` and
 ``time_domain`` use only ``signals``; ``periodic`` may use ``linear``; ``identification``
-and ``studies`` may use those four; ``gap`` may also use ``studies``. Never the reverse, and
+and ``studies`` may use those four; ``gap`` may also use ``identification`` (its forward
+model of a modal run is the identification's rig) and ``studies``. Never the reverse, and
 no circle (``tests/test_import_graph.py`` checks both from the source). The few modules left
 directly here besides ``signals`` are deprecated aliases of moved modules, kept for one
 release; nothing in the package imports them.

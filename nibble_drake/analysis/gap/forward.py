@@ -44,6 +44,7 @@ import math
 
 import numpy as np
 
+from nibble_drake.analysis.gap.runs import DEFAULT_RIG, RIGS
 from nibble_drake.analysis.linear import frf_matrix
 from nibble_drake.analysis.linear.vehicle.response import rim_weight_phasor
 from nibble_drake.errors import InputError
@@ -52,7 +53,7 @@ from nibble_drake.units import MPH_TO_MPS
 
 __all__ = ["INPUTS", "MODEL_OUTPUTS", "SPEED_STEP_MPH", "Excitation", "ForwardModel",
            "LinearCore", "PhaseReference", "excitation_of", "linearise_core",
-           "reference_of"]
+           "linearise_rig_core", "reference_of", "rig_of"]
 
 SPEED_STEP_MPH = 1.0
 """Speed grid (mph) of the cached linearisations; the FRF uses the exact frequency."""
@@ -130,6 +131,19 @@ class LinearCore:
     inputs: tuple = INPUTS
     sides: tuple = ("left", "right")
     vlm: object = dc.field(default=None, repr=False)  # the VehicleLinearModel (friction)
+    rig: str | None = None  # modal: the reading of the test (runs.RIGS); None = rolling
+    layout: object = dc.field(default=None, repr=False)  # vlm -> core layout (rig cores)
+
+    def from_vlm(self, A, B, C, D):
+        """The core with the vlm's matrices (its input/output layout) in its own layout."""
+        if self.layout is None:
+            return dc.replace(self, A=A, B=B, C=C, D=D)
+        B2, C2, D2 = self.layout.embed(B, C, D)
+        return dc.replace(self, A=A, B=B2, C=C2, D=D2)
+
+    def vlm_input(self, u):
+        """The core input phasor ``u`` (over :data:`INPUTS`) in the vlm's input layout."""
+        return u if self.layout is None else np.asarray(u)[list(self.layout.in_cols)]
 
     def copy(self):
         """A deep copy (matrices copied)."""
@@ -290,10 +304,20 @@ class ForwardModel:
 
             vlm = core.vlm
             try:
-                model, _ = solve_friction_amplitudes(vlm, np.asarray(u, dtype=complex),
-                                                     float(freq_hz))
-                A, B, C, D = model.matrices(float(freq_hz))
-                hit = dc.replace(core, A=A, B=B, C=C, D=D)
+                model = None
+                if core.rig == "steering":  # the identification's own balance (upper branch)
+                    from nibble_drake.analysis.identification.identify_steering import (
+                        steering_rig_amplitude,
+                    )
+
+                    a = steering_rig_amplitude(core.vehicle, abs(u[RACK]), float(freq_hz))
+                    if math.isfinite(a):
+                        model = vlm.with_amplitudes({"rack_pinion": a, "rack_housing": 0.0},
+                                                    reference_frequency_hz=float(freq_hz))
+                if model is None:
+                    model, _ = solve_friction_amplitudes(
+                        vlm, core.vlm_input(np.asarray(u, dtype=complex)), float(freq_hz))
+                hit = core.from_vlm(*model.matrices(float(freq_hz)))
             except (np.linalg.LinAlgError, ValueError):
                 hit = core
             if len(self._op_cache) > 20000:
@@ -324,19 +348,26 @@ class ForwardModel:
         return H
 
     # ------------------------------------------------------------ linearise
-    def core(self, speed_mph, condition, vehicle=None):
+    def core(self, speed_mph, condition, vehicle=None, *, rig=None):
         """The cached :class:`LinearCore` at a speed (rounded) and condition
-        (``"road"``, ``"shop"``, or ``"modal"``: standing on the ground, speed 0)."""
+        (``"road"``, ``"shop"``, or ``"modal"``: standing on the ground, speed 0, in the
+        test setup ``rig``, :data:`~nibble_drake.analysis.gap.runs.RIGS`, default
+        :data:`~nibble_drake.analysis.gap.runs.DEFAULT_RIG`)."""
         vehicle = self.vehicle if vehicle is None else vehicle
         if condition == "modal":
-            key_speed, cond = 0.0, "road"
-        else:
-            key_speed = round(speed_mph / SPEED_STEP_MPH) * SPEED_STEP_MPH
-            cond = condition
-        key = (_vehicle_key(vehicle), cond, key_speed)
+            rig = rig or DEFAULT_RIG
+            if rig not in RIGS:
+                raise InputError(f"rig: expected one of {', '.join(RIGS)}, got {rig!r}")
+            key = (_vehicle_key(vehicle), "modal", rig)
+            if key not in self._cache:
+                self._cache[key] = (linearise_core(vehicle, speed=0.0, condition="road")
+                                    if rig == "axle" else linearise_rig_core(vehicle, rig))
+            return self._cache[key]
+        key_speed = round(speed_mph / SPEED_STEP_MPH) * SPEED_STEP_MPH
+        key = (_vehicle_key(vehicle), condition, key_speed)
         if key not in self._cache:
             self._cache[key] = linearise_core(vehicle, speed=key_speed * MPH_TO_MPS,
-                                              condition=cond)
+                                              condition=condition)
         return self._cache[key]
 
     # -------------------------------------------------------------- predict
@@ -375,7 +406,7 @@ class ForwardModel:
         for eff, values in effects:
             vehicle = eff.vehicle(vehicle, values)
         exc = excitation_of(run, vehicle, reference=ref)
-        core = self.core(run.speed_mph or 0.0, condition, vehicle)
+        core = self.core(run.speed_mph or 0.0, condition, vehicle, rig=rig_of(run))
         if self.friction == "operating":
             # the nominal response's friction amplitudes (other wheel at its known offset,
             # 0 when it is unknown: an approximation for that case)
@@ -485,3 +516,65 @@ def linearise_core(vehicle, *, speed, condition):
     return LinearCore(A=lin.A, B=lin.B, C=lin.C, D=lin.D, states=tuple(lin.state_names),
                       outputs=tuple(_CORE_OUTPUTS[n] for n in lin.output_names),
                       speed=speed, vehicle=vehicle, condition=condition, vlm=vlm)
+
+
+@dc.dataclass(frozen=True)
+class _RigLayout:
+    """Where a one-corner rig model's inputs and outputs sit in the core's layout, and the
+    shaker's tie rod (the right one, massless: it carries the shaker force, in compression
+    when the shaker pushes the rack to the left)."""
+
+    in_cols: tuple  # core input column of each vlm input
+    out_rows: tuple  # core output row of each vlm output
+    n_outputs: int
+    shaker_row: int  # core row of tie_rod_force_right
+
+    def embed(self, B, C, D):
+        n, nu = B.shape[0], len(INPUTS)
+        B2 = np.zeros((n, nu))
+        B2[:, list(self.in_cols)] = B
+        C2 = np.zeros((self.n_outputs, n))
+        C2[list(self.out_rows)] = C
+        D2 = np.zeros((self.n_outputs, nu))
+        D2[np.ix_(list(self.out_rows), list(self.in_cols))] = D
+        D2[self.shaker_row, RACK] = -1.0
+        return B2, C2, D2
+
+
+def linearise_rig_core(vehicle, rig):
+    """The :class:`LinearCore` of a modal run in the test setup ``rig`` (``steering`` or
+    ``vehicle_one_knuckle``): the steering identification's rig model
+    (:func:`~nibble_drake.analysis.identification.identify_steering.rig_linear_model`: the
+    left corner standing, the right tie rod on the shaker and, for ``steering``, the left
+    tie rod off its knuckle too), in the axle core's layout (the right corner's channels
+    zero, ``tie_rod_force_right`` = minus the shaker force)."""
+    from nibble_drake.analysis.identification.identify_steering import rig_linear_model
+
+    ident = {"steering": "steering", "vehicle_one_knuckle": "vehicle"}[rig]
+    ins = list(_VLM_INPUTS[:3])
+    outs = [n for n in _CORE_OUTPUTS if not n.endswith("_right")]
+    try:
+        vlm = rig_linear_model(vehicle, ident, inputs=ins, outputs=outs,
+                               friction_model=vehicle.friction.model)
+    except InputError:  # a friction model the describing functions do not cover: stuck
+        vlm = rig_linear_model(vehicle, ident, inputs=ins, outputs=outs,
+                               friction_model="linear")
+    lin = vlm.base
+    names = tuple(_CORE_OUTPUTS.values())
+    layout = _RigLayout(in_cols=tuple(_VLM_INPUTS.index(n) for n in lin.input_names),
+                        out_rows=tuple(names.index(_CORE_OUTPUTS[n])
+                                       for n in lin.output_names),
+                        n_outputs=len(names),
+                        shaker_row=names.index("tie_rod_force_right"))
+    B, C, D = layout.embed(lin.B, lin.C, lin.D)
+    return LinearCore(A=lin.A, B=B, C=C, D=D, states=tuple(lin.state_names), outputs=names,
+                      speed=0.0, vehicle=vehicle, condition="road", sides=("left",),
+                      vlm=vlm, rig=rig, layout=layout)
+
+
+def rig_of(run):
+    """The test setup of a modal run (``run.rig``, default :data:`DEFAULT_RIG`); None for
+    road and shop runs."""
+    if run.test != "modal":
+        return None
+    return getattr(run, "rig", None) or DEFAULT_RIG

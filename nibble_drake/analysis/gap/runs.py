@@ -64,7 +64,14 @@ FORMAT = "nibble-run/1"
 TESTS = ("road", "shop", "modal")
 """Allowed values of ``"test"``."""
 
-_KNOWN_KEYS = {"format", "test", "speed_mph", "imbalance", "shaker", "sample_rate_hz",
+RIGS = ("steering", "vehicle_one_knuckle", "axle")
+"""Allowed values of ``"rig"`` (modal runs): the test setup the forward model takes
+(docs/measured-data.md section 2, docs/gap.md "Forward model")."""
+DEFAULT_RIG = "steering"
+"""A modal run without ``"rig"``: the steering isolated (App. D as the steering
+identification models it)."""
+
+_KNOWN_KEYS = {"format", "test", "speed_mph", "imbalance", "shaker", "rig", "sample_rate_hz",
                "channels", "vehicle", "notes"}
 _RATE_TOLERANCE = 0.01
 
@@ -116,6 +123,7 @@ class Run:
     speed_mph: float | None = None  # mph (road, shop)
     imbalance: list = dc.field(default_factory=list)  # list[Imbalance]
     shaker: Shaker | None = None  # modal
+    rig: str | None = None  # modal: the test setup (RIGS); None = DEFAULT_RIG
     vehicle: str | dict | None = None
     notes: str | None = None
     extra: dict = dc.field(default_factory=dict)  # unknown metadata keys, kept
@@ -154,6 +162,8 @@ class Run:
         if self.shaker is not None:
             meta["shaker"] = {"force_amplitude_N": float(self.shaker.force_amplitude_N),
                               "frequency_hz": float(self.shaker.frequency_hz)}
+        if self.rig is not None:
+            meta["rig"] = self.rig
         meta["sample_rate_hz"] = float(self.sample_rate_hz)
         meta["channels"] = {name: self.units[name] for name in self.channels}
         if self.vehicle is not None:
@@ -292,6 +302,15 @@ def _parse_meta(raw, src):
         for key in sorted(set(raw_shaker) - {"force_amplitude_N", "frequency_hz"}):
             warnings.append(f"shaker: ignored unknown key '{key}'")
 
+    rig = raw.get("rig")
+    if rig is not None:
+        if test != "modal":
+            raise RunFileError(f"{src}: rig: only for a modal test (this run is {test})")
+        if not isinstance(rig, str) or rig.strip().lower() not in RIGS:
+            raise RunFileError(f"{src}: rig: expected one of {', '.join(RIGS)}, got "
+                               f"{json.dumps(rig)[:40]}")
+        rig = rig.strip().lower()
+
     if "sample_rate_hz" not in raw:
         raise RunFileError(f"{src}: missing key 'sample_rate_hz'")
     rate = _number(raw["sample_rate_hz"], "sample_rate_hz", src, positive=True)
@@ -325,7 +344,7 @@ def _parse_meta(raw, src):
     extra = {k: v for k, v in raw.items() if k not in _KNOWN_KEYS}
     for key in sorted(extra, key=str):
         warnings.append(f"ignored unknown metadata key '{key}'")
-    return dict(test=test, speed_mph=speed, imbalance=imbalance, shaker=shaker,
+    return dict(test=test, speed_mph=speed, imbalance=imbalance, shaker=shaker, rig=rig,
                 sample_rate_hz=rate, units=units, vehicle=vehicle, notes=notes,
                 extra=extra, warnings=warnings)
 
@@ -508,6 +527,8 @@ def _check_run(run):
     name = run.name or "run"
     if run.test not in TESTS:
         raise RunFileError(f"{name}: test: expected one of {', '.join(TESTS)}, got {run.test!r}")
+    if run.rig is not None and (run.test != "modal" or run.rig not in RIGS):
+        raise RunFileError(f"{name}: rig: expected one of {', '.join(RIGS)} on a modal run")
     time = np.asarray(run.time, dtype=float).ravel()
     if time.size < 2 or not np.all(np.isfinite(time)) or np.any(np.diff(time) <= 0):
         raise RunFileError(f"{name}: time: expected >= 2 finite, strictly increasing samples")

@@ -27,7 +27,7 @@ import numpy as np
 
 from nibble_drake.analysis.gap.effects import EFFECTS, add_force
 from nibble_drake.analysis.gap.forward import HUB, MODEL_OUTPUTS, ForwardModel, PhaseReference
-from nibble_drake.analysis.gap.runs import Imbalance, Run, Shaker, write_run
+from nibble_drake.analysis.gap.runs import RIGS, Imbalance, Run, Shaker, write_run
 from nibble_drake.errors import InputError
 from nibble_drake.params import SensorParams
 from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
@@ -76,19 +76,22 @@ RUNS_SPEC_HELP = (
     "N (N road runs 50-80 mph, left-wheel weights 28 g at 0 deg and 20 g at 120 deg) or a "
     "comma list of items: road|shop:SPEED_MPH:MASS_G:ANGLE_DEG (left wheel), "
     "road|shop:SPEED_MPH:WEIGHTS with WEIGHTS = L28@0, R28@180 or L28@0+R28@180 "
-    "(wheel L/R, grams @ degrees), modal:FREQ_HZ:FORCE_N (shaker at the outer tie-rod end)")
+    "(wheel L/R, grams @ degrees), modal:FREQ_HZ:FORCE_N[:RIG] (shaker at the outer tie-rod end; "
+    "RIG steering (default), vehicle_one_knuckle or axle)")
 """The ``--runs`` grammar (docs/gap.md)."""
 
 
 @dc.dataclass(frozen=True)
 class RunSpec:
     """One synthetic run: ``test``, ``speed_mph`` (None for modal), ``weights``
-    ((wheel, mass_g, angle_deg), ...), ``shaker`` ((frequency_hz, force_N) or None)."""
+    ((wheel, mass_g, angle_deg), ...), ``shaker`` ((frequency_hz, force_N) or None),
+    ``rig`` (modal: the test setup, runs.RIGS; None = the default, not written)."""
 
     test: str
     speed_mph: float | None
     weights: tuple = ()
     shaker: tuple | None = None
+    rig: str | None = None
 
     def rotated(self, deg):
         """The same run with every weight angle turned by ``deg``."""
@@ -98,7 +101,8 @@ class RunSpec:
     def spec(self):
         """This run as a ``--runs`` item."""
         if self.test == "modal":
-            return f"modal:{self.shaker[0]:g}:{self.shaker[1]:g}"
+            rig = f":{self.rig}" if self.rig else ""
+            return f"modal:{self.shaker[0]:g}:{self.shaker[1]:g}{rig}"
         w = "+".join(f"{'L' if wh == 'left' else 'R'}{m:g}@{a:g}" for wh, m, a in self.weights)
         return f"{self.test}:{self.speed_mph:g}:{w}"
 
@@ -131,13 +135,17 @@ def parse_runs(spec):
         item = item.strip()
         parts = item.split(":")
         if parts[0] == "modal":
-            if len(parts) != 3:
-                raise InputError(f"--runs: expected modal:FREQ_HZ:FORCE_N, got {item!r}")
+            if len(parts) not in (3, 4):
+                raise InputError(f"--runs: expected modal:FREQ_HZ:FORCE_N[:RIG], got {item!r}")
             f, force = _num(parts[1], item), _num(parts[2], item)
             if not 1 <= f <= 100 or force <= 0:
                 raise InputError(f"--runs: expected a shaker frequency 1-100 Hz and a force "
                                  f"> 0 N in {item!r}")
-            out.append(RunSpec("modal", None, (), (f, force)))
+            rig = parts[3].strip().lower() if len(parts) == 4 else None
+            if rig is not None and rig not in RIGS:
+                raise InputError(f"--runs: expected a rig {', '.join(RIGS)}, got "
+                                 f"{parts[3]!r} in {item!r}")
+            out.append(RunSpec("modal", None, (), (f, force), rig))
             continue
         if parts[0] not in ("road", "shop") or len(parts) not in (3, 4):
             raise InputError(f"--runs: expected N or items {RUNS_SPEC_HELP.split(' or a ')[1]}"
@@ -274,7 +282,8 @@ def _synth_one(k, spec, forward, effs, values, hook, gain_scatter, sensors, rng,
         f_true, force = spec.shaker
         phase0 = rng.uniform(-math.pi, math.pi)
         meta = Run(name=f"run{k:02d}", test="modal", sample_rate_hz=sample_rate_hz,
-                   time=np.arange(2.0), channels={}, shaker=Shaker(force, f_true))
+                   time=np.arange(2.0), channels={}, shaker=Shaker(force, f_true),
+                   rig=spec.rig)
         ref = PhaseReference(frequency_hz=f_true, side=None, offset_rad=None,
                              shaker_force=force * np.exp(1j * phase0))
         theta = 2 * math.pi * f_true * t
@@ -311,8 +320,8 @@ def _synth_one(k, spec, forward, effs, values, hook, gain_scatter, sensors, rng,
     return Run(name=f"run{k:02d}", test=spec.test, sample_rate_hz=sample_rate_hz, time=t,
                channels=channels, units=units,
                speed_mph=None if spec.speed_mph is None else round(spec.speed_mph, 3),
-               imbalance=imbalance, shaker=meta.shaker,
-               notes="synthetic (nibble-drake synth-measured)")
+               imbalance=imbalance, shaker=meta.shaker, rig=spec.rig if spec.test == "modal"
+               else None, notes="synthetic (nibble-drake synth-measured)")
 
 
 def write_synth(runs, truth, out):

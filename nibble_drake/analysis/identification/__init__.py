@@ -7,5 +7,6 @@ and ``python -m nibble_drake.analysis.identification.identify_steering``) and
 ``rig_response`` and ``identify_steering`` uses ``backbone``, never the reverse: no circle.
 It may import the foundation modules, :mod:`nibble_drake.systems`,
 :mod:`nibble_drake.diagrams` and the analysis rooms ``signals``, ``linear``, ``periodic``
-and ``time_domain``; the commands use it, and no other analysis room imports it.
+and ``time_domain``; the commands use it, and of the other analysis rooms only ``gap``
+imports it (the forward model of a modal run is :func:`~.identify_steering.rig_linear_model`).
 """

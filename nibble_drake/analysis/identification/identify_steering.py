@@ -81,13 +81,10 @@ class VehicleRig:
     @classmethod
     def build(cls, vehicle, frequencies_hz):
         """Linearise the rig (about 1 s) and reduce it on ``frequencies_hz`` (Hz)."""
-        from nibble_drake.analysis.linear.vehicle import linearize_vehicle
-
-        free = dc.replace(vehicle, steering=dc.replace(
-            vehicle.steering, other_side_stiffness=FREE_RACK_END, column_bearing_damping=0.0))
-        vlm = linearize_vehicle(free, model="corner", speed=0.0, condition="road",
-                                friction_model="iwan", inputs=["shaker_force"],
-                                outputs=["sw_accel"])
+        no_cb2 = dc.replace(vehicle, steering=dc.replace(vehicle.steering,
+                                                        column_bearing_damping=0.0))
+        vlm = rig_linear_model(no_cb2, "vehicle", inputs=["shaker_force"],
+                               outputs=["sw_accel"])
         lin, c = vlm.base, vlm.contacts["rack_pinion"]
         i, k0 = c.state_index, c.stuck_stiffness
         b_f, d_f = lin.A[:, i] / k0, lin.C[:, i] / k0
@@ -135,6 +132,52 @@ class VehicleRig:
 
 FREE_RACK_END = 1e-6
 """N/m: the far tie rod's end off its knuckle (a zero would mean "derive the far side")."""
+
+FREE_TIE_ROD = 1e-6
+"""N/m: the near tie rod's axial stiffness with its outer joint off the knuckle (rig
+``steering``: the knuckle no longer holds the rack)."""
+
+
+def rig_vehicle(vehicle, rig):
+    """The vehicle as the modal test ``rig`` (:data:`RIGS`) holds it, for the one-corner
+    model standing on the ground: the rack's far end free (the shaker's tie rod off its
+    knuckle: ``steering.other_side_stiffness`` = :data:`FREE_RACK_END`), and for
+    ``steering`` the corner's own tie rod off its knuckle too (``tie_rod_stiffness`` =
+    :data:`FREE_TIE_ROD`, no tie-rod damping): the steering isolated."""
+    if rig not in RIGS:
+        raise InputError(f"rig: expected one of {', '.join(RIGS)}, got {rig!r}")
+    out = dc.replace(vehicle, steering=dc.replace(vehicle.steering,
+                                                  other_side_stiffness=FREE_RACK_END))
+    if rig == "steering":
+        out = dc.replace(out, suspension=dc.replace(out.suspension,
+                                                    tie_rod_stiffness=FREE_TIE_ROD,
+                                                    tie_rod_damping=0.0))
+    return out
+
+
+def rig_linear_model(vehicle, rig, *, inputs=None, outputs=None, friction_model="iwan"):
+    """The linearised modal-test rig (a
+    :class:`~nibble_drake.analysis.linear.vehicle.VehicleLinearModel`): the one-corner model
+    of :func:`rig_vehicle` at speed 0 on the road, the shaker force on the rack
+    (``shaker_force`` = ``tie_rod_force`` input). For ``steering`` its steering block is
+    the isolated steering of :func:`~.rig_response.df_response` (tested equal to 1e-10),
+    for ``vehicle`` the model :class:`VehicleRig` reduces. The gap diagnosis's forward
+    model of a modal run is this model (docs/gap.md), so the identification and the
+    diagnosis share one nominal."""
+    from nibble_drake.analysis.linear.vehicle import linearize_vehicle
+
+    return linearize_vehicle(rig_vehicle(vehicle, rig), model="corner", speed=0.0,
+                             condition="road", friction_model=friction_model,
+                             inputs=inputs, outputs=outputs)
+
+
+def steering_rig_amplitude(vehicle, force_n, frequency_hz):
+    """The Iwan contact's amplitude (steering-wheel angle, rad) on the ``steering`` rig at a
+    shaker force amplitude (N) and frequency (Hz): the upper branch of the identification's
+    describing-function balance (:func:`~.rig_response.df_response`), the rack-housing
+    element stuck. NaN when the amplitude grid holds no solution."""
+    theta, _ = df_response(vehicle, float(force_n), [float(frequency_hz)])
+    return float(theta[0, 0])
 
 
 

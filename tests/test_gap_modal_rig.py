@@ -259,3 +259,20 @@ def test_nominal_modal_runs_without_scatter_have_no_gap(tmp_path, vehicle, forwa
         assert res["significant_gap"] is False, seed
         assert res["gap_before"]["overall"] < 0.05
         assert math.isfinite(res["location"]["modal_resonance"]["simulated_hz"])
+
+
+@pytest.mark.slow
+def test_forward_modal_resonance_matches_the_time_domain_steering_rig(vehicle, forward):
+    """The default modal rig's resonance at 15 lbf against ``steering-rig --force-lbf 15``
+    (the Drake time domain of the Appendix D rig with the Iwan friction, the same grid):
+    within 0.3 Hz (measured: time domain 14.16 Hz, forward model 14.04 Hz on this grid) and
+    the SW acceleration amplitude within 5 % (measured 1.5 %); 15 s."""
+    from nibble_drake.diagrams.steering_rig import peak_of, sweep
+
+    f = np.arange(13.0, 15.41, 0.2)
+    td = sweep(vehicle, f, force_amplitude_n=F15, friction_model="iwan")
+    f_td, _ = peak_of(td["frequencies_hz"], td["sw_accel_amplitude"])
+    f_fw, _ = peak_of(f, _sw_per_force(forward, f))
+    assert f_fw == pytest.approx(f_td, abs=0.3)
+    np.testing.assert_allclose(_sw_per_force(forward, f) * F15, td["sw_accel_amplitude"],
+                               rtol=0.05)

@@ -18,7 +18,11 @@ configuration) times the excitation phasor:
   on ``hub_force_input_{side}``;
 * a modal run's shaker force (outer tie-rod end, along the tie rod, vehicle
   standing) is the rack force input (``shaker_force`` of linear.vehicle) at the
-  shaker frequency, on the axle linearised at zero speed;
+  shaker frequency, on the rig the run names (``run.rig``,
+  :data:`~nibble_drake.analysis.gap.runs.RIGS`): by default the steering
+  identification's own isolated-steering rig (:func:`linearise_rig_core`, the Iwan
+  contact at the identification's describing-function amplitude), or the one-knuckle
+  rig of ``steering-identify --rig vehicle``, or the axle linearised at zero speed;
 * order-2 content has no source in the nominal (uniform tire) model; effects
   may add one.
 

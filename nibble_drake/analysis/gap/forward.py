@@ -137,9 +137,10 @@ class LinearCore:
     vlm: object = dc.field(default=None, repr=False)  # the VehicleLinearModel (friction)
     rig: str | None = None  # modal: the reading of the test (runs.RIGS); None = rolling
     layout: object = dc.field(default=None, repr=False)  # vlm -> core layout (rig cores)
+    amplitudes: dict | None = None  # the friction contacts' amplitudes (operating cores)
 
     def from_vlm(self, A, B, C, D):
-        """The core with the vlm's matrices (its input/output layout) in its own layout."""
+        """The core with the vlm's matrices (in the vlm's layout)."""
         if self.layout is None:
             return dc.replace(self, A=A, B=B, C=C, D=D)
         B2, C2, D2 = self.layout.embed(B, C, D)
@@ -280,7 +281,7 @@ class ForwardModel:
             (default ``vehicle.sensors`` if present, else built-in).
     """
 
-    def __init__(self, vehicle, *, sensors=None, friction=None):
+    def __init__(self, vehicle, *, sensors=None, friction=None, refit_friction=False):
         self.vehicle = vehicle
         self.sensors = sensors if sensors is not None else getattr(vehicle, "sensors", None)
         if friction is None:
@@ -288,17 +289,16 @@ class ForwardModel:
         if friction not in ("operating", "stuck"):
             raise InputError(f"friction: expected operating or stuck, got {friction!r}")
         self.friction = friction
+        self.refit_friction = bool(refit_friction)
         self._cache = {}
         self._op_cache = {}
         self._sensor_cache = {}
         self._frf_cache = {}
 
     def operating_core(self, core, u, freq_hz):
-        """The core with the friction contacts at the self-consistent (harmonic-balance)
-        amplitudes of the nominal response to the input phasor ``u`` at ``freq_hz``
-        (:func:`~nibble_drake.analysis.linear.vehicle.solve_friction_amplitudes`): the
-        vehicle's own (Iwan) friction at the run's amplitude, as a linear model at that
-        frequency. The stuck core when friction is "stuck" or the contacts stay stuck."""
+        """The core with its contacts at the harmonic-balance amplitudes of the nominal
+        response to ``u`` at ``freq_hz`` (solve_friction_amplitudes; the ``steering`` rig:
+        the identification's describing function); stuck when friction is "stuck"."""
         if self.friction != "operating" or core.vlm is None or not np.any(u) or freq_hz <= 0:
             return core
         key = (id(core), round(float(freq_hz), 4), np.round(u, 9).tobytes())
@@ -310,24 +310,38 @@ class ForwardModel:
             try:
                 model = None
                 if core.rig == "steering":  # the identification's own balance (upper branch)
-                    from nibble_drake.analysis.identification.identify_steering import (
-                        steering_rig_amplitude,
-                    )
+                    from nibble_drake.analysis.identification import identify_steering as ids
 
-                    a = steering_rig_amplitude(core.vehicle, abs(u[RACK]), float(freq_hz))
+                    a = ids.steering_rig_amplitude(core.vehicle, abs(u[RACK]), float(freq_hz))
                     if math.isfinite(a):
                         model = vlm.with_amplitudes({"rack_pinion": a, "rack_housing": 0.0},
                                                     reference_frequency_hz=float(freq_hz))
                 if model is None:
                     model, _ = solve_friction_amplitudes(
                         vlm, core.vlm_input(np.asarray(u, dtype=complex)), float(freq_hz))
-                hit = core.from_vlm(*model.matrices(float(freq_hz)))
+                hit = dc.replace(core.from_vlm(*model.matrices(float(freq_hz))),
+                                 amplitudes=dict(model.amplitudes))
             except (np.linalg.LinAlgError, ValueError):
                 hit = core
             if len(self._op_cache) > 20000:
                 self._op_cache.clear()
             self._op_cache[key] = hit
         return hit
+
+    def refit_core(self, core, u, freq_hz, *, initial=None):
+        """Opt-in (``refit_friction=True``, issue 17): the contacts re-solved by harmonic
+        balance (solve_friction_amplitudes, from ``initial``) on the stuck ``core`` as the
+        effects and nuisance left it. Axle cores; not with ``presliding_friction``."""
+        from nibble_drake.analysis.linear.vehicle import solve_friction_amplitudes
+
+        vlm = dc.replace(core.vlm, base=dc.replace(core.vlm.base, A=core.A, B=core.B,
+                                                   C=core.C, D=core.D))
+        try:
+            model, _ = solve_friction_amplitudes(vlm, np.asarray(u, dtype=complex),
+                                                 float(freq_hz), initial=initial)
+        except (np.linalg.LinAlgError, ValueError):
+            return core
+        return core.from_vlm(*model.matrices(float(freq_hz)))
 
     def sensor_response(self, kind, params, freq_hz):
         """Cached complex sensor response (see sensors.frequency_response)."""
@@ -353,10 +367,8 @@ class ForwardModel:
 
     # ------------------------------------------------------------ linearise
     def core(self, speed_mph, condition, vehicle=None, *, rig=None):
-        """The cached :class:`LinearCore` at a speed (rounded) and condition
-        (``"road"``, ``"shop"``, or ``"modal"``: standing on the ground, speed 0, in the
-        test setup ``rig``, :data:`~nibble_drake.analysis.gap.runs.RIGS`, default
-        :data:`~nibble_drake.analysis.gap.runs.DEFAULT_RIG`)."""
+        """The cached :class:`LinearCore` at a speed (rounded) and condition (``"road"``,
+        ``"shop"``, or ``"modal"``: standing, on ``rig``, runs.RIGS, default DEFAULT_RIG)."""
         vehicle = self.vehicle if vehicle is None else vehicle
         if condition == "modal":
             rig = rig or DEFAULT_RIG
@@ -411,6 +423,9 @@ class ForwardModel:
             vehicle = eff.vehicle(vehicle, values)
         exc = excitation_of(run, vehicle, reference=ref)
         core = self.core(run.speed_mph or 0.0, condition, vehicle, rig=rig_of(run))
+        refit = (self.friction == "operating" and self.refit_friction and core.layout is None
+                 and core.vlm is not None and bool(effects or core_hook)
+                 and not any(e.name == "presliding_friction" for e, _ in effects))
         if self.friction == "operating":
             # the nominal response's friction amplitudes (other wheel at its known offset,
             # 0 when it is unknown: an approximation for that case)
@@ -420,7 +435,9 @@ class ForwardModel:
             if condition == "modal" and ref.shaker_logged:
                 u_nom = u_nom / self.sensor_response(CHANNEL_SENSORS["shaker_force"],
                                                      self.sensors, exc.frequency_hz)
-            core = self.operating_core(core, u_nom, exc.frequency_hz)
+            nominal = self.operating_core(core, u_nom, exc.frequency_hz)
+            if not refit:
+                core = nominal
         cached = core_hook is None
         if core_hook is not None:
             core = core_hook(core)
@@ -428,6 +445,9 @@ class ForwardModel:
             changed = eff.linear(core, values)
             cached = cached and changed is core
             core = changed
+        if refit:
+            core, cached = self.refit_core(core, u_nom, exc.frequency_hz,
+                                           initial=nominal.amplitudes), False
         inputs = {p: dict(v) for p, v in exc.parts.items()}
         if condition != "modal":
             for eff, values in effects:
@@ -524,9 +544,8 @@ def linearise_core(vehicle, *, speed, condition):
 
 @dc.dataclass(frozen=True)
 class _RigLayout:
-    """Where a one-corner rig model's inputs and outputs sit in the core's layout, and the
-    shaker's tie rod (the right one, massless: it carries the shaker force, in compression
-    when the shaker pushes the rack to the left)."""
+    """A one-corner rig model's inputs/outputs in the core's layout; the shaker's (right,
+    massless) tie rod carries minus the shaker force."""
 
     in_cols: tuple  # core input column of each vlm input
     out_rows: tuple  # core output row of each vlm output
@@ -546,12 +565,10 @@ class _RigLayout:
 
 
 def linearise_rig_core(vehicle, rig):
-    """The :class:`LinearCore` of a modal run in the test setup ``rig`` (``steering`` or
-    ``vehicle_one_knuckle``): the steering identification's rig model
-    (:func:`~nibble_drake.analysis.identification.identify_steering.rig_linear_model`: the
-    left corner standing, the right tie rod on the shaker and, for ``steering``, the left
-    tie rod off its knuckle too), in the axle core's layout (the right corner's channels
-    zero, ``tie_rod_force_right`` = minus the shaker force)."""
+    """The :class:`LinearCore` of a modal run on ``rig`` (``steering``,
+    ``vehicle_one_knuckle``): the identification's rig model (:func:`~nibble_drake.analysis.
+    identification.identify_steering.rig_linear_model`) in the axle core's layout (the
+    right corner's channels zero, ``tie_rod_force_right`` = minus the shaker force)."""
     from nibble_drake.analysis.identification.identify_steering import rig_linear_model
 
     ident = {"steering": "steering", "vehicle_one_knuckle": "vehicle"}[rig]
@@ -577,8 +594,7 @@ def linearise_rig_core(vehicle, rig):
 
 
 def rig_of(run):
-    """The test setup of a modal run (``run.rig``, default :data:`DEFAULT_RIG`); None for
-    road and shop runs."""
+    """A modal run's test setup (``run.rig`` or :data:`DEFAULT_RIG`); None when rolling."""
     if run.test != "modal":
         return None
     return getattr(run, "rig", None) or DEFAULT_RIG

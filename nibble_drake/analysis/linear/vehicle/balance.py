@@ -46,7 +46,7 @@ def _amplitudes_of(vlm, x, y, names):
     return np.array(out)
 
 
-def solve_friction_amplitudes(vlm, u, frequency_hz, *, tol=1e-8, max_iter=200):
+def solve_friction_amplitudes(vlm, u, frequency_hz, *, tol=1e-8, max_iter=200, initial=None):
     """Self-consistent first-harmonic friction amplitudes (harmonic balance).
 
     Solves ``a_c = |X_z,c(a)|`` for every contact c, X the state phasor of the linear
@@ -59,6 +59,9 @@ def solve_friction_amplitudes(vlm, u, frequency_hz, *, tol=1e-8, max_iter=200):
     :func:`_solve_force_driven`: ``F = |Y_rack_force(F)|``, the other contacts made
     self-consistent at each F.
 
+    ``initial`` (contact name -> amplitude > 0): the Newton start instead of the stuck
+    response (a warm start, e.g. a nearby solution; deflection contacts only).
+
     Returns:
         (model at the solution, info dict with ``amplitudes``, ``iterations``,
         ``residual``, ``converged``; for a force-driven contact also ``roots``).
@@ -67,10 +70,10 @@ def solve_friction_amplitudes(vlm, u, frequency_hz, *, tol=1e-8, max_iter=200):
     if forced:
         return _solve_force_driven(vlm, u, frequency_hz, forced, tol=tol, max_iter=max_iter)
     return _solve_deflections(vlm, u, frequency_hz, list(vlm.contacts), tol=tol,
-                              max_iter=max_iter)
+                              max_iter=max_iter, initial=initial)
 
 
-def _solve_deflections(vlm, u, frequency_hz, names, *, tol=1e-8, max_iter=200):
+def _solve_deflections(vlm, u, frequency_hz, names, *, tol=1e-8, max_iter=200, initial=None):
     """Newton on ``log a`` for the contacts ``names`` (deflection amplitudes); the other
     contacts stay at ``vlm``'s amplitudes."""
     if not names:
@@ -86,8 +89,11 @@ def _solve_deflections(vlm, u, frequency_hz, names, *, tol=1e-8, max_iter=200):
                                     reference_frequency_hz=frequency_hz)
         return np.log(np.maximum(amps_of(model), 1e-300)) - la
 
-    a0 = amps_of(vlm.with_amplitudes({n: 0.0 for n in names},
-                                     reference_frequency_hz=frequency_hz))
+    if initial is not None and all(initial.get(n, 0.0) > 0 for n in names):
+        a0 = np.array([initial[n] for n in names], dtype=float)
+    else:
+        a0 = amps_of(vlm.with_amplitudes({n: 0.0 for n in names},
+                                         reference_frequency_hz=frequency_hz))
     if not np.all(a0 > 0):
         return vlm.with_amplitudes({n: 0.0 for n in names},
                                    reference_frequency_hz=frequency_hz), {

@@ -18,7 +18,11 @@ configuration) times the excitation phasor:
   on ``hub_force_input_{side}``;
 * a modal run's shaker force (outer tie-rod end, along the tie rod, vehicle
   standing) is the rack force input (``shaker_force`` of linear.vehicle) at the
-  shaker frequency, on the axle linearised at zero speed;
+  shaker frequency, on the rig the run names (``run.rig``,
+  :data:`~nibble_drake.analysis.gap.runs.RIGS`): by default the steering
+  identification's own isolated-steering rig (:func:`linearise_rig_core`, the Iwan
+  contact at the identification's describing-function amplitude), or the one-knuckle
+  rig of ``steering-identify --rig vehicle``, or the axle linearised at zero speed;
 * order-2 content has no source in the nominal (uniform tire) model; effects
   may add one.
 
@@ -44,6 +48,7 @@ import math
 
 import numpy as np
 
+from nibble_drake.analysis.gap.runs import DEFAULT_RIG, RIGS
 from nibble_drake.analysis.linear import frf_matrix
 from nibble_drake.analysis.linear.vehicle.response import rim_weight_phasor
 from nibble_drake.errors import InputError
@@ -52,7 +57,7 @@ from nibble_drake.units import MPH_TO_MPS
 
 __all__ = ["INPUTS", "MODEL_OUTPUTS", "SPEED_STEP_MPH", "Excitation", "ForwardModel",
            "LinearCore", "PhaseReference", "excitation_of", "linearise_core",
-           "reference_of"]
+           "linearise_rig_core", "reference_of", "rig_of"]
 
 SPEED_STEP_MPH = 1.0
 """Speed grid (mph) of the cached linearisations; the FRF uses the exact frequency."""
@@ -130,6 +135,20 @@ class LinearCore:
     inputs: tuple = INPUTS
     sides: tuple = ("left", "right")
     vlm: object = dc.field(default=None, repr=False)  # the VehicleLinearModel (friction)
+    rig: str | None = None  # modal: the reading of the test (runs.RIGS); None = rolling
+    layout: object = dc.field(default=None, repr=False)  # vlm -> core layout (rig cores)
+    amplitudes: dict | None = None  # the friction contacts' amplitudes (operating cores)
+
+    def from_vlm(self, A, B, C, D):
+        """The core with the vlm's matrices (in the vlm's layout)."""
+        if self.layout is None:
+            return dc.replace(self, A=A, B=B, C=C, D=D)
+        B2, C2, D2 = self.layout.embed(B, C, D)
+        return dc.replace(self, A=A, B=B2, C=C2, D=D2)
+
+    def vlm_input(self, u):
+        """The core input phasor ``u`` (over :data:`INPUTS`) in the vlm's input layout."""
+        return u if self.layout is None else np.asarray(u)[list(self.layout.in_cols)]
 
     def copy(self):
         """A deep copy (matrices copied)."""
@@ -262,7 +281,7 @@ class ForwardModel:
             (default ``vehicle.sensors`` if present, else built-in).
     """
 
-    def __init__(self, vehicle, *, sensors=None, friction=None):
+    def __init__(self, vehicle, *, sensors=None, friction=None, refit_friction=False):
         self.vehicle = vehicle
         self.sensors = sensors if sensors is not None else getattr(vehicle, "sensors", None)
         if friction is None:
@@ -270,17 +289,16 @@ class ForwardModel:
         if friction not in ("operating", "stuck"):
             raise InputError(f"friction: expected operating or stuck, got {friction!r}")
         self.friction = friction
+        self.refit_friction = bool(refit_friction)
         self._cache = {}
         self._op_cache = {}
         self._sensor_cache = {}
         self._frf_cache = {}
 
     def operating_core(self, core, u, freq_hz):
-        """The core with the friction contacts at the self-consistent (harmonic-balance)
-        amplitudes of the nominal response to the input phasor ``u`` at ``freq_hz``
-        (:func:`~nibble_drake.analysis.linear.vehicle.solve_friction_amplitudes`): the
-        vehicle's own (Iwan) friction at the run's amplitude, as a linear model at that
-        frequency. The stuck core when friction is "stuck" or the contacts stay stuck."""
+        """The core with its contacts at the harmonic-balance amplitudes of the nominal
+        response to ``u`` at ``freq_hz`` (solve_friction_amplitudes; the ``steering`` rig:
+        the identification's describing function); stuck when friction is "stuck"."""
         if self.friction != "operating" or core.vlm is None or not np.any(u) or freq_hz <= 0:
             return core
         key = (id(core), round(float(freq_hz), 4), np.round(u, 9).tobytes())
@@ -290,16 +308,40 @@ class ForwardModel:
 
             vlm = core.vlm
             try:
-                model, _ = solve_friction_amplitudes(vlm, np.asarray(u, dtype=complex),
-                                                     float(freq_hz))
-                A, B, C, D = model.matrices(float(freq_hz))
-                hit = dc.replace(core, A=A, B=B, C=C, D=D)
+                model = None
+                if core.rig == "steering":  # the identification's own balance (upper branch)
+                    from nibble_drake.analysis.identification import identify_steering as ids
+
+                    a = ids.steering_rig_amplitude(core.vehicle, abs(u[RACK]), float(freq_hz))
+                    if math.isfinite(a):
+                        model = vlm.with_amplitudes({"rack_pinion": a, "rack_housing": 0.0},
+                                                    reference_frequency_hz=float(freq_hz))
+                if model is None:
+                    model, _ = solve_friction_amplitudes(
+                        vlm, core.vlm_input(np.asarray(u, dtype=complex)), float(freq_hz))
+                hit = dc.replace(core.from_vlm(*model.matrices(float(freq_hz))),
+                                 amplitudes=dict(model.amplitudes))
             except (np.linalg.LinAlgError, ValueError):
                 hit = core
             if len(self._op_cache) > 20000:
                 self._op_cache.clear()
             self._op_cache[key] = hit
         return hit
+
+    def refit_core(self, core, u, freq_hz, *, initial=None):
+        """Opt-in (``refit_friction=True``, issue 17): the contacts re-solved by harmonic
+        balance (solve_friction_amplitudes, from ``initial``) on the stuck ``core`` as the
+        effects and nuisance left it. Axle cores; not with ``presliding_friction``."""
+        from nibble_drake.analysis.linear.vehicle import solve_friction_amplitudes
+
+        vlm = dc.replace(core.vlm, base=dc.replace(core.vlm.base, A=core.A, B=core.B,
+                                                   C=core.C, D=core.D))
+        try:
+            model, _ = solve_friction_amplitudes(vlm, np.asarray(u, dtype=complex),
+                                                 float(freq_hz), initial=initial)
+        except (np.linalg.LinAlgError, ValueError):
+            return core
+        return core.from_vlm(*model.matrices(float(freq_hz)))
 
     def sensor_response(self, kind, params, freq_hz):
         """Cached complex sensor response (see sensors.frequency_response)."""
@@ -324,19 +366,24 @@ class ForwardModel:
         return H
 
     # ------------------------------------------------------------ linearise
-    def core(self, speed_mph, condition, vehicle=None):
-        """The cached :class:`LinearCore` at a speed (rounded) and condition
-        (``"road"``, ``"shop"``, or ``"modal"``: standing on the ground, speed 0)."""
+    def core(self, speed_mph, condition, vehicle=None, *, rig=None):
+        """The cached :class:`LinearCore` at a speed (rounded) and condition (``"road"``,
+        ``"shop"``, or ``"modal"``: standing, on ``rig``, runs.RIGS, default DEFAULT_RIG)."""
         vehicle = self.vehicle if vehicle is None else vehicle
         if condition == "modal":
-            key_speed, cond = 0.0, "road"
-        else:
-            key_speed = round(speed_mph / SPEED_STEP_MPH) * SPEED_STEP_MPH
-            cond = condition
-        key = (_vehicle_key(vehicle), cond, key_speed)
+            rig = rig or DEFAULT_RIG
+            if rig not in RIGS:
+                raise InputError(f"rig: expected one of {', '.join(RIGS)}, got {rig!r}")
+            key = (_vehicle_key(vehicle), "modal", rig)
+            if key not in self._cache:
+                self._cache[key] = (linearise_core(vehicle, speed=0.0, condition="road")
+                                    if rig == "axle" else linearise_rig_core(vehicle, rig))
+            return self._cache[key]
+        key_speed = round(speed_mph / SPEED_STEP_MPH) * SPEED_STEP_MPH
+        key = (_vehicle_key(vehicle), condition, key_speed)
         if key not in self._cache:
             self._cache[key] = linearise_core(vehicle, speed=key_speed * MPH_TO_MPS,
-                                              condition=cond)
+                                              condition=condition)
         return self._cache[key]
 
     # -------------------------------------------------------------- predict
@@ -375,7 +422,10 @@ class ForwardModel:
         for eff, values in effects:
             vehicle = eff.vehicle(vehicle, values)
         exc = excitation_of(run, vehicle, reference=ref)
-        core = self.core(run.speed_mph or 0.0, condition, vehicle)
+        core = self.core(run.speed_mph or 0.0, condition, vehicle, rig=rig_of(run))
+        refit = (self.friction == "operating" and self.refit_friction and core.layout is None
+                 and core.vlm is not None and bool(effects or core_hook)
+                 and not any(e.name == "presliding_friction" for e, _ in effects))
         if self.friction == "operating":
             # the nominal response's friction amplitudes (other wheel at its known offset,
             # 0 when it is unknown: an approximation for that case)
@@ -385,7 +435,9 @@ class ForwardModel:
             if condition == "modal" and ref.shaker_logged:
                 u_nom = u_nom / self.sensor_response(CHANNEL_SENSORS["shaker_force"],
                                                      self.sensors, exc.frequency_hz)
-            core = self.operating_core(core, u_nom, exc.frequency_hz)
+            nominal = self.operating_core(core, u_nom, exc.frequency_hz)
+            if not refit:
+                core = nominal
         cached = core_hook is None
         if core_hook is not None:
             core = core_hook(core)
@@ -393,6 +445,9 @@ class ForwardModel:
             changed = eff.linear(core, values)
             cached = cached and changed is core
             core = changed
+        if refit:
+            core, cached = self.refit_core(core, u_nom, exc.frequency_hz,
+                                           initial=nominal.amplitudes), False
         inputs = {p: dict(v) for p, v in exc.parts.items()}
         if condition != "modal":
             for eff, values in effects:
@@ -485,3 +540,61 @@ def linearise_core(vehicle, *, speed, condition):
     return LinearCore(A=lin.A, B=lin.B, C=lin.C, D=lin.D, states=tuple(lin.state_names),
                       outputs=tuple(_CORE_OUTPUTS[n] for n in lin.output_names),
                       speed=speed, vehicle=vehicle, condition=condition, vlm=vlm)
+
+
+@dc.dataclass(frozen=True)
+class _RigLayout:
+    """A one-corner rig model's inputs/outputs in the core's layout; the shaker's (right,
+    massless) tie rod carries minus the shaker force."""
+
+    in_cols: tuple  # core input column of each vlm input
+    out_rows: tuple  # core output row of each vlm output
+    n_outputs: int
+    shaker_row: int  # core row of tie_rod_force_right
+
+    def embed(self, B, C, D):
+        n, nu = B.shape[0], len(INPUTS)
+        B2 = np.zeros((n, nu))
+        B2[:, list(self.in_cols)] = B
+        C2 = np.zeros((self.n_outputs, n))
+        C2[list(self.out_rows)] = C
+        D2 = np.zeros((self.n_outputs, nu))
+        D2[np.ix_(list(self.out_rows), list(self.in_cols))] = D
+        D2[self.shaker_row, RACK] = -1.0
+        return B2, C2, D2
+
+
+def linearise_rig_core(vehicle, rig):
+    """The :class:`LinearCore` of a modal run on ``rig`` (``steering``,
+    ``vehicle_one_knuckle``): the identification's rig model (:func:`~nibble_drake.analysis.
+    identification.identify_steering.rig_linear_model`) in the axle core's layout (the
+    right corner's channels zero, ``tie_rod_force_right`` = minus the shaker force)."""
+    from nibble_drake.analysis.identification.identify_steering import rig_linear_model
+
+    ident = {"steering": "steering", "vehicle_one_knuckle": "vehicle"}[rig]
+    ins = list(_VLM_INPUTS[:3])
+    outs = [n for n in _CORE_OUTPUTS if not n.endswith("_right")]
+    try:
+        vlm = rig_linear_model(vehicle, ident, inputs=ins, outputs=outs,
+                               friction_model=vehicle.friction.model)
+    except InputError:  # a friction model the describing functions do not cover: stuck
+        vlm = rig_linear_model(vehicle, ident, inputs=ins, outputs=outs,
+                               friction_model="linear")
+    lin = vlm.base
+    names = tuple(_CORE_OUTPUTS.values())
+    layout = _RigLayout(in_cols=tuple(_VLM_INPUTS.index(n) for n in lin.input_names),
+                        out_rows=tuple(names.index(_CORE_OUTPUTS[n])
+                                       for n in lin.output_names),
+                        n_outputs=len(names),
+                        shaker_row=names.index("tie_rod_force_right"))
+    B, C, D = layout.embed(lin.B, lin.C, lin.D)
+    return LinearCore(A=lin.A, B=B, C=C, D=D, states=tuple(lin.state_names), outputs=names,
+                      speed=0.0, vehicle=vehicle, condition="road", sides=("left",),
+                      vlm=vlm, rig=rig, layout=layout)
+
+
+def rig_of(run):
+    """A modal run's test setup (``run.rig`` or :data:`DEFAULT_RIG`); None when rolling."""
+    if run.test != "modal":
+        return None
+    return getattr(run, "rig", None) or DEFAULT_RIG

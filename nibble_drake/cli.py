@@ -3,8 +3,11 @@
 Each command lives in a module of :mod:`nibble_drake.commands` that adds its
 sub-parser and a handler returning a result dict. This module owns what every
 command shares: ``--json`` (exactly one JSON object on stdout, nothing else),
-progress and messages on stderr, and one-line errors with exit code 2 for bad
-input (never a traceback).
+progress and messages on stderr, one-line errors, and the exit codes of docs/cli.md:
+0 success, 1 internal error (a bug), 2 bad input (never a traceback), 3 the work ran and
+failed (a simulation that failed, every case of a study failed, a tire that fails its
+tolerance), 130 interrupted. Bare ``nibble-drake`` (or a bare command group) prints its
+help and exits 0.
 """
 
 import argparse
@@ -17,7 +20,8 @@ import sys
 
 import numpy as np
 
-from nibble_drake.errors import InputError, SimulationError
+from nibble_drake import __version__
+from nibble_drake.errors import InputError, SimulationError, WorkFailed
 
 # Modules under nibble_drake.commands; each has register(subparsers).
 COMMAND_MODULES = [
@@ -34,8 +38,11 @@ COMMAND_MODULES = [
     "studies",
 ]
 
+EXIT_OK = 0
+EXIT_FAILURE = 1  # internal error: a bug, reported with its type (NIBBLE_DRAKE_DEBUG=1)
 EXIT_BAD_INPUT = 2
-EXIT_FAILURE = 1
+EXIT_FAILED = 3  # the work ran and its result is a failure
+EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -72,6 +79,7 @@ def build_parser():
                     "suspension, tie rods and rack to the steering wheel. SI inside; "
                     "options carry their unit in the name (--speed-mph, --imbalance-g).",
     )
+    parser.add_argument("--version", action="version", version=f"nibble-drake {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for name in COMMAND_MODULES:
@@ -80,9 +88,34 @@ def build_parser():
     return parser
 
 
+def _bare_group(parser, argv):
+    """The parser whose help a bare ``nibble-drake [GROUP]`` asks for, or None."""
+    node = parser
+    for word in argv:
+        subs = [a for a in node._actions if isinstance(a, argparse._SubParsersAction)]
+        if not subs or word not in subs[0].choices:
+            return None
+        node = subs[0].choices[word]
+    has_sub = any(isinstance(a, argparse._SubParsersAction) for a in node._actions)
+    return node if has_sub else None
+
+
+def _write(payload, human, want_json):
+    if want_json:
+        sys.stdout.write(json.dumps(_jsonable(payload), allow_nan=False) + "\n")
+    else:
+        sys.stdout.write((human if human is not None else
+                          json.dumps(_jsonable(payload), indent=2)) + "\n")
+
+
 def main(argv=None):
     """Entry point of the ``nibble-drake`` console script; returns the exit code."""
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    bare = _bare_group(parser, argv)
+    if bare is not None:  # bare nibble-drake, or a command group without its action
+        bare.print_help(sys.stdout)
+        return EXIT_OK
     try:
         args = parser.parse_args(argv)
     except SystemExit as e:  # usage errors (exit 2, one line) and --help (exit 0)
@@ -98,10 +131,15 @@ def main(argv=None):
         return EXIT_BAD_INPUT
     except SimulationError as e:
         sys.stderr.write(f"nibble-drake {args.command}: simulation failed: {e}\n")
-        return EXIT_FAILURE
+        return EXIT_FAILED
+    except WorkFailed as e:
+        if e.payload is not None:
+            _write(e.payload, e.human, want_json)
+        sys.stderr.write(f"nibble-drake {args.command}: failed: {e}\n")
+        return EXIT_FAILED
     except KeyboardInterrupt:
         sys.stderr.write(f"nibble-drake {args.command}: interrupted\n")
-        return 130
+        return EXIT_INTERRUPTED
     except Exception as e:  # noqa: BLE001 - never a traceback for the user
         if os.environ.get("NIBBLE_DRAKE_DEBUG"):
             raise
@@ -111,14 +149,10 @@ def main(argv=None):
                          "the traceback)\n")
         return EXIT_FAILURE
     if result is None:
-        return 0
+        return EXIT_OK
     payload, human = result if isinstance(result, tuple) else (result, None)
-    if want_json:
-        sys.stdout.write(json.dumps(_jsonable(payload), allow_nan=False) + "\n")
-    else:
-        sys.stdout.write((human if human is not None else
-                          json.dumps(_jsonable(payload), indent=2)) + "\n")
-    return 0
+    _write(payload, human, want_json)
+    return EXIT_OK
 
 
 if __name__ == "__main__":

@@ -73,3 +73,93 @@ def parse_number(spec, option, *, minimum=None, maximum=None, positive=False):
     if values.size != 1:
         raise InputError(f"{option}: expected one number, got {spec!r}")
     return float(values[0])
+
+
+# ----------------------------------------------------------------------------------------
+# argparse types: every option checked while the command line is parsed, before any work
+
+
+def _type_error(error, option):
+    import argparse
+
+    message = str(error)
+    prefix = f"{option}: "
+    return argparse.ArgumentTypeError(message[len(prefix):] if message.startswith(prefix)
+                                      else message)
+
+
+def number_type(option, *, value=False, **limits):
+    """An argparse ``type`` checking one number as :func:`parse_number` does.
+
+    Returns the option's text (the handler parses it again, cheaply) or, with
+    ``value=True``, the float. The error names the option (argparse adds it).
+    """
+    def check(text):
+        try:
+            number = parse_number(text, option, **limits)
+        except InputError as e:
+            raise _type_error(e, option) from None
+        return number if value else text
+
+    check.__name__ = "number"
+    return check
+
+
+def grid_type(option, **limits):
+    """An argparse ``type`` checking a grid as :func:`parse_grid` does; returns the text."""
+    def check(text):
+        try:
+            parse_grid(text, option, **limits)
+        except InputError as e:
+            raise _type_error(e, option) from None
+        return text
+
+    check.__name__ = "grid"
+    return check
+
+
+def integer_type(option, *, minimum=None, maximum=None, power_of_two=False):
+    """An argparse ``type`` for an integer (``2.5``, ``nan`` or ``1e3`` are refused)."""
+    def check(text):
+        import argparse
+
+        try:
+            n = int(str(text).strip())
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if minimum is not None and n < minimum:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {n}")
+        if maximum is not None and n > maximum:
+            raise argparse.ArgumentTypeError(f"expected an integer <= {maximum}, got {n}")
+        if power_of_two and n and (n < 4 or n & (n - 1)):
+            raise argparse.ArgumentTypeError(f"expected 0 or a power of two >= 4, got {n}")
+        return n
+
+    check.__name__ = "integer"
+    return check
+
+
+def path_type(option):
+    """An argparse ``type`` for a file or directory name: anything but the empty text."""
+    def check(text):
+        import argparse
+
+        if not str(text).strip():
+            raise argparse.ArgumentTypeError("expected a path, got an empty value")
+        return text
+
+    check.__name__ = "path"
+    return check
+
+
+def spec_type(parse, option):
+    """An argparse ``type`` running ``parse(text)`` (raising InputError) as a check."""
+    def check(text):
+        try:
+            parse(text)
+        except InputError as e:
+            raise _type_error(e, option) from None
+        return text
+
+    check.__name__ = "spec"
+    return check

@@ -3,7 +3,15 @@
 from pathlib import Path
 
 from nibble_drake.errors import InputError
-from nibble_drake.parsing import parse_grid, parse_number  # noqa: F401 - re-exported
+from nibble_drake.parsing import (  # noqa: F401 - re-exported
+    grid_type,
+    integer_type,
+    number_type,
+    parse_grid,
+    parse_number,
+    path_type,
+    spec_type,
+)
 from nibble_drake.vehicle import load_vehicle
 
 
@@ -15,13 +23,13 @@ def add_json(parser):
 
 def add_vehicle(parser):
     """Add ``--vehicle PATH``: a vehicle file merged over the built-in F-150."""
-    parser.add_argument("--vehicle", metavar="PATH", default=None,
+    parser.add_argument("--vehicle", metavar="PATH", default=None, type=path_type("--vehicle"),
                         help="vehicle YAML merged over the built-in 2004 F-150")
 
 
 def add_out(parser):
     """Add ``--out DIR``: where plots and data files are written."""
-    parser.add_argument("--out", metavar="DIR", default=None,
+    parser.add_argument("--out", metavar="DIR", default=None, type=path_type("--out"),
                         help="directory for plots and data files (created if missing)")
 
 

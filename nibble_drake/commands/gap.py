@@ -12,11 +12,21 @@ from nibble_drake.commands.common import (
     add_json,
     add_out,
     add_vehicle,
+    integer_type,
+    number_type,
     out_dir,
     parse_number,
+    spec_type,
     vehicle_from_args,
 )
 from nibble_drake.errors import InputError
+
+
+def _check_effect(text):
+    """``--effect``: none, a library effect, one outside it, or names joined by ``+``."""
+    from nibble_drake.analysis.gap.synth import _truth_effects
+
+    _truth_effects(text)
 
 
 def _synth(args):
@@ -92,17 +102,25 @@ def _check(args):
 
 def register(sub):
     """Add ``synth-measured``, ``diagnose`` and ``diagnose-check``."""
-    from nibble_drake.analysis.gap.synth import DEFAULT_RUNS, OUTSIDE, RUNS_SPEC_HELP
+    from nibble_drake.analysis.gap.synth import (
+        DEFAULT_RUNS,
+        OUTSIDE,
+        RUNS_SPEC_HELP,
+        parse_runs,
+    )
 
     p = sub.add_parser("synth-measured", help="synthetic measured runs from a withheld truth",
                        description="Write runs in the nibble-run/1 format from the nominal "
                                    "vehicle with one effect plus nuisance; the truth goes "
                                    "only to DIR/truth.json.")
-    p.add_argument("--effect", required=True,
+    p.add_argument("--effect", required=True, type=spec_type(_check_effect, "--effect"),
                    help=f"none, {', '.join(EFFECTS)} (library) or {', '.join(OUTSIDE)}")
-    p.add_argument("--magnitude", default="1", help="0 nominal .. 1 typical size (default 1)")
-    p.add_argument("--seed", required=True, help="random seed (integer >= 0)")
-    p.add_argument("--runs", default=DEFAULT_RUNS,
+    p.add_argument("--magnitude", default="1",
+                   type=number_type("--magnitude", minimum=0.0, maximum=100.0),
+                   help="0 nominal .. 1 typical size (default 1)")
+    p.add_argument("--seed", required=True, type=integer_type("--seed", minimum=0),
+                   help="random seed (integer >= 0)")
+    p.add_argument("--runs", default=DEFAULT_RUNS, type=spec_type(parse_runs, "--runs"),
                    help=RUNS_SPEC_HELP)
     add_vehicle(p)
     add_out(p)
@@ -115,6 +133,7 @@ def register(sub):
                                    "calibration conditions and score them on held-out ones.")
     d.add_argument("paths", metavar="RUN_OR_DIR", nargs="+")
     d.add_argument("--effects", nargs="+", metavar="NAME", default=None,
+                   choices=list(EFFECTS),
                    help=f"effects to consider (default all: {', '.join(EFFECTS)})")
     add_vehicle(d)
     add_out(d)
@@ -124,10 +143,16 @@ def register(sub):
     c = sub.add_parser("diagnose-check", help="blind check of diagnose on synthetic cases",
                        description="Generate cases (each library effect, none controls, "
                                    "effects outside the library), diagnose them blind, score.")
-    c.add_argument("--cases", required=True, help="number of cases")
-    c.add_argument("--seed", required=True, help="random seed")
-    c.add_argument("--workers", default="2", help="processes (default 2)")
-    c.add_argument("--runs", default=DEFAULT_RUNS, help="runs per case (as synth-measured)")
+    c.add_argument("--cases", required=True, type=integer_type("--cases", minimum=1,
+                                                                maximum=10000),
+                   help="number of cases (an integer >= 1)")
+    c.add_argument("--seed", required=True, type=integer_type("--seed", minimum=0),
+                   help="random seed (an integer >= 0)")
+    c.add_argument("--workers", default="2", type=integer_type("--workers", minimum=1,
+                                                                maximum=64),
+                   help="processes (default 2)")
+    c.add_argument("--runs", default=DEFAULT_RUNS, type=spec_type(parse_runs, "--runs"),
+                   help="runs per case (as synth-measured)")
     add_vehicle(c)
     add_json(c)
     c.set_defaults(handler=_check)

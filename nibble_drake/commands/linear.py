@@ -14,6 +14,9 @@ from nibble_drake.commands.common import (
     add_json,
     add_out,
     add_vehicle,
+    grid_type,
+    integer_type,
+    number_type,
     out_dir,
     parse_grid,
     parse_number,
@@ -25,7 +28,9 @@ from nibble_drake.params import Nonuniformity
 
 def _common(p, *, speed=True):
     if speed:
-        p.add_argument("--speed-mph", default="75", help="vehicle speed, mph (default 75)")
+        p.add_argument("--speed-mph", default="75",
+                       type=number_type("--speed-mph", minimum=0.0, maximum=200.0),
+                       help="vehicle speed, mph (default 75)")
     p.add_argument("--model", choices=["corner", "axle"], default="corner",
                    help="corner (one corner, far rack end by its equivalent) or axle "
                         "(both corners on one rack); default corner")
@@ -40,6 +45,7 @@ def _common(p, *, speed=True):
                         "self-consistent amplitude of the wheel weight given by "
                         "--imbalance-g (harmonic balance)")
     p.add_argument("--imbalance-g", default="28",
+                   type=number_type("--imbalance-g", minimum=0.0, maximum=5000.0),
                    help="operating friction state: wheel weight on the left rim, g "
                         "(default 28)")
     add_vehicle(p)
@@ -75,6 +81,8 @@ def _speed(args):
 
 # ----------------------------------------------------------------------- modes
 def _run_modes(args):
+    if args.animate_mode is not None and args.out is None:
+        raise InputError("--animate-mode: only with --out DIR (where mode_<N>.html is written)")
     vehicle = _vehicle(args)
     speed = _speed(args)
     state = args.friction_state or "operating"
@@ -140,7 +148,17 @@ def _run_modes(args):
 
 
 # ------------------------------------------------------------------------- frf
+def _check_channel(option, name, known, model):
+    """``--input``/``--output`` checked before the linearisation (axle: ``NAME_right`` too)."""
+    base = name[:-len("_right")] if model == "axle" and name.endswith("_right") else name
+    if base not in known:
+        extra = " (with _right for the axle's right side)" if model == "axle" else ""
+        raise InputError(f"{option}: expected one of {', '.join(known)}{extra}, got {name!r}")
+
+
 def _run_frf(args):
+    _check_channel("--input", args.input, list(vl.INPUTS), args.model)
+    _check_channel("--output", args.output, list(vl.OUTPUTS), args.model)
     vehicle = _vehicle(args)
     speed = _speed(args)
     freqs = parse_grid(args.freq_hz, "--freq-hz", positive=True, maximum=1e4)
@@ -253,10 +271,12 @@ def register(sub):
                                    "(--friction-state operating); the stuck steering "
                                    "frequency is reported too.")
     _common(p)
-    p.add_argument("--penalty-hz", type=float, default=None,
+    p.add_argument("--penalty-hz", default=None,
+                   type=number_type("--penalty-hz", value=True, positive=True),
                    help="also flag every mode above this undamped frequency, Hz (default: "
                         "only modes with most strain energy in the loop-closure bushing)")
-    p.add_argument("--animate-mode", default=None,
+    p.add_argument("--animate-mode", default=None, metavar="N",
+                   type=integer_type("--animate-mode", minimum=0),
                    help="with --out: write mode_<N>.html, a standalone Meshcat animation "
                         "of mode N")
     p.set_defaults(handler=_run_modes)
@@ -270,6 +290,7 @@ def register(sub):
     p.add_argument("--input", required=True, help="input name, e.g. tie_rod_force")
     p.add_argument("--output", required=True, help="output name, e.g. sw_accel")
     p.add_argument("--freq-hz", default="1:30:0.05",
+                   type=grid_type("--freq-hz", positive=True, maximum=1e4),
                    help="frequencies, Hz: start:stop:step or a list (default 1:30:0.05)")
     _common(p)
     p.set_defaults(handler=_run_frf)
@@ -280,6 +301,7 @@ def register(sub):
                                    "wheel lines; crossing speeds listed. --out writes "
                                    "campbell.png.")
     p.add_argument("--speeds-mph", default="0:100:2",
+                   type=grid_type("--speeds-mph", minimum=0.0, maximum=200.0),
                    help="speeds, mph: start:stop:step or a list (default 0:100:2)")
     _common(p, speed=False)
     p.set_defaults(handler=_run_campbell)

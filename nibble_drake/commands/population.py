@@ -11,9 +11,17 @@ from nibble_drake.analysis.studies.population import (
 from nibble_drake.analysis.studies.study_models import resolve_model
 from nibble_drake.analysis.studies.sweep import Study, add_study_options, run_study_from_args
 from nibble_drake.analysis.studies.tolerance import DEFAULT_THRESHOLD_DEG_S2
-from nibble_drake.commands.common import add_json, add_vehicle, parse_grid, parse_number
+from nibble_drake.commands.common import (
+    add_json,
+    add_vehicle,
+    grid_type,
+    integer_type,
+    number_type,
+    parse_grid,
+    parse_number,
+)
 from nibble_drake.commands.sweep import add_model_option, model_fixed
-from nibble_drake.errors import InputError
+from nibble_drake.errors import InputError, WorkFailed
 
 MAX_TIRES = 1_000_000
 
@@ -21,16 +29,17 @@ MAX_TIRES = 1_000_000
 def _run(args):
     if not 1 <= args.n <= MAX_TIRES:
         raise InputError(f"--n: expected an integer from 1 to {MAX_TIRES}, got {args.n}")
-    mean = parse_number(args.imbalance_mean_g, "--imbalance-mean-g", minimum=0.0)
-    sd = parse_number(args.imbalance_sd_g, "--imbalance-sd-g", minimum=0.0)
+    mean = parse_number(args.imbalance_mean_g, "--imbalance-mean-g", minimum=0.0, maximum=5000.0)
+    sd = parse_number(args.imbalance_sd_g, "--imbalance-sd-g", minimum=0.0, maximum=5000.0)
     speeds = [float(v) for v in parse_grid(args.speeds_mph, "--speeds-mph", positive=True,
                                            maximum=200.0)]
     threshold = parse_number(args.threshold_deg_s2, "--threshold-deg-s2", positive=True)
     runout_mean = runout_sd = None
     if args.runout_mean_mm is not None:
         runout_mean = 1e-3 * parse_number(args.runout_mean_mm, "--runout-mean-mm", minimum=0.0)
-        runout_sd = 1e-3 * parse_number(args.runout_sd_mm, "--runout-sd-mm", minimum=0.0)
-    elif args.runout_sd_mm != "0":
+        runout_sd = 1e-3 * parse_number(args.runout_sd_mm or "0", "--runout-sd-mm",
+                                        minimum=0.0)
+    elif args.runout_sd_mm is not None:
         raise InputError("--runout-sd-mm: only with --runout-mean-mm")
     model = resolve_model(args.model)
     fixed, vhash = model_fixed(args, model)
@@ -48,7 +57,7 @@ def _run(args):
     done = [r for r in outcome.records if r["status"] == "done"]
     if not done:
         first = outcome.failed[0]["error"] if outcome.failed else "no tires"
-        raise InputError(f"population: every tire failed (first: {first})")
+        raise WorkFailed(f"every tire failed (first: {first})", outcome.summary())
     peaks = [r["result"]["peak"] for r in done]
     summary = summarize(peaks, threshold)
     payload = {**summary, "model": model.name, "threshold_deg_s2": threshold,
@@ -79,21 +88,29 @@ def register(sub):
                     "steering-wheel acceleration exceeds the threshold, with percentiles "
                     "and a distribution plot (--out DIR).")
     p.add_argument("--imbalance-mean-g", required=True, metavar="G",
+                   type=number_type("--imbalance-mean-g", minimum=0.0, maximum=5000.0),
                    help="mean tire imbalance (g)")
     p.add_argument("--imbalance-sd-g", required=True, metavar="G",
+                   type=number_type("--imbalance-sd-g", minimum=0.0, maximum=5000.0),
                    help="standard deviation of the imbalance (g); normal, truncated at 0")
-    p.add_argument("--n", type=int, required=True, help="number of tires")
+    p.add_argument("--n", type=integer_type("--n", minimum=1, maximum=MAX_TIRES), required=True,
+                   help="number of tires")
     p.add_argument("--speeds-mph", default="60:85:1", metavar="GRID",
+                   type=grid_type("--speeds-mph", positive=True, maximum=200.0),
                    help="speeds of each tire's sweep (default 60:85:1)")
     p.add_argument("--runout-mean-mm", default=None, metavar="MM",
+                   type=number_type("--runout-mean-mm", minimum=0.0, maximum=20.0),
                    help="mean radial run-out (mm); none when omitted")
-    p.add_argument("--runout-sd-mm", default="0", metavar="MM",
-                   help="standard deviation of the run-out (mm)")
+    p.add_argument("--runout-sd-mm", default=None, metavar="MM",
+                   type=number_type("--runout-sd-mm", minimum=0.0, maximum=20.0),
+                   help="standard deviation of the run-out (mm; default 0)")
     p.add_argument("--no-random-phase", action="store_true",
                    help="put every imbalance and run-out at phase 0 (worst case in phase)")
     p.add_argument("--threshold-deg-s2", default=str(DEFAULT_THRESHOLD_DEG_S2), metavar="A",
+                   type=number_type("--threshold-deg-s2", positive=True),
                    help="acceptance threshold (deg/s^2; default 400, 'barely acceptable')")
-    p.add_argument("--seed", type=int, default=0, help="random seed of the draw")
+    p.add_argument("--seed", type=integer_type("--seed", minimum=0), default=0,
+                   help="random seed of the draw (an integer >= 0)")
     add_model_option(p, method_default="periodic")
     add_vehicle(p)
     add_study_options(p)

@@ -11,7 +11,13 @@ import math
 
 from nibble_drake.analysis.gap.runs import CHANNELS, SI_UNITS, load_runs
 from nibble_drake.analysis.signals import harmonic_fit, order_amplitudes
-from nibble_drake.commands.common import add_json, add_vehicle, parse_number, vehicle_from_args
+from nibble_drake.commands.common import (
+    add_json,
+    add_vehicle,
+    number_type,
+    parse_number,
+    vehicle_from_args,
+)
 from nibble_drake.errors import InputError
 from nibble_drake.progress import Progress
 from nibble_drake.units import wheel_frequency_hz
@@ -117,6 +123,7 @@ def register(sub):
     orders.add_argument("paths", metavar="PATH", nargs="+",
                         help="NAME.json, NAME.csv, NAME.mat or a directory of runs")
     orders.add_argument("--settle-s", default="0", metavar="S",
+                        type=number_type("--settle-s", minimum=0.0),
                         help="seconds at the start of each run to skip (default 0)")
     add_vehicle(orders)
     add_json(orders)

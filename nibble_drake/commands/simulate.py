@@ -9,6 +9,7 @@ from nibble_drake.commands.common import (
     add_json,
     add_out,
     add_vehicle,
+    number_type,
     out_dir,
     parse_number,
     vehicle_from_args,
@@ -22,18 +23,23 @@ def add_run_condition_options(p):
     """Wheel-weight angles, right wheel, condition, friction, run length and accuracy:
     the options every vehicle run shares (simulate, sweep, population)."""
     p.add_argument("--imbalance-angle-deg", default="0",
+                   type=number_type("--imbalance-angle-deg"),
                    help="angle of the left wheel weight, deg (default 0)")
-    p.add_argument("--right-imbalance-g", default="0",
+    p.add_argument("--right-imbalance-g", default=None,
+                   type=number_type("--right-imbalance-g", minimum=0.0, maximum=5000.0),
                    help="axle model: wheel weight on the right rim, g (default 0)")
-    p.add_argument("--right-imbalance-angle-deg", default="0",
+    p.add_argument("--right-imbalance-angle-deg", default=None,
+                   type=number_type("--right-imbalance-angle-deg"),
                    help="axle model: angle of the right wheel weight, deg (default 0)")
     p.add_argument("--condition", choices=["road", "shop"], default="road",
                    help="road (tire on the road) or shop (on jack stands); default road")
     p.add_argument("--friction", choices=["iwan", "thesis", "linear"], default=None,
                    help="steering friction model (default: the vehicle file's, iwan)")
     p.add_argument("--duration-s", default="4",
+                   type=number_type("--duration-s", positive=True, maximum=600.0),
                    help="time domain: simulated time per run, s (default 4)")
     p.add_argument("--accuracy", default="1e-5",
+                   type=number_type("--accuracy", positive=True, maximum=0.1),
                    help="time domain: integrator accuracy (radau3, error-controlled; "
                         "default 1e-5)")
     p.add_argument("--leaf", choices=list(LEAF_FORMS), default="compiled",
@@ -45,9 +51,12 @@ def add_run_condition_options(p):
 def add_vehicle_run_options(p, *, speed=True, imbalance=True):
     """The options shared by simulate and sweep (model, condition, friction, ...)."""
     if speed:
-        p.add_argument("--speed-mph", default="75", help="vehicle speed, mph (default 75)")
+        p.add_argument("--speed-mph", default="75",
+                       type=number_type("--speed-mph", positive=True, maximum=200.0),
+                       help="vehicle speed, mph (default 75)")
     if imbalance:
         p.add_argument("--imbalance-g", default="28",
+                       type=number_type("--imbalance-g", minimum=0.0, maximum=5000.0),
                        help="wheel weight on the left rim (at R_H), g (default 28)")
     p.add_argument("--model", choices=["corner", "axle"], default="axle",
                    help="corner: one corner, the rack's far end held by the far side's "
@@ -59,15 +68,31 @@ def add_vehicle_run_options(p, *, speed=True, imbalance=True):
     add_out(p)
 
 
+def check_right_wheel(args, model):
+    """The right wheel's options are errors with a model that has no right wheel."""
+    if model not in ("axle",):
+        for option, value in (("--right-imbalance-g", args.right_imbalance_g),
+                              ("--right-imbalance-angle-deg", args.right_imbalance_angle_deg)):
+            if value is not None:
+                raise InputError(f"{option}: only with --model axle (the {model} model has "
+                                 "no right wheel)")
+
+
+def right_wheel(args):
+    """(grams, deg) of the right wheel weight; 0 when not given."""
+    return (parse_number(args.right_imbalance_g or "0", "--right-imbalance-g", minimum=0.0,
+                         maximum=5000.0),
+            parse_number(args.right_imbalance_angle_deg or "0", "--right-imbalance-angle-deg"))
+
+
 def nonuniformity_from_args(args, imbalance_g):
     """Per-side Nonuniformity from the options (wheel weights at the rim radius)."""
-    right_g = parse_number(args.right_imbalance_g, "--right-imbalance-g", minimum=0.0,
-                           maximum=5000.0)
+    right_g, right_deg = right_wheel(args)
     return {
         "left": Nonuniformity(rim_mass=units.g_to_kg(imbalance_g), rim_angle=units.deg_to_rad(
             parse_number(args.imbalance_angle_deg, "--imbalance-angle-deg"))),
-        "right": Nonuniformity(rim_mass=units.g_to_kg(right_g), rim_angle=units.deg_to_rad(
-            parse_number(args.right_imbalance_angle_deg, "--right-imbalance-angle-deg"))),
+        "right": Nonuniformity(rim_mass=units.g_to_kg(right_g),
+                               rim_angle=units.deg_to_rad(right_deg)),
     }
 
 
@@ -76,6 +101,24 @@ def run_options(args):
     duration = parse_number(args.duration_s, "--duration-s", positive=True, maximum=600.0)
     accuracy = parse_number(args.accuracy, "--accuracy", positive=True, maximum=0.1)
     return duration, accuracy
+
+
+TRANSIENT_S = 0.5
+"""Start-up transient of a run, s: an order fit that starts earlier carries a caveat (the
+steering mode, ~14 Hz at a damping ratio of a few per cent, decays over a few tenths of a
+second)."""
+
+
+def analysis_window(vehicle, speed_mph, duration):
+    """Start of the order-fit window of a run (as ``simulate_vehicle`` chooses it), checked
+    before any work: at least two wheel revolutions must follow it."""
+    wheel_hz = units.wheel_frequency_hz(units.mph_to_mps(speed_mph), vehicle.tire.rolling_radius)
+    settle_s = min(0.5 * duration, max(0.0, duration - 10.0 / wheel_hz))
+    if duration - settle_s < 2.0 / wheel_hz:
+        raise InputError(f"--duration-s: {duration:g} s leaves less than two wheel "
+                         f"revolutions ({2.0 / wheel_hz:.3g} s at {speed_mph:g} mph) after "
+                         f"the {settle_s:g} s settling time")
+    return settle_s
 
 
 def _write_outputs(run, directory):
@@ -146,10 +189,12 @@ def _simulate(args):
 
     from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
 
-    vehicle = vehicle_from_args(args)
-    speed_mph = parse_number(args.speed_mph, "--speed-mph", minimum=0.0, maximum=200.0)
+    check_right_wheel(args, args.model)
+    speed_mph = parse_number(args.speed_mph, "--speed-mph", positive=True, maximum=200.0)
     imbalance_g = parse_number(args.imbalance_g, "--imbalance-g", minimum=0.0, maximum=5000.0)
     duration, accuracy = run_options(args)
+    vehicle = vehicle_from_args(args)
+    settle_s = analysis_window(vehicle, speed_mph, duration)
     directory = out_dir(args)
     nu = nonuniformity_from_args(args, imbalance_g)
     base = vehicle.operating
@@ -162,8 +207,13 @@ def _simulate(args):
     run = simulate_vehicle(vehicle, model=args.model, speed=units.mph_to_mps(speed_mph),
                            condition=args.condition, friction=args.friction,
                            nonuniformity=nu, duration=duration, accuracy=accuracy,
-                           progress=progress, leaf=args.leaf)
+                           settle_s=settle_s, progress=progress, leaf=args.leaf)
     s = run.summary
+    s["caveats"] = []
+    if settle_s < TRANSIENT_S:
+        s["caveats"].append(
+            f"the order fit starts at {settle_s:g} s, within the first {TRANSIENT_S:g} s of "
+            "the run: it includes the start-up transient; lengthen --duration-s")
     if directory is not None:
         s["files"] = _write_outputs(run, directory)
     verdict = "ABOVE" if s["above_threshold"] else "below"
@@ -174,6 +224,9 @@ def _simulate(args):
              f"  tie-rod force order 1 {s['tie_rod_force_order1_N']:.1f} N; hub T1H "
              f"{s['t1h_N']:.1f} N, R1H {s['r1h_N']:.1f} N; dominant "
              f"{s['dominant_frequency_hz']:.2f} Hz; wall {s['wall_time_s']:.1f} s")
+    human += "".join(f"\n  caveat: {c}" for c in s["caveats"])
+    for c in s["caveats"]:
+        sys.stderr.write(f"simulate: caveat: {c}\n")
     if not math.isfinite(s["sw_accel_order1_dps2"]):
         raise InputError("non-finite result")
     return s, human

@@ -18,6 +18,9 @@ from nibble_drake.commands.common import (
     add_json,
     add_out,
     add_vehicle,
+    grid_type,
+    integer_type,
+    number_type,
     out_dir,
     parse_grid,
     parse_number,
@@ -48,7 +51,8 @@ def _settings(args):
 
 
 def _add_jobs(p, default=2):
-    p.add_argument("--jobs", type=int, default=default, metavar="N",
+    p.add_argument("--jobs", type=integer_type("--jobs", minimum=1, maximum=64), default=default,
+                   metavar="N",
                    help=f"worker processes (default {default}; 1 = in this process)")
 
 
@@ -246,8 +250,10 @@ def register(sub):
     p = sub.add_parser("steering-rig", help="shaker sweep on the outer tie-rod end (modal test)",
                        description=__doc__.split("\n\n")[1])
     p.add_argument("--force-lbf", default="15", metavar="F",
+                   type=number_type("--force-lbf", positive=True, maximum=500),
                    help="shaker force amplitude, lbf (default 15)")
     p.add_argument("--freq-hz", default="10:18:0.1", metavar="GRID",
+                   type=grid_type("--freq-hz", positive=True, maximum=200),
                    help="frequencies start:stop:step or a,b,c (default 10:18:0.1)")
     _add_friction(p)
     _add_jobs(p)
@@ -260,6 +266,7 @@ def register(sub):
                        description="Time-domain resonance of the steering rig per force level, "
                                    "with the measured eq. 5.6 beside it.")
     b.add_argument("--forces-lbf", default="2:30:2", metavar="GRID",
+                   type=grid_type("--forces-lbf", positive=True, maximum=500),
                    help="force amplitudes, lbf (default 2:30:2)")
     _add_friction(b)
     _add_jobs(b)
@@ -273,7 +280,8 @@ def register(sub):
                                    "to eq. 5.6 over 2-20 lbf; --verify checks it in the time "
                                    "domain.")
     i.add_argument("--verify", action="store_true", help="time-domain check at 4 forces")
-    i.add_argument("--seed", type=int, default=3, help="search seed (default 3)")
+    i.add_argument("--seed", type=integer_type("--seed", minimum=0), default=3,
+                   help="search seed, an integer >= 0 (default 3)")
     i.add_argument("--rig", choices=("steering", "vehicle"), default="steering",
                    help="model of the modal test fitted: steering (isolated, both tie rods "
                         "off their knuckles; default) or vehicle (the far knuckle on its "

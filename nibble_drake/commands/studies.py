@@ -8,12 +8,16 @@ from nibble_drake.commands.common import (
     add_json,
     add_out,
     add_vehicle,
+    grid_type,
+    integer_type,
+    number_type,
     out_dir,
     parse_grid,
     parse_number,
+    path_type,
     vehicle_from_args,
 )
-from nibble_drake.errors import InputError
+from nibble_drake.errors import InputError, WorkFailed
 from nibble_drake.progress import Progress
 
 GRADIENT_METHOD = {
@@ -121,10 +125,8 @@ def _sensitivity(args):
         "gradient_units": "response units per unit change of ln(parameter)",
         "plots": [],
     }
-    sobol_n = int(parse_number(args.sobol_n, "--sobol-n", minimum=0, maximum=65536))
+    sobol_n = args.sobol_n
     if sobol_n:
-        if sobol_n < 4 or sobol_n & (sobol_n - 1):
-            raise InputError(f"--sobol-n: expected a power of two >= 4, got {sobol_n}")
         ranges = {n: p for p, group in groups.items() for n in group}
         with Progress(sobol_n * (len(ranges) + 2), "sobol") as prog:
             sob = vs.sobol(vehicle, ranges, sobol_n, progress=lambda i, n: prog.update(), **kw)
@@ -197,6 +199,11 @@ def _gradient_plot(rows, path):
 def _tolerance(args):
     from nibble_drake.analysis.studies.vehicle_tolerance import tolerance
 
+    if not args.round_trip:
+        for option, value in (("--round-trip-friction", args.round_trip_friction),
+                              ("--round-trip-duration-s", args.round_trip_duration_s)):
+            if value is not None:
+                raise InputError(f"{option}: only with --round-trip")
     vehicle = vehicle_from_args(args)
     speeds = _speeds(args)
     threshold = parse_number(args.threshold_dps2, "--threshold-dps2", positive=True)
@@ -229,6 +236,10 @@ def _tolerance(args):
         h = result["hsu"]
         lines.append(f"tire {args.hsu}: {'PASS' if h['pass'] else 'FAIL'}, max "
                      f"{h['max_sw_accel_dps2']:.0f} deg/s^2 at {h['speed_of_max_mph']:g} mph")
+        if not h["pass"]:
+            raise WorkFailed(f"tire {args.hsu}: FAIL (max {h['max_sw_accel_dps2']:.0f} deg/s^2 "
+                             f"at {h['speed_of_max_mph']:g} mph, threshold {threshold:g})",
+                             result, "\n".join(lines))
     return result, "\n".join(lines)
 
 
@@ -238,7 +249,7 @@ def _round_trip(vehicle, result, args):
     from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
     from nibble_drake.params import Nonuniformity
 
-    duration = parse_number(args.round_trip_duration_s, "--round-trip-duration-s",
+    duration = parse_number(args.round_trip_duration_s or "1.2", "--round-trip-duration-s",
                             minimum=0.5, maximum=60.0)
     friction = args.round_trip_friction or ("linear" if args.method == "linear"
                                             else result["friction"])
@@ -278,6 +289,7 @@ def _tolerance_plot(result, path):
 
 def _common(p):
     p.add_argument("--speeds-mph", default="60:85:1",
+                   type=grid_type("--speeds-mph", minimum=5.0, maximum=200.0),
                    help="speed grid, mph: start:stop:step or a comma list (default 60:85:1)")
     p.add_argument("--model", choices=["corner", "axle"], default="axle",
                    help="axle (both corners on one rack, the tested configuration; the "
@@ -309,21 +321,25 @@ def register(sub):
                     "+-50 %, SW inertia +-25 %, compliant friction stiffness "
                     "(friction.iwan.stiffness_scale: every stiffness of the friction "
                     "element) and torsion bar +-20 %).")
-    p.add_argument("--params", nargs="+", metavar="NAME", default=None,
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--params", nargs="+", metavar="NAME", default=None,
                    help="vehicle-file keys to vary (e.g. steering.sw_inertia) or the "
                         "derived friction.iwan.stiffness_scale")
-    p.add_argument("--all-params", action="store_true",
+    which.add_argument("--all-params", action="store_true",
                    help="vary every numeric physical parameter")
     p.add_argument("--variation-pct", default=None,
+                   type=number_type("--variation-pct", minimum=1e-6, maximum=99.0),
                    help="variation, percent (default: the thesis's per parameter, else 10)")
     p.add_argument("--gradients", choices=["all", "varied"], default="all",
                    help="gradients for every numeric physical parameter (default) or only "
                         "the varied ones")
-    p.add_argument("--sobol-n", default="0",
+    p.add_argument("--sobol-n", default=0,
+                   type=integer_type("--sobol-n", minimum=0, maximum=65536, power_of_two=True),
                    help="also a global variance-based (Sobol') study over uniform +-P %% "
                         "ranges of the varied parameters with N base samples (a power of "
                         "two; N (d + 2) sweeps); default 0: off")
     p.add_argument("--imbalance-g", default="28",
+                   type=number_type("--imbalance-g", positive=True, maximum=5000.0),
                    help="left rim weight, g (default 28; with --method periodic the "
                         "response and its sensitivities depend on it)")
     _common(p)
@@ -338,6 +354,7 @@ def register(sub):
                     "tire. Response: harmonic balance with the friction (default) or the "
                     "friction stuck (--method linear); see docs/sensitivity.md.")
     p.add_argument("--threshold-dps2", default="400",
+                   type=number_type("--threshold-dps2", positive=True),
                    help="order-1 SW acceleration limit, deg/s^2 (default 400)")
     p.add_argument("--round-trip", action="store_true",
                    help="simulate the admissible imbalance at the limiting speed in the time "
@@ -347,10 +364,11 @@ def register(sub):
                    help="friction of the round-trip run (default: that of the response "
                         "model: the vehicle's for --method periodic, linear for --method "
                         "linear)")
-    p.add_argument("--round-trip-duration-s", default="1.2",
+    p.add_argument("--round-trip-duration-s", default=None,
+                   type=number_type("--round-trip-duration-s", minimum=0.5, maximum=60.0),
                    help="simulated time of the round-trip run, s (default 1.2; the order "
                         "fit uses the last 0.5 s)")
-    p.add_argument("--hsu", metavar="FILE", default=None,
+    p.add_argument("--hsu", metavar="FILE", default=None, type=path_type("--hsu"),
                    help="HSU results (YAML/JSON, see tire-hsu) of a tire to pass or fail")
     _common(p)
     p.set_defaults(handler=_tolerance)

@@ -8,6 +8,8 @@ from nibble_drake.commands.common import (
     add_json,
     add_out,
     add_vehicle,
+    grid_type,
+    number_type,
     out_dir,
     parse_grid,
     parse_number,
@@ -188,8 +190,10 @@ def register(sub):
     p.add_argument("--direction", required=True, choices=("fore_aft", "vertical"),
                    help="direction of the hub force (corner frame)")
     p.add_argument("--force-N", dest="force_N", default="200",
+                   type=number_type("--force-N", positive=True, maximum=1e5),
                    help="force amplitude in newtons (default 200, as thesis ch. 4)")
     p.add_argument("--freq-hz", dest="freq_hz", default="1:20:0.5",
+                   type=grid_type("--freq-hz", positive=True, maximum=1000.0),
                    help="frequencies: start:stop:step, a comma list or one value (Hz)")
     p.add_argument("--toe", choices=("free", "locked"), default="free",
                    help="free: normal tie rod; locked: knuckle rotation about the kingpin "

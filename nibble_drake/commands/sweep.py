@@ -14,12 +14,19 @@ from nibble_drake.analysis.studies.vehicle_case import METHODS, check_method
 from nibble_drake.commands.common import (
     add_json,
     add_vehicle,
+    grid_type,
+    number_type,
     parse_grid,
     parse_number,
     vehicle_from_args,
 )
-from nibble_drake.commands.simulate import add_run_condition_options, run_options
-from nibble_drake.errors import InputError
+from nibble_drake.commands.simulate import (
+    add_run_condition_options,
+    check_right_wheel,
+    right_wheel,
+    run_options,
+)
+from nibble_drake.errors import InputError, WorkFailed
 
 
 def add_model_option(parser, *, method_default="time"):
@@ -33,7 +40,9 @@ def add_model_option(parser, *, method_default="time"):
                              f"linear: linearised model (default {method_default})")
     add_run_condition_options(parser)
     # Makes stand-in cases slow, for kill-and-resume tests and timing the machinery.
-    parser.add_argument("--standin-delay-s", type=float, default=0.0,
+    parser.add_argument("--standin-delay-s", default=0.0,
+                        type=number_type("--standin-delay-s", value=True, minimum=0.0,
+                                         maximum=60.0),
                         help=argparse.SUPPRESS)
 
 
@@ -41,6 +50,7 @@ def model_fixed(args, model):
     """Fixed keyword arguments of the model's speed case (the vehicle as YAML text)."""
     from nibble_drake.vehicle import dump_vehicle
 
+    check_right_wheel(args, model.name)
     vehicle = vehicle_from_args(args)
     fixed = {"vehicle_yaml": dump_vehicle(vehicle), **dict(model.fixed)}
     is_vehicle = model.name in ("corner", "axle")
@@ -55,10 +65,8 @@ def model_fixed(args, model):
             "method": args.method, "condition": args.condition, "friction": args.friction,
             "imbalance_angle_deg": parse_number(args.imbalance_angle_deg,
                                                 "--imbalance-angle-deg"),
-            "right_imbalance_g": parse_number(args.right_imbalance_g, "--right-imbalance-g",
-                                              minimum=0.0, maximum=5000.0),
-            "right_imbalance_angle_deg": parse_number(args.right_imbalance_angle_deg,
-                                                      "--right-imbalance-angle-deg"),
+            "right_imbalance_g": right_wheel(args)[0],
+            "right_imbalance_angle_deg": right_wheel(args)[1],
             "duration_s": duration, "accuracy": accuracy,
         })
         if args.method == "time":
@@ -172,6 +180,10 @@ def _run(args):
     if unstable:
         lines += [f"  unstable (self-excited; the steady state is not reached) at "
                   f"{', '.join(f'{v:g}' for v in unstable)} mph"]
+    if payload["n_cases"] and not payload["n_done"]:
+        first = payload["failures"][0]
+        raise WorkFailed(f"every case failed (first: {first['status']}: {first['error']})",
+                         payload, "\n".join(lines))
     return payload, "\n".join(lines)
 
 
@@ -185,8 +197,10 @@ def register(sub):
                     "case is stored in --out DIR; --resume DIR runs only what is missing. "
                     "See docs/studies.md.")
     p.add_argument("--speeds-mph", required=True, metavar="GRID",
+                   type=grid_type("--speeds-mph", positive=True, maximum=200.0),
                    help="speeds, start:stop:step (stop included) or a,b,c")
     p.add_argument("--imbalance-g", default="28", metavar="GRID",
+                   type=grid_type("--imbalance-g", minimum=0.0, maximum=5000.0),
                    help="left wheel weight(s) at the rim radius (g), start:stop:step or a,b,c "
                         "(default 28)")
     add_model_option(p)

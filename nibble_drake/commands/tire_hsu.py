@@ -12,6 +12,8 @@ from nibble_drake.commands.common import (
     add_json,
     add_out,
     add_vehicle,
+    grid_type,
+    number_type,
     out_dir,
     parse_grid,
     parse_number,
@@ -38,24 +40,36 @@ def register(sub):
                     "the drum. --imbalance-g is a wheel weight at the rim radius R_H (as "
                     "on a balancing machine); --tread-imbalance-g a mass on the tread ring.")
     speed = p.add_mutually_exclusive_group(required=True)
-    speed.add_argument("--speed-mph", metavar="V", help="drum surface speed, mph")
+    speed.add_argument("--speed-mph", metavar="V", help="drum surface speed, mph",
+                       type=number_type("--speed-mph", positive=True, maximum=MAX_SPEED_MPH))
     speed.add_argument("--speeds-mph", metavar="GRID",
+                       type=grid_type("--speeds-mph", positive=True, maximum=MAX_SPEED_MPH),
                        help="speed grid, start:stop:step or a,b,c (mph); values become lists")
     p.add_argument("--imbalance-g", default="0", metavar="G",
+                   type=number_type("--imbalance-g", minimum=0.0, maximum=5000.0),
                    help="wheel weight at the rim radius R_H, grams (default 0)")
     p.add_argument("--imbalance-angle-deg", default="0", metavar="DEG",
+                   type=number_type("--imbalance-angle-deg"),
                    help="its angle from the contact point at t=0, spin direction (deg)")
     p.add_argument("--tread-imbalance-g", default="0", metavar="G",
+                   type=number_type("--tread-imbalance-g", minimum=0.0, maximum=5000.0),
                    help="imbalance mass on the tread ring (the thesis's m), grams")
-    p.add_argument("--tread-imbalance-angle-deg", default="0", metavar="DEG")
+    p.add_argument("--tread-imbalance-angle-deg", default="0", metavar="DEG",
+                   type=number_type("--tread-imbalance-angle-deg"),
+                   help="its angle, deg (default 0)")
     p.add_argument("--runout-mm", default="0", metavar="MM",
+                   type=number_type("--runout-mm", minimum=0.0, maximum=20.0),
                    help="first-harmonic radial run-out amplitude, mm")
-    p.add_argument("--runout-angle-deg", default="0", metavar="DEG")
+    p.add_argument("--runout-angle-deg", default="0", metavar="DEG",
+                   type=number_type("--runout-angle-deg"), help="its angle, deg (default 0)")
     p.add_argument("--stiffness-variation-1h", default="0", metavar="RATIO",
+                   type=number_type("--stiffness-variation-1h", minimum=0.0, maximum=0.99),
                    help="first-harmonic contact-stiffness variation ratio (0 <= r < 1)")
     p.add_argument("--stiffness-variation-2h", default="0", metavar="RATIO",
+                   type=number_type("--stiffness-variation-2h", minimum=0.0, maximum=0.99),
                    help="second-harmonic contact-stiffness variation ratio (0 <= r < 1)")
     p.add_argument("--load-n", default=None, metavar="N",
+                   type=number_type("--load-n", minimum=0.0, maximum=1e5),
                    help="radial load on the drum, N (default: the vehicle's corner load)")
     p.add_argument("--model", default="integration", choices=("integration", "model1"),
                    help="integration = Table 3.2 Model 5 (default); model1 = Table 3.1 "

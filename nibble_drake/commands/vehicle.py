@@ -1,6 +1,6 @@
 """``nibble-drake vehicle show|check``: the resolved parameter set, and file checks."""
 
-from nibble_drake.commands.common import add_json
+from nibble_drake.commands.common import add_json, add_vehicle
 from nibble_drake.vehicle import dump_vehicle, load_vehicle, vehicle_to_dict
 
 
@@ -26,8 +26,7 @@ def register(sub):
     show = vsub.add_parser("show", help="print the resolved parameter set in SI units",
                            description="Print the resolved parameter set in SI units "
                                        "(the built-in F-150, or --vehicle merged over it).")
-    show.add_argument("--vehicle", metavar="PATH", default=None,
-                      help="vehicle YAML merged over the built-in 2004 F-150")
+    add_vehicle(show)
     add_json(show)
     show.set_defaults(handler=_show)
     check = vsub.add_parser("check", help="validate a vehicle file",

@@ -223,20 +223,25 @@ def add_study_options(parser):
     ``--jobs N``, ``--executor serial|process|dask``, ``--scheduler ADDRESS``,
     ``--out DIR``, ``--resume DIR``, ``--rerun-failed``, ``--case-timeout-s S``.
     """
-    parser.add_argument("--jobs", type=int, default=1, metavar="N",
+    from nibble_drake.parsing import integer_type, number_type, path_type
+
+    parser.add_argument("--jobs", type=integer_type("--jobs", minimum=1, maximum=256), default=1,
+                        metavar="N",
                         help="worker processes (a local process pool when N > 1)")
     parser.add_argument("--executor", choices=EXECUTORS, default="serial",
                         help="serial, local process pool, or Dask distributed")
     parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                        type=path_type("--scheduler"),
                         help="Dask scheduler address or scheduler JSON file "
                              "(default: a local two-worker cluster)")
-    parser.add_argument("--out", metavar="DIR", default=None,
+    parser.add_argument("--out", metavar="DIR", default=None, type=path_type("--out"),
                         help="result store directory for a new study")
-    parser.add_argument("--resume", metavar="DIR", default=None,
+    parser.add_argument("--resume", metavar="DIR", default=None, type=path_type("--resume"),
                         help="finish the study in DIR: run only cases not yet stored")
     parser.add_argument("--rerun-failed", action="store_true",
                         help="with --resume, also rerun failed and timed-out cases")
-    parser.add_argument("--case-timeout-s", type=float, default=None, metavar="S",
+    parser.add_argument("--case-timeout-s", default=None, metavar="S",
+                        type=number_type("--case-timeout-s", value=True, positive=True),
                         help="wall-time limit per case (failed as 'timeout' beyond it)")
 
 

@@ -1,0 +1,190 @@
+"""The command line as a user meets it (issue 20): each item of the issue's "Why" as a test.
+
+Errors come before any work (each refusal below is timed by a watchdog), options the
+chosen model ignores are errors, exit codes are honest (docs/cli.md: 0 success, 1 internal
+error, 2 bad input, 3 the work ran and failed), ``--version`` and bare ``nibble-drake``.
+"""
+
+import json
+import signal
+import time
+
+import pytest
+
+from nibble_drake import __version__
+from nibble_drake.cli import EXIT_BAD_INPUT, EXIT_FAILED, main
+
+LIMIT_S = 5.0
+
+
+class _TooSlow(BaseException):
+    pass
+
+
+def _alarm(signum, frame):
+    raise _TooSlow()
+
+
+def refused(argv, capsys, needle, *, limit_s=LIMIT_S):
+    """``main(argv)`` exits 2 within ``limit_s`` with one line naming ``needle``."""
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, limit_s)
+    start = time.monotonic()
+    try:
+        rc = main([*argv, "--json"])
+    except _TooSlow:
+        pytest.fail(f"{argv!r}: still working after {limit_s:g} s instead of refusing")
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+    assert time.monotonic() - start < limit_s
+    captured = capsys.readouterr()
+    assert rc == EXIT_BAD_INPUT, captured.err
+    assert captured.out == ""
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], captured.err
+    assert "Traceback" not in captured.err and "internal error" not in captured.err
+    return lines[0]
+
+
+# --------------------------------------------------------------- errors before the work
+def test_simulate_speed_zero_is_refused_before_simulating(capsys):
+    refused(["simulate", "--speed-mph", "0"], capsys, "--speed-mph")
+
+
+def test_simulate_too_short_for_two_revolutions_is_refused_before_simulating(capsys):
+    # 0.5 mph: the wheel turns at 0.29 Hz; 4 s hold fewer than two revolutions.
+    refused(["simulate", "--speed-mph", "0.5"], capsys, "--duration-s")
+
+
+def test_sensitivity_sobol_n_3_is_refused_before_the_variations(capsys):
+    refused(["sensitivity", "--sobol-n", "3"], capsys, "--sobol-n")
+
+
+@pytest.mark.parametrize("argv", [
+    ["population", "--model", "standin-2dof", "--imbalance-mean-g", "15", "--imbalance-sd-g",
+     "6", "--n", "5", "--seed", "-1"],
+    ["steering-identify", "--seed", "-1"],
+])
+def test_negative_seed_is_bad_input_not_an_internal_error(argv, capsys):
+    refused(argv, capsys, "--seed")
+
+
+def test_diagnose_check_fractional_cases_is_refused(capsys):
+    refused(["diagnose-check", "--cases", "2.5", "--seed", "0"], capsys, "--cases")
+
+
+# ------------------------------------------------------ options the run would ignore
+def test_sensitivity_params_with_all_params_is_refused(capsys):
+    refused(["sensitivity", "--params", "steering.sw_inertia", "--all-params"], capsys,
+            "--all-params")
+
+
+def test_modes_animate_mode_without_out_is_refused(capsys):
+    refused(["modes", "--animate-mode", "1"], capsys, "--animate-mode")
+
+
+@pytest.mark.parametrize("option", ["--right-imbalance-g", "--right-imbalance-angle-deg"])
+def test_simulate_corner_with_a_right_wheel_option_is_refused(option, capsys):
+    refused(["simulate", "--model", "corner", option, "20"], capsys, option)
+
+
+def test_sweep_standin_with_a_right_wheel_weight_is_refused(capsys):
+    refused(["sweep", "--model", "standin-2dof", "--speeds-mph", "75",
+             "--right-imbalance-g", "20"], capsys, "--right-imbalance-g")
+
+
+@pytest.mark.parametrize("option,value", [("--round-trip-duration-s", "2"),
+                                          ("--round-trip-friction", "linear")])
+def test_tolerance_round_trip_options_without_round_trip_are_refused(option, value, capsys):
+    refused(["tolerance", option, value], capsys, option)
+
+
+# ------------------------------------------------------------------------- exit codes
+def test_sweep_whose_every_case_failed_exits_3_with_its_json(capsys):
+    rc = main(["sweep", "--model", "standin-2dof", "--speeds-mph", "70,75",
+               "--standin-delay-s", "0.5", "--case-timeout-s", "0.05", "--json"])
+    captured = capsys.readouterr()
+    assert rc == EXIT_FAILED == 3
+    data = json.loads(captured.out)  # the result is still one JSON object
+    assert data["n_done"] == 0 and data["n_failed"] == 2
+    assert "every case failed" in captured.err
+
+
+# ---------------------------------------------------------------- --version, bare call
+def test_version(capsys):
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"nibble-drake {__version__}"
+
+
+def test_bare_command_prints_the_help_and_exits_0(capsys):
+    assert main([]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.startswith("usage: nibble-drake") and "simulate" in captured.out
+    assert captured.err == ""
+
+
+@pytest.mark.parametrize("group", ["runs", "vehicle"])
+def test_bare_command_group_prints_its_help_and_exits_0(group, capsys):
+    assert main([group]) == 0
+    assert capsys.readouterr().out.startswith(f"usage: nibble-drake {group}")
+
+
+# ------------------------------------------------------- README's command table vs --help
+def _readme_rows():
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = text.split("## Commands", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("| `nibble-drake ")]
+    out = []
+    for row in rows:
+        first = row.split("` |", 1)[0].lstrip("| `")
+        out.append((first, set(re.findall(r"(?<![\w-])--[A-Za-z][\w-]*", row))))
+    return out
+
+
+def _command_of(usage):
+    """The leaf command named at the start of a README usage line, and its parser."""
+    import argparse
+
+    from nibble_drake.cli import build_parser
+
+    node, path = build_parser(), []
+    for word in usage.split()[1:]:
+        subs = [a for a in node._actions if isinstance(a, argparse._SubParsersAction)]
+        if not subs or word not in subs[0].choices:
+            break
+        node = subs[0].choices[word]
+        path.append(word)
+    return tuple(path), node
+
+
+def test_readme_command_table_agrees_with_help(capsys):
+    import argparse
+
+    from nibble_drake.cli import build_parser
+
+    def leaves(parser, path=()):
+        for a in parser._actions:
+            if isinstance(a, argparse._SubParsersAction):
+                for name, sub in a.choices.items():
+                    yield from leaves(sub, (*path, name))
+                return
+        yield path
+
+    rows = _readme_rows()
+    documented = {}
+    for usage, options in rows:
+        path, _ = _command_of(usage)
+        assert path, f"README row names no command: {usage!r}"
+        documented[path] = options
+    assert set(documented) == set(leaves(build_parser())), \
+        "the README's command table and the parser list different commands"
+    for path, options in documented.items():
+        assert main([*path, "--help"]) == 0, path
+        text = capsys.readouterr().out
+        missing = sorted(o for o in options if o not in text)
+        assert not missing, f"README row of {' '.join(path)} names options its --help " \
+                            f"does not have: {missing}"

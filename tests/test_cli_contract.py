@@ -188,3 +188,23 @@ def test_readme_command_table_agrees_with_help(capsys):
         missing = sorted(o for o in options if o not in text)
         assert not missing, f"README row of {' '.join(path)} names options its --help " \
                             f"does not have: {missing}"
+
+
+# ------------------------------------------------------------------------- round trips
+@pytest.mark.parametrize("grams,rc,verdict", [(5, 0, True), (28, EXIT_FAILED, False)])
+def test_tire_hsu_json_round_trips_into_tolerance_hsu(grams, rc, verdict, tmp_path, capsys):
+    # The case: tire-hsu over a grid, its JSON fed to tolerance --hsu. A 28 g
+    # wheel weight fails the 400 deg/s^2 line (the admissible weight is ~20 g), 5 g passes;
+    # a FAIL exits 3 and still prints the JSON.
+    assert main(["tire-hsu", "--speeds-mph", "70:80:5", "--imbalance-g", str(grams),
+                 "--json"]) == 0
+    hsu = json.loads(capsys.readouterr().out)
+    assert hsu["speeds_mph"] == [70.0, 75.0, 80.0]
+    path = tmp_path / "hsu.json"
+    path.write_text(json.dumps(hsu))
+    assert main(["tolerance", "--speeds-mph", "70:80:5", "--method", "linear", "--hsu",
+                 str(path), "--json"]) == rc
+    captured = capsys.readouterr()
+    result = json.loads(captured.out)
+    assert result["hsu"]["pass"] is verdict
+    assert ("FAIL" in captured.err) is (not verdict)

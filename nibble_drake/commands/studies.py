@@ -207,11 +207,7 @@ def _tolerance(args):
     vehicle = vehicle_from_args(args)
     speeds = _speeds(args)
     threshold = parse_number(args.threshold_dps2, "--threshold-dps2", positive=True)
-    hsu = None
-    if args.hsu is not None:
-        from nibble_drake.systems.force_variation import load_hsu_results
-
-        hsu = load_hsu_results(args.hsu)
+    hsu = None if args.hsu is None else load_hsu(args.hsu)
     with Progress(2 * speeds.size, "tolerance") as prog:
         result = tolerance(vehicle, speeds_mph=speeds, threshold_dps2=threshold,
                            model=args.model, method=args.method, friction_model=args.friction,
@@ -241,6 +237,23 @@ def _tolerance(args):
                              f"at {h['speed_of_max_mph']:g} mph, threshold {threshold:g})",
                              result, "\n".join(lines))
     return result, "\n".join(lines)
+
+
+def load_hsu(path):
+    """``--hsu FILE``: the documented HSU mapping (``nibble_drake/systems/force_variation.py``)
+    or the JSON output of ``tire-hsu`` (its ``hsu_results``: the last speed of its grid)."""
+    import json
+
+    from nibble_drake.systems.force_variation import hsu_results_from_dict, load_hsu_results
+
+    try:
+        with open(path) as fh:
+            data = json.load(fh)
+    except (OSError, UnicodeDecodeError, ValueError):
+        data = None  # YAML, or unreadable: the documented loader says why
+    if isinstance(data, dict) and "hsu_results" in data:
+        return hsu_results_from_dict(data["hsu_results"], f"{path}: hsu_results")
+    return load_hsu_results(path)
 
 
 def _round_trip(vehicle, result, args):

@@ -103,6 +103,27 @@ def _nonuniformity(args):
     )
 
 
+def hsu_results_mapping(row, nu):
+    """The HSU results of one speed (``row``) in the format ``tolerance --hsu`` reads
+    (``nibble_drake/systems/force_variation.py``): amplitudes and phases at that reference
+    speed, each harmonic's ``source`` (its speed scaling) from the tire's nonuniformity:
+    ``imbalance`` (rim or tread mass), ``runout`` or ``stiffness``; ``fixed`` (no scaling)
+    when the tire has none or several kinds."""
+    kinds = set()
+    if nu.rim_mass > 0 or nu.tread_mass > 0:
+        kinds.add("imbalance")
+    if nu.runout_amplitude > 0:
+        kinds.add("runout")
+    if nu.stiffness_variation_1h > 0 or nu.stiffness_variation_2h > 0:
+        kinds.add("stiffness")
+    source = kinds.pop() if len(kinds) == 1 else "fixed"
+    out = {"reference_speed_mph": row["speed_mph"]}
+    for key in ("t1h", "r1h", "t2h", "r2h"):
+        phase = row.get(f"{key}_phase_deg", 0.0)
+        out[key] = {"amplitude_N": row[f"{key}_N"], "phase_deg": phase, "source": source}
+    return out
+
+
 def _run(args):
     from nibble_drake.diagrams.hsu_rig import simulate_hsu  # heavy import, after parsing
 
@@ -133,6 +154,7 @@ def _run(args):
             "speed_mph": v_mph, "t1h_N": r.t1h, "r1h_N": r.r1h, "t2h_N": r.t2h,
             "r2h_N": r.r2h, "t1h_phase_deg": rad_to_deg(r.t1h_phase),
             "r1h_phase_deg": rad_to_deg(r.r1h_phase),
+            "t2h_phase_deg": rad_to_deg(r.t2h_phase), "r2h_phase_deg": rad_to_deg(r.r2h_phase),
             "wheel_hz": wheel_frequency_hz(mph_to_mps(v_mph), radius),
             "rim_weight_analytic_N": nu.rim_mass * rim_radius * r.omega ** 2,
         })
@@ -145,6 +167,11 @@ def _run(args):
     result.update({"load_N": load, "model": args.model,
                    "imbalance_g": nu.rim_mass * 1e3, "tread_imbalance_g": nu.tread_mass * 1e3,
                    "runout_mm": nu.runout_amplitude * 1e3})
+    if not single:
+        result["speeds_mph"] = result["speed_mph"]  # the list's key; speed_mph: deprecated
+        result["deprecated_keys"] = {"speed_mph": "speeds_mph (speed_mph as a list is kept "
+                                                  "for one release)"}
+    result["hsu_results"] = hsu_results_mapping(rows[-1], nu)
     if args.split:
         result["contributions"] = contributions[0] if single else contributions
     if out is not None:

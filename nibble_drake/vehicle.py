@@ -183,6 +183,20 @@ def _consistency_errors(v):
                              p[1] * np.cos(a) - p[2] * np.sin(a),
                              p[1] * np.sin(a) + p[2] * np.cos(a)])
 
+        # Degenerate joints: the kingpin axis runs from the lower to the upper ball joint.
+        axis = origin + ubj - lbj
+        if float(np.linalg.norm(axis)) < 0.01:
+            errors.append("suspension.geometry.uca_ball_joint: the upper ball joint "
+                          f"coincides with the lower one ({np.linalg.norm(axis) * 1e3:.1f} mm "
+                          "apart at the design position): no kingpin axis")
+        elif abs(axis[2]) < math.cos(math.radians(45.0)) * float(np.linalg.norm(axis)):
+            tilt = math.degrees(math.acos(min(1.0, abs(axis[2]) / np.linalg.norm(axis))))
+            errors.append("suspension.geometry.uca_ball_joint: the kingpin axis (lower to "
+                          f"upper ball joint) is {tilt:.0f} deg from vertical (at most 45 "
+                          "expected): not a kingpin axis")
+        if span < 0.01:
+            errors.append("suspension.geometry.knuckle_upper_joint: the upper ball joint "
+                          f"coincides with the lower one on the knuckle ({span * 1e3:.1f} mm)")
         lower = rot_x(lbj, angles)  # 3 x N
         upper = origin[:, None] + rot_x(ubj, angles)
         d = np.linalg.norm(lower[:, :, None] - upper[:, None, :], axis=0)

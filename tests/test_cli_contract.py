@@ -208,3 +208,45 @@ def test_tire_hsu_json_round_trips_into_tolerance_hsu(grams, rc, verdict, tmp_pa
     result = json.loads(captured.out)
     assert result["hsu"]["pass"] is verdict
     assert ("FAIL" in captured.err) is (not verdict)
+
+
+# ---------------------------------------------------------------------- vehicle check
+@pytest.mark.parametrize("text,key", [
+    ("", "empty"),
+    ("# only a comment\n", "empty"),
+    # The upper ball joint on the lower one (ua_origin + uca_ball_joint = lca_ball_joint).
+    ("suspension:\n  geometry:\n    uca_ball_joint: [-0.014, 0.313, -0.434]\n",
+     "suspension.geometry.uca_ball_joint"),
+    ("suspension:\n  geometry:\n    knuckle_upper_joint: [0.0, 0.0, 0.0]\n",
+     "suspension.geometry.knuckle_upper_joint"),
+    # A "kingpin" lying flat: the upper joint beside the lower one, not above it.
+    ("suspension:\n  geometry:\n    ua_origin: [-0.051, 0.099, 0.0]\n"
+     "    uca_ball_joint: [-0.3, 0.313, 0.0]\n", "kingpin"),
+])
+def test_vehicle_check_rejects_empty_and_degenerate_files(text, key, tmp_path, capsys):
+    f = tmp_path / "v.yaml"
+    f.write_text(text)
+    line = refused(["vehicle", "check", str(f)], capsys, key)
+    assert str(f) in line
+
+
+# ------------------------------------------------------------------- text of the gap
+def test_diagnose_check_text_says_why_a_rate_is_absent_and_prints_the_confusion():
+    from nibble_drake.commands.gap import check_text
+
+    text = check_text({"accuracy": 0.5, "false_alarm_rate": None, "n_cases": 2,
+                       "confusion": {"tire_radius": {"tire_radius": 1},
+                                     "rack_friction": {"unexplained": 1}}, "cases": []})
+    assert "None" not in text
+    assert "false_alarm_rate: n/a" in text
+    assert "tire_radius -> tire_radius: 1" in text and "rack_friction -> unexplained: 1" in text
+
+
+def test_diagnose_text_of_a_set_without_gap_has_no_empty_brackets():
+    from nibble_drake.commands.gap import location_text
+
+    text = location_text({"subsystem": "none", "channels": [], "speeds_mph": []})
+    assert "(;" not in text and "[]" not in text
+    assert location_text({"subsystem": "tire", "channels": ["a", "b"],
+                          "speeds_mph": [60.0, 70.0]}) == \
+        "location: tire (channels a, b; speeds 60, 70 mph)"

@@ -67,9 +67,7 @@ def _diagnose(args):
         from nibble_drake.analysis.gap.report import write_report
 
         result["report"] = write_report(out, result, internal)
-    loc = result["location"]
-    text = [f"location: {loc['subsystem']} ({', '.join(loc['channels'][:4])}; speeds "
-            f"{loc.get('speeds_mph')})",
+    text = [location_text(result["location"]),
             f"gap before (overall): {result['gap_before']['overall']:.3f}",
             f"effects: {', '.join(result['effects'])}",
             f"gap after (held-out, overall): {result['gap_after']['overall']:.3f}, "
@@ -95,9 +93,40 @@ def _check(args):
 
     result = diagnose_check(cases=n, seed=seed, vehicle=vehicle, workers=workers,
                             runs_spec=args.runs, progress=say)
-    text = "\n".join(f"{k}: {v:.3f}" if isinstance(v, float) else f"{k}: {v}"
-                     for k, v in result.items() if k not in ("cases", "confusion"))
-    return result, text
+    return result, check_text(result)
+
+
+def location_text(loc):
+    """One line for ``diagnose``'s location: subsystem, channels and speeds when any."""
+    details = []
+    if loc.get("channels"):
+        details.append("channels " + ", ".join(loc["channels"][:4]))
+    if loc.get("speeds_mph"):
+        details.append("speeds " + ", ".join(f"{v:g}" for v in loc["speeds_mph"]) + " mph")
+    return f"location: {loc['subsystem']}" + (f" ({'; '.join(details)})" if details else "")
+
+
+_ABSENT = {"accuracy": "no cases", "location_accuracy": "no case with an effect",
+           "false_alarm_rate": "no control case (effect none)",
+           "unexplained_recall": "no case outside the library",
+           "median_shrink_fraction": "no library case"}
+
+
+def check_text(result):
+    """``diagnose-check``'s summary: the scores (n/a with the reason when a score has no
+    cases) and the confusion matrix (truth -> named: count)."""
+    lines = []
+    for k, v in result.items():
+        if k in ("cases", "confusion"):
+            continue
+        if v is None:
+            lines.append(f"{k}: n/a ({_ABSENT.get(k, 'no cases')})")
+        else:
+            lines.append(f"{k}: {v:.3f}" if isinstance(v, float) else f"{k}: {v}")
+    lines.append("confusion (truth -> named: cases):")
+    for truth, row in result.get("confusion", {}).items():
+        lines += [f"  {truth} -> {named}: {count}" for named, count in row.items()]
+    return "\n".join(lines)
 
 
 def register(sub):

@@ -10,7 +10,15 @@ def _show(args):
 
 
 def _check(args):
-    vehicle = load_vehicle(args.path)
+    import yaml
+
+    from nibble_drake.errors import InputError
+
+    vehicle = load_vehicle(args.path)  # unreadable files and bad keys first, naming them
+    with open(args.path) as fh:
+        if yaml.safe_load(fh) is None:
+            raise InputError(f"{args.path}: empty vehicle file (nothing to check; a vehicle "
+                             "file holds sections such as steering: or tire:)")
     result = {"path": args.path, "ok": True, "name": vehicle.name}
     return result, f"{args.path}: ok ({vehicle.name})"
 

@@ -163,3 +163,27 @@ def spec_type(parse, option):
 
     check.__name__ = "spec"
     return check
+
+
+def deprecated_store_action():
+    """An argparse ``action`` for an option with old spellings kept for one release.
+
+    ``add_argument("--new", "--Old", action=deprecated_store_action(), deprecated=["--Old"])``:
+    the old spelling still works and prints one warning line on stderr naming the new one.
+    """
+    import argparse
+    import sys
+
+    class StoreDeprecated(argparse._StoreAction):
+        def __init__(self, option_strings, dest, deprecated=(), **kwargs):
+            super().__init__(option_strings, dest, **kwargs)
+            self.deprecated = tuple(deprecated)
+
+        def __call__(self, parser, namespace, values, option_string=None):
+            if option_string in self.deprecated:
+                new = next(s for s in self.option_strings if s not in self.deprecated)
+                sys.stderr.write(f"{parser.prog}: warning: {option_string} is deprecated, use "
+                                 f"{new} (the old spelling is kept for one release)\n")
+            super().__call__(parser, namespace, values, option_string)
+
+    return StoreDeprecated

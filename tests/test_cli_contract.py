@@ -250,3 +250,35 @@ def test_diagnose_text_of_a_set_without_gap_has_no_empty_brackets():
     assert location_text({"subsystem": "tire", "channels": ["a", "b"],
                           "speeds_mph": [60.0, 70.0]}) == \
         "location: tire (channels a, b; speeds 60, 70 mph)"
+
+
+# ------------------------------------------------------------------------ vocabulary
+@pytest.mark.parametrize("new,old,argv", [
+    ("--force-n", "--force-N", ["suspension-rig", "--direction", "vertical", "--freq-hz",
+                                "12"]),
+    ("--threshold-dps2", "--threshold-deg-s2",
+     ["population", "--model", "standin-2dof", "--imbalance-mean-g", "15",
+      "--imbalance-sd-g", "6", "--n", "20", "--speeds-mph", "74:76:1"]),
+])
+def test_one_vocabulary_with_the_old_spelling_kept_for_one_release(new, old, argv, capsys):
+    assert main([*argv, new, "300", "--json"]) == 0
+    captured = capsys.readouterr()
+    current = json.loads(captured.out)
+    assert "deprecated" not in captured.err
+    assert main([*argv, old, "300", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out) == current or argv[0] == "population"
+    warning = [line for line in captured.err.splitlines() if "deprecated" in line]
+    assert len(warning) == 1 and old in warning[0] and new in warning[0]
+    if argv[0] == "population":
+        assert current["threshold_dps2"] == 300.0
+
+
+def test_backbone_keys_carry_si_unit_symbols_and_the_old_keys_for_one_release():
+    from nibble_drake.commands.steering import DEPRECATED_KEYS, with_deprecated_keys
+
+    new = {n: float(i) for i, n in enumerate(DEPRECATED_KEYS.values())}
+    out = with_deprecated_keys(new)
+    assert all(out[old] == out[n] for old, n in DEPRECATED_KEYS.items())
+    assert out["deprecated_keys"] == DEPRECATED_KEYS
+    assert not any(k.endswith(("_nm_per_rad", "_nm", "_j")) for k in new)

@@ -4,6 +4,7 @@ from pathlib import Path
 
 from nibble_drake.errors import InputError
 from nibble_drake.parsing import (  # noqa: F401 - re-exported
+    deprecated_store_action,
     grid_type,
     integer_type,
     number_type,

@@ -14,6 +14,7 @@ from nibble_drake.analysis.studies.tolerance import DEFAULT_THRESHOLD_DEG_S2
 from nibble_drake.commands.common import (
     add_json,
     add_vehicle,
+    deprecated_store_action,
     grid_type,
     integer_type,
     number_type,
@@ -33,7 +34,7 @@ def _run(args):
     sd = parse_number(args.imbalance_sd_g, "--imbalance-sd-g", minimum=0.0, maximum=5000.0)
     speeds = [float(v) for v in parse_grid(args.speeds_mph, "--speeds-mph", positive=True,
                                            maximum=200.0)]
-    threshold = parse_number(args.threshold_deg_s2, "--threshold-deg-s2", positive=True)
+    threshold = parse_number(args.threshold_dps2, "--threshold-dps2", positive=True)
     runout_mean = runout_sd = None
     if args.runout_mean_mm is not None:
         runout_mean = 1e-3 * parse_number(args.runout_mean_mm, "--runout-mean-mm", minimum=0.0)
@@ -60,7 +61,8 @@ def _run(args):
         raise WorkFailed(f"every tire failed (first: {first})", outcome.summary())
     peaks = [r["result"]["peak"] for r in done]
     summary = summarize(peaks, threshold)
-    payload = {**summary, "model": model.name, "threshold_deg_s2": threshold,
+    payload = {**summary, "model": model.name, "threshold_dps2": threshold,
+               "threshold_deg_s2": threshold,  # the old key, kept for one release
                "speeds_mph": speeds, "seed": args.seed, **outcome.summary(), "plots": []}
     payload["n"] = summary["n"]  # tires summarised (failed ones are listed, not counted)
     directory = args.resume or args.out
@@ -106,9 +108,12 @@ def register(sub):
                    help="standard deviation of the run-out (mm; default 0)")
     p.add_argument("--no-random-phase", action="store_true",
                    help="put every imbalance and run-out at phase 0 (worst case in phase)")
-    p.add_argument("--threshold-deg-s2", default=str(DEFAULT_THRESHOLD_DEG_S2), metavar="A",
-                   type=number_type("--threshold-deg-s2", positive=True),
-                   help="acceptance threshold (deg/s^2; default 400, 'barely acceptable')")
+    p.add_argument("--threshold-dps2", "--threshold-deg-s2", dest="threshold_dps2",
+                   default=str(DEFAULT_THRESHOLD_DEG_S2), metavar="A",
+                   type=number_type("--threshold-dps2", positive=True),
+                   action=deprecated_store_action(), deprecated=["--threshold-deg-s2"],
+                   help="acceptance threshold (deg/s^2; default 400, 'barely acceptable'; "
+                        "--threshold-deg-s2: the old spelling, deprecated)")
     p.add_argument("--seed", type=integer_type("--seed", minimum=0), default=0,
                    help="random seed of the draw (an integer >= 0)")
     add_model_option(p, method_default="periodic")

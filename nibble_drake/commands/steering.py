@@ -197,15 +197,34 @@ def _iwan_report(vehicle, r):
     f = r["resonance_hz"]
     amp = acc / (2 * np.pi * f) ** 2  # SW angle amplitude at the peak (rad)
     eta, energy, k_re = loss_factor(iw, amp)
-    return {
+    return with_deprecated_keys({
         "sw_angle_amplitude_at_resonance_rad": amp,
         "iwan_loss_factor": eta,
-        "iwan_energy_per_cycle_j": energy,
-        "iwan_secant_stiffness_nm_per_rad": k_re,
-        "iwan_breakaway_nm": summary["breakaway"],
-        "iwan_stuck_stiffness_nm_per_rad": summary["stuck_stiffness"],
-        "rack_housing_breakaway_n": iw.rack_housing_breakaway,
-    }
+        "iwan_energy_per_cycle_J": energy,
+        "iwan_secant_stiffness_Nm_per_rad": k_re,
+        "iwan_breakaway_Nm": summary["breakaway"],
+        "iwan_stuck_stiffness_Nm_per_rad": summary["stuck_stiffness"],
+        "rack_housing_breakaway_N": iw.rack_housing_breakaway,
+    })
+
+
+DEPRECATED_KEYS = {"iwan_energy_per_cycle_j": "iwan_energy_per_cycle_J",
+                   "iwan_secant_stiffness_nm_per_rad": "iwan_secant_stiffness_Nm_per_rad",
+                   "iwan_breakaway_nm": "iwan_breakaway_Nm",
+                   "iwan_stuck_stiffness_nm_per_rad": "iwan_stuck_stiffness_Nm_per_rad",
+                   "rack_housing_breakaway_n": "rack_housing_breakaway_N"}
+"""backbone's JSON keys before the one vocabulary (SI unit symbols: N, Nm, J), kept for one
+release beside the new ones; ``deprecated_keys`` in the JSON maps old -> new."""
+
+
+def with_deprecated_keys(result):
+    """``result`` plus each old key of :data:`DEPRECATED_KEYS` whose new key it holds."""
+    out = dict(result)
+    old = {o: n for o, n in DEPRECATED_KEYS.items() if n in result}
+    out.update({o: result[n] for o, n in old.items()})
+    if old:
+        out["deprecated_keys"] = old
+    return out
 
 
 def _plot_backbone(out, forces_lbf, r, model):

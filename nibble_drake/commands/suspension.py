@@ -8,6 +8,7 @@ from nibble_drake.commands.common import (
     add_json,
     add_out,
     add_vehicle,
+    deprecated_store_action,
     grid_type,
     number_type,
     out_dir,
@@ -80,7 +81,7 @@ def _rig(args):
         wheel_travel_study,
     )
 
-    force = parse_number(args.force_N, "--force-N", positive=True)
+    force = parse_number(args.force_N, "--force-n", positive=True)
     freqs = parse_grid(args.freq_hz, "--freq-hz", positive=True, maximum=1000.0)
     vehicle = vehicle_from_args(args)
     res = rig_sweep(vehicle, direction=args.direction, force_N=force, freqs_hz=freqs,
@@ -189,9 +190,11 @@ def register(sub):
                     "knuckle yaw (toe) amplitudes per frequency, and the labelled modes.")
     p.add_argument("--direction", required=True, choices=("fore_aft", "vertical"),
                    help="direction of the hub force (corner frame)")
-    p.add_argument("--force-N", dest="force_N", default="200",
-                   type=number_type("--force-N", positive=True, maximum=1e5),
-                   help="force amplitude in newtons (default 200, as thesis ch. 4)")
+    p.add_argument("--force-n", "--force-N", dest="force_N", default="200",
+                   type=number_type("--force-n", positive=True, maximum=1e5),
+                   action=deprecated_store_action(), deprecated=["--force-N"],
+                   help="force amplitude in newtons (default 200, as thesis ch. 4; "
+                        "--force-N: the old spelling, deprecated)")
     p.add_argument("--freq-hz", dest="freq_hz", default="1:20:0.5",
                    type=grid_type("--freq-hz", positive=True, maximum=1000.0),
                    help="frequencies: start:stop:step, a comma list or one value (Hz)")

@@ -282,3 +282,32 @@ def test_backbone_keys_carry_si_unit_symbols_and_the_old_keys_for_one_release():
     assert all(out[old] == out[n] for old, n in DEPRECATED_KEYS.items())
     assert out["deprecated_keys"] == DEPRECATED_KEYS
     assert not any(k.endswith(("_nm_per_rad", "_nm", "_j")) for k in new)
+
+
+# --------------------------------------------------------------- no silently mixed data
+def test_synth_measured_refuses_a_directory_holding_another_data_set(tmp_path, capsys):
+    d = tmp_path / "D"
+    base = ["synth-measured", "--effect", "none", "--out", str(d), "--json"]
+    assert main([*base, "--seed", "1", "--runs", "4"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    truth = (d / "truth.json").read_text()
+    # A second truth into the same directory: refused before any work, nothing touched.
+    line = refused([*base[:-1], "--seed", "2", "--runs", "2"], capsys, "--force")
+    assert str(d) in line
+    assert (d / "truth.json").read_text() == truth and len(list(d.glob("run*.json"))) == 4
+    # --force replaces the data set whole: only the new runs and the new truth remain.
+    assert main([*base, "--seed", "2", "--runs", "2", "--force"]) == 0
+    second = json.loads(capsys.readouterr().out)
+    assert sorted(p.name for p in d.iterdir()) == sorted(
+        [*(f"{n}{ext}" for n in ("run00", "run01") for ext in (".json", ".csv")), "truth.json"])
+    assert second["count"] == 2 and first["count"] == 4
+    assert (d / "truth.json").read_text() != truth
+
+
+def test_synth_measured_never_deletes_files_that_are_not_its_own(tmp_path, capsys):
+    d = tmp_path / "D"
+    d.mkdir()
+    (d / "notes.txt").write_text("mine")
+    refused(["synth-measured", "--effect", "none", "--seed", "1", "--runs", "2", "--out",
+             str(d), "--force"], capsys, "notes.txt")
+    assert (d / "notes.txt").read_text() == "mine"

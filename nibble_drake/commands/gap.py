@@ -7,6 +7,8 @@ explain it on held-out conditions and says how far the gap shrinks;
 ``diagnose-check`` runs the diagnosis blind on synthetic cases and scores it.
 """
 
+from pathlib import Path
+
 from nibble_drake.analysis.gap.effects import EFFECTS
 from nibble_drake.commands.common import (
     add_json,
@@ -34,15 +36,58 @@ def _synth(args):
 
     magnitude = parse_number(args.magnitude, "--magnitude", minimum=0.0)
     seed = int(parse_number(args.seed, "--seed", minimum=0))
-    vehicle = vehicle_from_args(args)
-    out = out_dir(args)
-    if out is None:
+    if args.out is None:
         raise InputError("--out: expected a directory for the runs")
+    previous = _previous_data_set(Path(args.out), force=args.force)
+    vehicle = vehicle_from_args(args)
     runs, truth = synth_runs(effect=args.effect, magnitude=magnitude, seed=seed,
                              runs=args.runs, vehicle=vehicle)
+    for old in previous:  # --force: the old data set goes whole, just before the new one
+        old.unlink(missing_ok=True)
+    out = out_dir(args)
     paths = write_synth(runs, truth, out)
     result = {"runs": paths, "count": len(paths), "key": str(out / "truth.json")}
     return result, f"wrote {len(paths)} runs to {out} (truth in {out / 'truth.json'})"
+
+
+def _previous_data_set(directory, *, force):
+    """The files of the data set already in ``directory`` (to delete with ``--force``).
+
+    A directory that holds a data set (``truth.json`` or runs) is refused without
+    ``--force``: writing into it would mix two truths. Files that are not part of a data
+    set are never deleted: a directory holding any is refused even with ``--force``.
+    """
+    import json
+
+    from nibble_drake.analysis.gap.runs import FORMAT
+
+    if not directory.is_dir():
+        if directory.exists():
+            raise InputError(f"--out {directory}: not a directory")
+        return []
+    entries = [e for e in directory.iterdir() if not e.name.startswith(".")]
+    if not entries:
+        return []
+    owned = set()
+    for e in entries:
+        if e.name == "truth.json":
+            owned.add(e)
+        elif e.suffix == ".json":
+            try:
+                is_run = json.loads(e.read_text()).get("format") == FORMAT
+            except (OSError, ValueError, AttributeError):
+                is_run = False
+            if is_run:
+                owned |= {e, e.with_suffix(".csv"), e.with_suffix(".mat")}
+    other = sorted(e.name for e in entries if e not in owned)
+    if other:
+        raise InputError(f"--out {directory}: holds files that are not a synthetic data set "
+                         f"({', '.join(other[:3])}); choose an empty or new directory")
+    if not force:
+        raise InputError(f"--out {directory}: already holds a data set "
+                         f"({len([e for e in entries if e.suffix == '.json'])} files); "
+                         "--force replaces it whole, or choose another directory")
+    return sorted(e for e in owned if e.exists())
 
 
 def _diagnose(args):
@@ -151,6 +196,9 @@ def register(sub):
                    help="random seed (integer >= 0)")
     p.add_argument("--runs", default=DEFAULT_RUNS, type=spec_type(parse_runs, "--runs"),
                    help=RUNS_SPEC_HELP)
+    p.add_argument("--force", action="store_true",
+                   help="replace a data set already in --out DIR (its runs and truth.json) "
+                        "whole; without it such a directory is refused")
     add_vehicle(p)
     add_out(p)
     add_json(p)

@@ -311,3 +311,25 @@ def test_synth_measured_never_deletes_files_that_are_not_its_own(tmp_path, capsy
     refused(["synth-measured", "--effect", "none", "--seed", "1", "--runs", "2", "--out",
              str(d), "--force"], capsys, "notes.txt")
     assert (d / "notes.txt").read_text() == "mine"
+
+
+# ---------------------------------------------------------------------------- resume
+def test_sweep_resume_alone_resumes_and_a_mismatch_names_the_option(tmp_path, capsys):
+    d = tmp_path / "D"
+    assert main(["sweep", "--model", "standin-2dof", "--speeds-mph", "60:85:1",
+                 "--imbalance-g", "10,20", "--out", str(d), "--json"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    for case in sorted((d / "cases").glob("*.json"))[:5]:  # as if killed before them
+        case.unlink()
+    assert main(["sweep", "--resume", str(d), "--json"]) == 0
+    resumed = json.loads(capsys.readouterr().out)
+    assert resumed["n_computed"] == 5 and resumed["n_done"] == 52
+    assert resumed["peaks"] == first["peaks"] and resumed["model"] == "standin-2dof"
+    line = refused(["sweep", "--resume", str(d), "--speeds-mph", "60:80:1"], capsys,
+                   "--speeds-mph")
+    assert "60:85:1" in line
+    refused(["sweep", "--resume", str(d), "--imbalance-g", "30"], capsys, "--imbalance-g")
+
+
+def test_sweep_without_speeds_and_without_resume_is_refused(capsys):
+    refused(["sweep"], capsys, "--speeds-mph")

@@ -74,6 +74,26 @@ def model_fixed(args, model):
     return fixed, vehicle_hash(vehicle)
 
 
+def _write_options(study, args):
+    """Write ``OPTIONS_FILE`` into a new study's directory (refused first if D holds one)."""
+    import json
+    import os
+    from pathlib import Path
+
+    from nibble_drake.analysis.studies.store import ResultStore
+
+    ResultStore(args.out, option="--out").check(study, resume=False)
+    directory = Path(args.out)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        tmp = directory / f".{OPTIONS_FILE}.tmp"
+        tmp.write_text(json.dumps(_given_options(args), indent=2) + "\n")
+        os.replace(tmp, directory / OPTIONS_FILE)
+    except OSError as e:
+        raise InputError(f"--out {args.out}: cannot write {OPTIONS_FILE} ({e.strerror})") \
+            from None
+
+
 def _peaks(records, speeds, imbalances, key):
     table = {}
     for r in records:
@@ -115,9 +135,62 @@ def _plot(records, speeds, imbalances, key, path, *, title):
     return str(path)
 
 
+OPTIONS_FILE = "options.json"
+"""The sweep's study-defining options as given, beside ``study.json`` in a new study's
+directory, so that ``--resume D`` alone resumes and a mismatch names the option."""
+
+# dest -> (option, default) of the options that define a sweep's study (set by register).
+_STUDY_OPTIONS = {}
+_NOT_STUDY = {"json", "jobs", "executor", "scheduler", "out", "resume", "rerun_failed",
+              "case_timeout_s", "handler", "command", "help"}
+
+
+def _given_options(args):
+    """{dest: value} of the study-defining options."""
+    return {dest: getattr(args, dest) for dest in _STUDY_OPTIONS}
+
+
+def _resume_from_stored(args):
+    """``--resume D``: the stored options of D fill every study option not given; an
+    option given with another value than the stored one is an error naming it."""
+    import json
+    from pathlib import Path
+
+    path = Path(args.resume) / OPTIONS_FILE
+    try:
+        stored = json.loads(path.read_text())
+    except FileNotFoundError:
+        if args.speeds_mph is None:
+            if not (Path(args.resume) / "study.json").exists():
+                raise InputError(f"--resume {args.resume}: no study.json, nothing to "
+                                 "resume") from None
+            raise InputError(f"--resume {args.resume}: the study has no {OPTIONS_FILE} (made "
+                             "by an older version); give its options again (--speeds-mph ...)"
+                             ) from None
+        return None
+    except (OSError, ValueError) as e:
+        raise InputError(f"--resume {path}: unreadable ({e})") from None
+    for dest, (option, default) in _STUDY_OPTIONS.items():
+        now = getattr(args, dest)
+        if dest not in stored:
+            continue
+        if now == default or (dest == "speeds_mph" and now is None):
+            setattr(args, dest, stored[dest])
+        elif now != stored[dest]:
+            raise InputError(f"--resume {args.resume}: {option} differs from the stored "
+                             f"study's (stored {stored[dest]!r}, now {now!r}); resume with "
+                             f"the stored value or start a new study with --out")
+    return stored
+
+
 def _run(args):
     from pathlib import Path
 
+    if args.resume is not None:
+        _resume_from_stored(args)
+    if args.speeds_mph is None:
+        raise InputError("--speeds-mph: required (or --resume D alone, which reads the "
+                         "study's options from D)")
     speeds = [float(v) for v in parse_grid(args.speeds_mph, "--speeds-mph", positive=True,
                                            maximum=200.0)]
     imbalances = [float(v) for v in parse_grid(args.imbalance_g, "--imbalance-g", minimum=0.0,
@@ -128,6 +201,8 @@ def _run(args):
                   product_cases({"imbalance_g": imbalances, "speed_mph": speeds}), fixed=fixed,
                   meta={"model": model.name, "speeds_mph": speeds, "imbalances_g": imbalances,
                         "vehicle_hash": vhash})
+    if args.out is not None and args.resume is None:
+        _write_options(study, args)
     outcome = run_study_from_args(study, args, label="sweep")
     records = outcome.records
     directory = args.resume or args.out
@@ -196,9 +271,10 @@ def register(sub):
                     "process pool (--jobs N) or on Dask (--executor dask). Every finished "
                     "case is stored in --out DIR; --resume DIR runs only what is missing. "
                     "See docs/studies.md.")
-    p.add_argument("--speeds-mph", required=True, metavar="GRID",
+    p.add_argument("--speeds-mph", default=None, metavar="GRID",
                    type=grid_type("--speeds-mph", positive=True, maximum=200.0),
-                   help="speeds, start:stop:step (stop included) or a,b,c")
+                   help="speeds, start:stop:step (stop included) or a,b,c (required for a "
+                        "new study; --resume D alone reads it from D)")
     p.add_argument("--imbalance-g", default="28", metavar="GRID",
                    type=grid_type("--imbalance-g", minimum=0.0, maximum=5000.0),
                    help="left wheel weight(s) at the rim radius (g), start:stop:step or a,b,c "
@@ -208,3 +284,7 @@ def register(sub):
     add_study_options(p)
     add_json(p)
     p.set_defaults(handler=_run)
+    _STUDY_OPTIONS.clear()
+    _STUDY_OPTIONS.update({a.dest: (max(a.option_strings, key=len), a.default)
+                           for a in p._actions
+                           if a.option_strings and a.dest not in _NOT_STUDY})

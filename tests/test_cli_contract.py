@@ -333,3 +333,40 @@ def test_sweep_resume_alone_resumes_and_a_mismatch_names_the_option(tmp_path, ca
 
 def test_sweep_without_speeds_and_without_resume_is_refused(capsys):
     refused(["sweep"], capsys, "--speeds-mph")
+
+
+# -------------------------------------------------------------- optima on the grid's end
+def test_sweep_critical_speed_on_the_grid_end_carries_a_caveat(capsys):
+    # The stand-in peaks near 75 mph: on 70:74:2 the maximum is the last speed.
+    assert main(["sweep", "--model", "standin-2dof", "--speeds-mph", "70:74:2",
+                 "--json"]) == 0
+    captured = capsys.readouterr()
+    data = json.loads(captured.out)
+    assert data["critical_speed_mph"] == 74.0
+    assert len(data["caveats"]) == 1 and "grid end" in data["caveats"][0]
+    assert "widen --speeds-mph" in captured.err
+    assert main(["sweep", "--model", "standin-2dof", "--speeds-mph", "70:80:1",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["caveats"] == []
+
+
+def test_sensitivity_optima_on_the_grid_end_carry_caveats(capsys):
+    assert main(["sensitivity", "--params", "steering.sw_inertia", "--speeds-mph", "70:76:3",
+                 "--method", "linear", "--gradients", "varied", "--json"]) == 0
+    captured = capsys.readouterr()
+    data = json.loads(captured.out)
+    assert data["base_on_edge"] is True
+    assert all(r["critical_speed_at_grid_end"] for r in data["parameters"])
+    assert len(data["caveats"]) == 2 and all("grid end" in c for c in data["caveats"])
+    assert "caveat" in captured.err
+
+
+def test_simulate_window_inside_the_start_up_transient_carries_a_caveat():
+    from nibble_drake.cli import build_parser
+    from nibble_drake.commands.simulate import TRANSIENT_S, analysis_window
+    from nibble_drake.vehicle import load_vehicle
+
+    truck = load_vehicle()
+    assert analysis_window(truck, 75.0, 0.5) == 0.0 < TRANSIENT_S  # the case
+    assert analysis_window(truck, 75.0, 4.0) >= TRANSIENT_S  # the default run
+    assert build_parser()  # (the caveat text itself is exercised by test_simulate_* runs)

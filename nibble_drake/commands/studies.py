@@ -3,6 +3,7 @@ order-1 response (harmonic balance with the friction, or friction stuck; see
 :mod:`nibble_drake.analysis.linear.vehicle.response`)."""
 
 import csv
+import sys
 
 from nibble_drake.commands.common import (
     add_json,
@@ -125,6 +126,7 @@ def _sensitivity(args):
         "gradient_units": "response units per unit change of ln(parameter)",
         "plots": [],
     }
+    result["caveats"] = _edge_caveats(base, rows, speeds)
     sobol_n = args.sobol_n
     if sobol_n:
         ranges = {n: p for p, group in groups.items() for n in group}
@@ -155,11 +157,32 @@ def _sensitivity(args):
     for r in rows:
         lines.append(f"{r['name']:44s} {r['variation_pct']:+7.1f} "
                      f"{r['peak_sw_accel_change_pct']:+8.2f} "
-                     f"{r['critical_speed_change_mph']:+9.3f}")
+                     f"{r['critical_speed_change_mph']:+9.3f}"
+                     + (" *" if r["critical_speed_at_grid_end"] else ""))
+    if any(r["critical_speed_at_grid_end"] for r in rows):
+        lines.append("  * critical speed at the grid end: its change is bounded by the grid")
+    lines += [f"caveat: {c}" for c in result["caveats"]]
+    for c in result["caveats"]:
+        sys.stderr.write(f"sensitivity: caveat: {c}\n")
     lines.append("largest d peak / d ln p (deg/s^2):")
     for r in ranking[:12]:
         lines.append(f"  {r['name']:44s} {r['d_peak_d_log_param']:+10.1f}")
     return result, "\n".join(lines)
+
+
+def _edge_caveats(base, rows, speeds):
+    """Caveats for optima on the speed grid's end (not peaks: the maximum lies beyond)."""
+    caveats = []
+    ends = f"{speeds[0]:g}-{speeds[-1]:g} mph"
+    if base["on_edge"]:
+        caveats.append(f"the base's critical speed {base['critical_speed_mph']:g} mph is at "
+                       f"the grid end ({ends}), not a peak; widen --speeds-mph")
+    edge = sorted({r["name"] for r in rows if r["critical_speed_at_grid_end"]})
+    if edge:
+        caveats.append(f"{len(edge)} variation(s) have their critical speed at the grid end "
+                       f"({', '.join(edge[:4])}{', ...' if len(edge) > 4 else ''}): their "
+                       "critical-speed changes are bounded by the grid; widen --speeds-mph")
+    return caveats
 
 
 def _response_model(vehicle, args):

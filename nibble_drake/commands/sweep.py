@@ -1,6 +1,7 @@
 """``nibble-drake sweep``: the speed x imbalance sweep as a resumable study."""
 
 import argparse
+import sys
 
 from nibble_drake.analysis.studies.study_models import MODELS, resolve_model
 from nibble_drake.analysis.studies.sweep import (
@@ -92,6 +93,16 @@ def _write_options(study, args):
     except OSError as e:
         raise InputError(f"--out {args.out}: cannot write {OPTIONS_FILE} ({e.strerror})") \
             from None
+
+
+def _grid_end_caveats(peaks, speeds):
+    """A maximum on the first or last speed of the grid is not a peak: say so."""
+    if len(speeds) < 2:
+        return []
+    ends = {speeds[0], speeds[-1]}
+    return [f"{p['imbalance_g']:g} g: the critical speed {p['speed_of_peak_mph']:g} mph is at "
+            f"the grid end ({speeds[0]:g}-{speeds[-1]:g} mph), not a peak; widen --speeds-mph"
+            for p in peaks if p["speed_of_peak_mph"] in ends]
 
 
 def _peaks(records, speeds, imbalances, key):
@@ -251,6 +262,10 @@ def _run(args):
              f"({payload['n_computed']} computed now, {payload['n_failed']} failed)"]
     lines += [f"  {p['imbalance_g']:g} g: peak {p['peak']:.1f} deg/s^2 at "
               f"{p['speed_of_peak_mph']:g} mph" for p in payload["peaks"]]
+    payload["caveats"] = _grid_end_caveats(payload["peaks"], speeds)
+    lines += [f"  caveat: {c}" for c in payload["caveats"]]
+    for c in payload["caveats"]:
+        sys.stderr.write(f"sweep: caveat: {c}\n")
     lines += [f"  failed {f['params']}: {f['error']}" for f in payload["failures"]]
     if unstable:
         lines += [f"  unstable (self-excited; the steady state is not reached) at "

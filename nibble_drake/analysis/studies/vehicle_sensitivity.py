@@ -183,13 +183,14 @@ def sweep_metrics(vehicle, *, speeds_mph=DEFAULT_SPEEDS_MPH, imbalance_g=DEFAULT
 
 
 def metrics_function(vehicle, **kwargs):
-    """``fn(params) -> metrics`` for
+    """``fn(params) -> metrics`` (the :data:`RESPONSES` and ``on_edge``: the maximum on the
+    grid's end) for
     :func:`~nibble_drake.analysis.studies.sensitivity.finite_variations` (``params``: names
     -> values, applied over ``vehicle`` by :func:`vehicle_with`)."""
 
     def fn(params):
         m = sweep_metrics(vehicle_with(vehicle, params), **kwargs)
-        return {k: m[k] for k in RESPONSES}
+        return {**{k: m[k] for k in RESPONSES}, "on_edge": m["on_edge"]}
 
     return fn
 
@@ -346,6 +347,7 @@ def variation_rows(variations):
                 - b["critical_speed_mph"],
                 "resonance_frequency_change_hz": res["resonance_frequency_hz"]
                 - b["resonance_frequency_hz"],
+                "critical_speed_at_grid_end": bool(res.get("on_edge", False)),
             })
     return rows
 

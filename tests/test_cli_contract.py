@@ -370,3 +370,43 @@ def test_simulate_window_inside_the_start_up_transient_carries_a_caveat():
     assert analysis_window(truck, 75.0, 0.5) == 0.0 < TRANSIENT_S  # the case
     assert analysis_window(truck, 75.0, 4.0) >= TRANSIENT_S  # the default run
     assert build_parser()  # (the caveat text itself is exercised by test_simulate_* runs)
+
+
+def test_every_logged_channel_has_its_si_unit_in_the_csv_column_name():
+    from nibble_drake.analysis.time_domain.vehicle_run import LOGGED, PER_SIDE
+    from nibble_drake.commands.simulate import channel_unit
+
+    units = {n: channel_unit(n) for n in (*LOGGED, *PER_SIDE)}
+    assert units["sw_angular_acceleration"] == "rad_per_s2"
+    assert units["tie_rod_force"] == units["hub_force"] == units["rack_force"] == "N"
+    assert units["toe_angle"] == units["wheel_angle"] == "rad"
+    assert units["knuckle_yaw_rate"] == units["pinion_angular_rate"] == "rad_per_s"
+    assert units["rack_acceleration"] == units["uca_acceleration"] == "m_per_s2"
+
+
+# ------------------------------------------------------- --out: the data behind each plot
+def _csv_header(path):
+    from pathlib import Path
+
+    return Path(path).read_text().splitlines()[0].split(",")
+
+
+@pytest.mark.parametrize("argv,csv_names", [
+    (["suspension-rig", "--direction", "vertical", "--freq-hz", "5,12"],
+     ["suspension_rig_vertical_free.csv", "suspension_camber_toe_travel.csv"]),
+    (["tolerance", "--speeds-mph", "70:80:5", "--method", "linear"], ["tolerance.csv"]),
+    (["campbell", "--speeds-mph", "70,80"], ["campbell.csv"]),
+])
+def test_out_writes_the_data_behind_every_plot_with_units_in_the_columns(argv, csv_names,
+                                                                          tmp_path, capsys):
+    assert main([*argv, "--out", str(tmp_path), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    files = data.get("files", []) + data.get("plots", [])
+    for name in csv_names:
+        path = tmp_path / name
+        assert str(path) in files
+        header = _csv_header(path)
+        # every column but a mode's label carries its unit: a suffix like _hz, _N, _deg
+        assert all("_" in h for h in header), header
+    pngs = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert pngs and all(str(tmp_path / p) in files for p in pngs)

@@ -49,3 +49,21 @@ def out_dir(args):
     except OSError as e:
         raise InputError(f"--out {args.out}: cannot create directory ({e.strerror})") from None
     return path
+
+
+def write_csv(path, columns):
+    """Write ``columns`` (``{name with its unit: values}``, equal lengths) as a CSV file,
+    atomically; returns the path as a string. The data behind a plot, beside it."""
+    import csv
+    import os
+
+    names = list(columns)
+    rows = zip(*(list(columns[n]) for n in names), strict=True)
+    tmp = Path(path).with_name(f".{Path(path).name}.tmp")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(names)
+        w.writerows([repr(float(v)) if isinstance(v, float) else v for v in row]
+                    for row in rows)
+    os.replace(tmp, path)
+    return str(path)

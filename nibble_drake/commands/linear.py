@@ -21,6 +21,7 @@ from nibble_drake.commands.common import (
     parse_grid,
     parse_number,
     vehicle_from_args,
+    write_csv,
 )
 from nibble_drake.errors import InputError
 from nibble_drake.params import Nonuniformity
@@ -253,7 +254,11 @@ def _run_campbell(args):
                                           c["frequency_hz"]) for c in res["crossings"]],
                       speed_label="speed (mph)",
                       title=f"Campbell diagram ({args.model}, friction {state})")
-        payload["files"] = [str(png)]
+        columns = {"speed_mph": speeds_mph.tolist(), "wheel_hz": res["wheel_hz"].tolist()}
+        for n, tr in tracks.items():
+            columns[f"{n} frequency_hz"] = tr.frequencies_hz.tolist()
+            columns[f"{n} damping_ratio"] = tr.damping_ratios.tolist()
+        payload["files"] = [write_csv(d / "campbell.csv", columns), str(png)]
     lines = [f"{len(res['crossings'])} crossings:"]
     for c in res["crossings"]:
         lines.append(f"  order {c['order']:g}  {c['mode']:35s} {c['speed_mph']:6.1f} mph "

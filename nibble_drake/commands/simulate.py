@@ -121,6 +121,20 @@ def analysis_window(vehicle, speed_mph, duration):
     return settle_s
 
 
+CHANNEL_UNITS = (("angular_acceleration", "rad_per_s2"), ("angular_rate", "rad_per_s"),
+                 ("yaw_rate", "rad_per_s"), ("acceleration", "m_per_s2"), ("force", "N"),
+                 ("angle", "rad"))
+"""The SI unit of a logged channel by its name (first match), for the CSV column names."""
+
+
+def channel_unit(name):
+    """The unit suffix of a logged channel's CSV column (SI), e.g. ``N``, ``rad_per_s2``."""
+    for word, unit in CHANNEL_UNITS:
+        if word in name:
+            return unit
+    raise KeyError(f"no unit for channel {name!r}")  # a new channel needs its unit here
+
+
 def _write_outputs(run, directory):
     import matplotlib
 
@@ -136,7 +150,7 @@ def _write_outputs(run, directory):
     with open(tmp, "w", newline="") as f:
         w = csv.writer(f)
         names = list(scalars)
-        w.writerow(["time_s", *names])
+        w.writerow(["time_s", *(f"{n}_{channel_unit(n)}" for n in names)])
         for i, t in enumerate(run.time):
             w.writerow([repr(float(t)), *(repr(float(scalars[n][i])) for n in names)])
     tmp.replace(path)

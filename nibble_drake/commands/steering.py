@@ -25,6 +25,7 @@ from nibble_drake.commands.common import (
     parse_grid,
     parse_number,
     vehicle_from_args,
+    write_csv,
 )
 from nibble_drake.errors import InputError
 from nibble_drake.systems.compiled import LEAF_FORMS
@@ -176,7 +177,12 @@ def _backbone(args):
     out = out_dir(args)
     if out is not None:
         _plot_backbone(out, forces_lbf, r, model)
-        result["files"] = [str(out / "backbone.png")]
+        data = write_csv(out / "backbone.csv", {
+            "force_lbf": forces_lbf.tolist(), "resonance_hz": list(r["resonance_hz"]),
+            "empirical_hz": list(r["empirical_hz"]), "error_hz": list(err),
+            "phase_resonance_hz": list(r["phase_resonance_hz"]),
+            "peak_sw_accel_dps2": list(rad_to_deg(np.asarray(r["peak_sw_accel"])))})
+        result["files"] = [data, str(out / "backbone.png")]
     human = "\n".join(
         [f"backbone, friction {model} (resonance = peak SW acceleration)",
          "  F_TR (lbf)  model (Hz)  eq. 5.6 (Hz)  error (Hz)"]

@@ -17,6 +17,7 @@ from nibble_drake.commands.common import (
     parse_number,
     path_type,
     vehicle_from_args,
+    write_csv,
 )
 from nibble_drake.errors import InputError, WorkFailed
 from nibble_drake.progress import Progress
@@ -241,6 +242,10 @@ def _tolerance(args):
     out = out_dir(args)
     if out is not None:
         result["plots"].append(str(_tolerance_plot(result, out / "tolerance.png")))
+        result["files"] = [write_csv(out / "tolerance.csv", {
+            "speed_mph": list(result["speeds_mph"]),
+            "admissible_imbalance_g": list(result["admissible_imbalance_g"]),
+            "admissible_t1h_N": list(result["admissible_t1h_N"])}), *result["plots"]]
     lines = [f"threshold {threshold:g} deg/s^2 ({args.model}, {result['response_model']})",
              f"max imbalance {result['max_imbalance_g']:.2f} g (limiting speed "
              f"{result['limiting_speed_mph']:g} mph)",

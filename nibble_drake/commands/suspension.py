@@ -15,6 +15,7 @@ from nibble_drake.commands.common import (
     parse_grid,
     parse_number,
     vehicle_from_args,
+    write_csv,
 )
 
 
@@ -152,6 +153,10 @@ def _plots(out, res, travel, args):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     paths.append(str(path))
+    paths.append(write_csv(path.with_suffix(".csv"), {
+        "frequency_hz": list(f),
+        "tie_rod_force_amplitude_N": list(res["tie_rod_force_amplitude_N"]),
+        "knuckle_yaw_amplitude_deg": list(res["knuckle_yaw_amplitude_deg"])}))
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 4))
     a1.plot(travel["camber_deg"], travel["travel_mm"], "o-")
@@ -167,6 +172,9 @@ def _plots(out, res, travel, args):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     paths.append(str(path))
+    paths.append(write_csv(path.with_suffix(".csv"), {
+        "travel_mm": list(travel["travel_mm"]), "camber_deg": list(travel["camber_deg"]),
+        "toe_deg": list(travel["toe_deg"])}))
     return paths
 
 

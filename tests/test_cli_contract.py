@@ -410,3 +410,23 @@ def test_out_writes_the_data_behind_every_plot_with_units_in_the_columns(argv, c
         assert all("_" in h for h in header), header
     pngs = sorted(p.name for p in tmp_path.glob("*.png"))
     assert pngs and all(str(tmp_path / p) in files for p in pngs)
+
+
+# ------------------------------------------------------------------ file permissions
+def _modes(directory):
+    import stat
+
+    return {p.relative_to(directory).as_posix(): stat.S_IMODE(p.stat().st_mode)
+            for p in directory.rglob("*") if p.is_file() and not p.name.startswith(".")}
+
+
+@pytest.mark.parametrize("argv", [
+    ["sweep", "--model", "standin-2dof", "--speeds-mph", "70,75"],
+    ["synth-measured", "--effect", "none", "--seed", "1", "--runs", "2"],
+])
+def test_written_files_all_have_the_same_permissions(argv, tmp_path, capsys):
+    d = tmp_path / "D"
+    assert main([*argv, "--out", str(d), "--json"]) == 0
+    capsys.readouterr()
+    modes = _modes(d)
+    assert len(modes) >= 4 and len(set(modes.values())) == 1, modes

@@ -46,6 +46,7 @@ def _synth(args):
         old.unlink(missing_ok=True)
     out = out_dir(args)
     paths = write_synth(runs, truth, out)
+    _same_mode(out)
     result = {"runs": paths, "count": len(paths), "key": str(out / "truth.json")}
     return result, f"wrote {len(paths)} runs to {out} (truth in {out / 'truth.json'})"
 
@@ -88,6 +89,21 @@ def _previous_data_set(directory, *, force):
                          f"({len([e for e in entries if e.suffix == '.json'])} files); "
                          "--force replaces it whole, or choose another directory")
     return sorted(e for e in owned if e.exists())
+
+
+def _same_mode(directory):
+    """Give the data set's files the mode of a plainly written file (the runs are written
+    through ``mkstemp``, 0600, ``truth.json`` plainly): all files of one data set alike.
+    (The root of it is ``analysis.gap.runs``'s atomic write; this keeps the command's
+    output consistent until that changes.)"""
+    import os
+
+    from nibble_drake.analysis.studies.store import default_file_mode
+
+    mode = default_file_mode()
+    for path in directory.iterdir():
+        if path.is_file() and not path.name.startswith("."):
+            os.chmod(path, mode)
 
 
 def _diagnose(args):

@@ -19,6 +19,13 @@ from nibble_drake.analysis.studies.cases import _to_json
 from nibble_drake.errors import InputError
 
 
+def default_file_mode():
+    """The mode ``open(path, "w")`` gives a new file (0666 less the umask)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def _atomic_write_text(path, text, *, fsync=True):
     """Write ``text`` to ``path`` atomically: temporary file in the same dir, replace.
 
@@ -28,6 +35,7 @@ def _atomic_write_text(path, text, *, fsync=True):
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, default_file_mode())  # mkstemp makes 0600; as every other file
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
             f.flush()

@@ -430,3 +430,26 @@ def test_written_files_all_have_the_same_permissions(argv, tmp_path, capsys):
     capsys.readouterr()
     modes = _modes(d)
     assert len(modes) >= 4 and len(set(modes.values())) == 1, modes
+
+
+def test_steering_identify_output_round_trips_into_vehicle_check(tmp_path, capsys):
+    # The fit itself takes a minute; its output format is what must round-trip: the fitted
+    # sections (here the F-150's own values) as the vehicle file the JSON carries.
+    from nibble_drake.commands.steering import vehicle_file_text
+    from nibble_drake.vehicle import load_vehicle
+
+    truck = load_vehicle()
+    iw = truck.friction.iwan
+    fitted = {"friction.iwan": {"element_stiffness": list(iw.element_stiffness),
+                                "stiffness": iw.stiffness, "breakaway": iw.breakaway,
+                                "residual_stiffness": iw.residual_stiffness},
+              "steering": {"column_bearing_damping":
+                           truck.steering.column_bearing_damping * 1.1}}
+    f = tmp_path / "fitted.yaml"
+    f.write_text(vehicle_file_text(fitted))
+    assert main(["vehicle", "check", str(f), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["ok"] is True
+    loaded = load_vehicle(f)
+    assert loaded.steering.column_bearing_damping == \
+        truck.steering.column_bearing_damping * 1.1
+    assert list(loaded.friction.iwan.element_stiffness) == list(iw.element_stiffness)

@@ -260,6 +260,7 @@ def _identify(args):
     jobs = _jobs(args)
     r = run(seed=args.seed, verify=args.verify, vehicle=vehicle, workers=jobs, rig=args.rig)
     y = r["yaml"]
+    r["vehicle_file"] = vehicle_file_text(y)
     lines = ["fitted (paste into the vehicle file):", "friction:", "  iwan:"]
     ks = ", ".join(f"{x:.2f}" for x in y["friction.iwan"]["element_stiffness"])
     lines += [f"    element_stiffness: [{ks}]"]
@@ -268,6 +269,21 @@ def _identify(args):
     lines += ["steering:"] + [f"  {k}: {v:.6g}" for k, v in y["steering"].items()]
     lines += [f"describing-function max |error| {r['df_max_abs_error_hz']:.3f} Hz"]
     return r, "\n".join(lines)
+
+
+def vehicle_file_text(fitted):
+    """The fitted values (``{"friction.iwan": {...}, "steering": {...}}``) as vehicle-file
+    YAML (nested sections, full precision): what ``vehicle check`` and ``--vehicle`` read."""
+    import yaml
+
+    nested = {}
+    for section, values in fitted.items():
+        node = nested
+        for part in section.split("."):
+            node = node.setdefault(part, {})
+        node.update({k: ([float(x) for x in v] if isinstance(v, list | tuple | np.ndarray)
+                         else float(v)) for k, v in values.items()})
+    return yaml.safe_dump(nested, sort_keys=False)
 
 
 def register(sub):

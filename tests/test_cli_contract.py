@@ -453,3 +453,22 @@ def test_steering_identify_output_round_trips_into_vehicle_check(tmp_path, capsy
     assert loaded.steering.column_bearing_damping == \
         truck.steering.column_bearing_damping * 1.1
     assert list(loaded.friction.iwan.element_stiffness) == list(iw.element_stiffness)
+
+
+def test_population_resume_alone_resumes_and_a_mismatch_names_the_option(tmp_path, capsys):
+    d = tmp_path / "P"
+    assert main(["population", "--model", "standin-2dof", "--imbalance-mean-g", "15",
+                 "--imbalance-sd-g", "6", "--n", "30", "--speeds-mph", "70:80:1",
+                 "--out", str(d), "--json"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    for case in sorted((d / "cases").glob("*.json"))[:4]:
+        case.unlink()
+    assert main(["population", "--resume", str(d), "--json"]) == 0
+    resumed = json.loads(capsys.readouterr().out)
+    assert resumed["n_computed"] == 4 and resumed["n"] == 30
+    assert resumed["percentiles"] == first["percentiles"]
+    refused(["population", "--resume", str(d), "--n", "40"], capsys, "--n")
+
+
+def test_population_without_its_required_options_is_refused(capsys):
+    refused(["population", "--n", "5", "--imbalance-sd-g", "2"], capsys, "--imbalance-mean-g")

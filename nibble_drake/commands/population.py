@@ -21,13 +21,29 @@ from nibble_drake.commands.common import (
     parse_grid,
     parse_number,
 )
-from nibble_drake.commands.sweep import add_model_option, model_fixed
+from nibble_drake.commands.sweep import (
+    add_model_option,
+    model_fixed,
+    register_study_options,
+    resume_from_stored,
+    write_options,
+)
 from nibble_drake.errors import InputError, WorkFailed
 
 MAX_TIRES = 1_000_000
 
 
+REQUIRED = {"imbalance_mean_g": "--imbalance-mean-g", "imbalance_sd_g": "--imbalance-sd-g",
+            "n": "--n"}
+
+
 def _run(args):
+    if args.resume is not None:
+        resume_from_stored(args, tuple(REQUIRED))
+    for dest, option in REQUIRED.items():
+        if getattr(args, dest) is None:
+            raise InputError(f"{option}: required (or --resume D alone, which reads the "
+                             "study's options from D)")
     if not 1 <= args.n <= MAX_TIRES:
         raise InputError(f"--n: expected an integer from 1 to {MAX_TIRES}, got {args.n}")
     mean = parse_number(args.imbalance_mean_g, "--imbalance-mean-g", minimum=0.0, maximum=5000.0)
@@ -54,6 +70,8 @@ def _run(args):
                   meta={"model": model.name, "vehicle_hash": vhash, "seed": args.seed,
                         "imbalance_mean_g": mean, "imbalance_sd_g": sd,
                         "runout_mean_m": runout_mean, "runout_sd_m": runout_sd})
+    if args.out is not None and args.resume is None:
+        write_options(study, args)
     outcome = run_study_from_args(study, args, label="population")
     done = [r for r in outcome.records if r["status"] == "done"]
     if not done:
@@ -89,14 +107,15 @@ def register(sub):
                     "resumable study, and report the fraction whose peak order-1 "
                     "steering-wheel acceleration exceeds the threshold, with percentiles "
                     "and a distribution plot (--out DIR).")
-    p.add_argument("--imbalance-mean-g", required=True, metavar="G",
+    p.add_argument("--imbalance-mean-g", default=None, metavar="G",
                    type=number_type("--imbalance-mean-g", minimum=0.0, maximum=5000.0),
                    help="mean tire imbalance (g)")
-    p.add_argument("--imbalance-sd-g", required=True, metavar="G",
+    p.add_argument("--imbalance-sd-g", default=None, metavar="G",
                    type=number_type("--imbalance-sd-g", minimum=0.0, maximum=5000.0),
                    help="standard deviation of the imbalance (g); normal, truncated at 0")
-    p.add_argument("--n", type=integer_type("--n", minimum=1, maximum=MAX_TIRES), required=True,
-                   help="number of tires")
+    p.add_argument("--n", type=integer_type("--n", minimum=1, maximum=MAX_TIRES), default=None,
+                   help="number of tires (required, as --imbalance-mean-g and --imbalance-sd-g, "
+                        "for a new study)")
     p.add_argument("--speeds-mph", default="60:85:1", metavar="GRID",
                    type=grid_type("--speeds-mph", positive=True, maximum=200.0),
                    help="speeds of each tire's sweep (default 60:85:1)")
@@ -121,3 +140,4 @@ def register(sub):
     add_study_options(p)
     add_json(p)
     p.set_defaults(handler=_run)
+    register_study_options(p, "population")

@@ -75,7 +75,7 @@ def model_fixed(args, model):
     return fixed, vehicle_hash(vehicle)
 
 
-def _write_options(study, args):
+def write_options(study, args):
     """Write ``OPTIONS_FILE`` into a new study's directory (refused first if D holds one)."""
     import json
     import os
@@ -150,20 +150,29 @@ OPTIONS_FILE = "options.json"
 """The sweep's study-defining options as given, beside ``study.json`` in a new study's
 directory, so that ``--resume D`` alone resumes and a mismatch names the option."""
 
-# dest -> (option, default) of the options that define a sweep's study (set by register).
+# command -> {dest: (option, default)} of the options that define its study (set by
+# register_study_options).
 _STUDY_OPTIONS = {}
 _NOT_STUDY = {"json", "jobs", "executor", "scheduler", "out", "resume", "rerun_failed",
               "case_timeout_s", "handler", "command", "help"}
 
 
+def register_study_options(parser, command):
+    """Record ``parser``'s study-defining options (all but the executor/store ones)."""
+    _STUDY_OPTIONS[command] = {a.dest: (max(a.option_strings, key=len), a.default)
+                               for a in parser._actions
+                               if a.option_strings and a.dest not in _NOT_STUDY}
+
+
 def _given_options(args):
     """{dest: value} of the study-defining options."""
-    return {dest: getattr(args, dest) for dest in _STUDY_OPTIONS}
+    return {dest: getattr(args, dest) for dest in _STUDY_OPTIONS[args.command]}
 
 
-def _resume_from_stored(args):
+def resume_from_stored(args, required):
     """``--resume D``: the stored options of D fill every study option not given; an
-    option given with another value than the stored one is an error naming it."""
+    option given with another value than the stored one is an error naming it.
+    ``required``: the dests a new study must be given (None until filled)."""
     import json
     from pathlib import Path
 
@@ -171,21 +180,23 @@ def _resume_from_stored(args):
     try:
         stored = json.loads(path.read_text())
     except FileNotFoundError:
-        if args.speeds_mph is None:
+        missing = [_STUDY_OPTIONS[args.command][d][0] for d in required
+                   if getattr(args, d) is None]
+        if missing:
             if not (Path(args.resume) / "study.json").exists():
                 raise InputError(f"--resume {args.resume}: no study.json, nothing to "
                                  "resume") from None
             raise InputError(f"--resume {args.resume}: the study has no {OPTIONS_FILE} (made "
-                             "by an older version); give its options again (--speeds-mph ...)"
+                             f"by an older version); give its options again ({missing[0]} ...)"
                              ) from None
         return None
     except (OSError, ValueError) as e:
         raise InputError(f"--resume {path}: unreadable ({e})") from None
-    for dest, (option, default) in _STUDY_OPTIONS.items():
+    for dest, (option, default) in _STUDY_OPTIONS[args.command].items():
         now = getattr(args, dest)
         if dest not in stored:
             continue
-        if now == default or (dest == "speeds_mph" and now is None):
+        if now == default:
             setattr(args, dest, stored[dest])
         elif now != stored[dest]:
             raise InputError(f"--resume {args.resume}: {option} differs from the stored "
@@ -198,7 +209,7 @@ def _run(args):
     from pathlib import Path
 
     if args.resume is not None:
-        _resume_from_stored(args)
+        resume_from_stored(args, ("speeds_mph",))
     if args.speeds_mph is None:
         raise InputError("--speeds-mph: required (or --resume D alone, which reads the "
                          "study's options from D)")
@@ -213,7 +224,7 @@ def _run(args):
                   meta={"model": model.name, "speeds_mph": speeds, "imbalances_g": imbalances,
                         "vehicle_hash": vhash})
     if args.out is not None and args.resume is None:
-        _write_options(study, args)
+        write_options(study, args)
     outcome = run_study_from_args(study, args, label="sweep")
     records = outcome.records
     directory = args.resume or args.out
@@ -299,7 +310,4 @@ def register(sub):
     add_study_options(p)
     add_json(p)
     p.set_defaults(handler=_run)
-    _STUDY_OPTIONS.clear()
-    _STUDY_OPTIONS.update({a.dest: (max(a.option_strings, key=len), a.default)
-                           for a in p._actions
-                           if a.option_strings and a.dest not in _NOT_STUDY})
+    register_study_options(p, "sweep")

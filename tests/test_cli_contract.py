@@ -472,3 +472,21 @@ def test_population_resume_alone_resumes_and_a_mismatch_names_the_option(tmp_pat
 
 def test_population_without_its_required_options_is_refused(capsys):
     refused(["population", "--n", "5", "--imbalance-sd-g", "2"], capsys, "--imbalance-mean-g")
+
+
+def test_tire_hsu_json_round_trips_into_simulate_hsu(tmp_path, capsys):
+    # The 28 g wheel weight measured on the HSU rig, then driving the corner: the same
+    # order-1 steering-wheel acceleration as the weight itself (1.2 % apart: the HSU force
+    # is the blocked force, the tire on the car moves with its hub).
+    assert main(["tire-hsu", "--speed-mph", "75", "--imbalance-g", "28", "--json"]) == 0
+    path = tmp_path / "hsu.json"
+    path.write_text(capsys.readouterr().out)
+    run = ["simulate", "--model", "corner", "--duration-s", "1.5", "--json"]
+    assert main([*run, "--hsu", str(path)]) == 0
+    via_hsu = json.loads(capsys.readouterr().out)
+    assert main([*run, "--imbalance-g", "28"]) == 0
+    direct = json.loads(capsys.readouterr().out)
+    assert via_hsu["hsu"] == str(path)
+    assert via_hsu["sw_accel_order1_dps2"] == pytest.approx(direct["sw_accel_order1_dps2"],
+                                                            rel=0.05)
+    refused([*run[:-1], "--hsu", str(path), "--imbalance-g", "28"], capsys, "--imbalance-g")

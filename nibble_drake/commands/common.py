@@ -67,3 +67,20 @@ def write_csv(path, columns):
                     for row in rows)
     os.replace(tmp, path)
     return str(path)
+
+
+def load_hsu(path):
+    """``--hsu FILE``: the documented HSU mapping (``nibble_drake/systems/force_variation.py``)
+    or the JSON output of ``tire-hsu`` (its ``hsu_results``: the last speed of its grid)."""
+    import json
+
+    from nibble_drake.systems.force_variation import hsu_results_from_dict, load_hsu_results
+
+    try:
+        with open(path) as fh:
+            data = json.load(fh)
+    except (OSError, UnicodeDecodeError, ValueError):
+        data = None  # YAML, or unreadable: the documented loader says why
+    if isinstance(data, dict) and "hsu_results" in data:
+        return hsu_results_from_dict(data["hsu_results"], f"{path}: hsu_results")
+    return load_hsu_results(path)

@@ -9,12 +9,14 @@ from nibble_drake.commands.common import (
     add_json,
     add_out,
     add_vehicle,
+    load_hsu,
     number_type,
     out_dir,
     parse_number,
+    path_type,
     vehicle_from_args,
 )
-from nibble_drake.errors import InputError
+from nibble_drake.errors import InputError, WorkFailed
 from nibble_drake.params import Nonuniformity
 from nibble_drake.systems.compiled import LEAF_FORMS
 
@@ -55,9 +57,10 @@ def add_vehicle_run_options(p, *, speed=True, imbalance=True):
                        type=number_type("--speed-mph", positive=True, maximum=200.0),
                        help="vehicle speed, mph (default 75)")
     if imbalance:
-        p.add_argument("--imbalance-g", default="28",
+        p.add_argument("--imbalance-g", default=None,
                        type=number_type("--imbalance-g", minimum=0.0, maximum=5000.0),
-                       help="wheel weight on the left rim (at R_H), g (default 28)")
+                       help="wheel weight on the left rim (at R_H), g (default 28; not with "
+                            "--hsu)")
     p.add_argument("--model", choices=["corner", "axle"], default="axle",
                    help="corner: one corner, the rack's far end held by the far side's "
                         "equivalent stiffness; axle: both corners on one rack (as tested); "
@@ -205,8 +208,13 @@ def _simulate(args):
 
     check_right_wheel(args, args.model)
     speed_mph = parse_number(args.speed_mph, "--speed-mph", positive=True, maximum=200.0)
-    imbalance_g = parse_number(args.imbalance_g, "--imbalance-g", minimum=0.0, maximum=5000.0)
+    if args.hsu is not None and args.imbalance_g is not None:
+        raise InputError("--imbalance-g: not with --hsu (the HSU results are the left tire's "
+                         "whole force variation)")
+    imbalance_g = 0.0 if args.hsu is not None else parse_number(
+        args.imbalance_g or "28", "--imbalance-g", minimum=0.0, maximum=5000.0)
     duration, accuracy = run_options(args)
+    hsu = None if args.hsu is None else load_hsu(args.hsu)
     vehicle = vehicle_from_args(args)
     settle_s = analysis_window(vehicle, speed_mph, duration)
     directory = out_dir(args)
@@ -221,8 +229,10 @@ def _simulate(args):
     run = simulate_vehicle(vehicle, model=args.model, speed=units.mph_to_mps(speed_mph),
                            condition=args.condition, friction=args.friction,
                            nonuniformity=nu, duration=duration, accuracy=accuracy,
-                           settle_s=settle_s, progress=progress, leaf=args.leaf)
+                           settle_s=settle_s, progress=progress, leaf=args.leaf,
+                           force_variation=None if hsu is None else {"left": hsu})
     s = run.summary
+    s["hsu"] = args.hsu
     s["caveats"] = []
     if settle_s < TRANSIENT_S:
         s["caveats"].append(
@@ -231,8 +241,9 @@ def _simulate(args):
     if directory is not None:
         s["files"] = _write_outputs(run, directory)
     verdict = "ABOVE" if s["above_threshold"] else "below"
+    excitation = f"{imbalance_g:g} g" if hsu is None else f"left tire from HSU {args.hsu}"
     human = (f"{s['model']} at {s['speed_mph']:.1f} mph (wheel {s['wheel_hz']:.2f} Hz), "
-             f"{imbalance_g:g} g, {s['condition']}, {s['friction']} friction:\n"
+             f"{excitation}, {s['condition']}, {s['friction']} friction:\n"
              f"  order-1 steering-wheel acceleration {s['sw_accel_order1_dps2']:.0f} deg/s^2 "
              f"({verdict} the {s['threshold_dps2']:.0f} deg/s^2 'barely acceptable' line)\n"
              f"  tie-rod force order 1 {s['tie_rod_force_order1_N']:.1f} N; hub T1H "
@@ -242,7 +253,7 @@ def _simulate(args):
     for c in s["caveats"]:
         sys.stderr.write(f"simulate: caveat: {c}\n")
     if not math.isfinite(s["sw_accel_order1_dps2"]):
-        raise InputError("non-finite result")
+        raise WorkFailed("the order-1 steering-wheel acceleration is not finite", s, human)
     return s, human
 
 
@@ -256,4 +267,7 @@ def register(sub):
                     "steering-wheel acceleration against the 400 deg/s^2 threshold. --out "
                     "writes time histories (CSV), time plots and the PSD.")
     add_vehicle_run_options(p)
+    p.add_argument("--hsu", metavar="FILE", default=None, type=path_type("--hsu"),
+                   help="drive the left wheel with a tire's HSU results (the JSON of tire-hsu "
+                        "or the HSU mapping, docs/cli.md) instead of a wheel weight")
     p.set_defaults(handler=_simulate)

@@ -11,6 +11,7 @@ from nibble_drake.commands.common import (
     add_vehicle,
     grid_type,
     integer_type,
+    load_hsu,
     number_type,
     out_dir,
     parse_grid,
@@ -265,23 +266,6 @@ def _tolerance(args):
                              f"at {h['speed_of_max_mph']:g} mph, threshold {threshold:g})",
                              result, "\n".join(lines))
     return result, "\n".join(lines)
-
-
-def load_hsu(path):
-    """``--hsu FILE``: the documented HSU mapping (``nibble_drake/systems/force_variation.py``)
-    or the JSON output of ``tire-hsu`` (its ``hsu_results``: the last speed of its grid)."""
-    import json
-
-    from nibble_drake.systems.force_variation import hsu_results_from_dict, load_hsu_results
-
-    try:
-        with open(path) as fh:
-            data = json.load(fh)
-    except (OSError, UnicodeDecodeError, ValueError):
-        data = None  # YAML, or unreadable: the documented loader says why
-    if isinstance(data, dict) and "hsu_results" in data:
-        return hsu_results_from_dict(data["hsu_results"], f"{path}: hsu_results")
-    return load_hsu_results(path)
 
 
 def _round_trip(vehicle, result, args):

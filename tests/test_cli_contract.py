@@ -490,3 +490,16 @@ def test_tire_hsu_json_round_trips_into_simulate_hsu(tmp_path, capsys):
     assert via_hsu["sw_accel_order1_dps2"] == pytest.approx(direct["sw_accel_order1_dps2"],
                                                             rel=0.05)
     refused([*run[:-1], "--hsu", str(path), "--imbalance-g", "28"], capsys, "--imbalance-g")
+
+
+@pytest.mark.parametrize("argv,option", [
+    (["sweep", "--model", "corner", "--method", "periodic", "--speeds-mph", "75",
+      "--duration-s", "2"], "--duration-s"),
+    (["sweep", "--model", "standin-2dof", "--speeds-mph", "75", "--leaf", "python"], "--leaf"),
+    (["sweep", "--model", "standin-2dof", "--speeds-mph", "75", "--friction", "iwan"],
+     "--friction"),
+    (["population", "--imbalance-mean-g", "15", "--imbalance-sd-g", "6", "--n", "5",
+      "--accuracy", "1e-4"], "--accuracy"),  # population's default method is periodic
+])
+def test_options_the_chosen_model_or_method_ignores_are_refused(argv, option, capsys):
+    refused(argv, capsys, option)

@@ -37,14 +37,14 @@ def add_run_condition_options(p):
                    help="road (tire on the road) or shop (on jack stands); default road")
     p.add_argument("--friction", choices=["iwan", "thesis", "linear"], default=None,
                    help="steering friction model (default: the vehicle file's, iwan)")
-    p.add_argument("--duration-s", default="4",
+    p.add_argument("--duration-s", default=None,
                    type=number_type("--duration-s", positive=True, maximum=600.0),
                    help="time domain: simulated time per run, s (default 4)")
-    p.add_argument("--accuracy", default="1e-5",
+    p.add_argument("--accuracy", default=None,
                    type=number_type("--accuracy", positive=True, maximum=0.1),
                    help="time domain: integrator accuracy (radau3, error-controlled; "
                         "default 1e-5)")
-    p.add_argument("--leaf", choices=list(LEAF_FORMS), default="compiled",
+    p.add_argument("--leaf", choices=list(LEAF_FORMS), default=None,
                    help="time domain: the leaf systems' form: compiled (their equations "
                         "evaluated in C++ by Drake, default) or python (the readable "
                         "reference systems; same results, about 4x slower)")
@@ -99,10 +99,28 @@ def nonuniformity_from_args(args, imbalance_g):
     }
 
 
+TIME_DOMAIN_OPTIONS = (("--duration-s", "duration_s"), ("--accuracy", "accuracy"),
+                       ("--leaf", "leaf"))
+"""The options only a time-domain run reads (None when not given)."""
+
+
+def leaf_of(args):
+    """``--leaf`` (default compiled)."""
+    return args.leaf or "compiled"
+
+
+def check_time_domain_options(args, reason):
+    """The time-domain options are errors when the run has none (``reason`` says why)."""
+    for option, dest in TIME_DOMAIN_OPTIONS:
+        if getattr(args, dest) is not None:
+            raise InputError(f"{option}: {reason}")
+
+
 def run_options(args):
     """Duration and accuracy options, checked."""
-    duration = parse_number(args.duration_s, "--duration-s", positive=True, maximum=600.0)
-    accuracy = parse_number(args.accuracy, "--accuracy", positive=True, maximum=0.1)
+    duration = parse_number(args.duration_s or "4", "--duration-s", positive=True,
+                            maximum=600.0)
+    accuracy = parse_number(args.accuracy or "1e-5", "--accuracy", positive=True, maximum=0.1)
     return duration, accuracy
 
 
@@ -229,7 +247,7 @@ def _simulate(args):
     run = simulate_vehicle(vehicle, model=args.model, speed=units.mph_to_mps(speed_mph),
                            condition=args.condition, friction=args.friction,
                            nonuniformity=nu, duration=duration, accuracy=accuracy,
-                           settle_s=settle_s, progress=progress, leaf=args.leaf,
+                           settle_s=settle_s, progress=progress, leaf=leaf_of(args),
                            force_variation=None if hsu is None else {"left": hsu})
     s = run.summary
     s["hsu"] = args.hsu

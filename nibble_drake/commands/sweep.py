@@ -24,6 +24,8 @@ from nibble_drake.commands.common import (
 from nibble_drake.commands.simulate import (
     add_run_condition_options,
     check_right_wheel,
+    check_time_domain_options,
+    leaf_of,
     right_wheel,
     run_options,
 )
@@ -52,6 +54,14 @@ def model_fixed(args, model):
     from nibble_drake.vehicle import dump_vehicle
 
     check_right_wheel(args, model.name)
+    if model.name not in ("corner", "axle"):
+        check_time_domain_options(args, f"not with --model {model.name} (no time-domain run)")
+        if args.friction is not None:
+            raise InputError(f"--friction: not with --model {model.name} (it has no friction "
+                             "model)")
+    elif args.method != "time":
+        check_time_domain_options(args, f"only with --method time (--method {args.method} "
+                                        "has no time-domain run)")
     vehicle = vehicle_from_args(args)
     fixed = {"vehicle_yaml": dump_vehicle(vehicle), **dict(model.fixed)}
     is_vehicle = model.name in ("corner", "axle")
@@ -71,7 +81,7 @@ def model_fixed(args, model):
             "duration_s": duration, "accuracy": accuracy,
         })
         if args.method == "time":
-            fixed["leaf"] = args.leaf
+            fixed["leaf"] = leaf_of(args)
     return fixed, vehicle_hash(vehicle)
 
 

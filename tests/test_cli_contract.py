@@ -503,3 +503,14 @@ def test_tire_hsu_json_round_trips_into_simulate_hsu(tmp_path, capsys):
 ])
 def test_options_the_chosen_model_or_method_ignores_are_refused(argv, option, capsys):
     refused(argv, capsys, option)
+
+
+@pytest.mark.parametrize("argv,option", [
+    (["frf", "--input", "tie_rod_force", "--output", "sw_accel", "--imbalance-g", "20"],
+     "--imbalance-g"),  # frf's friction is stuck by default
+    (["campbell", "--imbalance-g", "20"], "--imbalance-g"),
+    (["modes", "--friction-state", "stuck", "--imbalance-g", "20"], "--imbalance-g"),
+    (["modes", "--speed-mph", "0", "--friction-state", "operating"], "--friction-state"),
+])
+def test_linear_commands_refuse_what_the_friction_state_ignores(argv, option, capsys):
+    refused(argv, capsys, option)

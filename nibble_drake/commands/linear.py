@@ -45,7 +45,7 @@ def _common(p, *, speed=True):
                    help="stuck: small-amplitude friction; operating: friction at the "
                         "self-consistent amplitude of the wheel weight given by "
                         "--imbalance-g (harmonic balance)")
-    p.add_argument("--imbalance-g", default="28",
+    p.add_argument("--imbalance-g", default=None,
                    type=number_type("--imbalance-g", minimum=0.0, maximum=5000.0),
                    help="operating friction state: wheel weight on the left rim, g "
                         "(default 28)")
@@ -54,9 +54,17 @@ def _common(p, *, speed=True):
     add_out(p)
 
 
+def _check_state(args, state):
+    """``--imbalance-g`` sets the operating friction's amplitude: an error when stuck."""
+    if state == "stuck" and args.imbalance_g is not None:
+        raise InputError("--imbalance-g: only with --friction-state operating (the stuck "
+                         "friction does not depend on the wheel weight)")
+    return state
+
+
 def _vehicle(args):
     vehicle = vehicle_from_args(args)
-    g = parse_number(args.imbalance_g, "--imbalance-g", minimum=0.0, maximum=5000.0)
+    g = parse_number(args.imbalance_g or "28", "--imbalance-g", minimum=0.0, maximum=5000.0)
     op = vehicle.operating
     import dataclasses as dc
 
@@ -87,8 +95,12 @@ def _run_modes(args):
     vehicle = _vehicle(args)
     speed = _speed(args)
     state = args.friction_state or "operating"
+    if args.friction_state == "operating" and parse_number(args.speed_mph, "--speed-mph") == 0:
+        raise InputError("--friction-state: operating needs --speed-mph > 0 (at rest the "
+                         "wheel weight excites nothing: the friction is stuck)")
     if state == "operating" and speed <= 0:
         state = "stuck"
+    _check_state(args, state)
     vlm, info = _linear_model(vehicle, args, speed, state)
     res = vlm.modes(penalty_hz=args.penalty_hz)
     stuck = vlm.with_amplitudes({n: 0.0 for n in vlm.contacts}).modes(
@@ -163,7 +175,7 @@ def _run_frf(args):
     vehicle = _vehicle(args)
     speed = _speed(args)
     freqs = parse_grid(args.freq_hz, "--freq-hz", positive=True, maximum=1e4)
-    state = args.friction_state or "stuck"
+    state = _check_state(args, args.friction_state or "stuck")
     vlm, _ = _linear_model(vehicle, args, speed, state)
     inputs = [n for n in vlm.base.input_names]
     outputs = [n for n in vlm.base.output_names]
@@ -224,7 +236,7 @@ def _run_campbell(args):
     speeds_mph = parse_grid(args.speeds_mph, "--speeds-mph", minimum=0.0, maximum=200.0)
     if speeds_mph.size < 2:
         raise InputError("--speeds-mph: expected at least two speeds")
-    state = args.friction_state or "stuck"
+    state = _check_state(args, args.friction_state or "stuck")
 
     def progress(k, n):
         sys.stderr.write(f"campbell: {k}/{n} speeds\n")

@@ -362,14 +362,14 @@ def test_sensitivity_optima_on_the_grid_end_carry_caveats(capsys):
 
 
 def test_simulate_window_inside_the_start_up_transient_carries_a_caveat():
-    from nibble_drake.cli import build_parser
+    # The window rule that decides the caveat (the text is added by simulate when the
+    # window starts before TRANSIENT_S; a run is not repeated here to keep the suite fast).
     from nibble_drake.commands.simulate import TRANSIENT_S, analysis_window
     from nibble_drake.vehicle import load_vehicle
 
     truck = load_vehicle()
     assert analysis_window(truck, 75.0, 0.5) == 0.0 < TRANSIENT_S  # the case
     assert analysis_window(truck, 75.0, 4.0) >= TRANSIENT_S  # the default run
-    assert build_parser()  # (the caveat text itself is exercised by test_simulate_* runs)
 
 
 def test_every_logged_channel_has_its_si_unit_in_the_csv_column_name():

@@ -108,6 +108,22 @@ def _write(payload, human, want_json):
                           json.dumps(_jsonable(payload), indent=2)) + "\n")
 
 
+def _say_where_written(command, payload):
+    """One line on stderr naming the files a command wrote (its ``files`` and ``plots``)."""
+    if not isinstance(payload, dict):
+        return
+    files = []
+    for key in ("files", "plots"):
+        value = payload.get(key)
+        if isinstance(value, list):
+            files += [str(f) for f in value if str(f) not in files]
+    if files:
+        folders = sorted({os.path.dirname(f) or "." for f in files})
+        sys.stderr.write(f"nibble-drake {command}: wrote {len(files)} file(s) in "
+                         f"{', '.join(folders)}: {', '.join(os.path.basename(f) for f in files)}"
+                         "\n")
+
+
 def main(argv=None):
     """Entry point of the ``nibble-drake`` console script; returns the exit code."""
     parser = build_parser()
@@ -152,6 +168,7 @@ def main(argv=None):
         return EXIT_OK
     payload, human = result if isinstance(result, tuple) else (result, None)
     _write(payload, human, want_json)
+    _say_where_written(args.command, payload)
     return EXIT_OK
 
 

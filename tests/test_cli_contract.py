@@ -412,6 +412,16 @@ def test_out_writes_the_data_behind_every_plot_with_units_in_the_columns(argv, c
     assert pngs and all(str(tmp_path / p) in files for p in pngs)
 
 
+def test_out_says_where_it_wrote(tmp_path, capsys):
+    assert main(["tolerance", "--speeds-mph", "70:80:5", "--method", "linear", "--out",
+                 str(tmp_path), "--json"]) == 0
+    captured = capsys.readouterr()
+    said = [line for line in captured.err.splitlines() if " wrote " in line]
+    assert len(said) == 1 and str(tmp_path) in said[0]
+    assert "tolerance.csv" in said[0] and "tolerance.png" in said[0]
+    json.loads(captured.out)  # stdout: still exactly the one JSON object
+
+
 # ------------------------------------------------------------------ file permissions
 def _modes(directory):
     import stat

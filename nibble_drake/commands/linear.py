@@ -14,10 +14,14 @@ from nibble_drake.commands.common import (
     add_json,
     add_out,
     add_vehicle,
+    grid_type,
+    integer_type,
+    number_type,
     out_dir,
     parse_grid,
     parse_number,
     vehicle_from_args,
+    write_csv,
 )
 from nibble_drake.errors import InputError
 from nibble_drake.params import Nonuniformity
@@ -25,7 +29,9 @@ from nibble_drake.params import Nonuniformity
 
 def _common(p, *, speed=True):
     if speed:
-        p.add_argument("--speed-mph", default="75", help="vehicle speed, mph (default 75)")
+        p.add_argument("--speed-mph", default="75",
+                       type=number_type("--speed-mph", minimum=0.0, maximum=200.0),
+                       help="vehicle speed, mph (default 75)")
     p.add_argument("--model", choices=["corner", "axle"], default="corner",
                    help="corner (one corner, far rack end by its equivalent) or axle "
                         "(both corners on one rack); default corner")
@@ -39,7 +45,8 @@ def _common(p, *, speed=True):
                    help="stuck: small-amplitude friction; operating: friction at the "
                         "self-consistent amplitude of the wheel weight given by "
                         "--imbalance-g (harmonic balance)")
-    p.add_argument("--imbalance-g", default="28",
+    p.add_argument("--imbalance-g", default=None,
+                   type=number_type("--imbalance-g", minimum=0.0, maximum=5000.0),
                    help="operating friction state: wheel weight on the left rim, g "
                         "(default 28)")
     add_vehicle(p)
@@ -47,9 +54,17 @@ def _common(p, *, speed=True):
     add_out(p)
 
 
+def _check_state(args, state):
+    """``--imbalance-g`` sets the operating friction's amplitude: an error when stuck."""
+    if state == "stuck" and args.imbalance_g is not None:
+        raise InputError("--imbalance-g: only with --friction-state operating (the stuck "
+                         "friction does not depend on the wheel weight)")
+    return state
+
+
 def _vehicle(args):
     vehicle = vehicle_from_args(args)
-    g = parse_number(args.imbalance_g, "--imbalance-g", minimum=0.0, maximum=5000.0)
+    g = parse_number(args.imbalance_g or "28", "--imbalance-g", minimum=0.0, maximum=5000.0)
     op = vehicle.operating
     import dataclasses as dc
 
@@ -75,11 +90,17 @@ def _speed(args):
 
 # ----------------------------------------------------------------------- modes
 def _run_modes(args):
+    if args.animate_mode is not None and args.out is None:
+        raise InputError("--animate-mode: only with --out DIR (where mode_<N>.html is written)")
     vehicle = _vehicle(args)
     speed = _speed(args)
     state = args.friction_state or "operating"
+    if args.friction_state == "operating" and parse_number(args.speed_mph, "--speed-mph") == 0:
+        raise InputError("--friction-state: operating needs --speed-mph > 0 (at rest the "
+                         "wheel weight excites nothing: the friction is stuck)")
     if state == "operating" and speed <= 0:
         state = "stuck"
+    _check_state(args, state)
     vlm, info = _linear_model(vehicle, args, speed, state)
     res = vlm.modes(penalty_hz=args.penalty_hz)
     stuck = vlm.with_amplitudes({n: 0.0 for n in vlm.contacts}).modes(
@@ -140,11 +161,21 @@ def _run_modes(args):
 
 
 # ------------------------------------------------------------------------- frf
+def _check_channel(option, name, known, model):
+    """``--input``/``--output`` checked before the linearisation (axle: ``NAME_right`` too)."""
+    base = name[:-len("_right")] if model == "axle" and name.endswith("_right") else name
+    if base not in known:
+        extra = " (with _right for the axle's right side)" if model == "axle" else ""
+        raise InputError(f"{option}: expected one of {', '.join(known)}{extra}, got {name!r}")
+
+
 def _run_frf(args):
+    _check_channel("--input", args.input, list(vl.INPUTS), args.model)
+    _check_channel("--output", args.output, list(vl.OUTPUTS), args.model)
     vehicle = _vehicle(args)
     speed = _speed(args)
     freqs = parse_grid(args.freq_hz, "--freq-hz", positive=True, maximum=1e4)
-    state = args.friction_state or "stuck"
+    state = _check_state(args, args.friction_state or "stuck")
     vlm, _ = _linear_model(vehicle, args, speed, state)
     inputs = [n for n in vlm.base.input_names]
     outputs = [n for n in vlm.base.output_names]
@@ -205,7 +236,7 @@ def _run_campbell(args):
     speeds_mph = parse_grid(args.speeds_mph, "--speeds-mph", minimum=0.0, maximum=200.0)
     if speeds_mph.size < 2:
         raise InputError("--speeds-mph: expected at least two speeds")
-    state = args.friction_state or "stuck"
+    state = _check_state(args, args.friction_state or "stuck")
 
     def progress(k, n):
         sys.stderr.write(f"campbell: {k}/{n} speeds\n")
@@ -235,7 +266,11 @@ def _run_campbell(args):
                                           c["frequency_hz"]) for c in res["crossings"]],
                       speed_label="speed (mph)",
                       title=f"Campbell diagram ({args.model}, friction {state})")
-        payload["files"] = [str(png)]
+        columns = {"speed_mph": speeds_mph.tolist(), "wheel_hz": res["wheel_hz"].tolist()}
+        for n, tr in tracks.items():
+            columns[f"{n} frequency_hz"] = tr.frequencies_hz.tolist()
+            columns[f"{n} damping_ratio"] = tr.damping_ratios.tolist()
+        payload["files"] = [write_csv(d / "campbell.csv", columns), str(png)]
     lines = [f"{len(res['crossings'])} crossings:"]
     for c in res["crossings"]:
         lines.append(f"  order {c['order']:g}  {c['mode']:35s} {c['speed_mph']:6.1f} mph "
@@ -253,10 +288,12 @@ def register(sub):
                                    "(--friction-state operating); the stuck steering "
                                    "frequency is reported too.")
     _common(p)
-    p.add_argument("--penalty-hz", type=float, default=None,
+    p.add_argument("--penalty-hz", default=None,
+                   type=number_type("--penalty-hz", value=True, positive=True),
                    help="also flag every mode above this undamped frequency, Hz (default: "
                         "only modes with most strain energy in the loop-closure bushing)")
-    p.add_argument("--animate-mode", default=None,
+    p.add_argument("--animate-mode", default=None, metavar="N",
+                   type=integer_type("--animate-mode", minimum=0),
                    help="with --out: write mode_<N>.html, a standalone Meshcat animation "
                         "of mode N")
     p.set_defaults(handler=_run_modes)
@@ -270,6 +307,7 @@ def register(sub):
     p.add_argument("--input", required=True, help="input name, e.g. tie_rod_force")
     p.add_argument("--output", required=True, help="output name, e.g. sw_accel")
     p.add_argument("--freq-hz", default="1:30:0.05",
+                   type=grid_type("--freq-hz", positive=True, maximum=1e4),
                    help="frequencies, Hz: start:stop:step or a list (default 1:30:0.05)")
     _common(p)
     p.set_defaults(handler=_run_frf)
@@ -280,6 +318,7 @@ def register(sub):
                                    "wheel lines; crossing speeds listed. --out writes "
                                    "campbell.png.")
     p.add_argument("--speeds-mph", default="0:100:2",
+                   type=grid_type("--speeds-mph", minimum=0.0, maximum=200.0),
                    help="speeds, mph: start:stop:step or a list (default 0:100:2)")
     _common(p, speed=False)
     p.set_defaults(handler=_run_campbell)

@@ -9,11 +9,14 @@ from nibble_drake.commands.common import (
     add_json,
     add_out,
     add_vehicle,
+    load_hsu,
+    number_type,
     out_dir,
     parse_number,
+    path_type,
     vehicle_from_args,
 )
-from nibble_drake.errors import InputError
+from nibble_drake.errors import InputError, WorkFailed
 from nibble_drake.params import Nonuniformity
 from nibble_drake.systems.compiled import LEAF_FORMS
 
@@ -22,21 +25,26 @@ def add_run_condition_options(p):
     """Wheel-weight angles, right wheel, condition, friction, run length and accuracy:
     the options every vehicle run shares (simulate, sweep, population)."""
     p.add_argument("--imbalance-angle-deg", default="0",
+                   type=number_type("--imbalance-angle-deg"),
                    help="angle of the left wheel weight, deg (default 0)")
-    p.add_argument("--right-imbalance-g", default="0",
+    p.add_argument("--right-imbalance-g", default=None,
+                   type=number_type("--right-imbalance-g", minimum=0.0, maximum=5000.0),
                    help="axle model: wheel weight on the right rim, g (default 0)")
-    p.add_argument("--right-imbalance-angle-deg", default="0",
+    p.add_argument("--right-imbalance-angle-deg", default=None,
+                   type=number_type("--right-imbalance-angle-deg"),
                    help="axle model: angle of the right wheel weight, deg (default 0)")
     p.add_argument("--condition", choices=["road", "shop"], default="road",
                    help="road (tire on the road) or shop (on jack stands); default road")
     p.add_argument("--friction", choices=["iwan", "thesis", "linear"], default=None,
                    help="steering friction model (default: the vehicle file's, iwan)")
-    p.add_argument("--duration-s", default="4",
+    p.add_argument("--duration-s", default=None,
+                   type=number_type("--duration-s", positive=True, maximum=600.0),
                    help="time domain: simulated time per run, s (default 4)")
-    p.add_argument("--accuracy", default="1e-5",
+    p.add_argument("--accuracy", default=None,
+                   type=number_type("--accuracy", positive=True, maximum=0.1),
                    help="time domain: integrator accuracy (radau3, error-controlled; "
                         "default 1e-5)")
-    p.add_argument("--leaf", choices=list(LEAF_FORMS), default="compiled",
+    p.add_argument("--leaf", choices=list(LEAF_FORMS), default=None,
                    help="time domain: the leaf systems' form: compiled (their equations "
                         "evaluated in C++ by Drake, default) or python (the readable "
                         "reference systems; same results, about 4x slower)")
@@ -45,10 +53,14 @@ def add_run_condition_options(p):
 def add_vehicle_run_options(p, *, speed=True, imbalance=True):
     """The options shared by simulate and sweep (model, condition, friction, ...)."""
     if speed:
-        p.add_argument("--speed-mph", default="75", help="vehicle speed, mph (default 75)")
+        p.add_argument("--speed-mph", default="75",
+                       type=number_type("--speed-mph", positive=True, maximum=200.0),
+                       help="vehicle speed, mph (default 75)")
     if imbalance:
-        p.add_argument("--imbalance-g", default="28",
-                       help="wheel weight on the left rim (at R_H), g (default 28)")
+        p.add_argument("--imbalance-g", default=None,
+                       type=number_type("--imbalance-g", minimum=0.0, maximum=5000.0),
+                       help="wheel weight on the left rim (at R_H), g (default 28; not with "
+                            "--hsu)")
     p.add_argument("--model", choices=["corner", "axle"], default="axle",
                    help="corner: one corner, the rack's far end held by the far side's "
                         "equivalent stiffness; axle: both corners on one rack (as tested); "
@@ -59,23 +71,89 @@ def add_vehicle_run_options(p, *, speed=True, imbalance=True):
     add_out(p)
 
 
+def check_right_wheel(args, model):
+    """The right wheel's options are errors with a model that has no right wheel."""
+    if model not in ("axle",):
+        for option, value in (("--right-imbalance-g", args.right_imbalance_g),
+                              ("--right-imbalance-angle-deg", args.right_imbalance_angle_deg)):
+            if value is not None:
+                raise InputError(f"{option}: only with --model axle (the {model} model has "
+                                 "no right wheel)")
+
+
+def right_wheel(args):
+    """(grams, deg) of the right wheel weight; 0 when not given."""
+    return (parse_number(args.right_imbalance_g or "0", "--right-imbalance-g", minimum=0.0,
+                         maximum=5000.0),
+            parse_number(args.right_imbalance_angle_deg or "0", "--right-imbalance-angle-deg"))
+
+
 def nonuniformity_from_args(args, imbalance_g):
     """Per-side Nonuniformity from the options (wheel weights at the rim radius)."""
-    right_g = parse_number(args.right_imbalance_g, "--right-imbalance-g", minimum=0.0,
-                           maximum=5000.0)
+    right_g, right_deg = right_wheel(args)
     return {
         "left": Nonuniformity(rim_mass=units.g_to_kg(imbalance_g), rim_angle=units.deg_to_rad(
             parse_number(args.imbalance_angle_deg, "--imbalance-angle-deg"))),
-        "right": Nonuniformity(rim_mass=units.g_to_kg(right_g), rim_angle=units.deg_to_rad(
-            parse_number(args.right_imbalance_angle_deg, "--right-imbalance-angle-deg"))),
+        "right": Nonuniformity(rim_mass=units.g_to_kg(right_g),
+                               rim_angle=units.deg_to_rad(right_deg)),
     }
+
+
+TIME_DOMAIN_OPTIONS = (("--duration-s", "duration_s"), ("--accuracy", "accuracy"),
+                       ("--leaf", "leaf"))
+"""The options only a time-domain run reads (None when not given)."""
+
+
+def leaf_of(args):
+    """``--leaf`` (default compiled)."""
+    return args.leaf or "compiled"
+
+
+def check_time_domain_options(args, reason):
+    """The time-domain options are errors when the run has none (``reason`` says why)."""
+    for option, dest in TIME_DOMAIN_OPTIONS:
+        if getattr(args, dest) is not None:
+            raise InputError(f"{option}: {reason}")
 
 
 def run_options(args):
     """Duration and accuracy options, checked."""
-    duration = parse_number(args.duration_s, "--duration-s", positive=True, maximum=600.0)
-    accuracy = parse_number(args.accuracy, "--accuracy", positive=True, maximum=0.1)
+    duration = parse_number(args.duration_s or "4", "--duration-s", positive=True,
+                            maximum=600.0)
+    accuracy = parse_number(args.accuracy or "1e-5", "--accuracy", positive=True, maximum=0.1)
     return duration, accuracy
+
+
+TRANSIENT_S = 0.5
+"""Start-up transient of a run, s: an order fit that starts earlier carries a caveat (the
+steering mode, ~14 Hz at a damping ratio of a few per cent, decays over a few tenths of a
+second)."""
+
+
+def analysis_window(vehicle, speed_mph, duration):
+    """Start of the order-fit window of a run (as ``simulate_vehicle`` chooses it), checked
+    before any work: at least two wheel revolutions must follow it."""
+    wheel_hz = units.wheel_frequency_hz(units.mph_to_mps(speed_mph), vehicle.tire.rolling_radius)
+    settle_s = min(0.5 * duration, max(0.0, duration - 10.0 / wheel_hz))
+    if duration - settle_s < 2.0 / wheel_hz:
+        raise InputError(f"--duration-s: {duration:g} s leaves less than two wheel "
+                         f"revolutions ({2.0 / wheel_hz:.3g} s at {speed_mph:g} mph) after "
+                         f"the {settle_s:g} s settling time")
+    return settle_s
+
+
+CHANNEL_UNITS = (("angular_acceleration", "rad_per_s2"), ("angular_rate", "rad_per_s"),
+                 ("yaw_rate", "rad_per_s"), ("acceleration", "m_per_s2"), ("force", "N"),
+                 ("angle", "rad"))
+"""The SI unit of a logged channel by its name (first match), for the CSV column names."""
+
+
+def channel_unit(name):
+    """The unit suffix of a logged channel's CSV column (SI), e.g. ``N``, ``rad_per_s2``."""
+    for word, unit in CHANNEL_UNITS:
+        if word in name:
+            return unit
+    raise KeyError(f"no unit for channel {name!r}")  # a new channel needs its unit here
 
 
 def _write_outputs(run, directory):
@@ -93,7 +171,7 @@ def _write_outputs(run, directory):
     with open(tmp, "w", newline="") as f:
         w = csv.writer(f)
         names = list(scalars)
-        w.writerow(["time_s", *names])
+        w.writerow(["time_s", *(f"{n}_{channel_unit(n)}" for n in names)])
         for i, t in enumerate(run.time):
             w.writerow([repr(float(t)), *(repr(float(scalars[n][i])) for n in names)])
     tmp.replace(path)
@@ -146,10 +224,17 @@ def _simulate(args):
 
     from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
 
-    vehicle = vehicle_from_args(args)
-    speed_mph = parse_number(args.speed_mph, "--speed-mph", minimum=0.0, maximum=200.0)
-    imbalance_g = parse_number(args.imbalance_g, "--imbalance-g", minimum=0.0, maximum=5000.0)
+    check_right_wheel(args, args.model)
+    speed_mph = parse_number(args.speed_mph, "--speed-mph", positive=True, maximum=200.0)
+    if args.hsu is not None and args.imbalance_g is not None:
+        raise InputError("--imbalance-g: not with --hsu (the HSU results are the left tire's "
+                         "whole force variation)")
+    imbalance_g = 0.0 if args.hsu is not None else parse_number(
+        args.imbalance_g or "28", "--imbalance-g", minimum=0.0, maximum=5000.0)
     duration, accuracy = run_options(args)
+    hsu = None if args.hsu is None else load_hsu(args.hsu)
+    vehicle = vehicle_from_args(args)
+    settle_s = analysis_window(vehicle, speed_mph, duration)
     directory = out_dir(args)
     nu = nonuniformity_from_args(args, imbalance_g)
     base = vehicle.operating
@@ -162,20 +247,31 @@ def _simulate(args):
     run = simulate_vehicle(vehicle, model=args.model, speed=units.mph_to_mps(speed_mph),
                            condition=args.condition, friction=args.friction,
                            nonuniformity=nu, duration=duration, accuracy=accuracy,
-                           progress=progress, leaf=args.leaf)
+                           settle_s=settle_s, progress=progress, leaf=leaf_of(args),
+                           force_variation=None if hsu is None else {"left": hsu})
     s = run.summary
+    s["hsu"] = args.hsu
+    s["caveats"] = []
+    if settle_s < TRANSIENT_S:
+        s["caveats"].append(
+            f"the order fit starts at {settle_s:g} s, within the first {TRANSIENT_S:g} s of "
+            "the run: it includes the start-up transient; lengthen --duration-s")
     if directory is not None:
         s["files"] = _write_outputs(run, directory)
     verdict = "ABOVE" if s["above_threshold"] else "below"
+    excitation = f"{imbalance_g:g} g" if hsu is None else f"left tire from HSU {args.hsu}"
     human = (f"{s['model']} at {s['speed_mph']:.1f} mph (wheel {s['wheel_hz']:.2f} Hz), "
-             f"{imbalance_g:g} g, {s['condition']}, {s['friction']} friction:\n"
+             f"{excitation}, {s['condition']}, {s['friction']} friction:\n"
              f"  order-1 steering-wheel acceleration {s['sw_accel_order1_dps2']:.0f} deg/s^2 "
              f"({verdict} the {s['threshold_dps2']:.0f} deg/s^2 'barely acceptable' line)\n"
              f"  tie-rod force order 1 {s['tie_rod_force_order1_N']:.1f} N; hub T1H "
              f"{s['t1h_N']:.1f} N, R1H {s['r1h_N']:.1f} N; dominant "
              f"{s['dominant_frequency_hz']:.2f} Hz; wall {s['wall_time_s']:.1f} s")
+    human += "".join(f"\n  caveat: {c}" for c in s["caveats"])
+    for c in s["caveats"]:
+        sys.stderr.write(f"simulate: caveat: {c}\n")
     if not math.isfinite(s["sw_accel_order1_dps2"]):
-        raise InputError("non-finite result")
+        raise WorkFailed("the order-1 steering-wheel acceleration is not finite", s, human)
     return s, human
 
 
@@ -189,4 +285,7 @@ def register(sub):
                     "steering-wheel acceleration against the 400 deg/s^2 threshold. --out "
                     "writes time histories (CSV), time plots and the PSD.")
     add_vehicle_run_options(p)
+    p.add_argument("--hsu", metavar="FILE", default=None, type=path_type("--hsu"),
+                   help="drive the left wheel with a tire's HSU results (the JSON of tire-hsu "
+                        "or the HSU mapping, docs/cli.md) instead of a wheel weight")
     p.set_defaults(handler=_simulate)

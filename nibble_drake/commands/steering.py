@@ -18,10 +18,14 @@ from nibble_drake.commands.common import (
     add_json,
     add_out,
     add_vehicle,
+    grid_type,
+    integer_type,
+    number_type,
     out_dir,
     parse_grid,
     parse_number,
     vehicle_from_args,
+    write_csv,
 )
 from nibble_drake.errors import InputError
 from nibble_drake.systems.compiled import LEAF_FORMS
@@ -48,7 +52,8 @@ def _settings(args):
 
 
 def _add_jobs(p, default=2):
-    p.add_argument("--jobs", type=int, default=default, metavar="N",
+    p.add_argument("--jobs", type=integer_type("--jobs", minimum=1, maximum=64), default=default,
+                   metavar="N",
                    help=f"worker processes (default {default}; 1 = in this process)")
 
 
@@ -172,7 +177,12 @@ def _backbone(args):
     out = out_dir(args)
     if out is not None:
         _plot_backbone(out, forces_lbf, r, model)
-        result["files"] = [str(out / "backbone.png")]
+        data = write_csv(out / "backbone.csv", {
+            "force_lbf": forces_lbf.tolist(), "resonance_hz": list(r["resonance_hz"]),
+            "empirical_hz": list(r["empirical_hz"]), "error_hz": list(err),
+            "phase_resonance_hz": list(r["phase_resonance_hz"]),
+            "peak_sw_accel_dps2": list(rad_to_deg(np.asarray(r["peak_sw_accel"])))})
+        result["files"] = [data, str(out / "backbone.png")]
     human = "\n".join(
         [f"backbone, friction {model} (resonance = peak SW acceleration)",
          "  F_TR (lbf)  model (Hz)  eq. 5.6 (Hz)  error (Hz)"]
@@ -193,15 +203,34 @@ def _iwan_report(vehicle, r):
     f = r["resonance_hz"]
     amp = acc / (2 * np.pi * f) ** 2  # SW angle amplitude at the peak (rad)
     eta, energy, k_re = loss_factor(iw, amp)
-    return {
+    return with_deprecated_keys({
         "sw_angle_amplitude_at_resonance_rad": amp,
         "iwan_loss_factor": eta,
-        "iwan_energy_per_cycle_j": energy,
-        "iwan_secant_stiffness_nm_per_rad": k_re,
-        "iwan_breakaway_nm": summary["breakaway"],
-        "iwan_stuck_stiffness_nm_per_rad": summary["stuck_stiffness"],
-        "rack_housing_breakaway_n": iw.rack_housing_breakaway,
-    }
+        "iwan_energy_per_cycle_J": energy,
+        "iwan_secant_stiffness_Nm_per_rad": k_re,
+        "iwan_breakaway_Nm": summary["breakaway"],
+        "iwan_stuck_stiffness_Nm_per_rad": summary["stuck_stiffness"],
+        "rack_housing_breakaway_N": iw.rack_housing_breakaway,
+    })
+
+
+DEPRECATED_KEYS = {"iwan_energy_per_cycle_j": "iwan_energy_per_cycle_J",
+                   "iwan_secant_stiffness_nm_per_rad": "iwan_secant_stiffness_Nm_per_rad",
+                   "iwan_breakaway_nm": "iwan_breakaway_Nm",
+                   "iwan_stuck_stiffness_nm_per_rad": "iwan_stuck_stiffness_Nm_per_rad",
+                   "rack_housing_breakaway_n": "rack_housing_breakaway_N"}
+"""backbone's JSON keys before the one vocabulary (SI unit symbols: N, Nm, J), kept for one
+release beside the new ones; ``deprecated_keys`` in the JSON maps old -> new."""
+
+
+def with_deprecated_keys(result):
+    """``result`` plus each old key of :data:`DEPRECATED_KEYS` whose new key it holds."""
+    out = dict(result)
+    old = {o: n for o, n in DEPRECATED_KEYS.items() if n in result}
+    out.update({o: result[n] for o, n in old.items()})
+    if old:
+        out["deprecated_keys"] = old
+    return out
 
 
 def _plot_backbone(out, forces_lbf, r, model):
@@ -231,6 +260,7 @@ def _identify(args):
     jobs = _jobs(args)
     r = run(seed=args.seed, verify=args.verify, vehicle=vehicle, workers=jobs, rig=args.rig)
     y = r["yaml"]
+    r["vehicle_file"] = vehicle_file_text(y)
     lines = ["fitted (paste into the vehicle file):", "friction:", "  iwan:"]
     ks = ", ".join(f"{x:.2f}" for x in y["friction.iwan"]["element_stiffness"])
     lines += [f"    element_stiffness: [{ks}]"]
@@ -241,13 +271,30 @@ def _identify(args):
     return r, "\n".join(lines)
 
 
+def vehicle_file_text(fitted):
+    """The fitted values (``{"friction.iwan": {...}, "steering": {...}}``) as vehicle-file
+    YAML (nested sections, full precision): what ``vehicle check`` and ``--vehicle`` read."""
+    import yaml
+
+    nested = {}
+    for section, values in fitted.items():
+        node = nested
+        for part in section.split("."):
+            node = node.setdefault(part, {})
+        node.update({k: ([float(x) for x in v] if isinstance(v, list | tuple | np.ndarray)
+                         else float(v)) for k, v in values.items()})
+    return yaml.safe_dump(nested, sort_keys=False)
+
+
 def register(sub):
     """Add ``steering-rig``, ``backbone`` and ``steering-identify``."""
     p = sub.add_parser("steering-rig", help="shaker sweep on the outer tie-rod end (modal test)",
                        description=__doc__.split("\n\n")[1])
     p.add_argument("--force-lbf", default="15", metavar="F",
+                   type=number_type("--force-lbf", positive=True, maximum=500),
                    help="shaker force amplitude, lbf (default 15)")
     p.add_argument("--freq-hz", default="10:18:0.1", metavar="GRID",
+                   type=grid_type("--freq-hz", positive=True, maximum=200),
                    help="frequencies start:stop:step or a,b,c (default 10:18:0.1)")
     _add_friction(p)
     _add_jobs(p)
@@ -260,6 +307,7 @@ def register(sub):
                        description="Time-domain resonance of the steering rig per force level, "
                                    "with the measured eq. 5.6 beside it.")
     b.add_argument("--forces-lbf", default="2:30:2", metavar="GRID",
+                   type=grid_type("--forces-lbf", positive=True, maximum=500),
                    help="force amplitudes, lbf (default 2:30:2)")
     _add_friction(b)
     _add_jobs(b)
@@ -273,7 +321,8 @@ def register(sub):
                                    "to eq. 5.6 over 2-20 lbf; --verify checks it in the time "
                                    "domain.")
     i.add_argument("--verify", action="store_true", help="time-domain check at 4 forces")
-    i.add_argument("--seed", type=int, default=3, help="search seed (default 3)")
+    i.add_argument("--seed", type=integer_type("--seed", minimum=0), default=3,
+                   help="search seed, an integer >= 0 (default 3)")
     i.add_argument("--rig", choices=("steering", "vehicle"), default="steering",
                    help="model of the modal test fitted: steering (isolated, both tie rods "
                         "off their knuckles; default) or vehicle (the far knuckle on its "

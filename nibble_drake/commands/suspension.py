@@ -8,10 +8,14 @@ from nibble_drake.commands.common import (
     add_json,
     add_out,
     add_vehicle,
+    deprecated_store_action,
+    grid_type,
+    number_type,
     out_dir,
     parse_grid,
     parse_number,
     vehicle_from_args,
+    write_csv,
 )
 
 
@@ -78,7 +82,7 @@ def _rig(args):
         wheel_travel_study,
     )
 
-    force = parse_number(args.force_N, "--force-N", positive=True)
+    force = parse_number(args.force_N, "--force-n", positive=True)
     freqs = parse_grid(args.freq_hz, "--freq-hz", positive=True, maximum=1000.0)
     vehicle = vehicle_from_args(args)
     res = rig_sweep(vehicle, direction=args.direction, force_N=force, freqs_hz=freqs,
@@ -149,6 +153,10 @@ def _plots(out, res, travel, args):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     paths.append(str(path))
+    paths.append(write_csv(path.with_suffix(".csv"), {
+        "frequency_hz": list(f),
+        "tie_rod_force_amplitude_N": list(res["tie_rod_force_amplitude_N"]),
+        "knuckle_yaw_amplitude_deg": list(res["knuckle_yaw_amplitude_deg"])}))
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 4))
     a1.plot(travel["camber_deg"], travel["travel_mm"], "o-")
@@ -164,6 +172,9 @@ def _plots(out, res, travel, args):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     paths.append(str(path))
+    paths.append(write_csv(path.with_suffix(".csv"), {
+        "travel_mm": list(travel["travel_mm"]), "camber_deg": list(travel["camber_deg"]),
+        "toe_deg": list(travel["toe_deg"])}))
     return paths
 
 
@@ -187,9 +198,13 @@ def register(sub):
                     "knuckle yaw (toe) amplitudes per frequency, and the labelled modes.")
     p.add_argument("--direction", required=True, choices=("fore_aft", "vertical"),
                    help="direction of the hub force (corner frame)")
-    p.add_argument("--force-N", dest="force_N", default="200",
-                   help="force amplitude in newtons (default 200, as thesis ch. 4)")
+    p.add_argument("--force-n", "--force-N", dest="force_N", default="200",
+                   type=number_type("--force-n", positive=True, maximum=1e5),
+                   action=deprecated_store_action(), deprecated=["--force-N"],
+                   help="force amplitude in newtons (default 200, as thesis ch. 4; "
+                        "--force-N: the old spelling, deprecated)")
     p.add_argument("--freq-hz", dest="freq_hz", default="1:20:0.5",
+                   type=grid_type("--freq-hz", positive=True, maximum=1000.0),
                    help="frequencies: start:stop:step, a comma list or one value (Hz)")
     p.add_argument("--toe", choices=("free", "locked"), default="free",
                    help="free: normal tie rod; locked: knuckle rotation about the kingpin "

@@ -1,6 +1,7 @@
 """``nibble-drake sweep``: the speed x imbalance sweep as a resumable study."""
 
 import argparse
+import sys
 
 from nibble_drake.analysis.studies.study_models import MODELS, resolve_model
 from nibble_drake.analysis.studies.sweep import (
@@ -14,12 +15,21 @@ from nibble_drake.analysis.studies.vehicle_case import METHODS, check_method
 from nibble_drake.commands.common import (
     add_json,
     add_vehicle,
+    grid_type,
+    number_type,
     parse_grid,
     parse_number,
     vehicle_from_args,
 )
-from nibble_drake.commands.simulate import add_run_condition_options, run_options
-from nibble_drake.errors import InputError
+from nibble_drake.commands.simulate import (
+    add_run_condition_options,
+    check_right_wheel,
+    check_time_domain_options,
+    leaf_of,
+    right_wheel,
+    run_options,
+)
+from nibble_drake.errors import InputError, WorkFailed
 
 
 def add_model_option(parser, *, method_default="time"):
@@ -33,7 +43,9 @@ def add_model_option(parser, *, method_default="time"):
                              f"linear: linearised model (default {method_default})")
     add_run_condition_options(parser)
     # Makes stand-in cases slow, for kill-and-resume tests and timing the machinery.
-    parser.add_argument("--standin-delay-s", type=float, default=0.0,
+    parser.add_argument("--standin-delay-s", default=0.0,
+                        type=number_type("--standin-delay-s", value=True, minimum=0.0,
+                                         maximum=60.0),
                         help=argparse.SUPPRESS)
 
 
@@ -41,6 +53,15 @@ def model_fixed(args, model):
     """Fixed keyword arguments of the model's speed case (the vehicle as YAML text)."""
     from nibble_drake.vehicle import dump_vehicle
 
+    check_right_wheel(args, model.name)
+    if model.name not in ("corner", "axle"):
+        check_time_domain_options(args, f"not with --model {model.name} (no time-domain run)")
+        if args.friction is not None:
+            raise InputError(f"--friction: not with --model {model.name} (it has no friction "
+                             "model)")
+    elif args.method != "time":
+        check_time_domain_options(args, f"only with --method time (--method {args.method} "
+                                        "has no time-domain run)")
     vehicle = vehicle_from_args(args)
     fixed = {"vehicle_yaml": dump_vehicle(vehicle), **dict(model.fixed)}
     is_vehicle = model.name in ("corner", "axle")
@@ -55,15 +76,43 @@ def model_fixed(args, model):
             "method": args.method, "condition": args.condition, "friction": args.friction,
             "imbalance_angle_deg": parse_number(args.imbalance_angle_deg,
                                                 "--imbalance-angle-deg"),
-            "right_imbalance_g": parse_number(args.right_imbalance_g, "--right-imbalance-g",
-                                              minimum=0.0, maximum=5000.0),
-            "right_imbalance_angle_deg": parse_number(args.right_imbalance_angle_deg,
-                                                      "--right-imbalance-angle-deg"),
+            "right_imbalance_g": right_wheel(args)[0],
+            "right_imbalance_angle_deg": right_wheel(args)[1],
             "duration_s": duration, "accuracy": accuracy,
         })
         if args.method == "time":
-            fixed["leaf"] = args.leaf
+            fixed["leaf"] = leaf_of(args)
     return fixed, vehicle_hash(vehicle)
+
+
+def write_options(study, args):
+    """Write ``OPTIONS_FILE`` into a new study's directory (refused first if D holds one)."""
+    import json
+    import os
+    from pathlib import Path
+
+    from nibble_drake.analysis.studies.store import ResultStore
+
+    ResultStore(args.out, option="--out").check(study, resume=False)
+    directory = Path(args.out)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        tmp = directory / f".{OPTIONS_FILE}.tmp"
+        tmp.write_text(json.dumps(_given_options(args), indent=2) + "\n")
+        os.replace(tmp, directory / OPTIONS_FILE)
+    except OSError as e:
+        raise InputError(f"--out {args.out}: cannot write {OPTIONS_FILE} ({e.strerror})") \
+            from None
+
+
+def _grid_end_caveats(peaks, speeds):
+    """A maximum on the first or last speed of the grid is not a peak: say so."""
+    if len(speeds) < 2:
+        return []
+    ends = {speeds[0], speeds[-1]}
+    return [f"{p['imbalance_g']:g} g: the critical speed {p['speed_of_peak_mph']:g} mph is at "
+            f"the grid end ({speeds[0]:g}-{speeds[-1]:g} mph), not a peak; widen --speeds-mph"
+            for p in peaks if p["speed_of_peak_mph"] in ends]
 
 
 def _peaks(records, speeds, imbalances, key):
@@ -107,9 +156,73 @@ def _plot(records, speeds, imbalances, key, path, *, title):
     return str(path)
 
 
+OPTIONS_FILE = "options.json"
+"""The sweep's study-defining options as given, beside ``study.json`` in a new study's
+directory, so that ``--resume D`` alone resumes and a mismatch names the option."""
+
+# command -> {dest: (option, default)} of the options that define its study (set by
+# register_study_options).
+_STUDY_OPTIONS = {}
+_NOT_STUDY = {"json", "jobs", "executor", "scheduler", "out", "resume", "rerun_failed",
+              "case_timeout_s", "handler", "command", "help"}
+
+
+def register_study_options(parser, command):
+    """Record ``parser``'s study-defining options (all but the executor/store ones)."""
+    _STUDY_OPTIONS[command] = {a.dest: (max(a.option_strings, key=len), a.default)
+                               for a in parser._actions
+                               if a.option_strings and a.dest not in _NOT_STUDY}
+
+
+def _given_options(args):
+    """{dest: value} of the study-defining options."""
+    return {dest: getattr(args, dest) for dest in _STUDY_OPTIONS[args.command]}
+
+
+def resume_from_stored(args, required):
+    """``--resume D``: the stored options of D fill every study option not given; an
+    option given with another value than the stored one is an error naming it.
+    ``required``: the dests a new study must be given (None until filled)."""
+    import json
+    from pathlib import Path
+
+    path = Path(args.resume) / OPTIONS_FILE
+    try:
+        stored = json.loads(path.read_text())
+    except FileNotFoundError:
+        missing = [_STUDY_OPTIONS[args.command][d][0] for d in required
+                   if getattr(args, d) is None]
+        if missing:
+            if not (Path(args.resume) / "study.json").exists():
+                raise InputError(f"--resume {args.resume}: no study.json, nothing to "
+                                 "resume") from None
+            raise InputError(f"--resume {args.resume}: the study has no {OPTIONS_FILE} (made "
+                             f"by an older version); give its options again ({missing[0]} ...)"
+                             ) from None
+        return None
+    except (OSError, ValueError) as e:
+        raise InputError(f"--resume {path}: unreadable ({e})") from None
+    for dest, (option, default) in _STUDY_OPTIONS[args.command].items():
+        now = getattr(args, dest)
+        if dest not in stored:
+            continue
+        if now == default:
+            setattr(args, dest, stored[dest])
+        elif now != stored[dest]:
+            raise InputError(f"--resume {args.resume}: {option} differs from the stored "
+                             f"study's (stored {stored[dest]!r}, now {now!r}); resume with "
+                             f"the stored value or start a new study with --out")
+    return stored
+
+
 def _run(args):
     from pathlib import Path
 
+    if args.resume is not None:
+        resume_from_stored(args, ("speeds_mph",))
+    if args.speeds_mph is None:
+        raise InputError("--speeds-mph: required (or --resume D alone, which reads the "
+                         "study's options from D)")
     speeds = [float(v) for v in parse_grid(args.speeds_mph, "--speeds-mph", positive=True,
                                            maximum=200.0)]
     imbalances = [float(v) for v in parse_grid(args.imbalance_g, "--imbalance-g", minimum=0.0,
@@ -120,6 +233,8 @@ def _run(args):
                   product_cases({"imbalance_g": imbalances, "speed_mph": speeds}), fixed=fixed,
                   meta={"model": model.name, "speeds_mph": speeds, "imbalances_g": imbalances,
                         "vehicle_hash": vhash})
+    if args.out is not None and args.resume is None:
+        write_options(study, args)
     outcome = run_study_from_args(study, args, label="sweep")
     records = outcome.records
     directory = args.resume or args.out
@@ -168,10 +283,18 @@ def _run(args):
              f"({payload['n_computed']} computed now, {payload['n_failed']} failed)"]
     lines += [f"  {p['imbalance_g']:g} g: peak {p['peak']:.1f} deg/s^2 at "
               f"{p['speed_of_peak_mph']:g} mph" for p in payload["peaks"]]
+    payload["caveats"] = _grid_end_caveats(payload["peaks"], speeds)
+    lines += [f"  caveat: {c}" for c in payload["caveats"]]
+    for c in payload["caveats"]:
+        sys.stderr.write(f"sweep: caveat: {c}\n")
     lines += [f"  failed {f['params']}: {f['error']}" for f in payload["failures"]]
     if unstable:
         lines += [f"  unstable (self-excited; the steady state is not reached) at "
                   f"{', '.join(f'{v:g}' for v in unstable)} mph"]
+    if payload["n_cases"] and not payload["n_done"]:
+        first = payload["failures"][0]
+        raise WorkFailed(f"every case failed (first: {first['status']}: {first['error']})",
+                         payload, "\n".join(lines))
     return payload, "\n".join(lines)
 
 
@@ -184,9 +307,12 @@ def register(sub):
                     "process pool (--jobs N) or on Dask (--executor dask). Every finished "
                     "case is stored in --out DIR; --resume DIR runs only what is missing. "
                     "See docs/studies.md.")
-    p.add_argument("--speeds-mph", required=True, metavar="GRID",
-                   help="speeds, start:stop:step (stop included) or a,b,c")
+    p.add_argument("--speeds-mph", default=None, metavar="GRID",
+                   type=grid_type("--speeds-mph", positive=True, maximum=200.0),
+                   help="speeds, start:stop:step (stop included) or a,b,c (required for a "
+                        "new study; --resume D alone reads it from D)")
     p.add_argument("--imbalance-g", default="28", metavar="GRID",
+                   type=grid_type("--imbalance-g", minimum=0.0, maximum=5000.0),
                    help="left wheel weight(s) at the rim radius (g), start:stop:step or a,b,c "
                         "(default 28)")
     add_model_option(p)
@@ -194,3 +320,4 @@ def register(sub):
     add_study_options(p)
     add_json(p)
     p.set_defaults(handler=_run)
+    register_study_options(p, "sweep")

@@ -12,6 +12,8 @@ from nibble_drake.commands.common import (
     add_json,
     add_out,
     add_vehicle,
+    grid_type,
+    number_type,
     out_dir,
     parse_grid,
     parse_number,
@@ -38,24 +40,36 @@ def register(sub):
                     "the drum. --imbalance-g is a wheel weight at the rim radius R_H (as "
                     "on a balancing machine); --tread-imbalance-g a mass on the tread ring.")
     speed = p.add_mutually_exclusive_group(required=True)
-    speed.add_argument("--speed-mph", metavar="V", help="drum surface speed, mph")
+    speed.add_argument("--speed-mph", metavar="V", help="drum surface speed, mph",
+                       type=number_type("--speed-mph", positive=True, maximum=MAX_SPEED_MPH))
     speed.add_argument("--speeds-mph", metavar="GRID",
+                       type=grid_type("--speeds-mph", positive=True, maximum=MAX_SPEED_MPH),
                        help="speed grid, start:stop:step or a,b,c (mph); values become lists")
     p.add_argument("--imbalance-g", default="0", metavar="G",
+                   type=number_type("--imbalance-g", minimum=0.0, maximum=5000.0),
                    help="wheel weight at the rim radius R_H, grams (default 0)")
     p.add_argument("--imbalance-angle-deg", default="0", metavar="DEG",
+                   type=number_type("--imbalance-angle-deg"),
                    help="its angle from the contact point at t=0, spin direction (deg)")
     p.add_argument("--tread-imbalance-g", default="0", metavar="G",
+                   type=number_type("--tread-imbalance-g", minimum=0.0, maximum=5000.0),
                    help="imbalance mass on the tread ring (the thesis's m), grams")
-    p.add_argument("--tread-imbalance-angle-deg", default="0", metavar="DEG")
+    p.add_argument("--tread-imbalance-angle-deg", default="0", metavar="DEG",
+                   type=number_type("--tread-imbalance-angle-deg"),
+                   help="its angle, deg (default 0)")
     p.add_argument("--runout-mm", default="0", metavar="MM",
+                   type=number_type("--runout-mm", minimum=0.0, maximum=20.0),
                    help="first-harmonic radial run-out amplitude, mm")
-    p.add_argument("--runout-angle-deg", default="0", metavar="DEG")
+    p.add_argument("--runout-angle-deg", default="0", metavar="DEG",
+                   type=number_type("--runout-angle-deg"), help="its angle, deg (default 0)")
     p.add_argument("--stiffness-variation-1h", default="0", metavar="RATIO",
+                   type=number_type("--stiffness-variation-1h", minimum=0.0, maximum=0.99),
                    help="first-harmonic contact-stiffness variation ratio (0 <= r < 1)")
     p.add_argument("--stiffness-variation-2h", default="0", metavar="RATIO",
+                   type=number_type("--stiffness-variation-2h", minimum=0.0, maximum=0.99),
                    help="second-harmonic contact-stiffness variation ratio (0 <= r < 1)")
     p.add_argument("--load-n", default=None, metavar="N",
+                   type=number_type("--load-n", minimum=0.0, maximum=1e5),
                    help="radial load on the drum, N (default: the vehicle's corner load)")
     p.add_argument("--model", default="integration", choices=("integration", "model1"),
                    help="integration = Table 3.2 Model 5 (default); model1 = Table 3.1 "
@@ -89,6 +103,27 @@ def _nonuniformity(args):
     )
 
 
+def hsu_results_mapping(row, nu):
+    """The HSU results of one speed (``row``) in the format ``tolerance --hsu`` reads
+    (``nibble_drake/systems/force_variation.py``): amplitudes and phases at that reference
+    speed, each harmonic's ``source`` (its speed scaling) from the tire's nonuniformity:
+    ``imbalance`` (rim or tread mass), ``runout`` or ``stiffness``; ``fixed`` (no scaling)
+    when the tire has none or several kinds."""
+    kinds = set()
+    if nu.rim_mass > 0 or nu.tread_mass > 0:
+        kinds.add("imbalance")
+    if nu.runout_amplitude > 0:
+        kinds.add("runout")
+    if nu.stiffness_variation_1h > 0 or nu.stiffness_variation_2h > 0:
+        kinds.add("stiffness")
+    source = kinds.pop() if len(kinds) == 1 else "fixed"
+    out = {"reference_speed_mph": row["speed_mph"]}
+    for key in ("t1h", "r1h", "t2h", "r2h"):
+        phase = row.get(f"{key}_phase_deg", 0.0)
+        out[key] = {"amplitude_N": row[f"{key}_N"], "phase_deg": phase, "source": source}
+    return out
+
+
 def _run(args):
     from nibble_drake.diagrams.hsu_rig import simulate_hsu  # heavy import, after parsing
 
@@ -119,6 +154,7 @@ def _run(args):
             "speed_mph": v_mph, "t1h_N": r.t1h, "r1h_N": r.r1h, "t2h_N": r.t2h,
             "r2h_N": r.r2h, "t1h_phase_deg": rad_to_deg(r.t1h_phase),
             "r1h_phase_deg": rad_to_deg(r.r1h_phase),
+            "t2h_phase_deg": rad_to_deg(r.t2h_phase), "r2h_phase_deg": rad_to_deg(r.r2h_phase),
             "wheel_hz": wheel_frequency_hz(mph_to_mps(v_mph), radius),
             "rim_weight_analytic_N": nu.rim_mass * rim_radius * r.omega ** 2,
         })
@@ -131,6 +167,11 @@ def _run(args):
     result.update({"load_N": load, "model": args.model,
                    "imbalance_g": nu.rim_mass * 1e3, "tread_imbalance_g": nu.tread_mass * 1e3,
                    "runout_mm": nu.runout_amplitude * 1e3})
+    if not single:
+        result["speeds_mph"] = result["speed_mph"]  # the list's key; speed_mph: deprecated
+        result["deprecated_keys"] = {"speed_mph": "speeds_mph (speed_mph as a list is kept "
+                                                  "for one release)"}
+    result["hsu_results"] = hsu_results_mapping(rows[-1], nu)
     if args.split:
         result["contributions"] = contributions[0] if single else contributions
     if out is not None:

@@ -1,6 +1,6 @@
 """``nibble-drake vehicle show|check``: the resolved parameter set, and file checks."""
 
-from nibble_drake.commands.common import add_json
+from nibble_drake.commands.common import add_json, add_vehicle
 from nibble_drake.vehicle import dump_vehicle, load_vehicle, vehicle_to_dict
 
 
@@ -10,7 +10,15 @@ def _show(args):
 
 
 def _check(args):
-    vehicle = load_vehicle(args.path)
+    import yaml
+
+    from nibble_drake.errors import InputError
+
+    vehicle = load_vehicle(args.path)  # unreadable files and bad keys first, naming them
+    with open(args.path) as fh:
+        if yaml.safe_load(fh) is None:
+            raise InputError(f"{args.path}: empty vehicle file (nothing to check; a vehicle "
+                             "file holds sections such as steering: or tire:)")
     result = {"path": args.path, "ok": True, "name": vehicle.name}
     return result, f"{args.path}: ok ({vehicle.name})"
 
@@ -26,8 +34,7 @@ def register(sub):
     show = vsub.add_parser("show", help="print the resolved parameter set in SI units",
                            description="Print the resolved parameter set in SI units "
                                        "(the built-in F-150, or --vehicle merged over it).")
-    show.add_argument("--vehicle", metavar="PATH", default=None,
-                      help="vehicle YAML merged over the built-in 2004 F-150")
+    add_vehicle(show)
     add_json(show)
     show.set_defaults(handler=_show)
     check = vsub.add_parser("check", help="validate a vehicle file",

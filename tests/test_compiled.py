@@ -24,8 +24,8 @@ RTOL = 1e-9  # rounding of expression evaluation vs numpy (measured <= 6e-13)
 
 
 def _randomized(vm, seed=3, t=0.137):
-    """A consistent context of the Python model, then a random state near it."""
-    ctx = vm.python.default_context() if vm.python else vm.default_context()
+    """A consistent context of a Python model, then a random state near it."""
+    ctx = vm.default_context()
     rng = np.random.default_rng(seed)
     x = ctx.get_continuous_state_vector().CopyToVector()
     # positive steps: the thesis estimator's mean square must stay >= 0

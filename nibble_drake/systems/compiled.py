@@ -21,12 +21,13 @@ Layout of a compiled system (``name`` is the Python system's name):
 
 Parameters (numeric) and every constructor argument are frozen into the expressions at
 compile time: change the Python system's parameters, then compile. Abstract ports cannot
-be compiled here; :mod:`nibble_drake.systems.suspension_compiled` compiles the suspension
-loads and the instruments, which read the plant's abstract kinematics outputs, against a
-symbolic copy of the plant instead.
+be compiled here; :mod:`nibble_drake.systems.plant_compiled` compiles a whole Diagram
+around a MultibodyPlant (the suspension loads and the instruments read the plant's
+abstract kinematics outputs), against a symbolic copy of the plant.
 
-Evaluation cost (``CalcTimeDerivatives``; benchmarks/run.py ``time_domain``): the tire
-66 us in Python, about 4 us compiled, bit-identical derivatives.
+Measured once while building this (the tire's ``CalcTimeDerivatives`` at a random state,
+75 mph, 28 g): 51 us in Python, 4 us compiled, derivatives equal to 2e-16;
+``tests/test_compiled.py::test_compiled_leaf_tire_is_bit_close`` checks the agreement.
 """
 
 import dataclasses as dc
@@ -68,15 +69,13 @@ class SymbolicEquations:
     outputs: dict
 
 
-def leaf_equations(system, *, zero_inputs=(), outputs=None, prefix="x"):
+def leaf_equations(system, *, zero_inputs=()):
     """The equations of a Python leaf system, traced once on Expression.
 
     Args:
         system: a float LeafSystem that supports ``ToSymbolic`` (a TemplateSystem).
         zero_inputs: names of vector input ports to fix at 0 (ports the Python system
             reads as 0 when unconnected and that the Diagram leaves unconnected).
-        outputs: names of the vector output ports to keep (default all vector outputs).
-        prefix: name prefix of the state variables.
 
     Returns:
         :class:`SymbolicEquations`.
@@ -88,7 +87,7 @@ def leaf_equations(system, *, zero_inputs=(), outputs=None, prefix="x"):
     nx = ctx.num_continuous_states()
     if ctx.num_discrete_state_groups() or ctx.num_abstract_states():
         raise InputError(f"{system.get_name()}: only continuous state can be compiled")
-    x = MakeVectorVariable(nx, prefix) if nx else np.array([], dtype=object)
+    x = MakeVectorVariable(nx, "x") if nx else np.array([], dtype=object)
     if nx:
         ctx.SetContinuousState([Expression(v) for v in x])
     inputs = {}
@@ -117,8 +116,6 @@ def leaf_equations(system, *, zero_inputs=(), outputs=None, prefix="x"):
         name = port.get_name()
         if port.get_data_type().name != "kVectorValued":
             continue
-        if outputs is not None and name not in outputs:
-            continue
         outs[name] = np.array(port.Eval(ctx), dtype=object).reshape(-1)
     return SymbolicEquations(time=t, state=x, inputs=inputs, dynamics=f, outputs=outs)
 
@@ -140,20 +137,15 @@ def svs(*, time, state=(), input=(), dynamics=(), output=()):
                                 output=np.array([_expr(e) for e in output], dtype=object))
 
 
-def add_compiled(builder, eq, *, name, sources):
-    """Add the systems that evaluate :class:`SymbolicEquations` to ``builder``.
+def build_compiled(eq, *, name):
+    """A Diagram of Drake primitives that evaluates :class:`SymbolicEquations`.
 
-    Args:
-        builder: a DiagramBuilder.
-        eq: the equations.
-        name: prefix of the added systems' names.
-        sources: callable(input name, consumer input port) that connects the input
-            ``name`` to a port (an exported input or another system's output).
-
-    Returns:
-        (dict output name -> output port, number of dummy states added after the state).
+    Its exported inputs are ``eq.inputs`` and its outputs ``eq.outputs``, by name, in
+    their order; its continuous state is ``eq.state`` followed by the constant dummy
+    states of its stateless parts (:func:`svs`; always 0).
     """
-    b = builder
+    b = DiagramBuilder()
+    exported = set()
     t = eq.time
     x = np.asarray(eq.state, dtype=object)
     nx = x.size
@@ -165,24 +157,17 @@ def add_compiled(builder, eq, *, name, sources):
         groups.setdefault(tuple(n for n in names_in if used & in_ids[n]), []).append(o)
     state_only = groups.pop((), [])
     ports = {}
-    dummies = 0
 
     def feed(port, pieces):
         """Feed ``port`` with the concatenation of ``pieces`` (input names or ports)."""
         if len(pieces) == 1:
-            _feed_one(pieces[0], port)
+            _connect(b, exported, pieces[0], port)
             return
         sizes = [len(eq.inputs[p]) if isinstance(p, str) else p.size() for p in pieces]
         mux = b.AddSystem(Multiplexer(sizes))
         for k, p in enumerate(pieces):
-            _feed_one(p, mux.get_input_port(k))
+            _connect(b, exported, p, mux.get_input_port(k))
         b.Connect(mux.get_output_port(0), port)
-
-    def _feed_one(piece, port):
-        if isinstance(piece, str):
-            sources(piece, port)
-        else:
-            b.Connect(piece, port)
 
     def split(system, lead, outs):
         sizes = ([lead] if lead else []) + [len(eq.outputs[o]) for o in outs]
@@ -204,7 +189,6 @@ def add_compiled(builder, eq, *, name, sources):
         y = list(x) + [e for o in state_only for e in eq.outputs[o]]
         core = b.AddNamedSystem(f"{name}_core", svs(time=t, state=x, input=u,
                                                     dynamics=eq.dynamics, output=y))
-        dummies += 0 if nx else 1
         if reads:
             feed(core.get_input_port(0), reads)
         state_port = split(core, nx, state_only)
@@ -213,29 +197,12 @@ def add_compiled(builder, eq, *, name, sources):
         u = np.concatenate(([x] if nx else []) + [eq.inputs[n] for n in reads])
         y = [e for o in outs for e in eq.outputs[o]]
         sysk = b.AddNamedSystem(f"{name}_feedthrough_{k}", svs(time=t, input=u, output=y))
-        dummies += 1
         feed(sysk.get_input_port(0), ([state_port] if nx else []) + list(reads))
         split(sysk, 0, outs)
-    return ports, dummies
-
-
-def build_compiled(eq, *, name):
-    """A Diagram of Drake primitives that evaluates :class:`SymbolicEquations`.
-
-    Its exported inputs are ``eq.inputs`` and its outputs ``eq.outputs``, by name, in
-    their order; its continuous state is ``eq.state`` followed by the constant dummy
-    states of its stateless parts (:func:`svs`; always 0).
-    """
-    b = DiagramBuilder()
-    exported = set()
-
-    def sources(n, port):
-        _connect(b, exported, n, port)
-
-    ports, dummies = add_compiled(b, eq, name=name, sources=sources)
     for n in eq.inputs:  # inputs nobody reads are still ports of the compiled system
         if n not in exported:
-            sources(n, b.AddSystem(Multiplexer([len(eq.inputs[n])])).get_input_port(0))
+            _connect(b, exported, n,
+                     b.AddSystem(Multiplexer([len(eq.inputs[n])])).get_input_port(0))
     for o in eq.outputs:
         b.ExportOutput(ports[o], o)
     diagram = b.Build()
@@ -267,19 +234,18 @@ def _connect(builder, exported, source, port):
         exported.add(source)
 
 
-def compile_leaf(system, *, zero_inputs=(), outputs=None):
+def compile_leaf(system, *, zero_inputs=()):
     """The compiled form of a Python leaf system (see the module docstring).
 
     Args:
         system: the Python (float) system, already constructed with its parameters.
         zero_inputs: vector input ports to fix at 0 instead of exporting them.
-        outputs: output port names to keep (default every vector output).
 
     Returns:
         A Diagram with the same port names and sizes (minus ``zero_inputs``) and the same
-        continuous state.
+        continuous state, followed by the dummy states of its stateless parts (0).
     """
-    eq = leaf_equations(system, zero_inputs=zero_inputs, outputs=outputs)
+    eq = leaf_equations(system, zero_inputs=zero_inputs)
     return build_compiled(eq, name=system.get_name())
 
 

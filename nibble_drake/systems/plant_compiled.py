@@ -42,7 +42,7 @@ from pydrake.multibody.plant import MultibodyPlant, Propeller, PropellerInfo
 from pydrake.multibody.tree import BodyIndex
 from pydrake.symbolic import Expression, MakeVectorVariable, Variable
 from pydrake.systems.framework import DiagramBuilder, InputPortIndex, OutputPortIndex
-from pydrake.systems.primitives import Demultiplexer, Multiplexer
+from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
 from nibble_drake.errors import InputError
 from nibble_drake.systems.compiled import _connect, _copy, _expr, _ids, svs
@@ -244,9 +244,8 @@ def compile_plant_diagram(diagram):
     # Only the kinematic quantities something reads (of 18 per body).
     kin_index = [(i, k) for i in bodies for k in range(18) if body_vars[i][k].get_id() in used]
     kin_vars = np.array([body_vars[i][k] for i, k in kin_index], dtype=object)
-    used_all = used | _ids(plant_vdot) & _ids([e for y in outs for e in y])
-    plant_x_used = [k for k, v in enumerate(plant_x) if v.get_id() in used_all]
-    plant_vdot_used = [k for k, v in enumerate(plant_vdot) if v.get_id() in used_all]
+    plant_x_used = [k for k, v in enumerate(plant_x) if v.get_id() in used]
+    plant_vdot_used = [k for k, v in enumerate(plant_vdot) if v.get_id() in used]
     pieces = ([("__kinematics__", kin_vars)] if bodies else []) + (
         [("__plant_state__", plant_x[plant_x_used])] if plant_x_used else []) + (
         [("__plant_vdot__", plant_vdot[plant_vdot_used])] if plant_vdot_used else []) + [
@@ -290,8 +289,6 @@ def compile_plant_diagram(diagram):
                               new_plant.get_generalized_acceleration_output_port()
                               if plant else None)):
         if rows:
-            from pydrake.systems.primitives import MatrixGain
-
             sel = np.zeros((len(rows), port.size()))
             sel[np.arange(len(rows)), rows] = 1.0
             g = b.AddSystem(MatrixGain(sel))
@@ -336,7 +333,6 @@ def compile_plant_diagram(diagram):
         for a, i in enumerate(r_bodies):
             for k in range(9):
                 rsel[9 * a + k, kin_index.index((i, k))] = 1.0
-        from pydrake.systems.primitives import MatrixGain
         rgain = b.AddSystem(MatrixGain(rsel))
         b.Connect(kin.get_output_port(0), rgain.get_input_port(0))
         b.Connect(rgain.get_output_port(0), wmux.get_input_port(0))
@@ -351,7 +347,8 @@ def compile_plant_diagram(diagram):
             b.ExportOutput(dmc.get_output_port(k), n)
     log_ports = {}
     for x_sys in loggers:
-        log_ports[id(x_sys)] = _add_compiled_instrument(b, x_sys, conns, plant, new_plant, t)
+        log_ports[id(x_sys)] = _add_compiled_instrument(b, x_sys, conns, plant, psym,
+                                                        new_plant, kin_ports, t)
     for i in range(diagram.num_output_ports()):
         src, j = diagram.get_output_port_locator(OutputPortIndex(i))
         if id(src) in log_ports:
@@ -364,13 +361,12 @@ def compile_plant_diagram(diagram):
     return out
 
 
-def _add_compiled_instrument(b, system, conns, plant, new_plant, t):
+def _add_compiled_instrument(b, system, conns, plant, psym, new_plant, kin_ports, t):
     """A system that reads only the plant's kinematics (accelerations included), compiled:
     its outputs as expressions of [q, v, vdot] (the plant's state and generalized
     acceleration outputs), one stateless ``SymbolicVectorSystem``. Returns its output
     ports by name."""
-    psym = plant.ToSymbolic()
-    pctx = psym.CreateDefaultContext()
+    pctx = psym.CreateDefaultContext()  # its own context of the symbolic plant
     nq, nv = psym.num_positions(), psym.num_velocities()
     qv = np.concatenate([MakeVectorVariable(nq, "q"), MakeVectorVariable(nv, "v")])
     vdot = MakeVectorVariable(nv, "vdot")
@@ -382,13 +378,12 @@ def _add_compiled_instrument(b, system, conns, plant, new_plant, t):
         "body_spatial_accelerations": lambda: list(psym.CalcSpatialAccelerationsFromVdot(
             pctx, [Expression(e) for e in vdot])),
     }
-    kin_ports = {int(getattr(plant, m)().get_index()): k for k, m in KINEMATIC_PORTS.items()}
     sym = system.ToSymbolic()
     ctx = sym.CreateDefaultContext()
     ctx.SetTime(Expression(t))
     for (dst, i), (src, j) in conns.items():
         if dst is system:
-            if src is not plant or int(j) not in kin_ports:
+            if src is not plant or kin_ports.get(int(j)) not in values:
                 raise InputError(f"{system.get_name()}: an instrument must read the plant's "
                                  "kinematics only")
             sym.get_input_port(i).FixValue(ctx, AbstractValue.Make(values[kin_ports[int(j)]]()))

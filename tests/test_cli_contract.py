@@ -162,17 +162,9 @@ def _command_of(usage):
 
 
 def test_readme_command_table_agrees_with_help(capsys):
-    import argparse
+    from cli_helpers import leaf_parsers
 
     from nibble_drake.cli import build_parser
-
-    def leaves(parser, path=()):
-        for a in parser._actions:
-            if isinstance(a, argparse._SubParsersAction):
-                for name, sub in a.choices.items():
-                    yield from leaves(sub, (*path, name))
-                return
-        yield path
 
     rows = _readme_rows()
     documented = {}
@@ -180,7 +172,7 @@ def test_readme_command_table_agrees_with_help(capsys):
         path, _ = _command_of(usage)
         assert path, f"README row names no command: {usage!r}"
         documented[path] = options
-    assert set(documented) == set(leaves(build_parser())), \
+    assert set(documented) == {path for path, _ in leaf_parsers(build_parser())}, \
         "the README's command table and the parser list different commands"
     for path, options in documented.items():
         assert main([*path, "--help"]) == 0, path

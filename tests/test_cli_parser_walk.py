@@ -18,6 +18,7 @@ import signal
 import time
 
 import pytest
+from cli_helpers import leaf_parsers
 
 from nibble_drake.cli import build_parser, main
 
@@ -71,16 +72,7 @@ PATH_OPTIONS = {"--vehicle", "--hsu", "--resume"}
 FLAG_REASON = "a flag: takes no value"
 
 
-def _leaf_parsers(parser, path=()):
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            for name, sub in action.choices.items():
-                yield from _leaf_parsers(sub, (*path, name))
-            return
-    yield path, parser
-
-
-LEAVES = dict(_leaf_parsers(build_parser()))
+LEAVES = dict(leaf_parsers(build_parser()))
 
 
 def _options(parser):

@@ -128,11 +128,7 @@ def _diagnose(args):
         from nibble_drake.analysis.gap.report import write_report
 
         result["report"] = write_report(out, result, internal)
-    text = [location_text(result["location"]),
-            f"gap before (overall): {result['gap_before']['overall']:.3f}",
-            f"effects: {', '.join(result['effects'])}",
-            f"gap after (held-out, overall): {result['gap_after']['overall']:.3f}, "
-            f"shrink {result['shrink_fraction']:.2f}"]
+    text = diagnose_text(result)
     for r in result["ranking"][:5]:
         text.append(f"  {r['effect']:26s} held-out gap {r['heldout_gap_after']:.3f} "
                     f"shrink {r['shrink_fraction']:.2f}")
@@ -155,6 +151,19 @@ def _check(args):
     result = diagnose_check(cases=n, seed=seed, vehicle=vehicle, workers=workers,
                             runs_spec=args.runs, progress=say)
     return result, check_text(result)
+
+
+def diagnose_text(result):
+    """``diagnose``'s summary: the verdict (where; each effect with its parameters, their
+    90 % intervals, the channels and speeds where it acts; how far the gap shrinks), the
+    gap's location when no effect is named, then the ranking's head."""
+    from nibble_drake.analysis.gap.verdict import verdict_lines
+
+    text = verdict_lines(result)
+    if not result.get("location", {}).get("gaps"):
+        text.insert(1, location_text(result["location"]))
+    text.append("ranking:")
+    return text
 
 
 def location_text(loc):

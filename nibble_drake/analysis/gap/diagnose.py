@@ -31,6 +31,7 @@ from scipy.optimize import least_squares, minimize_scalar
 from nibble_drake.analysis.gap.effects import EFFECTS, effect_by_name
 from nibble_drake.analysis.gap.features import band_comparison, run_features, skip_reason
 from nibble_drake.analysis.gap.forward import ForwardModel, combine, other_factor
+from nibble_drake.analysis.gap.intervals import parameter_intervals
 from nibble_drake.analysis.gap.locate import (
     GAP_FLOOR,
     channel_gaps,
@@ -483,6 +484,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
                            for _, vals in [problem.combo([(eff, {})], np.mean(xs, axis=0))[0]]}
         if r["effect"] in fitted and len(selected) == 1:
             r["parameters"] = fitted[r["effect"]]
+    say("diagnose: parameter intervals")
+    intervals = parameter_intervals(problem, selected, fitted, _residual_vector)
     b, a, s = _bootstrap(sq0, sq_sel, rng)
     gap_after = {**_per_channel(sq_sel), "overall": _overall(sq_sel)}
     shrink = 1 - gap_after["overall"] / gap_before["overall"] if gap_before["overall"] else 0.0
@@ -506,7 +509,7 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         "shrink_fraction": round(shrink, 4) if selected else 0.0,
         "uncertainty": {"gap_before_90": _interval(b), "gap_after_90": _interval(a),
                         "shrink_fraction_90": _interval(s), "bootstrap": BOOTSTRAP,
-                        "over": "runs"},
+                        "over": "runs", "parameters_90": intervals},
         "significant_gap": significant_gap,
         "runs": [f.name for f in features],
         "folds": [[features[i].name for i in fold] for fold in folds],

@@ -1,20 +1,175 @@
-"""Report of a diagnosis: JSON and plots of measured against simulated, before and after."""
+"""Report of a diagnosis: JSON, plots of measured against simulated (before and after), and
+one self-contained HTML page (:mod:`~.report_html`).
+
+Plot conventions (:mod:`nibble_drake.plotting`): amplitudes in the units of the thesis and
+the test reports (deg/s^2, deg/s, N, m/s^2; speeds in mph), measured phasors as markers
+(one marker shape per excitation), the nominal model and the model with the selected
+effects as lines. Where the runs differ in excitation (28 g and 20 g alternate in the
+default runs) the response is divided by it -- per gram of wheel weight at the run's
+speed, per N of shaker force -- so a linear response does not zigzag from run to run;
+the steering-wheel angular acceleration of road/shop runs is shown as the absolute
+amplitude at a stated weight (the per-gram value times the runs' most common weight)
+with the 400 deg/s^2 line. Phases are relative to the excitation's own phase (the
+weight's angle, the shaker force).
+"""
 
 import json
+import math
 
 import numpy as np
 
-__all__ = ["write_report"]
+from nibble_drake.analysis.gap.channels import CHANNELS
+from nibble_drake.analysis.gap.verdict import CHANNEL_LABELS
+from nibble_drake.plotting import display_unit, save_figure, threshold_line
+
+__all__ = ["Excitation", "channel_figure", "excitation", "normalised", "write_report"]
+
+SW = "sw_angular_acceleration"
+_MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 
 
-def write_report(out, result, internal):
-    """Write ``diagnosis.json`` and ``gap_<channel>.png`` (order-1 amplitude and phase vs
-    speed over the road/shop runs: measured, nominal model, model with the selected
-    effects), and ``gap_modal_<channel>.png`` (vs shaker frequency) for modal runs."""
+class Excitation:
+    """A run's excitation: ``size`` (g of wheel weight, summed over the rims; N of shaker
+    force), ``phase_rad`` (of the reference wheel's weights, or of the shaker force) and
+    ``unit`` ('g' or 'N')."""
+
+    def __init__(self, size, phase_rad, unit):
+        self.size = float(size)
+        self.phase_rad = float(phase_rad)
+        self.unit = unit
+
+
+def excitation(feat):
+    """The :class:`Excitation` of a run's features (modal: the logged shaker force's
+    phasor, else the metadata amplitude; road/shop: the wheel weights)."""
+    if feat.is_modal:
+        ref = feat.reference
+        f = ref.shaker_force if ref is not None and ref.shaker_force is not None \
+            else complex(feat.run.shaker.force_amplitude_N)
+        return Excitation(abs(f), float(np.angle(f)), "N")
+    weights = [i for i in feat.run.imbalance if i.mass_g > 0]
+    side = getattr(feat.reference, "side", None) or (weights[0].wheel if weights else "left")
+    own = [i for i in weights if i.wheel == side] or weights
+    phasor = sum(i.mass_g * np.exp(1j * i.angle_rad) for i in own)
+    return Excitation(sum(i.mass_g for i in weights),
+                      float(np.angle(phasor)) if abs(phasor) > 0 else 0.0, "g")
+
+
+def normalised(phasor, exc, reference_size=None):
+    """A phasor divided by its run's excitation: per unit (``reference_size`` None) or at
+    ``reference_size`` units of excitation; its phase made relative to the excitation's."""
+    scale = (reference_size or 1.0) / exc.size if exc.size > 0 else math.nan
+    return phasor * scale * np.exp(-1j * exc.phase_rad)
+
+
+def _reference_size(sizes):
+    """The most common excitation size (the largest of equally common ones)."""
+    values, counts = np.unique(np.round(sizes, 6), return_counts=True)
+    return float(values[counts == counts.max()].max())
+
+
+def _display(channel):
+    """(words, unit, factor SI -> display) of a channel."""
+    unit, factor = display_unit(CHANNELS[channel])
+    return CHANNEL_LABELS.get(channel, channel), unit, factor
+
+
+def channel_figure(channel, x, excitations, measured, models, *, modal, noise=None):
+    """Order-1 amplitude and phase of one channel over the runs of one group.
+
+    Args:
+        channel: channel name.
+        x: speed (mph) or shaker frequency (Hz) per run.
+        excitations: :class:`Excitation` per run.
+        measured: measured order-1 phasors (SI, complex) per run.
+        models: ``[(label, phasors per run)]`` drawn as lines.
+        modal: the runs are modal (shaker) runs.
+        noise: standard error of each measured modulus (SI), drawn as 90 % bars.
+
+    Returns:
+        ``(figure, description)``; the description names the axes with their units.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    words, unit, factor = _display(channel)
+    x = np.asarray(x, dtype=float)
+    order = np.argsort(x)
+    sizes = np.array([e.size for e in excitations])
+    exc_unit = excitations[0].unit
+    differ = sizes.min() <= 0 or sizes.max() / sizes.min() > 1.01
+    absolute = channel == SW and not modal
+    ref = _reference_size(sizes)
+    if absolute or not differ:
+        scale_to = ref
+        amp_label = f"amplitude at {ref:g} {exc_unit} ({unit})"
+    else:
+        scale_to = None
+        amp_label = f"amplitude per {exc_unit} ({unit}/{exc_unit})"
+
+    def norm(phasors):
+        return np.array([normalised(p, e, scale_to) for p, e in
+                         zip(phasors, excitations, strict=True)])[order]
+
+    xs = x[order]
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.4, 5.2), sharex=True)
+    lines = []
+    for k, (label, phasors) in enumerate(models):
+        y = norm(phasors)
+        ok = np.isfinite(y)
+        ax1.plot(xs[ok], factor * np.abs(y[ok]), ("-", "--", "-.")[k % 3],
+                 color=("C0", "C3", "C2")[k % 3], lw=1.6, label=label)
+        ph = np.degrees(np.unwrap(np.angle(y[ok]))) if np.any(ok) else np.array([])
+        ax2.plot(xs[ok], ph, ("-", "--", "-.")[k % 3], color=("C0", "C3", "C2")[k % 3],
+                 lw=1.6)
+        lines.append((xs[ok], ph))
+    m = norm(measured)
+    err = None if noise is None else np.array(
+        [n * (scale_to or 1.0) / e.size if e.size > 0 else math.nan
+         for n, e in zip(noise, excitations, strict=True)])[order]
+    ex_sorted = np.array([e.size for e in excitations])[order]
+    for k, size in enumerate(sorted(set(np.round(ex_sorted, 6)), reverse=True)):
+        sel = np.isclose(ex_sorted, size) & np.isfinite(m)
+        if not np.any(sel):
+            continue
+        label = "measured" + (f", {size:g} {exc_unit}" if differ else "")
+        ax1.errorbar(xs[sel], factor * np.abs(m[sel]),
+                     yerr=None if err is None else 1.645 * factor * err[sel],
+                     fmt=_MARKERS[k % len(_MARKERS)], color="k", ms=5, mfc="none",
+                     capsize=2, lw=0.8, label=label)
+        ph = np.degrees(np.angle(m[sel]))
+        if lines and lines[0][0].size:  # on the nominal's branch of the unwrapped phase
+            ref_ph = np.interp(xs[sel], lines[0][0], lines[0][1])
+            ph = ref_ph + (ph - ref_ph + 180.0) % 360.0 - 180.0
+        ax2.plot(xs[sel], ph, _MARKERS[k % len(_MARKERS)], color="k", ms=5, mfc="none")
+    if absolute:
+        threshold_line(ax1)
+    ax1.set_ylim(bottom=0)
+    group = "modal runs" if modal else "road/shop runs"
+    ax1.set_title(f"{words}, order 1 ({group})", fontsize=10)
+    ax1.set_ylabel(amp_label, fontsize=9)
+    ax2.set_ylabel("phase (deg)", fontsize=9)
+    xlabel = "shaker frequency (Hz)" if modal else "speed (mph)"
+    ax2.set_xlabel(xlabel, fontsize=9)
+    for a in (ax1, ax2):
+        a.grid(alpha=0.3)
+        a.tick_params(labelsize=8)
+    ax1.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    description = (f"{words}: {amp_label} and phase (deg) against {xlabel}; measured as "
+                   "markers, models as lines" + ("; the 400 deg/s^2 line" if absolute else ""))
+    return fig, description
+
+
+def write_report(out, result, internal):
+    """Write ``diagnosis.json``, ``gap_<channel>.png`` (order-1 amplitude and phase vs speed
+    over the road/shop runs: measured, nominal model, model with the selected effects),
+    ``gap_modal_<channel>.png`` (vs shaker frequency) for modal runs, and ``report.html``
+    (:func:`~nibble_drake.analysis.gap.report_html.write_html`: the verdict, the gap table,
+    these figures embedded, the suggested runs). Returns ``{"json", "html", "plots"}``."""
+    from nibble_drake.analysis.gap.report_html import write_html
 
     features, problem = internal["features"], internal["problem"]
     combo = [(e, internal["fitted"].get(e.name, e.synth_magnitude))
@@ -22,35 +177,36 @@ def write_report(out, result, internal):
     idx = list(range(len(features)))
     before = problem.predictions(idx, [])
     after = problem.predictions(idx, combo) if combo else before
-    files = []
+    files, figures = [], []
     chans = sorted({c for f in features for c in f.phasors})
-    groups = (("gap", [i for i in idx if not features[i].is_modal], "speed (mph)",
-               lambda f: f.speed_mph),
+    gb = result.get("gap_before", {})
+    chans.sort(key=lambda c: (c != SW, -float(gb.get(c, 0.0))))
+    effects = [e.name for e in internal["selected"]]
+    groups = (("gap", [i for i in idx if not features[i].is_modal],
+               lambda f: f.speed_mph, False),
               ("gap_modal", [i for i in idx if features[i].is_modal],
-               "shaker frequency (Hz)", lambda f: f.wheel_hz))
-    for prefix, sel, xlabel, xof in groups:
+               lambda f: f.wheel_hz, True))
+    nan = {1: complex(math.nan, math.nan)}
+    for prefix, sel, xof, modal in groups:
         if not sel:
             continue
-        x = np.array([xof(features[i]) for i in sel])
-        order = np.argsort(x)
+        x = [xof(features[i]) for i in sel]
+        exc = [excitation(features[i]) for i in sel]
         for c in chans:
-            meas = np.array([features[i].phasors.get(c, {1: np.nan})[1] for i in sel])
-            b = np.array([before[i].get(c, {1: np.nan})[1] for i in sel])
-            a = np.array([after[i].get(c, {1: np.nan})[1] for i in sel])
-            fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
-            for y, style, label in ((meas, "ko", "measured"), (b, "b-", "nominal model"),
-                                    (a, "r--", "with " + "+".join(result["effects"]))):
-                ax1.plot(x[order], np.abs(y[order]), style, label=label)
-                ax2.plot(x[order], np.degrees(np.angle(y[order])), style)
-            ax1.set_ylabel(f"{c} {'order 1' if prefix == 'gap' else 'at shaker'} (SI)")
-            ax2.set_ylabel("phase (deg)")
-            ax2.set_xlabel(xlabel)
-            ax1.legend(fontsize=7)
-            fig.tight_layout()
+            meas = [features[i].phasors.get(c, nan)[1] for i in sel]
+            if not any(np.isfinite(v) for v in meas):
+                continue
+            noise = [features[i].noise.get(c, {1: math.nan})[1] for i in sel]
+            models = [("nominal model", [before[i].get(c, nan)[1] for i in sel])]
+            if effects:
+                models.append(("model with " + " + ".join(effects),
+                               [after[i].get(c, nan)[1] for i in sel]))
+            fig, text = channel_figure(c, x, exc, meas, models, modal=modal, noise=noise)
             path = out / f"{prefix}_{c}.png"
-            fig.savefig(path, dpi=90)
-            plt.close(fig)
-            files.append(str(path))
+            files.append(save_figure(fig, path, dpi=90))
+            figures.append({"path": str(path), "channel": c, "modal": modal,
+                            "description": text})
     js = out / "diagnosis.json"
     js.write_text(json.dumps(result, indent=2, default=float) + "\n")
-    return {"json": str(js), "plots": files}
+    html = write_html(out / "report.html", result, figures)
+    return {"json": str(js), "html": str(html), "plots": files}

@@ -1,0 +1,85 @@
+"""90 % intervals of the fitted effect parameters (the ``uncertainty.parameters_90`` key).
+
+The selected effects' parameters are fitted jointly on all runs by weighted least squares
+(``diagnose._Problem.fit``). Their interval is the linearised one of nonlinear regression
+with the runs as the independent units, as the gap's bootstrap is over runs: the Jacobian
+``J_i`` of run i's weighted residuals ``r_i`` at the fit (central differences in the
+unit-scaled parameters), the cluster-robust (sandwich) covariance
+``n/(n-p) B (sum_i J_i^T r_i r_i^T J_i) B`` with ``B = (sum_i J_i^T J_i)^+`` (the misfit
+actually left sets the width, and the channels of one run are not taken as independent),
+and ``x +- t_{0.95, n-p} sigma`` for n runs and p parameters, mapped to the parameters'
+units and clipped to their bounds. ``2 p + 1`` evaluations of the forward model over the
+runs; no refit. Not included: the uncertainty of the nominal vehicle's own parameters
+(a bias common to all runs).
+"""
+
+import math
+
+import numpy as np
+from scipy import stats
+
+__all__ = ["parameter_intervals"]
+
+STEP = 1e-3
+"""Finite-difference step in the unit-scaled parameters (the fit's ``diff_step``)."""
+
+
+def parameter_intervals(problem, selected, fitted, residual_vector, *, level=0.90):
+    """``{effect: {parameter: [low, high]}}`` at ``level`` for the fitted ``selected``.
+
+    Args:
+        problem: the diagnosis' ``_Problem`` (features and forward model).
+        selected: the selected :class:`~nibble_drake.analysis.gap.effects.Effect` list.
+        fitted: ``{effect: {parameter: value}}`` (parameters' own units).
+        residual_vector: callable(ratios) -> weighted residual array (the fit's).
+        level: two-sided coverage.
+    """
+    if not selected or any(e.name not in fitted for e in selected):
+        return {}
+    combo = [(e, {}) for e in selected]
+    x0, span, lo_b = [], [], []
+    for e in selected:
+        for p in e.parameters:
+            lo, hi = e.bounds[p]
+            x0.append((fitted[e.name][p] - lo) / (hi - lo))
+            span.append(hi - lo)
+            lo_b.append(lo)
+    x0 = np.clip(np.array(x0, dtype=float), 0.0, 1.0)
+    idx = list(range(len(problem.features)))
+
+    def res(x):  # per run: its weighted residuals
+        ratios = problem.ratios(idx, problem.combo(combo, x))
+        return [residual_vector([r]) for r in ratios]
+
+    r0 = res(x0)
+    n, p = len(r0), x0.size
+    if n <= p:
+        return {}
+    jac = [np.empty((r.size, p)) for r in r0]
+    for k in range(p):
+        up, dn = x0.copy(), x0.copy()
+        up[k] = min(1.0, x0[k] + STEP)
+        dn[k] = max(0.0, x0[k] - STEP)
+        for j, a, b in zip(jac, res(up), res(dn), strict=True):
+            j[:, k] = (a - b) / (up[k] - dn[k])
+    bread = np.linalg.pinv(sum(j.T @ j for j in jac))
+    meat = sum(np.outer(j.T @ r, j.T @ r) for j, r in zip(jac, r0, strict=True))
+    cov = n / (n - p) * bread @ meat @ bread
+    half = stats.t.ppf(0.5 + level / 2, n - p) * np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    out, k = {}, 0
+    for e in selected:
+        out[e.name] = {}
+        for prm in e.parameters:
+            lo, hi = e.bounds[prm]
+            a = lo_b[k] + span[k] * (x0[k] - half[k])
+            b = lo_b[k] + span[k] * (x0[k] + half[k])
+            if not (math.isfinite(a) and math.isfinite(b)):
+                a, b = lo, hi
+            out[e.name][prm] = [_round(max(lo, a)), _round(min(hi, b))]
+            k += 1
+    return out
+
+
+def _round(v):
+    """Four significant digits."""
+    return float(f"{float(v):.4g}")

@@ -18,7 +18,7 @@ import os
 import sys
 import time
 
-__all__ = ["Progress", "format_seconds"]
+__all__ = ["Progress", "SimulatedTimeProgress", "format_seconds"]
 
 
 def format_seconds(seconds):
@@ -114,3 +114,49 @@ class Progress:
         if exc_type is None:
             self.close()
         return False
+
+
+class SimulatedTimeProgress:
+    """A ``progress(t)`` callback for a time-domain run: lines such as
+    ``simulate: 1.50 / 4 s simulated, 6.2 s elapsed, ~10 s left`` on stderr.
+
+    The time left is the wall time per simulated second so far times the simulated time
+    still to go (``?`` before any time is simulated). Silent like :class:`Progress` with
+    ``NIBBLE_DRAKE_QUIET=1`` (or ``quiet=True``); never writes to stdout.
+
+    Args:
+        duration_s: simulated time of the whole run, s.
+        label: first word of every line.
+        stream, quiet, clock: as :class:`Progress`.
+    """
+
+    def __init__(self, duration_s, label="simulate", *, stream=None, quiet=None,
+                 clock=time.monotonic):
+        self.duration_s = float(duration_s)
+        self._progress = Progress(0, label, min_interval_s=0.0, stream=stream, quiet=quiet,
+                                  clock=clock)
+        self.simulated_s = 0.0
+
+    @property
+    def lines_written(self):
+        return self._progress.lines_written
+
+    def line(self):
+        """The current line (without newline)."""
+        p = self._progress
+        elapsed = p._clock() - p.start
+        t = self.simulated_s
+        left = elapsed / t * max(self.duration_s - t, 0.0) if t > 0 else float("nan")
+        return (f"{p.label}: {t:.2f} / {self.duration_s:g} s simulated, "
+                f"{format_seconds(elapsed)} elapsed, ~{format_seconds(left)} left")
+
+    def __call__(self, t_s):
+        """Record that ``t_s`` seconds are simulated and write a line."""
+        self.simulated_s = float(t_s)
+        p = self._progress
+        if p.quiet:
+            return
+        stream = p._out()
+        stream.write(self.line() + "\n")
+        stream.flush()
+        p.lines_written += 1

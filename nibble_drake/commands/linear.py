@@ -25,6 +25,7 @@ from nibble_drake.commands.common import (
 )
 from nibble_drake.errors import InputError
 from nibble_drake.params import Nonuniformity
+from nibble_drake.progress import Progress
 
 
 def _common(p, *, speed=True):
@@ -105,8 +106,10 @@ def _run_modes(args):
     res = vlm.modes(penalty_hz=args.penalty_hz)
     stuck = vlm.with_amplitudes({n: 0.0 for n in vlm.contacts}).modes(
         penalty_hz=args.penalty_hz)
+    # listed by frequency; each mode keeps its index (--animate-mode N names the index)
+    by_frequency = sorted(res.modes, key=lambda m: (m.frequency_hz, m.index))
     out_modes = []
-    for m in res.modes:
+    for m in by_frequency:
         d = m.to_dict()
         d["energy_fractions"] = {k: float(v) for k, v in d["energy_fractions"].items()}
         d["closure_strain_fraction"] = float(m.closure_strain_fraction)
@@ -136,7 +139,7 @@ def _run_modes(args):
             w = csv.writer(f)
             w.writerow(["index", "frequency_hz", "damping_ratio", "label", "is_penalty"]
                        + [f"energy_{g}" for g in vl.GROUPS])
-            for m in res.modes:
+            for m in by_frequency:
                 w.writerow([m.index, m.frequency_hz, m.damping_ratio, m.label, m.is_penalty]
                            + [m.energy_fractions[g] for g in vl.GROUPS])
         payload["files"] = [str(path)]
@@ -144,13 +147,15 @@ def _run_modes(args):
             from nibble_drake.analysis.linear.vehicle.animation import animate_vehicle_mode
 
             k = int(args.animate_mode)
-            if not 0 <= k < len(res.modes):
-                raise InputError(f"--animate-mode: expected 0..{len(res.modes) - 1}, got {k}")
-            html = animate_vehicle_mode(vlm, res.modes[k], d / f"mode_{k}.html")
+            indexed = {m.index: m for m in res.modes}
+            if k not in indexed:
+                raise InputError(f"--animate-mode: expected a mode index "
+                                 f"{min(indexed)}..{max(indexed)}, got {k}")
+            html = animate_vehicle_mode(vlm, indexed[k], d / f"mode_{k}.html")
             payload["files"].append(str(html))
     lines = [f"{args.model} at {payload['speed_mph']:.1f} mph, friction {state} "
-             f"({vlm.friction_model}):"]
-    for m in res.modes:
+             f"({vlm.friction_model}), by frequency (index, Hz, damping ratio, label):"]
+    for m in by_frequency:
         flag = "  [penalty]" if m.is_penalty else ""
         lines.append(f"  {m.index:2d} {m.frequency_hz:8.2f} Hz  zeta {m.damping_ratio:6.3f}  "
                      f"{m.label}{flag}")
@@ -230,7 +235,6 @@ def _write_frf(d, fr):
 
 # -------------------------------------------------------------------- campbell
 def _run_campbell(args):
-    import sys
 
     vehicle = _vehicle(args)
     speeds_mph = parse_grid(args.speeds_mph, "--speeds-mph", minimum=0.0, maximum=200.0)
@@ -238,12 +242,17 @@ def _run_campbell(args):
         raise InputError("--speeds-mph: expected at least two speeds")
     state = _check_state(args, args.friction_state or "stuck")
 
+    tracker = {}
+
     def progress(k, n):
-        sys.stderr.write(f"campbell: {k}/{n} speeds\n")
+        p = tracker.setdefault("p", Progress(n, "campbell speeds"))
+        p.update(k - p.done)
 
     res = vl.campbell_vehicle(vehicle, speeds=units.mph_to_mps(speeds_mph), model=args.model,
                               friction=state, condition=args.condition,
                               friction_model=args.friction, progress=progress)
+    if "p" in tracker:
+        tracker["p"].close()
     tracks = res["tracks"]
     payload = {
         "crossings": res["crossings"], "speeds_mph": speeds_mph.tolist(),

@@ -18,6 +18,7 @@ from nibble_drake.commands.common import (
 )
 from nibble_drake.errors import InputError, WorkFailed
 from nibble_drake.params import Nonuniformity
+from nibble_drake.progress import SimulatedTimeProgress
 from nibble_drake.systems.compiled import LEAF_FORMS
 
 
@@ -241,9 +242,7 @@ def _simulate(args):
     nu = {s: dc.replace(getattr(base, s), rim_mass=n.rim_mass, rim_angle=n.rim_angle)
           for s, n in nu.items()}
 
-    def progress(t):
-        sys.stderr.write(f"simulate: {t:.2f} / {duration:g} s simulated\n")
-
+    progress = SimulatedTimeProgress(duration, "simulate")
     run = simulate_vehicle(vehicle, model=args.model, speed=units.mph_to_mps(speed_mph),
                            condition=args.condition, friction=args.friction,
                            nonuniformity=nu, duration=duration, accuracy=accuracy,

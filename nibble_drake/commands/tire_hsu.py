@@ -6,7 +6,6 @@ second-order tangential (T1H, T2H) and radial (R1H, R2H) hub-force amplitudes
 of the steady state, from the time domain (fit on whole wheel periods).
 """
 
-import sys
 
 from nibble_drake.commands.common import (
     add_json,
@@ -20,6 +19,7 @@ from nibble_drake.commands.common import (
     vehicle_from_args,
 )
 from nibble_drake.params import Nonuniformity
+from nibble_drake.progress import Progress
 from nibble_drake.units import (
     deg_to_rad,
     g_to_kg,
@@ -146,8 +146,8 @@ def _run(args):
         tire.literature.hub_radius
     rows = []
     contributions = []
-    for i, v_mph in enumerate(speeds):
-        sys.stderr.write(f"tire-hsu: {v_mph:g} mph ({i + 1}/{len(speeds)})\n")
+    progress = Progress(len(speeds), "tire-hsu")
+    for v_mph in speeds:
         r = simulate_hsu(tire=tire, nonuniformity=nu, speed=mph_to_mps(v_mph),
                          static_load=load, model=args.model, split_contributions=args.split)
         rows.append({
@@ -162,6 +162,8 @@ def _run(args):
             contributions.append({k: {"t1h_N": t, "r1h_N": z}
                                   for k, (t, z) in r.contributions.items()
                                   if k != "hub_motion"})
+        progress.update()
+    progress.close()
     keys = list(rows[0])
     result = {k: (rows[0][k] if single else [row[k] for row in rows]) for k in keys}
     result.update({"load_N": load, "model": args.model,

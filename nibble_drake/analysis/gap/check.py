@@ -16,12 +16,14 @@ effect), ``unexplained_recall`` (outside cases called unexplained),
 
 import os
 import tempfile
+import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
 from nibble_drake.analysis.gap.effects import EFFECTS
 from nibble_drake.analysis.gap.synth import OUTSIDE
+from nibble_drake.progress import format_seconds
 
 __all__ = ["case_list", "diagnose_check", "run_case"]
 
@@ -91,18 +93,25 @@ def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progre
     todo = case_list(cases, seed)
     workers = workers or min(2, os.cpu_count() or 1)
     records = []
+    t0 = time.monotonic()
+
+    def eta(k):  # wall time left after k of the cases, from the rate so far
+        elapsed = time.monotonic() - t0
+        return (f", {format_seconds(elapsed)} elapsed, ETA "
+                f"{format_seconds(elapsed / k * (len(todo) - k))}")
+
     if workers > 1:
         with ProcessPoolExecutor(max_workers=workers) as pool:
             for k, rec in enumerate(pool.map(_worker, [(c, vehicle, runs_spec) for c in todo])):
                 records.append(rec)
                 say(f"diagnose-check: case {k + 1}/{len(todo)} {rec['truth']} -> "
-                    f"{','.join(rec['named'])}")
+                    f"{','.join(rec['named'])}{eta(k + 1)}")
     else:
         for k, c in enumerate(todo):
             rec = run_case(c, vehicle, runs_spec)
             records.append(rec)
             say(f"diagnose-check: case {k + 1}/{len(todo)} {rec['truth']} -> "
-                f"{','.join(rec['named'])}")
+                f"{','.join(rec['named'])}{eta(k + 1)}")
     return score(records)
 
 

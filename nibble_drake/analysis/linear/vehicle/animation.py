@@ -8,6 +8,9 @@ plant positions to ``q0 + Re(phi_q e^{j theta})`` (the shape scaled so that its 
 position or steering entry is ``amplitude``), reads the body poses from the plant and
 records them in a ``MeshcatAnimation``; ``Meshcat.StaticHtml()`` writes one
 self-contained file. One cycle lasts ``display_period_s`` whatever the mode frequency.
+The page says which mode it shows (index, frequency, damping ratio, label: a caption at its
+top left and its title) and its default camera frames the model
+(``Meshcat.SetCameraPose``, recorded in the static page).
 """
 
 import math
@@ -78,7 +81,52 @@ def animate_vehicle_mode(vlm, mode, path, *, amplitude=0.05, cycles=2, frames_pe
             RotationMatrix(RollPitchYaw(0.0, -math.radians(65.0), 0.0)).multiply(
                 RotationMatrix.MakeZRotation(float(s[2]))), [-0.8, 0.4, 0.9]))
     mc.SetAnimation(anim)
-    html = mc.StaticHtml()
+    plant.SetPositions(ctx, q0)
+    points = [plant.EvalBodyPoseInWorld(ctx, b).translation() for b in bodies]
+    for b in knuckles:  # the wheel disc's extent about its knuckle
+        c = plant.EvalBodyPoseInWorld(ctx, b).translation()
+        points += [c + np.array(o) for o in ((0.38, 0, 0.38), (-0.38, 0, -0.38))]
+    points += [np.array([0.3, y, 0.3]) for y in (-0.6, 0.6)]  # the rack's ends
+    points += [np.array([-0.8, 0.4, 0.9])]  # the steering wheel
+    camera, target = camera_framing(points)
+    mc.SetCameraPose(camera, target)
+    html = label_page(mc.StaticHtml(), mode_title(mode))
     with open(path, "w") as f:
         f.write(html)
     return path
+
+
+def mode_title(mode):
+    """What the page shows: ``'mode 3: 14.02 Hz, damping ratio 0.052, steering wheel
+    torsion'`` (the mode's index in the ``modes`` JSON, damped frequency, label)."""
+    text = (f"mode {mode.index}: {mode.frequency_hz:.2f} Hz, damping ratio "
+            f"{mode.damping_ratio:.3f}, {mode.label}")
+    return text + (" [penalty mode]" if getattr(mode, "is_penalty", False) else "")
+
+
+def camera_framing(points, *, direction=(1.0, -1.4, 0.8), margin=1.1, fov_deg=75.0):
+    """(camera position, target), m in the world frame, that frame ``points``: the target at
+    the centre of their bounding box, the camera along ``direction`` at the distance where
+    the bounding sphere (radius x ``margin``) fills the vertical field of view
+    (``fov_deg``, Meshcat's default perspective camera)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.1) * margin
+    d = np.asarray(direction, dtype=float)
+    d /= np.linalg.norm(d)
+    distance = radius / math.sin(math.radians(fov_deg) / 2)
+    return centre + distance * d, centre
+
+
+def label_page(html, title):
+    """The Meshcat page with ``title`` as a fixed caption at its top left (and as the
+    page's ``<title>``): plain HTML, no script."""
+    import html as html_lib
+
+    text = html_lib.escape(title)
+    caption = ('<div id="nibble-mode-title" style="position:fixed;top:8px;left:8px;'
+               "z-index:10;background:rgba(255,255,255,0.85);padding:4px 8px;"
+               f'font:15px sans-serif;border-radius:4px">{text}</div>')
+    html = html.replace("<title>Drake MeshCat</title>", f"<title>{text}</title>", 1)
+    return html.replace("<body>", "<body>\n  " + caption, 1)

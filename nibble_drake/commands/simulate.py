@@ -18,6 +18,7 @@ from nibble_drake.commands.common import (
 )
 from nibble_drake.errors import InputError, WorkFailed
 from nibble_drake.params import Nonuniformity
+from nibble_drake.plotting import save_figure, threshold_line
 from nibble_drake.progress import SimulatedTimeProgress
 from nibble_drake.systems.compiled import LEAF_FORMS
 
@@ -157,7 +158,9 @@ def channel_unit(name):
     raise KeyError(f"no unit for channel {name!r}")  # a new channel needs its unit here
 
 
-def _write_outputs(run, directory):
+def _write_outputs(run, directory, excitation=""):
+    """Write the time histories (CSV, SI), their plot and the SW acceleration's PSD
+    (deg/s^2; ``excitation`` names the run's wheel weights in the title)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -179,44 +182,38 @@ def _write_outputs(run, directory):
     files.append(str(path))
     t = run.time
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-    axes[0].plot(t, units.rad_to_deg(scalars["sw_angular_acceleration"]), lw=0.8)
-    axes[0].axhline(400, color="r", ls="--", lw=0.8)
-    axes[0].axhline(-400, color="r", ls="--", lw=0.8, label="400 deg/s^2")
-    axes[0].set_ylabel("SW accel (deg/s^2)")
-    axes[0].legend(loc="upper right")
+    axes[0].plot(t, units.rad_to_deg(scalars["sw_angular_acceleration"]), lw=0.8,
+                 label="model")
+    threshold_line(axes[0], both_signs=True)
+    axes[0].set_ylabel("SW angular accel. (deg/s^2)")
+    axes[0].legend(loc="upper right", fontsize=8)
     for s in run.model.sides:
         axes[1].plot(t, scalars[f"tie_rod_force_{s}"], lw=0.8, label=s)
         axes[2].plot(t, scalars[f"hub_force_x_{s}"] - scalars[f"hub_force_x_{s}"].mean(),
                      lw=0.8, label=f"Fx {s}")
     axes[1].set_ylabel("tie-rod force (N)")
-    axes[1].legend(loc="upper right")
+    axes[1].legend(loc="upper right", fontsize=8)
     axes[2].set_ylabel("hub Fx - mean (N)")
     axes[2].set_xlabel("time (s)")
     for a in axes:
         a.axvline(run.settle_s, color="k", lw=0.5, alpha=0.5)
         a.grid(alpha=0.3)
-    fig.suptitle(f"{run.summary['model']} at {run.summary['speed_mph']:.1f} mph "
-                 f"({run.summary['friction']} friction)")
-    fig.tight_layout()
-    p = directory / "time_histories.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    files.append(str(p))
+    fig.suptitle(f"{run.summary['model']} at {run.summary['speed_mph']:.1f} mph"
+                 f"{', ' + excitation if excitation else ''} ({run.summary['friction']} "
+                 "friction); the order fit starts "
+                 f"at the grey line", fontsize=10)
+    files.append(save_figure(fig, directory / "time_histories.png", dpi=110))
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    for name, label in (("sw_angular_acceleration", "SW accel ((deg/s^2)^2/Hz)"),):
-        f, pxx = psd(t, units.rad_to_deg(scalars[name]), settle_s=run.settle_s,
-                     resolution_hz=max(0.25, 1.0 / (t[-1] - run.settle_s)))
-        ax.semilogy(f, pxx, label=label)
+    f, pxx = psd(t, units.rad_to_deg(scalars["sw_angular_acceleration"]), settle_s=run.settle_s,
+                 resolution_hz=max(0.25, 1.0 / (t[-1] - run.settle_s)))
+    ax.semilogy(f, pxx, label="model: SW angular acceleration")
     ax.axvline(run.wheel_hz, color="k", ls=":", label="wheel order 1")
     ax.set_xlim(0, 50)
     ax.set_xlabel("frequency (Hz)")
-    ax.legend()
+    ax.set_ylabel("PSD ((deg/s^2)^2/Hz)")
+    ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    p = directory / "psd.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    files.append(str(p))
+    files.append(save_figure(fig, directory / "psd.png", dpi=110))
     return files
 
 
@@ -255,10 +252,12 @@ def _simulate(args):
         s["caveats"].append(
             f"the order fit starts at {settle_s:g} s, within the first {TRANSIENT_S:g} s of "
             "the run: it includes the start-up transient; lengthen --duration-s")
-    if directory is not None:
-        s["files"] = _write_outputs(run, directory)
-    verdict = "ABOVE" if s["above_threshold"] else "below"
+    right_g, _ = right_wheel(args)
     excitation = f"{imbalance_g:g} g" if hsu is None else f"left tire from HSU {args.hsu}"
+    if directory is not None:
+        s["files"] = _write_outputs(run, directory, excitation + (
+            f" left, {right_g:g} g right" if right_g and hsu is None else ""))
+    verdict = "ABOVE" if s["above_threshold"] else "below"
     human = (f"{s['model']} at {s['speed_mph']:.1f} mph (wheel {s['wheel_hz']:.2f} Hz), "
              f"{excitation}, {s['condition']}, {s['friction']} friction:\n"
              f"  order-1 steering-wheel acceleration {s['sw_accel_order1_dps2']:.0f} deg/s^2 "

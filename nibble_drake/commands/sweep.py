@@ -131,10 +131,14 @@ def _peaks(records, speeds, imbalances, key):
 
 
 def _plot(records, speeds, imbalances, key, path, *, title):
+    """``sweep.png``: the model's order-1 SW angular acceleration (deg/s^2) against speed
+    (mph), one line per wheel weight (a model: lines, no markers), the 400 deg/s^2 line."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from nibble_drake.plotting import save_figure, threshold_line
 
     table = {(r["params"]["imbalance_g"], r["params"]["speed_mph"]): r["result"][key]
              for r in records if r["status"] == "done"}
@@ -142,18 +146,15 @@ def _plot(records, speeds, imbalances, key, path, *, title):
     for g in imbalances:
         pts = [(s, table[(g, s)]) for s in speeds if (g, s) in table]
         if pts:
-            ax.plot(*zip(*pts, strict=True), marker=".", label=f"{g:g} g")
-    ax.axhline(400.0, color="r", ls="--", lw=1.0,
-               label="400 deg/s^2 (SAE J1060 rating 6, barely acceptable)")
+            ax.plot(*zip(*pts, strict=True), "-", lw=1.6, label=f"model, {g:g} g")
+    threshold_line(ax)
     ax.set_xlabel("speed (mph)")
-    ax.set_ylabel("order-1 steering-wheel acceleration (deg/s^2)")
-    ax.legend(title="imbalance")
-    ax.set_title(title)
+    ax.set_ylabel("order-1 SW angular acceleration (deg/s^2)")
+    ax.set_ylim(bottom=0)
+    ax.legend(title="wheel weight on the left rim", fontsize=8, title_fontsize=8)
+    ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return str(path)
+    return save_figure(fig, path, dpi=120)
 
 
 OPTIONS_FILE = "options.json"

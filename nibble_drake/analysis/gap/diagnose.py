@@ -485,7 +485,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         if r["effect"] in fitted and len(selected) == 1:
             r["parameters"] = fitted[r["effect"]]
     say("diagnose: parameter intervals")
-    intervals = parameter_intervals(problem, selected, fitted, _residual_vector)
+    intervals = parameter_intervals(problem, selected, fitted, _residual_vector,
+                                    floor=FIT_FLOOR)
     b, a, s = _bootstrap(sq0, sq_sel, rng)
     gap_after = {**_per_channel(sq_sel), "overall": _overall(sq_sel)}
     shrink = 1 - gap_after["overall"] / gap_before["overall"] if gap_before["overall"] else 0.0

@@ -7,10 +7,12 @@ with the runs as the independent units, as the gap's bootstrap is over runs: the
 unit-scaled parameters), the cluster-robust (sandwich) covariance
 ``n/(n-p) B (sum_i J_i^T r_i r_i^T J_i) B`` with ``B = (sum_i J_i^T J_i)^+`` (the misfit
 actually left sets the width, and the channels of one run are not taken as independent),
-and ``x +- t_{0.95, n-p} sigma`` for n runs and p parameters, mapped to the parameters'
-units and clipped to their bounds. ``2 p + 1`` evaluations of the forward model over the
-runs; no refit. Not included: the uncertainty of the nominal vehicle's own parameters
-(a bias common to all runs).
+``t_{0.95, n-p} sigma`` for n runs and p parameters; combined in quadrature with the
+parameter shift a systematic error of the fit's floor (``FIT_FLOOR``, 3 % in amplitude
+and 0.03 rad in phase, per channel, the same in every run: a gauge calibration, a
+nominal parameter a few per cent off) would cause, ``1.645 sigma_sys`` (a bias the
+scatter over runs cannot show); mapped to the parameters' units and clipped to their
+bounds. ``2 p + 1`` evaluations of the forward model over the runs; no refit.
 """
 
 import math
@@ -24,14 +26,19 @@ STEP = 1e-3
 """Finite-difference step in the unit-scaled parameters (the fit's ``diff_step``)."""
 
 
-def parameter_intervals(problem, selected, fitted, residual_vector, *, level=0.90):
+def parameter_intervals(problem, selected, fitted, residual_vector, *, floor=0.0,
+                        level=0.90):
     """``{effect: {parameter: [low, high]}}`` at ``level`` for the fitted ``selected``.
 
     Args:
         problem: the diagnosis' ``_Problem`` (features and forward model).
         selected: the selected :class:`~nibble_drake.analysis.gap.effects.Effect` list.
         fitted: ``{effect: {parameter: value}}`` (parameters' own units).
-        residual_vector: callable(ratios) -> weighted residual array (the fit's).
+        residual_vector: callable(ratios) -> weighted residual array (the fit's: per run,
+            per channel in sorted order, ``[Re e1 w1, Im e1 w1, Re e2 w2, Im e2 w2]`` with
+            ``w1 = 1 / hypot(noise, floor)``).
+        floor: the systematic relative error per channel (amplitude, and phase in rad)
+            common to all runs that the fit's weights assume (``diagnose.FIT_FLOOR``).
         level: two-sided coverage.
     """
     if not selected or any(e.name not in fitted for e in selected):
@@ -49,9 +56,9 @@ def parameter_intervals(problem, selected, fitted, residual_vector, *, level=0.9
 
     def res(x):  # per run: its weighted residuals
         ratios = problem.ratios(idx, problem.combo(combo, x))
-        return [residual_vector([r]) for r in ratios]
+        return [residual_vector([r]) for r in ratios], ratios
 
-    r0 = res(x0)
+    r0, ratios0 = res(x0)
     n, p = len(r0), x0.size
     if n <= p:
         return {}
@@ -60,12 +67,24 @@ def parameter_intervals(problem, selected, fitted, residual_vector, *, level=0.9
         up, dn = x0.copy(), x0.copy()
         up[k] = min(1.0, x0[k] + STEP)
         dn[k] = max(0.0, x0[k] - STEP)
-        for j, a, b in zip(jac, res(up), res(dn), strict=True):
+        for j, a, b in zip(jac, res(up)[0], res(dn)[0], strict=True):
             j[:, k] = (a - b) / (up[k] - dn[k])
     bread = np.linalg.pinv(sum(j.T @ j for j in jac))
     meat = sum(np.outer(j.T @ r, j.T @ r) for j, r in zip(jac, r0, strict=True))
-    cov = n / (n - p) * bread @ meat @ bread
-    half = stats.t.ppf(0.5 + level / 2, n - p) * np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    cov_runs = n / (n - p) * bread @ meat @ bread
+    # a systematic error of `floor` in one channel's order-1 amplitude (or phase), the same
+    # in every run, moves the fit by -B sum_i J_i^T dr_i
+    push = {}
+    for j, ratio in zip(jac, ratios0, strict=True):
+        for m, c in enumerate(sorted(ratio)):
+            w1 = 1.0 / math.hypot(ratio[c][1], floor) if floor > 0 else 0.0
+            for part in (0, 1):  # real (amplitude), imaginary (phase)
+                key = (c, part)
+                push[key] = push.get(key, 0.0) + j[4 * m + part] * w1
+    cov_sys = sum(np.outer(bread @ g, bread @ g) for g in push.values()) * floor**2 \
+        if push else np.zeros((p, p))
+    half = np.sqrt(stats.t.ppf(0.5 + level / 2, n - p) ** 2 * np.clip(np.diag(cov_runs), 0, None)
+                   + stats.norm.ppf(0.5 + level / 2) ** 2 * np.clip(np.diag(cov_sys), 0, None))
     out, k = {}, 0
     for e in selected:
         out[e.name] = {}

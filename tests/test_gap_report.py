@@ -291,9 +291,14 @@ def test_channel_figure_conventions():
     assert ax2.get_ylabel() == "phase (deg)" and ax2.get_xlabel() == "speed (mph)"
     ys = [line.get_ydata() for line in ax1.get_lines()]
     assert any(np.allclose(y, 400.0) for y in ys)  # the threshold line
-    model = ax1.get_lines()[0]
-    assert model.get_linestyle() == "-" and model.get_marker() in ("None", "", None)
-    assert np.allclose(model.get_ydata(), np.degrees(per_g) * 28)  # no zigzag: per g x 28
+    # the model: one line per weight (28 g: runs 0, 2; 20 g: runs 1, 3), no markers, each
+    # the per-gram response x 28 g (no zigzag between the weights)
+    models = [ln for ln in ax1.get_lines() if ln.get_label().startswith("nominal model")]
+    assert [ln.get_label() for ln in models] == ["nominal model, 28 g", "nominal model, 20 g"]
+    for ln, runs in zip(models, ([0, 2], [1, 3]), strict=True):
+        assert ln.get_linestyle() == "-" and ln.get_marker() in ("None", "", None)
+        assert np.allclose(ln.get_xdata(), np.array(x)[runs])
+        assert np.allclose(ln.get_ydata(), np.degrees(per_g[runs]) * 28)
     assert labels_outside(fig) == []
     plt.close(fig)
     fig, _ = channel_figure("tie_rod_force_left", x, exc, meas, [("nominal model", meas)],

@@ -114,50 +114,62 @@ def channel_figure(channel, x, excitations, measured, models, *, modal, noise=No
                          zip(phasors, excitations, strict=True)])[order]
 
     xs = x[order]
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.4, 5.2), sharex=True)
-    lines = []
+    ex_sorted = sizes[order]
+    groups = sorted(set(np.round(ex_sorted, 6)), reverse=True) if differ else [None]
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.4, 6.0), sharex=True,
+                                   layout="constrained")
+    branch = None  # the nominal's unwrapped phase over all runs (for the measured phase)
     for k, (label, phasors) in enumerate(models):
         y = norm(phasors)
         ok = np.isfinite(y)
-        ax1.plot(xs[ok], factor * np.abs(y[ok]), ("-", "--", "-.")[k % 3],
-                 color=("C0", "C3", "C2")[k % 3], lw=1.6, label=label)
-        ph = np.degrees(np.unwrap(np.angle(y[ok]))) if np.any(ok) else np.array([])
-        ax2.plot(xs[ok], ph, ("-", "--", "-.")[k % 3], color=("C0", "C3", "C2")[k % 3],
-                 lw=1.6)
-        lines.append((xs[ok], ph))
+        style = {"ls": ("-", "--", "-.")[k % 3], "color": ("C0", "C3", "C2")[k % 3]}
+        if branch is None and np.any(ok):
+            branch = (xs[ok], np.degrees(np.unwrap(np.angle(y[ok]))))
+        # one line per excitation: a response that is not quite linear in the weight (the
+        # friction's partial slip) is not drawn as a zigzag between alternating weights
+        for g_k, size in enumerate(groups):
+            sel = ok if size is None else ok & np.isclose(ex_sorted, size)
+            if not np.any(sel):
+                continue
+            tag = label if size is None else f"{label}, {size:g} {exc_unit}"
+            alpha = 1.0 if g_k == 0 else 0.55
+            ax1.plot(xs[sel], factor * np.abs(y[sel]), lw=1.6, alpha=alpha, label=tag,
+                     **style)
+            ax2.plot(xs[sel], np.degrees(np.unwrap(np.angle(y[sel]))), lw=1.6, alpha=alpha,
+                     **style)
     m = norm(measured)
     err = None if noise is None else np.array(
         [n * (scale_to or 1.0) / e.size if e.size > 0 else math.nan
          for n, e in zip(noise, excitations, strict=True)])[order]
-    ex_sorted = np.array([e.size for e in excitations])[order]
-    for k, size in enumerate(sorted(set(np.round(ex_sorted, 6)), reverse=True)):
-        sel = np.isclose(ex_sorted, size) & np.isfinite(m)
+    for k, size in enumerate(groups):
+        sel = np.isfinite(m) if size is None else np.isclose(ex_sorted, size) & np.isfinite(m)
         if not np.any(sel):
             continue
-        label = "measured" + (f", {size:g} {exc_unit}" if differ else "")
+        label = "measured" + (f", {size:g} {exc_unit}" if size is not None else "")
         ax1.errorbar(xs[sel], factor * np.abs(m[sel]),
                      yerr=None if err is None else 1.645 * factor * err[sel],
                      fmt=_MARKERS[k % len(_MARKERS)], color="k", ms=5, mfc="none",
                      capsize=2, lw=0.8, label=label)
         ph = np.degrees(np.angle(m[sel]))
-        if lines and lines[0][0].size:  # on the nominal's branch of the unwrapped phase
-            ref_ph = np.interp(xs[sel], lines[0][0], lines[0][1])
+        if branch is not None:  # on the nominal's branch of the unwrapped phase
+            ref_ph = np.interp(xs[sel], branch[0], branch[1])
             ph = ref_ph + (ph - ref_ph + 180.0) % 360.0 - 180.0
         ax2.plot(xs[sel], ph, _MARKERS[k % len(_MARKERS)], color="k", ms=5, mfc="none")
     if absolute:
         threshold_line(ax1)
     ax1.set_ylim(bottom=0)
     group = "modal runs" if modal else "road/shop runs"
-    ax1.set_title(f"{words}, order 1 ({group})", fontsize=10)
-    ax1.set_ylabel(amp_label, fontsize=9)
-    ax2.set_ylabel("phase (deg)", fontsize=9)
+    ax1.set_title(f"{words}, order 1 ({group})", fontsize=11)
+    ax1.set_ylabel(amp_label, fontsize=10)
+    ax2.set_ylabel("phase (deg)", fontsize=10)
     xlabel = "shaker frequency (Hz)" if modal else "speed (mph)"
-    ax2.set_xlabel(xlabel, fontsize=9)
+    ax2.set_xlabel(xlabel, fontsize=10)
     for a in (ax1, ax2):
         a.grid(alpha=0.3)
-        a.tick_params(labelsize=8)
-    ax1.legend(fontsize=7, loc="best")
-    fig.tight_layout()
+        a.tick_params(labelsize=9)
+    handles, labels = ax1.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", fontsize=8, frameon=False,
+               ncol=min(len(handles), 3 if max(map(len, labels)) < 24 else 2))
     description = (f"{words}: {amp_label} and phase (deg) against {xlabel}; measured as "
                    "markers, models as lines" + ("; the 400 deg/s^2 line" if absolute else ""))
     return fig, description
@@ -199,9 +211,12 @@ def write_report(out, result, internal):
             noise = [features[i].noise.get(c, {1: math.nan})[1] for i in sel]
             models = [("nominal model", [before[i].get(c, nan)[1] for i in sel])]
             if effects:
-                models.append(("model with " + " + ".join(effects),
+                name = "model with " + " + ".join(effects)
+                models.append((name if len(name) <= 36 else "model with the effects",
                                [after[i].get(c, nan)[1] for i in sel]))
             fig, text = channel_figure(c, x, exc, meas, models, modal=modal, noise=noise)
+            if effects:
+                text += f" (effects: {' + '.join(effects)})"
             path = out / f"{prefix}_{c}.png"
             files.append(save_figure(fig, path, dpi=90))
             figures.append({"path": str(path), "channel": c, "modal": modal,

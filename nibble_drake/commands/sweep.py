@@ -279,7 +279,8 @@ def _run(args):
     if directory is not None:
         payload["plots"].append(_plot(records, speeds, imbalances, model.response,
                                       Path(directory) / "sweep.png",
-                                      title=f"model: {model.name}"))
+                                      title=f"model: {model.name}, method "
+                                            f"{getattr(args, 'method', 'time')}"))
     lines = [f"{model.name}: {payload['n_done']}/{payload['n_cases']} cases done "
              f"({payload['n_computed']} computed now, {payload['n_failed']} failed)"]
     lines += [f"  {p['imbalance_g']:g} g: peak {p['peak']:.1f} deg/s^2 at "

@@ -24,6 +24,7 @@ relative to the order-1 amplitude, weighted likewise.
 """
 
 import math
+import time
 
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
@@ -40,6 +41,7 @@ from nibble_drake.analysis.gap.locate import (
     resonance,
 )
 from nibble_drake.errors import InputError
+from nibble_drake.progress import format_seconds
 
 __all__ = ["MIN_SHRINK", "MIN_STEP", "PENALTY", "diagnose"]
 
@@ -392,8 +394,11 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         folds = [all_idx, all_idx]
     rng = np.random.default_rng(seed)
     ranking, cv = [], {}
-    for eff in library:
-        say(f"diagnose: fitting {eff.name}")
+    t_rank = time.monotonic()
+    for k, eff in enumerate(library):
+        spent = time.monotonic() - t_rank  # ETA of the ranking (most of the work)
+        eta = f", ranking ETA {format_seconds(spent / k * (len(library) - k))}" if k else ""
+        say(f"diagnose: fitting {eff.name} ({k + 1}/{len(library)}{eta})")
         sq, xs = _crossval(problem, [(eff, {})], folds)
         if sq is None:
             continue

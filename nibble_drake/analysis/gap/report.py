@@ -33,10 +33,13 @@ class Excitation:
     force), ``phase_rad`` (of the reference wheel's weights, or of the shaker force) and
     ``unit`` ('g' or 'N')."""
 
-    def __init__(self, size, phase_rad, unit):
+    def __init__(self, size, phase_rad, unit, nominal=None):
         self.size = float(size)
         self.phase_rad = float(phase_rad)
         self.unit = unit
+        self.nominal = float(size if nominal is None else nominal)
+        """The excitation as the test plan states it (the metadata's shaker amplitude, the
+        grams): groups the runs in the figures; ``size`` (the logged force) divides."""
 
 
 def excitation(feat):
@@ -46,7 +49,8 @@ def excitation(feat):
         ref = feat.reference
         f = ref.shaker_force if ref is not None and ref.shaker_force is not None \
             else complex(feat.run.shaker.force_amplitude_N)
-        return Excitation(abs(f), float(np.angle(f)), "N")
+        return Excitation(abs(f), float(np.angle(f)), "N",
+                          nominal=round(float(feat.run.shaker.force_amplitude_N), 3))
     weights = [i for i in feat.run.imbalance if i.mass_g > 0]
     side = getattr(feat.reference, "side", None) or (weights[0].wheel if weights else "left")
     own = [i for i in weights if i.wheel == side] or weights
@@ -97,7 +101,7 @@ def channel_figure(channel, x, excitations, measured, models, *, modal, noise=No
     words, unit, factor = _display(channel)
     x = np.asarray(x, dtype=float)
     order = np.argsort(x)
-    sizes = np.array([e.size for e in excitations])
+    sizes = np.array([e.nominal for e in excitations])
     exc_unit = excitations[0].unit
     differ = sizes.min() <= 0 or sizes.max() / sizes.min() > 1.01
     absolute = channel == SW and not modal
@@ -133,10 +137,13 @@ def channel_figure(channel, x, excitations, measured, models, *, modal, noise=No
                 continue
             tag = label if size is None else f"{label}, {size:g} {exc_unit}"
             alpha = 1.0 if g_k == 0 else 0.55
+            # a weight with one run only: a short level line at its point (a line of one
+            # point would not show)
+            one = {"marker": "_", "ms": 14, "mew": 1.6} if np.sum(sel) == 1 else {}
             ax1.plot(xs[sel], factor * np.abs(y[sel]), lw=1.6, alpha=alpha, label=tag,
-                     **style)
+                     **style, **one)
             ax2.plot(xs[sel], np.degrees(np.unwrap(np.angle(y[sel]))), lw=1.6, alpha=alpha,
-                     **style)
+                     **style, **one)
     m = norm(measured)
     err = None if noise is None else np.array(
         [n * (scale_to or 1.0) / e.size if e.size > 0 else math.nan

@@ -382,7 +382,10 @@ def test_modes_are_listed_by_frequency_with_stable_indices(tmp_path, capsys):
     from nibble_drake.cli import main
 
     assert main(["modes", "--json"]) == 0
-    modes = json.loads(capsys.readouterr().out)["modes"]
+    payload = json.loads(capsys.readouterr().out)
+    modes = payload["modes"]
+    stuck = [m["frequency_hz"] for m in payload["stuck_modes"]]
+    assert stuck == sorted(stuck)
     freqs = [m["frequency_hz"] for m in modes]
     assert freqs == sorted(freqs)
     idx = [m["index"] for m in modes]

@@ -128,8 +128,10 @@ def _run_modes(args):
                             "label": m.label}
         except Exception:  # noqa: BLE001 - reported as absent
             payload[key] = None
-    payload["stuck_modes"] = [{"frequency_hz": m.frequency_hz, "damping_ratio": m.damping_ratio,
-                               "label": m.label} for m in stuck.physical()]
+    payload["stuck_modes"] = [{"index": m.index, "frequency_hz": m.frequency_hz,
+                               "damping_ratio": m.damping_ratio, "label": m.label}
+                              for m in sorted(stuck.physical(),
+                                              key=lambda m: (m.frequency_hz, m.index))]
     if info is not None:
         payload["harmonic_balance"] = {k: v for k, v in info.items() if k != "amplitudes"}
     d = out_dir(args)

@@ -21,6 +21,7 @@ import sys
 import numpy as np
 
 from nibble_drake import __version__
+from nibble_drake.commands.common import GIVEN, given_dests
 from nibble_drake.errors import InputError, SimulationError, WorkFailed
 
 # Modules under nibble_drake.commands; each has register(subparsers).
@@ -100,6 +101,19 @@ def _bare_group(parser, argv):
     return node if has_sub else None
 
 
+def _leaf(parser, argv):
+    """The leaf command's parser and the words after its name."""
+    node, k = parser, 0
+    while k < len(argv):
+        subs = [a for a in node._actions if isinstance(a, argparse._SubParsersAction)]
+        if not subs:
+            break
+        if argv[k] in subs[0].choices:
+            node = subs[0].choices[argv[k]]
+        k += 1
+    return node, argv[k:]
+
+
 def _write(payload, human, want_json):
     if want_json:
         sys.stdout.write(json.dumps(_jsonable(payload), allow_nan=False) + "\n")
@@ -136,6 +150,8 @@ def main(argv=None):
         args = parser.parse_args(argv)
     except SystemExit as e:  # usage errors (exit 2, one line) and --help (exit 0)
         return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
+    leaf, words = _leaf(parser, argv)
+    setattr(args, GIVEN, given_dests(leaf, words))
     want_json = getattr(args, "json", False)
     try:
         # Anything a handler (or a library it calls) prints goes to stderr, so

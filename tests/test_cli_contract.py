@@ -321,6 +321,26 @@ def test_sweep_resume_alone_resumes_and_a_mismatch_names_the_option(tmp_path, ca
                    "--speeds-mph")
     assert "60:85:1" in line
     refused(["sweep", "--resume", str(d), "--imbalance-g", "30"], capsys, "--imbalance-g")
+    # An option restated at its default value is given: it differs from the stored one.
+    line = refused(["sweep", "--resume", str(d), "--model", "axle"], capsys, "--model")
+    assert "standin-2dof" in line
+
+
+def test_sweep_resume_of_a_study_made_before_options_json_takes_its_grid_from_the_manifest(
+        tmp_path, capsys):
+    d = tmp_path / "D"
+    assert main(["sweep", "--model", "standin-2dof", "--speeds-mph", "60:64:2",
+                 "--imbalance-g", "10,20", "--out", str(d), "--json"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    (d / "options.json").unlink()  # as an older version left it
+    for case in sorted((d / "cases").glob("*.json"))[:2]:
+        case.unlink()
+    assert main(["sweep", "--resume", str(d), "--json"]) == 0
+    resumed = json.loads(capsys.readouterr().out)
+    assert resumed["n_computed"] == 2 and resumed["speeds_mph"] == [60.0, 62.0, 64.0]
+    assert resumed["peaks"] == first["peaks"]
+    # What the manifest does not hold by name is still checked (by its hash of them).
+    refused(["sweep", "--resume", str(d), "--standin-delay-s", "0.01"], capsys, "--resume")
 
 
 def test_sweep_without_speeds_and_without_resume_is_refused(capsys):
@@ -516,3 +536,85 @@ def test_options_the_chosen_model_or_method_ignores_are_refused(argv, option, ca
 ])
 def test_linear_commands_refuse_what_the_friction_state_ignores(argv, option, capsys):
     refused(argv, capsys, option)
+
+
+@pytest.mark.parametrize("argv,option", [
+    (["sweep", "--model", "standin-2dof", "--speeds-mph", "75", "--method", "time"],
+     "--method"),  # its default value, restated: still an option the stand-in ignores
+    (["sweep", "--model", "standin-2dof", "--speeds-mph", "75", "--condition=road"],
+     "--condition"),
+    (["sweep", "--model", "standin-2dof", "--speeds-mph", "75", "--imbalance-angle", "0"],
+     "--imbalance-angle-deg"),  # an abbreviation argparse accepts counts as given
+    (["population", "--model", "standin-2dof", "--imbalance-mean-g", "15",
+      "--imbalance-sd-g", "6", "--n", "5", "--method", "periodic"], "--method"),
+])
+def test_an_ignored_option_restated_at_its_default_is_still_refused(argv, option, capsys):
+    refused(argv, capsys, option)
+
+
+# ----------------------------------------------------------- no silently mixed data sets
+def _synth(d, seed, runs, capsys, effect="none"):
+    assert main(["synth-measured", "--effect", effect, "--seed", str(seed), "--runs",
+                 str(runs), "--out", str(d), "--json"]) == 0
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("command", [["runs", "check"], ["diagnose"]])
+def test_a_directory_mixing_two_data_sets_is_refused(command, tmp_path, capsys):
+    a, b = tmp_path / "A", tmp_path / "B"
+    _synth(a, 1, 3, capsys)
+    _synth(b, 2, 2, capsys, effect="driver_hands")
+    ids = {json.loads((d / "run00.json").read_text())["data_set"] for d in (a, b)}
+    assert len(ids) == 2  # one id per data set, on every run and in its key
+    assert json.loads((a / "truth.json").read_text())["data_set"] in ids
+    # Copied by hand over the first set's run00 (the 6 + 2 runs of two truths):
+    for ext in (".json", ".csv"):
+        (a / f"run00{ext}").write_bytes((b / f"run00{ext}").read_bytes())
+    line = refused([*command, str(a)], capsys, "more than one data set")
+    assert str(a) in line and "run00.json" in line
+    # The runs of one data set, or runs given one by one, are the user's choice: accepted.
+    assert main(["runs", "check", str(b), "--json"]) == 0
+    assert main(["runs", "check", str(a / "run00.json"), str(a / "run01.json"),
+                 "--json"]) == 0
+    capsys.readouterr()
+
+
+def test_run_files_written_anywhere_have_the_mode_of_a_plain_file(tmp_path):
+    import stat
+
+    from nibble_drake.analysis.gap.runs import load_run, write_run
+    from nibble_drake.files import default_file_mode
+
+    from nibble_drake.analysis.gap.synth import synth_runs
+    from nibble_drake.vehicle import load_vehicle
+
+    runs, _ = synth_runs(effect="none", seed=1, runs="2", vehicle=load_vehicle(None))
+    path = write_run(runs[0], tmp_path / "r")
+    plain = tmp_path / "plain.txt"
+    plain.write_text("x")
+    for p in (path, path.with_suffix(".csv"), plain):
+        assert stat.S_IMODE(p.stat().st_mode) == default_file_mode() != 0o600, p
+    assert load_run(path).name == "r"
+
+
+def test_a_diagnosis_whose_numerics_fail_exits_3_not_internal_error(tmp_path, capsys,
+                                                                   monkeypatch):
+    import numpy as np
+
+    import nibble_drake.analysis.gap.diagnose as diagnose_module
+
+    _synth(tmp_path / "D", 1, 2, capsys)
+
+    def singular(*_a, **_k):
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    monkeypatch.setattr(diagnose_module, "diagnose", singular)
+    rc = main(["diagnose", str(tmp_path / "D"), "--json"])
+    captured = capsys.readouterr()
+    assert rc == EXIT_FAILED, captured.err
+    assert captured.out == "" and "internal error" not in captured.err
+    assert "could not run" in captured.err and "Singular matrix" in captured.err
+    # A programming error stays an internal error (exit 1): only numerics are "failed".
+    monkeypatch.setattr(diagnose_module, "diagnose", lambda *a, **k: {}["missing"])
+    assert main(["diagnose", str(tmp_path / "D"), "--json"]) == 1
+    capsys.readouterr()

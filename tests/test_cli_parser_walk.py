@@ -155,3 +155,59 @@ def test_bad_value_exits_2_before_any_work(cmd, opt, strings, kind, value, tmp_p
     if opt in PATH_OPTIONS and value:
         named = named or value in lines[0]
     assert named, f"{argv!r}: the error does not name {opt}: {lines[0]!r}"
+
+
+# Positional paths: every leaf command that reads files named on its command line.
+def _write(tmp, name, data):
+    (tmp / name).write_bytes(data)
+    return name
+
+
+PATH_KINDS = {
+    "missing": lambda tmp: "nowhere/such.json",
+    "empty": lambda tmp: "",
+    "empty_directory": lambda tmp: (tmp / "empty").mkdir() or "empty",
+    "empty_file": lambda tmp: _write(tmp, "blank.json", b""),
+    "not_text": lambda tmp: _write(tmp, "noise.json", bytes(range(256)) * 4),
+    "wrong_content": lambda tmp: _write(tmp, "list.json", b"[1, 2, 3]\n"),
+}
+PATH_CASES = [(cmd, kind) for cmd, (positionals, _) in BASE.items() if positionals
+              for kind in PATH_KINDS]
+
+
+def test_the_path_walk_covers_every_command_with_positionals():
+    commands = {cmd for cmd, parser in LEAVES.items()
+                if any(not a.option_strings and a.dest not in ("help",)
+                       for a in parser._actions)}
+    assert commands == {cmd for cmd, _ in PATH_CASES}, "add the command's paths to BASE"
+
+
+@pytest.mark.parametrize("cmd,kind", PATH_CASES,
+                         ids=[f"{' '.join(c)} {k}" for c, k in PATH_CASES])
+def test_bad_path_exits_2_naming_it(cmd, kind, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("NIBBLE_DRAKE_DEBUG", raising=False)
+    path = PATH_KINDS[kind](tmp_path)
+    _, base = BASE[cmd]
+    argv = [*cmd, path]
+    for k, v in base.items():
+        argv += [k, v]
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, LIMIT_S)
+    try:
+        rc = main(argv)
+    except _TooSlow:
+        pytest.fail(f"{' '.join(argv)!r}: still working after {LIMIT_S:g} s (no refusal)")
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+    captured = capsys.readouterr()
+    assert rc == 2, f"{argv!r}: exit {rc}; stderr {captured.err[-500:]!r}"
+    assert captured.out == ""
+    assert "Traceback" not in captured.err
+    lines = [line for line in captured.err.splitlines() if line.strip()]
+    assert len(lines) == 1, f"{argv!r}: {captured.err!r}"
+    if path:
+        assert path in lines[0], f"{argv!r}: the error does not name {path!r}: {lines[0]!r}"
+    else:
+        assert "empty" in lines[0], lines[0]

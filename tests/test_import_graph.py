@@ -17,7 +17,8 @@ import pytest
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1] / "nibble_drake"
 
-FOUNDATION = {"errors", "units", "params", "vehicle", "progress", "simulation", "parsing"}
+FOUNDATION = {"errors", "units", "params", "vehicle", "progress", "simulation", "parsing",
+              "files"}
 """Top-level modules every layer may use (they import only each other)."""
 
 LAYERS = {"foundation": 0, "systems": 1, "diagrams": 2, "analysis": 3, "commands": 4,

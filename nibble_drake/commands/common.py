@@ -84,3 +84,48 @@ def load_hsu(path):
     if isinstance(data, dict) and "hsu_results" in data:
         return hsu_results_from_dict(data["hsu_results"], f"{path}: hsu_results")
     return load_hsu_results(path)
+
+
+GIVEN = "_given_options"
+"""Attribute of the parsed arguments: the dests of the options the command line gave
+(set by :func:`nibble_drake.cli.main`), so an option restated at its default value still
+counts as given (and is refused where the chosen model ignores it)."""
+
+
+def given(args, dest):
+    """True when the command line gave the option of ``dest`` (at any value, its default
+    included). Without the record (a handler called directly), an option counts as given
+    when its value is not None."""
+    record = getattr(args, GIVEN, None)
+    if record is None:
+        return getattr(args, dest, None) is not None
+    return dest in record
+
+
+def given_dests(parser, words):
+    """The dests of the options among ``words`` (the leaf command's arguments), with
+    argparse's unique-prefix abbreviations and ``--opt=value`` resolved."""
+    strings = parser._option_string_actions
+    longs = [s for s in strings if s.startswith("--")]
+    dests = set()
+    for word in words:
+        if word == "--":
+            break
+        if not word.startswith("-") or word == "-" or _is_number(word):
+            continue
+        name = word.split("=", 1)[0]
+        action = strings.get(name)
+        if action is None and name.startswith("--"):
+            matches = [s for s in longs if s.startswith(name)]
+            action = strings[matches[0]] if len(matches) == 1 else None
+        if action is not None:
+            dests.add(action.dest)
+    return frozenset(dests)
+
+
+def _is_number(word):
+    try:
+        float(word)
+    except ValueError:
+        return False
+    return True

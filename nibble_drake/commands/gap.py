@@ -18,10 +18,11 @@ from nibble_drake.commands.common import (
     number_type,
     out_dir,
     parse_number,
+    path_type,
     spec_type,
     vehicle_from_args,
 )
-from nibble_drake.errors import InputError
+from nibble_drake.errors import InputError, SimulationError, WorkFailed
 
 
 def _check_effect(text):
@@ -46,7 +47,6 @@ def _synth(args):
         old.unlink(missing_ok=True)
     out = out_dir(args)
     paths = write_synth(runs, truth, out)
-    _same_mode(out)
     result = {"runs": paths, "count": len(paths), "key": str(out / "truth.json")}
     return result, f"wrote {len(paths)} runs to {out} (truth in {out / 'truth.json'})"
 
@@ -91,24 +91,11 @@ def _previous_data_set(directory, *, force):
     return sorted(e for e in owned if e.exists())
 
 
-def _same_mode(directory):
-    """Give the data set's files the mode of a plainly written file (the runs are written
-    through ``mkstemp``, 0600, ``truth.json`` plainly): all files of one data set alike.
-    (The root of it is ``analysis.gap.runs``'s atomic write; this keeps the command's
-    output consistent until that changes.)"""
-    import os
-
-    from nibble_drake.analysis.studies.store import default_file_mode
-
-    mode = default_file_mode()
-    for path in directory.iterdir():
-        if path.is_file() and not path.name.startswith("."):
-            os.chmod(path, mode)
-
-
 def _diagnose(args):
     import os
     import sys
+
+    import numpy as np
 
     from nibble_drake.analysis.gap.diagnose import diagnose
     from nibble_drake.analysis.gap.runs import load_runs
@@ -121,8 +108,17 @@ def _diagnose(args):
     out = out_dir(args)
     runs = load_runs(args.paths)
     quiet = os.environ.get("NIBBLE_DRAKE_QUIET") == "1"
-    result = diagnose(runs, vehicle=vehicle, effects=args.effects,
-                      progress=None if quiet else lambda m: sys.stderr.write(m + "\n"))
+    try:
+        result = diagnose(runs, vehicle=vehicle, effects=args.effects,
+                          progress=None if quiet else lambda m: sys.stderr.write(m + "\n"))
+    except (InputError, SimulationError):
+        raise
+    except (ArithmeticError, ValueError, RuntimeError, np.linalg.LinAlgError) as e:
+        # The runs were read and checked; the numerics failed on them (a singular
+        # linearisation, a fit that cannot start, ...): the work ran and failed, exit 3.
+        first = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise WorkFailed(f"the diagnosis could not run on these {len(runs)} runs: "
+                         f"{type(e).__name__}: {first}") from e
     internal = result.pop("_internal")
     if out is not None:
         from nibble_drake.analysis.gap.report import write_report
@@ -224,7 +220,7 @@ def register(sub):
                        description="Compare measured runs (files or directories) with the "
                                    "nominal model, locate the gap, fit candidate effects on "
                                    "calibration conditions and score them on held-out ones.")
-    d.add_argument("paths", metavar="RUN_OR_DIR", nargs="+")
+    d.add_argument("paths", metavar="RUN_OR_DIR", nargs="+", type=path_type("RUN_OR_DIR"))
     d.add_argument("--effects", nargs="+", metavar="NAME", default=None,
                    choices=list(EFFECTS),
                    help=f"effects to consider (default all: {', '.join(EFFECTS)})")

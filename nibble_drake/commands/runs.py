@@ -16,6 +16,7 @@ from nibble_drake.commands.common import (
     add_vehicle,
     number_type,
     parse_number,
+    path_type,
     vehicle_from_args,
 )
 from nibble_drake.errors import InputError
@@ -112,7 +113,7 @@ def register(sub):
                             description="Load and validate runs (files or directories); "
                                         "exit 0 when all are valid, 2 with one line naming "
                                         "the file and the problem otherwise.")
-    check.add_argument("paths", metavar="PATH", nargs="+",
+    check.add_argument("paths", metavar="PATH", nargs="+", type=path_type("PATH"),
                        help="NAME.json, NAME.csv, NAME.mat or a directory of runs")
     add_json(check)
     check.set_defaults(handler=_check)
@@ -120,7 +121,7 @@ def register(sub):
                              description="Amplitude (SI) and cosine phase (deg, relative to "
                                          "wheel angle 0) of wheel orders 1 and 2 of every "
                                          "channel; modal runs at the shaker frequency.")
-    orders.add_argument("paths", metavar="PATH", nargs="+",
+    orders.add_argument("paths", metavar="PATH", nargs="+", type=path_type("PATH"),
                         help="NAME.json, NAME.csv, NAME.mat or a directory of runs")
     orders.add_argument("--settle-s", default="0", metavar="S",
                         type=number_type("--settle-s", minimum=0.0),

@@ -13,8 +13,10 @@ from nibble_drake.analysis.studies.sweep import (
 )
 from nibble_drake.analysis.studies.vehicle_case import METHODS, check_method
 from nibble_drake.commands.common import (
+    GIVEN,
     add_json,
     add_vehicle,
+    given,
     grid_type,
     number_type,
     parse_grid,
@@ -56,6 +58,11 @@ def model_fixed(args, model):
     check_right_wheel(args, model.name)
     if model.name not in ("corner", "axle"):
         check_time_domain_options(args, f"not with --model {model.name} (no time-domain run)")
+        for option, dest in (("--method", "method"), ("--condition", "condition"),
+                             ("--imbalance-angle-deg", "imbalance_angle_deg")):
+            if given(args, dest):  # at any value: the stand-in has none of them
+                raise InputError(f"{option}: not with --model {model.name} (the stand-in "
+                                 "model has no such option)")
         if args.friction is not None:
             raise InputError(f"--friction: not with --model {model.name} (it has no friction "
                              "model)")
@@ -179,6 +186,32 @@ def _given_options(args):
     return {dest: getattr(args, dest) for dest in _STUDY_OPTIONS[args.command]}
 
 
+_MANIFEST_GRID = {"sweep": (("speeds_mph", "speeds_mph"), ("imbalance_g", "imbalances_g"),
+                            ("model", "model"))}
+"""command -> (dest, ``study.json`` meta key) that a study made before ``options.json``
+still holds in its manifest: ``--resume D`` fills them from there when not given."""
+
+
+def _fill_from_manifest(args):
+    """A study without ``options.json`` (an older version's): the grid and the model from
+    its manifest; the other options stay as given (the manifest's hash of the fixed
+    options then checks them, naming what to give again)."""
+    import json
+    from pathlib import Path
+
+    try:
+        meta = json.loads((Path(args.resume) / "study.json").read_text()).get("meta", {})
+    except (OSError, ValueError, AttributeError):
+        return
+    for dest, key in _MANIFEST_GRID.get(args.command, ()):
+        value = meta.get(key)
+        if value is None or given(args, dest):
+            continue
+        if isinstance(value, list):
+            value = ",".join(f"{float(v):g}" for v in value)
+        setattr(args, dest, value)
+
+
 def resume_from_stored(args, required):
     """``--resume D``: the stored options of D fill every study option not given; an
     option given with another value than the stored one is an error naming it.
@@ -190,6 +223,7 @@ def resume_from_stored(args, required):
     try:
         stored = json.loads(path.read_text())
     except FileNotFoundError:
+        _fill_from_manifest(args)
         missing = [_STUDY_OPTIONS[args.command][d][0] for d in required
                    if getattr(args, d) is None]
         if missing:
@@ -206,7 +240,10 @@ def resume_from_stored(args, required):
         now = getattr(args, dest)
         if dest not in stored:
             continue
-        if now == default:
+        # Given on the command line (its default value restated included) or not: an
+        # option not given takes the stored value; a given one must equal it.
+        explicit = given(args, dest) if hasattr(args, GIVEN) else now != default
+        if not explicit:
             setattr(args, dest, stored[dest])
         elif now != stored[dest]:
             raise InputError(f"--resume {args.resume}: {option} differs from the stored "

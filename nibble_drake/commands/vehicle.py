@@ -1,6 +1,6 @@
 """``nibble-drake vehicle show|check``: the resolved parameter set, and file checks."""
 
-from nibble_drake.commands.common import add_json, add_vehicle
+from nibble_drake.commands.common import add_json, add_vehicle, path_type
 from nibble_drake.vehicle import dump_vehicle, load_vehicle, vehicle_to_dict
 
 
@@ -42,6 +42,7 @@ def register(sub):
                                         "finite and positive values, consistent geometry. "
                                         "Exit 0 when valid, 2 with one line naming the key "
                                         "otherwise.")
-    check.add_argument("path", metavar="PATH", help="vehicle YAML file")
+    check.add_argument("path", metavar="PATH", type=path_type("PATH"),
+                       help="vehicle YAML file")
     add_json(check)
     check.set_defaults(handler=_check)

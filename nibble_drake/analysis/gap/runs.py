@@ -22,7 +22,6 @@ import io
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +38,7 @@ from nibble_drake.analysis.gap.channels import (
 )
 from nibble_drake.analysis.gap.readers import read_csv_columns, read_mat_columns
 from nibble_drake.errors import InputError
+from nibble_drake.files import atomic_write_bytes
 from nibble_drake.units import MPH_TO_MPS
 
 __all__ = [
@@ -72,7 +72,7 @@ DEFAULT_RIG = "steering"
 identification models it)."""
 
 _KNOWN_KEYS = {"format", "test", "speed_mph", "imbalance", "shaker", "rig", "sample_rate_hz",
-               "channels", "vehicle", "notes"}
+               "channels", "vehicle", "notes", "data_set"}
 _RATE_TOLERANCE = 0.01
 
 
@@ -126,6 +126,7 @@ class Run:
     rig: str | None = None  # modal: the test setup (RIGS); None = DEFAULT_RIG
     vehicle: str | dict | None = None
     notes: str | None = None
+    data_set: str | None = None  # which data set (test campaign, synthetic truth) it is of
     extra: dict = dc.field(default_factory=dict)  # unknown metadata keys, kept
     source: Path | None = None  # the data file it was read from
     warnings: list = dc.field(default_factory=list)
@@ -170,6 +171,8 @@ class Run:
             meta["vehicle"] = self.vehicle
         if self.notes is not None:
             meta["notes"] = self.notes
+        if self.data_set is not None:
+            meta["data_set"] = self.data_set
         for key, value in self.extra.items():
             meta.setdefault(key, value)
         return meta
@@ -341,12 +344,17 @@ def _parse_meta(raw, src):
     if notes is not None and not isinstance(notes, str):
         notes = json.dumps(notes)
         warnings.append("notes: not a string, kept as JSON text")
+    data_set = raw.get("data_set")
+    if data_set is not None and (not isinstance(data_set, str) or not data_set.strip()):
+        raise RunFileError(f"{src}: data_set: expected a non-empty string (the data set the "
+                           f"run belongs to), got {json.dumps(data_set)[:40]}")
     extra = {k: v for k, v in raw.items() if k not in _KNOWN_KEYS}
     for key in sorted(extra, key=str):
         warnings.append(f"ignored unknown metadata key '{key}'")
     return dict(test=test, speed_mph=speed, imbalance=imbalance, shaker=shaker, rig=rig,
                 sample_rate_hz=rate, units=units, vehicle=vehicle, notes=notes,
-                extra=extra, warnings=warnings)
+                data_set=None if data_set is None else data_set.strip(), extra=extra,
+                warnings=warnings)
 
 
 # -------------------------------------------------------------------- loading
@@ -499,28 +507,33 @@ def load_runs(paths_or_dirs):
             continue
         seen.add(key)
         runs.append(load_run(f))
+    for entry in paths_or_dirs:
+        d = Path(entry)
+        if d.is_dir():
+            _check_one_data_set(d, [r for r in runs if r.source is not None
+                                    and Path(r.source).resolve().parent == d.resolve()])
     return runs
+
+
+def _check_one_data_set(directory, runs):
+    """A directory's runs must be of one data set: refuse a directory whose runs carry
+    different ``data_set`` values (or some carry one and others none), naming two files.
+    Runs of several data sets given as separate paths are the user's choice."""
+    by_set = {}
+    for r in runs:
+        by_set.setdefault(r.data_set, r)
+    if len(by_set) > 1:
+        (a, ra), (b, rb) = sorted(by_set.items(), key=lambda kv: str(kv[1].source))[:2]
+        raise RunFileError(
+            f"{directory}: holds runs of more than one data set "
+            f"({Path(ra.source).with_suffix('.json').name}: data_set {json.dumps(a)}, "
+            f"{Path(rb.source).with_suffix('.json').name}: data_set {json.dumps(b)}); "
+            "put each data set in its own directory, or give the runs as files")
 
 
 # -------------------------------------------------------------------- writing
 def _atomic_write(path, write):
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        _unlink_quietly(tmp)
-        raise
-
-
-def _unlink_quietly(tmp):
-    try:
-        os.unlink(tmp)
-    except OSError:
-        pass
+    atomic_write_bytes(path, write)
 
 
 def _check_run(run):

@@ -19,6 +19,7 @@ to a separate key file (``truth.json``).
 """
 
 import dataclasses as dc
+import hashlib
 import json
 import math
 from pathlib import Path
@@ -29,6 +30,7 @@ from nibble_drake.analysis.gap.effects import EFFECTS, add_force
 from nibble_drake.analysis.gap.forward import HUB, MODEL_OUTPUTS, ForwardModel, PhaseReference
 from nibble_drake.analysis.gap.runs import RIGS, Imbalance, Run, Shaker, write_run
 from nibble_drake.errors import InputError
+from nibble_drake.files import atomic_write_bytes
 from nibble_drake.params import SensorParams
 from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
 from nibble_drake.units import MPH_TO_MPS
@@ -328,8 +330,15 @@ def write_synth(runs, truth, out):
     """Write runs (NAME.json + NAME.csv) and ``truth.json`` (the key) into ``out``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    key = json.dumps([truth, [r.name for r in runs]], sort_keys=True, default=float)
+    data_set = "synth-" + hashlib.sha256(key.encode()).hexdigest()[:12]
+    for r in runs:  # one data set: the readers refuse a directory that mixes two
+        r.data_set = data_set
     paths = [str(write_run(r, out / r.name)) for r in runs]
-    (out / "truth.json").write_text(json.dumps(truth, indent=2, default=float) + "\n")
+    truth = {**truth, "data_set": data_set, "runs": [r.name for r in runs]}
+    atomic_write_bytes(out / "truth.json",
+                       lambda fh: fh.write((json.dumps(truth, indent=2, default=float)
+                                            + "\n").encode()))
     return paths
 
 

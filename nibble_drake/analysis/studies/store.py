@@ -10,42 +10,18 @@ import csv
 import io
 import json
 import math
-import os
-import tempfile
 import time
 from pathlib import Path
 
 from nibble_drake.analysis.studies.cases import _to_json
 from nibble_drake.errors import InputError
-
-
-def default_file_mode():
-    """The mode ``open(path, "w")`` gives a new file (0666 less the umask)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
+from nibble_drake.files import atomic_write_bytes
 
 
 def _atomic_write_text(path, text, *, fsync=True):
-    """Write ``text`` to ``path`` atomically: temporary file in the same dir, replace.
-
-    ``os.replace`` makes the file appear complete or not at all for any process death;
-    ``fsync`` also makes it survive a host crash or power loss.
-    """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.fchmod(fd, default_file_mode())  # mkstemp makes 0600; as every other file
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            if fsync:
-                os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    """Write ``text`` (UTF-8) to ``path`` atomically (:func:`nibble_drake.files.atomic_write_bytes`:
+    complete or absent after any process death, the mode of a plainly written file)."""
+    atomic_write_bytes(path, lambda fh: fh.write(text.encode("utf-8")), fsync=fsync)
 
 
 def _short(value, n=60):

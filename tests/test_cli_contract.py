@@ -583,9 +583,8 @@ def test_run_files_written_anywhere_have_the_mode_of_a_plain_file(tmp_path):
     import stat
 
     from nibble_drake.analysis.gap.runs import load_run, write_run
-    from nibble_drake.files import default_file_mode
-
     from nibble_drake.analysis.gap.synth import synth_runs
+    from nibble_drake.files import default_file_mode
     from nibble_drake.vehicle import load_vehicle
 
     runs, _ = synth_runs(effect="none", seed=1, runs="2", vehicle=load_vehicle(None))

@@ -36,6 +36,7 @@ from nibble_drake.analysis.gap.channels import (
     unit_factor,
     unknown_channel,
 )
+from nibble_drake.analysis.gap.data_sets import check_one_data_set
 from nibble_drake.analysis.gap.readers import read_csv_columns, read_mat_columns
 from nibble_drake.errors import InputError
 from nibble_drake.files import atomic_write_bytes
@@ -510,32 +511,12 @@ def load_runs(paths_or_dirs):
     for entry in paths_or_dirs:
         d = Path(entry)
         if d.is_dir():
-            _check_one_data_set(d, [r for r in runs if r.source is not None
+            check_one_data_set(d, [r for r in runs if r.source is not None
                                     and Path(r.source).resolve().parent == d.resolve()])
     return runs
 
 
-def _check_one_data_set(directory, runs):
-    """A directory's runs must be of one data set: refuse a directory whose runs carry
-    different ``data_set`` values (or some carry one and others none), naming two files.
-    Runs of several data sets given as separate paths are the user's choice."""
-    by_set = {}
-    for r in runs:
-        by_set.setdefault(r.data_set, r)
-    if len(by_set) > 1:
-        (a, ra), (b, rb) = sorted(by_set.items(), key=lambda kv: str(kv[1].source))[:2]
-        raise RunFileError(
-            f"{directory}: holds runs of more than one data set "
-            f"({Path(ra.source).with_suffix('.json').name}: data_set {json.dumps(a)}, "
-            f"{Path(rb.source).with_suffix('.json').name}: data_set {json.dumps(b)}); "
-            "put each data set in its own directory, or give the runs as files")
-
-
 # -------------------------------------------------------------------- writing
-def _atomic_write(path, write):
-    atomic_write_bytes(path, write)
-
-
 def _check_run(run):
     name = run.name or "run"
     if run.test not in TESTS:
@@ -600,12 +581,12 @@ def write_run(run, path, *, data_format="csv"):
         def write(fh):
             sio.savemat(fh, {"time_s": time, **dict(zip(names, file_values, strict=True))},
                         do_compression=True, oned_as="column")
-    _atomic_write(data_path, write)
+    atomic_write_bytes(data_path, write)
     other = Path(f"{stem}.{'mat' if data_format == 'csv' else 'csv'}")
     if other.exists():
         other.unlink()
     meta = run.metadata()
     meta["channels"] = units
     js = Path(f"{stem}.json")
-    _atomic_write(js, lambda fh: fh.write((json.dumps(meta, indent=2) + "\n").encode()))
+    atomic_write_bytes(js, lambda fh: fh.write((json.dumps(meta, indent=2) + "\n").encode()))
     return js

@@ -187,6 +187,9 @@ def render_html(result, figures):
 
 def write_html(path, result, figures):
     """Write ``report.html`` (see :func:`render_html`); returns its path."""
+    from nibble_drake.files import atomic_write_bytes
+
     path = Path(path)
-    path.write_text(render_html(result, figures), encoding="utf-8")
+    data = render_html(result, figures).encode("utf-8")
+    atomic_write_bytes(path, lambda fh: fh.write(data))
     return path

@@ -22,7 +22,6 @@ import io
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -37,8 +36,10 @@ from nibble_drake.analysis.gap.channels import (
     unit_factor,
     unknown_channel,
 )
+from nibble_drake.analysis.gap.data_sets import check_one_data_set
 from nibble_drake.analysis.gap.readers import read_csv_columns, read_mat_columns
 from nibble_drake.errors import InputError
+from nibble_drake.files import atomic_write_bytes
 from nibble_drake.units import MPH_TO_MPS
 
 __all__ = [
@@ -72,7 +73,7 @@ DEFAULT_RIG = "steering"
 identification models it)."""
 
 _KNOWN_KEYS = {"format", "test", "speed_mph", "imbalance", "shaker", "rig", "sample_rate_hz",
-               "channels", "vehicle", "notes"}
+               "channels", "vehicle", "notes", "data_set"}
 _RATE_TOLERANCE = 0.01
 
 
@@ -126,6 +127,7 @@ class Run:
     rig: str | None = None  # modal: the test setup (RIGS); None = DEFAULT_RIG
     vehicle: str | dict | None = None
     notes: str | None = None
+    data_set: str | None = None  # which data set (test campaign, synthetic truth) it is of
     extra: dict = dc.field(default_factory=dict)  # unknown metadata keys, kept
     source: Path | None = None  # the data file it was read from
     warnings: list = dc.field(default_factory=list)
@@ -170,6 +172,8 @@ class Run:
             meta["vehicle"] = self.vehicle
         if self.notes is not None:
             meta["notes"] = self.notes
+        if self.data_set is not None:
+            meta["data_set"] = self.data_set
         for key, value in self.extra.items():
             meta.setdefault(key, value)
         return meta
@@ -341,12 +345,17 @@ def _parse_meta(raw, src):
     if notes is not None and not isinstance(notes, str):
         notes = json.dumps(notes)
         warnings.append("notes: not a string, kept as JSON text")
+    data_set = raw.get("data_set")
+    if data_set is not None and (not isinstance(data_set, str) or not data_set.strip()):
+        raise RunFileError(f"{src}: data_set: expected a non-empty string (the data set the "
+                           f"run belongs to), got {json.dumps(data_set)[:40]}")
     extra = {k: v for k, v in raw.items() if k not in _KNOWN_KEYS}
     for key in sorted(extra, key=str):
         warnings.append(f"ignored unknown metadata key '{key}'")
     return dict(test=test, speed_mph=speed, imbalance=imbalance, shaker=shaker, rig=rig,
                 sample_rate_hz=rate, units=units, vehicle=vehicle, notes=notes,
-                extra=extra, warnings=warnings)
+                data_set=None if data_set is None else data_set.strip(), extra=extra,
+                warnings=warnings)
 
 
 # -------------------------------------------------------------------- loading
@@ -499,30 +508,15 @@ def load_runs(paths_or_dirs):
             continue
         seen.add(key)
         runs.append(load_run(f))
+    for entry in paths_or_dirs:
+        d = Path(entry)
+        if d.is_dir():
+            check_one_data_set(d, [r for r in runs if r.source is not None
+                                    and Path(r.source).resolve().parent == d.resolve()])
     return runs
 
 
 # -------------------------------------------------------------------- writing
-def _atomic_write(path, write):
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        _unlink_quietly(tmp)
-        raise
-
-
-def _unlink_quietly(tmp):
-    try:
-        os.unlink(tmp)
-    except OSError:
-        pass
-
-
 def _check_run(run):
     name = run.name or "run"
     if run.test not in TESTS:
@@ -587,12 +581,12 @@ def write_run(run, path, *, data_format="csv"):
         def write(fh):
             sio.savemat(fh, {"time_s": time, **dict(zip(names, file_values, strict=True))},
                         do_compression=True, oned_as="column")
-    _atomic_write(data_path, write)
+    atomic_write_bytes(data_path, write)
     other = Path(f"{stem}.{'mat' if data_format == 'csv' else 'csv'}")
     if other.exists():
         other.unlink()
     meta = run.metadata()
     meta["channels"] = units
     js = Path(f"{stem}.json")
-    _atomic_write(js, lambda fh: fh.write((json.dumps(meta, indent=2) + "\n").encode()))
+    atomic_write_bytes(js, lambda fh: fh.write((json.dumps(meta, indent=2) + "\n").encode()))
     return js

@@ -47,12 +47,14 @@ def threshold_line(ax, *, value=THRESHOLD_DPS2, label=THRESHOLD_LABEL, both_sign
         ax.axhline(-value, color="r", ls="--", lw=1.0)
 
 
-def labels_outside(fig, *, tolerance_px=1.0):
+def labels_outside(fig, *, tolerance_px=1.0, draw=True):
     """What of ``fig`` is drawn beyond its edge (cut): the axis labels, titles, figure texts
     and legends by their text, an axes' tick labels as ``'tick labels of axes K'``; an empty
     list when everything lies inside. Draws the figure to measure it (only the ticks inside
-    the view limits count: those are the ones drawn)."""
-    fig.canvas.draw()
+    the view limits count: those are the ones drawn); ``draw=False`` measures the last
+    drawing (e.g. just after ``savefig`` at the figure's own dpi)."""
+    if draw:
+        fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
     box = fig.bbox
 
@@ -100,11 +102,12 @@ def save_figure(fig, path, *, dpi=110):
 
     if not fig.get_constrained_layout():
         fig.tight_layout()
-    cut = labels_outside(fig)
+    fig.set_dpi(dpi)
+    fig.savefig(path, dpi="figure")  # one drawing, measured below as it was saved
+    cut = labels_outside(fig, draw=False)
     if cut:
         CUT_LABELS[str(path)] = cut
         sys.stderr.write(f"warning: {path}: label(s) cut at the figure's edge: "
                          f"{', '.join(cut[:3])}\n")
-    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return str(path)

@@ -334,6 +334,28 @@ def test_labels_outside_finds_a_cut_label():
     plt.close(fig)
 
 
+def test_save_figure_records_a_cut_label(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    import nibble_drake.plotting as plotting
+
+    plotting.CUT_LABELS.clear()
+    fig, ax = plt.subplots(figsize=(4, 3))
+    ax.plot([0, 1], [0, 1])
+    ax.set_ylabel("fits (N)")
+    plotting.save_figure(fig, tmp_path / "ok.png")
+    assert plotting.CUT_LABELS == {} and (tmp_path / "ok.png").stat().st_size > 1000
+    fig, ax = plt.subplots(figsize=(4, 3), layout="constrained")
+    ax.plot([0, 1], [0, 1])
+    fig.text(0.9, 0.5, "a text running off the right edge (m/s^2)")
+    plotting.save_figure(fig, tmp_path / "cut.png")
+    assert list(plotting.CUT_LABELS.values()) == [["a text running off the right edge (m/s^2)"]]
+    plotting.CUT_LABELS.clear()
+
+
 # -------------------------------------------------------------------- small things
 def test_simulated_time_progress_gives_time_left():
     import io

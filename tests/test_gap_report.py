@@ -463,3 +463,22 @@ def test_report_renders_in_headless_chromium(report, tmp_path):
     img = mpimg.imread(shot)
     assert img.shape[0] == 3000 and img.shape[1] == 1200
     assert float(np.std(img[:1500])) > 0.05  # not a blank page: text and figures drawn
+
+
+def test_report_of_a_nominal_truth_says_no_effect_is_needed(vehicle, stuck, tmp_path):
+    """Negative control: a nominal truth gives a page and a text without any effect, its
+    figures with the nominal model only."""
+    runs, _ = synth_runs(effect="none", seed=5, runs=RUNS, vehicle=vehicle, forward=stuck)
+    result = diagnose(runs, vehicle=vehicle, forward=stuck,
+                      effects=["strain_gauge_gain", "steering_dissipation"])
+    internal = result.pop("_internal")
+    assert result["effects"] == ["unexplained"] and not result["parameters"]
+    result["report"] = write_report(tmp_path, result, internal)
+    page = _parse((tmp_path / "report.html").read_text())
+    assert page.sections == list(SECTIONS)
+    verdict = page.text_of["verdict"]
+    assert "no effect is needed" in verdict or "unexplained" in verdict
+    assert "90 %:" not in verdict  # no parameter, no parameter interval
+    assert all("effects:" not in alt for _, alt in page.images)
+    text = "\n".join(diagnose_text(result))
+    assert "location:" in text and "effects: " in text

@@ -90,6 +90,7 @@ def animate_vehicle_mode(vlm, mode, path, *, amplitude=0.05, cycles=2, frames_pe
     points += [np.array([-0.8, 0.4, 0.9])]  # the steering wheel
     camera, target = camera_framing(points)
     mc.SetCameraPose(camera, target)
+    mc.SetProperty("/Grid", "visible", False)  # the 10 m floor grid dwarfs a 1 m model
     html = label_page(mc.StaticHtml(), mode_title(mode))
     with open(path, "w") as f:
         f.write(html)
@@ -104,7 +105,7 @@ def mode_title(mode):
     return text + (" [penalty mode]" if getattr(mode, "is_penalty", False) else "")
 
 
-def camera_framing(points, *, direction=(1.0, -1.4, 0.8), margin=1.1, fov_deg=75.0):
+def camera_framing(points, *, direction=(1.0, -1.4, 0.8), margin=1.0, fov_deg=75.0):
     """(camera position, target), m in the world frame, that frame ``points``: the target at
     the centre of their bounding box, the camera along ``direction`` at the distance where
     the bounding sphere (radius x ``margin``) fills the vertical field of view

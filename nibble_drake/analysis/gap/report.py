@@ -33,13 +33,15 @@ class Excitation:
     force), ``phase_rad`` (of the reference wheel's weights, or of the shaker force) and
     ``unit`` ('g' or 'N')."""
 
-    def __init__(self, size, phase_rad, unit, nominal=None):
+    def __init__(self, size, phase_rad, unit, nominal=None, text=None):
         self.size = float(size)
         self.phase_rad = float(phase_rad)
         self.unit = unit
         self.nominal = float(size if nominal is None else nominal)
         """The excitation as the test plan states it (the metadata's shaker amplitude, the
         grams): groups the runs in the figures; ``size`` (the logged force) divides."""
+        self.text = text or f"{self.nominal:g} {unit}"
+        """How a legend names it: ``'28 g'``, ``'L28+R28 g'`` (both rims), ``'100 N'``."""
 
 
 def excitation(feat):
@@ -55,8 +57,11 @@ def excitation(feat):
     side = getattr(feat.reference, "side", None) or (weights[0].wheel if weights else "left")
     own = [i for i in weights if i.wheel == side] or weights
     phasor = sum(i.mass_g * np.exp(1j * i.angle_rad) for i in own)
+    text = None
+    if len({i.wheel for i in weights}) > 1:
+        text = "+".join(f"{i.wheel[0].upper()}{i.mass_g:g}" for i in weights) + " g"
     return Excitation(sum(i.mass_g for i in weights),
-                      float(np.angle(phasor)) if abs(phasor) > 0 else 0.0, "g")
+                      float(np.angle(phasor)) if abs(phasor) > 0 else 0.0, "g", text=text)
 
 
 def normalised(phasor, exc, reference_size=None):
@@ -106,9 +111,12 @@ def channel_figure(channel, x, excitations, measured, models, *, modal, noise=No
     differ = sizes.min() <= 0 or sizes.max() / sizes.min() > 1.01
     absolute = channel == SW and not modal
     ref = _reference_size(sizes)
+    names = {}  # group size -> legend text
+    for e in excitations:
+        names.setdefault(round(e.nominal, 6), e.text)
     if absolute or not differ:
         scale_to = ref
-        amp_label = f"amplitude at {ref:g} {exc_unit} ({unit})"
+        amp_label = f"amplitude at {names[round(ref, 6)]} ({unit})"
     else:
         scale_to = None
         amp_label = f"amplitude per {exc_unit} ({unit}/{exc_unit})"
@@ -135,7 +143,7 @@ def channel_figure(channel, x, excitations, measured, models, *, modal, noise=No
             sel = ok if size is None else ok & np.isclose(ex_sorted, size)
             if not np.any(sel):
                 continue
-            tag = label if size is None else f"{label}, {size:g} {exc_unit}"
+            tag = label if size is None else f"{label}, {names[size]}"
             alpha = 1.0 if g_k == 0 else 0.55
             # a weight with one run only: a short level line at its point (a line of one
             # point would not show)
@@ -152,7 +160,7 @@ def channel_figure(channel, x, excitations, measured, models, *, modal, noise=No
         sel = np.isfinite(m) if size is None else np.isclose(ex_sorted, size) & np.isfinite(m)
         if not np.any(sel):
             continue
-        label = "measured" + (f", {size:g} {exc_unit}" if size is not None else "")
+        label = "measured" + (f", {names[size]}" if size is not None else "")
         ax1.errorbar(xs[sel], factor * np.abs(m[sel]),
                      yerr=None if err is None else 1.645 * factor * err[sel],
                      fmt=_MARKERS[k % len(_MARKERS)], color="k", ms=5, mfc="none",
@@ -163,7 +171,7 @@ def channel_figure(channel, x, excitations, measured, models, *, modal, noise=No
             ph = ref_ph + (ph - ref_ph + 180.0) % 360.0 - 180.0
         ax2.plot(xs[sel], ph, _MARKERS[k % len(_MARKERS)], color="k", ms=5, mfc="none")
     if absolute:
-        threshold_line(ax1)
+        threshold_line(ax1, label="400 deg/s^2 (barely acceptable)")
     ax1.set_ylim(bottom=0)
     group = "modal runs" if modal else "road/shop runs"
     ax1.set_title(f"{words}, order 1 ({group})", fontsize=11)

@@ -77,7 +77,7 @@ def _verdict(result):
     else:
         head = "The gap is <b>unexplained</b>: no effect of the library shrinks it enough."
     parts = [f"<p>{head}</p>", f"<p>{_e(_cap(where_line(result)))}.</p>"]
-    for name, details in effect_lines(result):
+    for name, details in effect_lines(result, max_channels=20):
         items = "".join(f"<li>{_e(d)}</li>" for d in details)
         parts.append(f'<div class="effect"><b>{_e(name)}</b><ul>{items}</ul></div>')
     parts.append(f"<p>{_e(_cap(how_far_line(result)))} (rms of the complex log ratio "

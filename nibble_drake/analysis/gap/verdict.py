@@ -97,9 +97,10 @@ def _where_it_acts(entry, max_channels=4):
     return " ".join(parts[:2]) + ("; " + parts[2] if len(parts) > 2 else "")
 
 
-def effect_lines(result):
+def effect_lines(result, *, max_channels=4):
     """One entry per selected effect: ``(head, [detail lines])`` with its parameters
-    (units, 90 % interval) and where it acts (channels, speeds, modal frequencies)."""
+    (units, 90 % interval) and where it acts (channels, at most ``max_channels`` named,
+    speeds, modal frequencies)."""
     effects = [e for e in result.get("effects", []) if e != "unexplained"]
     shown = effects or list(result.get("partial_effects") or [])
     params = result.get("parameters") or {}
@@ -112,7 +113,7 @@ def effect_lines(result):
         details = [parameter_text(p, v, intervals.get(name, {}).get(p))
                    for p, v in (params.get(name) or {}).items()]
         if entry:
-            details.append(_where_it_acts(entry))
+            details.append(_where_it_acts(entry, max_channels))
         out.append((head, details))
     return out
 

@@ -482,3 +482,18 @@ def test_report_of_a_nominal_truth_says_no_effect_is_needed(vehicle, stuck, tmp_
     assert all("effects:" not in alt for _, alt in page.images)
     text = "\n".join(diagnose_text(result))
     assert "location:" in text and "effects: " in text
+
+
+def test_the_steering_rig_sweep_reports_each_frequency():
+    """``steering_rig._run`` calls ``progress()`` once per frequency (the steering-rig and
+    backbone commands' ETA counts these)."""
+    from nibble_drake.diagrams import steering_rig as sr
+
+    class FakeRig:
+        def measure(self, f, force):
+            return {"amplitude": np.ones(len(sr.CHANNELS)),
+                    "phase_rad": np.zeros(len(sr.CHANNELS)), "settled": True}
+
+    calls = []
+    out = sr._run(FakeRig(), [13.0, 14.0, 15.0], 66.7, lambda: calls.append(1))
+    assert len(calls) == 3 and out["frequencies_hz"].size == 3

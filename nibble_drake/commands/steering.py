@@ -28,6 +28,7 @@ from nibble_drake.commands.common import (
     write_csv,
 )
 from nibble_drake.errors import InputError
+from nibble_drake.progress import Progress
 from nibble_drake.systems.compiled import LEAF_FORMS
 from nibble_drake.systems.friction import MODELS
 from nibble_drake.units import LBF_TO_N, rad_to_deg
@@ -88,8 +89,9 @@ def _steering_rig(args):
     force_n = force_lbf * LBF_TO_N
     print(f"steering-rig: {freqs.size} frequencies, {force_lbf:g} lbf, friction {model}",
           file=sys.stderr)
-    r = sweep_parallel(vehicle, freqs, force_amplitude_n=force_n, friction_model=model,
-                       jobs=jobs, settings=_settings(args))
+    with Progress(freqs.size, "steering-rig frequencies") as prog:
+        r = sweep_parallel(vehicle, freqs, force_amplitude_n=force_n, friction_model=model,
+                           jobs=jobs, settings=_settings(args), progress=prog.update)
     acc = rad_to_deg(r["sw_accel_amplitude"])
     f_peak, a_peak = peak_of(freqs, acc)
     lin = linear_resonance_hz(vehicle, friction_model=model, force_amplitude_n=force_n)
@@ -152,8 +154,9 @@ def _backbone(args):
     model = _model(args, vehicle)
     jobs = _jobs(args)
     print(f"backbone: {forces_lbf.size} force levels, friction {model}", file=sys.stderr)
-    r = backbone(vehicle, forces_lbf * LBF_TO_N, friction_model=model, jobs=jobs,
-                 settings=_settings(args))
+    with Progress(forces_lbf.size, "backbone force levels") as prog:
+        r = backbone(vehicle, forces_lbf * LBF_TO_N, friction_model=model, jobs=jobs,
+                     settings=_settings(args), progress=prog.update)
     err = r["resonance_hz"] - r["empirical_hz"]
     measured = (forces_lbf >= 2.0) & (forces_lbf <= 20.0)
     result = {

@@ -400,8 +400,9 @@ class _LinearStart:
 
 
 def sweep(vehicle, frequencies_hz, *, force_amplitude_n, friction_model=None,
-          settings: SweepSettings = None):
-    """Time-domain steady-state sweep (in the order given, warm-started).
+          settings: SweepSettings = None, progress=None):
+    """Time-domain steady-state sweep (in the order given, warm-started); ``progress()``
+    (optional) is called after each frequency.
 
     Returns:
         dict of arrays: "frequencies_hz", "sw_accel_amplitude" (rad/s^2), "sw_accel_phase"
@@ -414,10 +415,10 @@ def sweep(vehicle, frequencies_hz, *, force_amplitude_n, friction_model=None,
                              frequency_hz=float(np.atleast_1d(frequencies_hz)[0]),
                              leaf=settings.leaf)
     sim = RigSimulator(rig, settings, vehicle=vehicle, force_amplitude_n=force_amplitude_n)
-    return _run(sim, frequencies_hz, force_amplitude_n)
+    return _run(sim, frequencies_hz, force_amplitude_n, progress)
 
 
-def _run(sim, frequencies_hz, force_amplitude_n):
+def _run(sim, frequencies_hz, force_amplitude_n, progress=None):
     freqs = np.asarray(frequencies_hz, dtype=float)
     amps = np.zeros((freqs.size, len(CHANNELS)))
     phases = np.zeros_like(amps)
@@ -427,6 +428,8 @@ def _run(sim, frequencies_hz, force_amplitude_n):
         amps[i] = r["amplitude"]
         phases[i] = r["phase_rad"]
         settled.append(r["settled"])
+        if progress is not None:
+            progress()
     force_phase = phases[:, CHANNELS.index("shaker_force")]
     rel = np.angle(np.exp(1j * (phases - force_phase[:, None])))
     return {
@@ -483,29 +486,48 @@ __all__ = ["build_steering_rig", "linearize_rig", "linear_frf", "linear_resonanc
 
 
 def _sweep_chunk(a):
-    vehicle, freqs, force, model, settings = a
+    vehicle, freqs, force, model, settings, queue = a
     return sweep(vehicle, freqs, force_amplitude_n=force, friction_model=model,
-                 settings=settings)
+                 settings=settings, progress=None if queue is None else lambda: queue.put(1))
 
 
 def sweep_parallel(vehicle, frequencies_hz, *, force_amplitude_n, friction_model=None,
-                   settings: SweepSettings = None, jobs=2):
+                   settings: SweepSettings = None, jobs=2, progress=None):
     """:func:`sweep` split into ``jobs`` contiguous frequency chunks run in processes.
 
     Each chunk warm-starts itself (its first frequency settles from rest for longer), so
-    the result equals a single sweep to the settling tolerance.
+    the result equals a single sweep to the settling tolerance. ``progress()`` (optional)
+    is called in this process after each frequency of any chunk.
     """
     freqs = np.asarray(frequencies_hz, dtype=float)
     jobs = max(1, min(int(jobs), freqs.size // 8 or 1))
     if jobs == 1:
         return sweep(vehicle, freqs, force_amplitude_n=force_amplitude_n,
-                     friction_model=friction_model, settings=settings)
+                     friction_model=friction_model, settings=settings, progress=progress)
+    import multiprocessing
+    import queue as queue_lib
     from concurrent.futures import ProcessPoolExecutor
 
     chunks = np.array_split(freqs, jobs)
-    args = [(vehicle, c, force_amplitude_n, friction_model, settings) for c in chunks]
-    with ProcessPoolExecutor(max_workers=jobs) as ex:
-        parts = list(ex.map(_sweep_chunk, args))
+    manager = multiprocessing.Manager() if progress is not None else None
+    q = manager.Queue() if manager is not None else None
+    args = [(vehicle, c, force_amplitude_n, friction_model, settings, q) for c in chunks]
+    try:
+        with ProcessPoolExecutor(max_workers=jobs) as ex:
+            futures = [ex.submit(_sweep_chunk, a) for a in args]
+            while q is not None and not all(f.done() for f in futures):
+                try:
+                    q.get(timeout=0.5)
+                    progress()
+                except queue_lib.Empty:
+                    pass
+            parts = [f.result() for f in futures]
+        while q is not None and not q.empty():
+            q.get()
+            progress()
+    finally:
+        if manager is not None:
+            manager.shutdown()
     out = {k: np.concatenate([p[k] for p in parts])
            for k in ("frequencies_hz", "sw_accel_amplitude", "sw_accel_phase",
                      "sw_angle_phase", "settled")}

@@ -119,8 +119,9 @@ def _ordered(idx):
     return s.size == 3 and s[2] - s[0] == 2
 
 
-def backbone(vehicle, forces_n, *, friction_model=None, settings=None, jobs=1):
-    """Time-domain resonance per force level and eq. 5.6 beside it.
+def backbone(vehicle, forces_n, *, friction_model=None, settings=None, jobs=1, progress=None):
+    """Time-domain resonance per force level and eq. 5.6 beside it; ``progress()``
+    (optional) is called after each force level.
 
     Returns:
         dict with arrays "resonance_hz", "empirical_hz", "phase_resonance_hz",
@@ -131,10 +132,18 @@ def backbone(vehicle, forces_n, *, friction_model=None, settings=None, jobs=1):
     if jobs > 1 and len(forces) > 1:
         from concurrent.futures import ProcessPoolExecutor
 
+        results = []
         with ProcessPoolExecutor(max_workers=jobs) as ex:
-            results = list(ex.map(_one, args))
+            for r in ex.map(_one, args):  # in order: a level done when the map yields it
+                results.append(r)
+                if progress is not None:
+                    progress()
     else:
-        results = [_one(a) for a in args]
+        results = []
+        for a in args:
+            results.append(_one(a))
+            if progress is not None:
+                progress()
     emp = empirical_resonance_hz(np.array(forces), vehicle.friction.thesis)
     return {
         "resonance_hz": np.array([r["resonance_hz"] for r in results]),

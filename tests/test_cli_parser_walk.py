@@ -47,6 +47,7 @@ BASE = {
     ("synth-measured",): ([], {"--effect": "none", "--seed": "0", "--out": "synth"}),
     ("diagnose",): (["runs"], {}),
     ("diagnose-check",): ([], {"--cases": "2", "--seed": "0"}),
+    ("plan",): ([], {}),
     ("sensitivity",): ([], {}),
     ("tolerance",): ([], {}),
 }

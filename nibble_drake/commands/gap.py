@@ -4,7 +4,8 @@
 withheld truth (the key goes to ``DIR/truth.json`` only); ``diagnose`` locates
 the gap between the nominal model and measured runs, names the effect(s) that
 explain it on held-out conditions and says how far the gap shrinks;
-``diagnose-check`` runs the diagnosis blind on synthetic cases and scores it.
+``diagnose-check`` runs the diagnosis blind on synthetic cases and scores it; ``plan``
+chooses the first runs of a test (``diagnose --suggest`` the next ones).
 """
 
 from pathlib import Path
@@ -123,6 +124,12 @@ def _diagnose(args):
     quiet = os.environ.get("NIBBLE_DRAKE_QUIET") == "1"
     result = diagnose(runs, vehicle=vehicle, effects=args.effects,
                       progress=None if quiet else lambda m: sys.stderr.write(m + "\n"))
+    if args.suggest:
+        from nibble_drake.analysis.gap.plan import suggest_runs
+
+        result["suggested_runs"], result["suggestion_basis"] = suggest_runs(
+            result, args.suggest,
+            progress=None if quiet else lambda m: sys.stderr.write(m + "\n"))
     internal = result.pop("_internal")
     if out is not None:
         from nibble_drake.analysis.gap.report import write_report
@@ -136,6 +143,37 @@ def _diagnose(args):
     for r in result["ranking"][:5]:
         text.append(f"  {r['effect']:26s} held-out gap {r['heldout_gap_after']:.3f} "
                     f"shrink {r['shrink_fraction']:.2f}")
+    if result.get("suggested_runs") is not None:
+        text += suggestion_text(result["suggested_runs"], "suggested runs")
+    return result, "\n".join(text)
+
+
+def suggestion_text(runs, title):
+    """Lines for suggested runs: spec, the candidates it separates, the separation."""
+    lines = [f"{title}:"]
+    for r in runs:
+        sep = "" if r["expected_separation"] is None else \
+            f" ({r['expected_separation']:.1f} x noise)"
+        pairs = "; ".join(" vs ".join(p) for p in r["separates"])
+        lines.append(f"  {r['spec']:28s} separates {pairs or '-'}{sep}")
+    return lines
+
+
+def _plan(args):
+    import os
+    import sys
+
+    from nibble_drake.analysis.gap.plan import first_plan
+
+    vehicle = vehicle_from_args(args)
+    quiet = os.environ.get("NIBBLE_DRAKE_QUIET") == "1"
+    result = first_plan(vehicle, args.runs_count, effects=args.effects,
+                        progress=None if quiet else lambda m: sys.stderr.write(m + "\n"))
+    text = suggestion_text(result["suggested_runs"], "first plan")
+    least = result["least_separated"]
+    if least:
+        text.append(f"least separated after the plan: {' vs '.join(least['candidates'])} "
+                    f"({least['expected_separation_fit']:.1f}, fit-weighted)")
     return result, "\n".join(text)
 
 
@@ -191,7 +229,7 @@ def check_text(result):
 
 
 def register(sub):
-    """Add ``synth-measured``, ``diagnose`` and ``diagnose-check``."""
+    """Add ``synth-measured``, ``diagnose``, ``plan`` and ``diagnose-check``."""
     from nibble_drake.analysis.gap.synth import (
         DEFAULT_RUNS,
         OUTSIDE,
@@ -228,10 +266,31 @@ def register(sub):
     d.add_argument("--effects", nargs="+", metavar="NAME", default=None,
                    choices=list(EFFECTS),
                    help=f"effects to consider (default all: {', '.join(EFFECTS)})")
+    d.add_argument("--suggest", metavar="N", default=None,
+                   type=integer_type("--suggest", minimum=1, maximum=50),
+                   help="also suggest the N runs of the test plan that best separate the "
+                        "candidates left open and narrow the selected effects' parameters "
+                        "(suggested_runs; docs/gap.md)")
     add_vehicle(d)
     add_out(d)
     add_json(d)
     d.set_defaults(handler=_diagnose)
+
+    pl = sub.add_parser("plan", help="a first test plan: the runs that best separate the "
+                                     "library's effects",
+                        description="Before any run: choose the runs of the test plan "
+                                    "(road speeds and wheel weights, modal shaker frequency "
+                                    "and force) that best separate the nominal and the "
+                                    "library's effects at their typical size on this vehicle.")
+    pl.add_argument("--runs-count", metavar="N", default=6,
+                    type=integer_type("--runs-count", minimum=1, maximum=50),
+                    help="number of runs to plan (default 6)")
+    pl.add_argument("--effects", nargs="+", metavar="NAME", default=None,
+                    choices=list(EFFECTS),
+                    help=f"effects to separate (default all: {', '.join(EFFECTS)})")
+    add_vehicle(pl)
+    add_json(pl)
+    pl.set_defaults(handler=_plan)
 
     c = sub.add_parser("diagnose-check", help="blind check of diagnose on synthetic cases",
                        description="Generate cases (each library effect, none controls, "

@@ -55,8 +55,8 @@ from nibble_drake.errors import InputError
 from nibble_drake.params import SensorParams
 from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
 
-__all__ = ["CLOSE_RATIO", "D_WEIGHT", "TestPlan", "candidates_of", "first_plan",
-           "phasor_noise", "separation", "suggest_runs"]
+__all__ = ["CLOSE_RATIO", "D_WEIGHT", "NUISANCE_SCALE", "TestPlan", "candidates_of", "choose_runs",
+           "first_plan", "nuisance_hooks", "phasor_noise", "separation", "suggest_runs"]
 
 CLOSE_RATIO = 1.5
 """A ranked single effect is a candidate when its held-out gap is within this factor of
@@ -69,6 +69,11 @@ OFFSETS = np.radians([0.0, 90.0, 180.0, 270.0])
 """Mark offsets (rad) over which a both-rim run's separation is averaged."""
 USE_FACTOR = 10.0
 """A channel is used when its nominal order-1 amplitude exceeds this x its noise."""
+NUISANCE_SCALE = 0.03
+"""Relative standard deviation of the nominal model's own parameters allowed for in the
+choice (the scatter synth-measured draws: rack and SW inertia, torsion-bar stiffness,
+hydraulic damping, tire force transmission)."""
+NUISANCE_COUNT = 5
 RECORD_S, SETTLE_S, RATE_HZ = 3.0, 0.5, 1000.0
 """Record length (s), settle (s) and sample rate (Hz) of a planned run (sensor-model noise)."""
 
@@ -155,7 +160,7 @@ def phasor_noise(features=None, sensors=None, channels=None):
     return out
 
 
-def separation(pa, pb, noise, channels):
+def separation(pa, pb, noise, channels, floor=FIT_FLOOR):
     """(expected_separation, expected_separation_fit) squared, of two predictions
     ``{channel: {1: complex, 2: complex}}`` over ``channels`` (see the module text)."""
     pure = fit = 0.0
@@ -166,11 +171,52 @@ def separation(pa, pb, noise, channels):
         ma, mb = abs(a1), abs(b1)
         if ma > 0 and mb > 0:
             rel = s / math.sqrt(ma * mb)
-            fit += abs(np.log(a1 / b1)) ** 2 / (rel**2 + FIT_FLOOR**2)
+            fit += abs(np.log(a1 / b1)) ** 2 / (rel**2 + floor**2)
             fit += abs(pa[c][2] - pb[c][2]) ** 2 / (ma * mb) / (rel**2 + FIT_FLOOR_2**2)
         elif ma > 0 or mb > 0:
-            fit += 1.0 / FIT_FLOOR**2  # one of them predicts nothing here
+            fit += 1.0 / floor**2  # one of them predicts nothing here
     return pure, fit
+
+
+def _weighted_difference(pa, pb, noise, channels, floor=FIT_FLOOR):
+    """The fit-weighted difference of two predictions as a real vector (its squared norm
+    is :func:`separation`'s fit term when both predict something on every channel)."""
+    out = []
+    for c in channels:
+        a1, b1 = pa[c][1], pb[c][1]
+        ma, mb = abs(a1), abs(b1)
+        if ma == 0 or mb == 0:
+            out += [0.0] * 4
+            continue
+        rel = noise[c] / math.sqrt(ma * mb)
+        e1 = np.log(a1 / b1) / math.hypot(rel, floor)
+        e2 = (pa[c][2] - pb[c][2]) / math.sqrt(ma * mb) / math.hypot(rel, FIT_FLOOR_2)
+        out += [e1.real, e1.imag, e2.real, e2.imag]
+    return np.array(out, dtype=float)
+
+
+class _FixedDraw:
+    """A stand-in generator for synth's scatter hook: returns the given draws in order."""
+
+    def __init__(self, values):
+        self.values = list(values)
+
+    def normal(self, _loc, _scale):
+        return self.values.pop(0)
+
+
+def nuisance_hooks(scale=NUISANCE_SCALE):
+    """One ``core -> core`` hook per nuisance parameter of the synthesis's scatter
+    (synth._scatter_hook: rack and SW inertia, torsion-bar stiffness, hydraulic damping,
+    tire force transmission), each at +``scale`` (relative) with the others at 0."""
+    from nibble_drake.analysis.gap.synth import _scatter_hook
+
+    hooks = []
+    for i in range(NUISANCE_COUNT):
+        hook, _ = _scatter_hook(_FixedDraw([scale if j == i else 0.0
+                                            for j in range(NUISANCE_COUNT)]), scale)
+        hooks.append(hook)
+    return hooks
 
 
 @dc.dataclass
@@ -227,7 +273,7 @@ class _Planner:
     and the parameters' information per run."""
 
     def __init__(self, forward, candidates, plan, noise, channels, *, narrow=None,
-                 progress=None):
+                 nuisance=True, floor=FIT_FLOOR, progress=None):
         self.forward = forward
         self.candidates = candidates
         self.specs = plan.specs()
@@ -235,13 +281,20 @@ class _Planner:
         self.channels = channels
         self.pairs = [(i, j) for i in range(len(candidates)) for j in range(i + 1,
                                                                           len(candidates))]
-        self.narrow = narrow  # [(effect, values)] whose parameters are narrowed, or None
+        # index of the candidate whose parameters are narrowed (D-optimal), or None
+        self.narrow = narrow
         say = progress or (lambda _m: None)
+        self.hooks = nuisance_hooks() if nuisance else []
+        self.floor = floor
+        self.sizes = [len(_unit_x(c.combo)) for c in candidates]
+        self.priors = [_prior(self.sizes[i], self.sizes[j], len(self.hooks))
+                       for i, j in self.pairs]
+        self.terms = []
         n = len(self.specs)
         self.pure = np.zeros((n, len(self.pairs)))
         self.fit = np.zeros((n, len(self.pairs)))
         self.used = []
-        p = sum(len(e.parameters) for e, _ in narrow or ())
+        p = 0 if narrow is None else len(_unit_x(candidates[narrow].combo))
         self.info = np.zeros((n, p, p))
         for k, spec in enumerate(self.specs):
             if k % 50 == 0:
@@ -249,14 +302,16 @@ class _Planner:
                     "candidates")
             self._one(k, spec)
 
-    def predictions(self, spec, combo):
+    def predictions(self, spec, combo, core_hook=None):
         """Predictions of a plan run under ``combo``: a list (one per mark offset for a
         both-rim run, else one)."""
         run = run_of(spec)
         both = len({w for w, _, _ in spec.weights}) == 2
         if not both:
-            return [self.forward.predict(run, effects=combo, channels=self.channels)]
-        parts = self.forward.predict(run, effects=combo, channels=self.channels, parts=True)
+            return [self.forward.predict(run, effects=combo, channels=self.channels,
+                                         core_hook=core_hook)]
+        parts = self.forward.predict(run, effects=combo, channels=self.channels, parts=True,
+                                     core_hook=core_hook)
         return [combine(parts, np.exp(1j * d)) for d in OFFSETS]
 
     def _one(self, k, spec):
@@ -266,20 +321,71 @@ class _Planner:
         used = [c for c in self.channels
                 if np.mean([abs(p[c][1]) for p in nominal]) > USE_FACTOR * self.noise[c]]
         self.used.append(used)
+        if not used:
+            self.terms.append(None)
+            return
         for q, (i, j) in enumerate(self.pairs):
-            vals = [separation(a, b, self.noise, used)
-                    for a, b in zip(preds[i], preds[j], strict=True)]
-            self.pure[k, q] = np.mean([v[0] for v in vals])
-            self.fit[k, q] = np.mean([v[1] for v in vals])
-        if self.narrow and used:
-            J = self.jacobian(spec, used)
-            self.info[k] = J.T @ J
+            self.pure[k, q] = np.mean([separation(a, b, self.noise, used, self.floor)[0]
+                                       for a, b in zip(preds[i], preds[j], strict=True)])
+        shifted = [self.predictions(spec, [], core_hook=h) for h in self.hooks]
+        jacs = [_jacobians(lambda combo: self.predictions(spec, combo), c.combo, used,
+                           self.noise, self.floor) if c.combo else None
+                for c in self.candidates]
+        terms = _pair_terms(preds, nominal, shifted, jacs, self.noise, used, self.floor,
+                            self.pairs, self.sizes, len(self.hooks))
+        self.terms.append(terms)
+        for q, t in enumerate(terms):
+            self.fit[k, q] = _distance(t, self.priors[q])
+        if self.narrow is not None:
+            self.info[k] = _info(jacs[self.narrow], used)
 
-    def jacobian(self, spec, used):
-        """Weighted residual Jacobian (rows: channels x re/im x offsets; columns: unit-scaled
-        parameters of ``narrow``) of a plan run, by central differences."""
-        return _jacobian(self.forward, lambda combo: self.predictions(spec, combo),
-                         self.narrow, used, self.noise)
+
+def _pair_terms(preds, nominal, shifted, jacs, noise, used, floor, pairs, sizes, n_nuis):
+    """Per candidate pair ``(a, b)``: the least-squares terms ``(d.d, G^T d, G^T G)`` of one
+    run, ``d`` the fit-weighted difference of the two predictions and ``G`` its Jacobian
+    with respect to the parameters that may absorb it: a's and b's own parameters (a refit)
+    and the nominal model's nuisance parameters (one standard deviation each). Mean over the
+    used channels (the diagnosis's gap is an rms over channels) and over mark offsets."""
+    n_off, rows = len(nominal), 4 * len(used)
+    scale = 1.0 / (n_off * len(used))
+    nuis = []
+    for o in range(n_off):
+        if shifted:
+            nuis.append(np.array([_weighted_difference(sh[o], nominal[o], noise, used, floor)
+                                  for sh in shifted]).T)
+        else:
+            nuis.append(np.zeros((rows, n_nuis)))
+    out = []
+    for i, j in pairs:
+        m = sizes[i] + sizes[j] + n_nuis
+        c, bv, A = 0.0, np.zeros(m), np.zeros((m, m))
+        for o in range(n_off):
+            ja = jacs[i][o] if jacs[i] is not None else np.zeros((rows, 0))
+            jb = jacs[j][o] if jacs[j] is not None else np.zeros((rows, 0))
+            G = np.hstack([ja, -jb, nuis[o]])
+            d = _weighted_difference(preds[i][o], preds[j][o], noise, used, floor)
+            c += float(d @ d)
+            bv += G.T @ d
+            A += G.T @ G
+        out.append((c * scale, bv * scale, A * scale))
+    return out
+
+
+def _distance(terms, prior):
+    """Squared distance left after the absorbing parameters are fitted (ridge with the
+    precision ``prior``): ``d.d - b^T (A + P)^-1 b``."""
+    c, bv, A = terms
+    if bv.size == 0:
+        return max(c, 0.0)
+    return max(float(c - bv @ np.linalg.solve(A + np.diag(prior), bv)), 0.0)
+
+
+def _info(jac, used):
+    """Gauss-Newton information (unit-scaled parameters) of one run in the units of
+    :func:`_pair_terms` (mean over channels and offsets)."""
+    if jac is None or not used:
+        return 0.0
+    return sum(J.T @ J for J in jac) / (len(jac) * len(used))
 
 
 def _unit_combo(narrow, x):
@@ -305,58 +411,76 @@ def _unit_x(narrow):
 
 STEP = 0.01
 """Finite-difference step of the parameters' Jacobian (unit scale)."""
+PRIOR_STD = 0.5
+"""Prior standard deviation of a unit-scaled parameter (its bounds) in the covariances."""
 
 
-def _jacobian(forward, predict, narrow, used, noise):
-    """Rows: for each prediction (offset) and used channel, Re/Im of d log p1 / dx x the
-    fit weight (order 2 likewise, relative to |p1|); columns: unit-scaled parameters."""
-    x0 = _unit_x(narrow)
-    base = predict(_unit_combo(narrow, x0))
+def _jacobians(predict, combo, used, noise, floor=FIT_FLOOR):
+    """Per prediction (mark offset): rows for each used channel Re/Im of d log p1 / dx x the
+    fit weight (order 2 likewise, relative to |p1|); columns the unit-scaled parameters of
+    ``combo``, by central differences (one-sided at a bound)."""
+    x0 = _unit_x(combo)
+    base = predict(_unit_combo(combo, x0))
     cols = []
     for i in range(len(x0)):
         lo, hi = max(x0[i] - STEP, 0.0), min(x0[i] + STEP, 1.0)
         xa, xb = x0.copy(), x0.copy()
         xa[i], xb[i] = lo, hi
-        pa, pb = predict(_unit_combo(narrow, xa)), predict(_unit_combo(narrow, xb))
-        col = []
-        for p0, a, b in zip(base, pa, pb, strict=True):
-            for c in used:
-                m = abs(p0[c][1])
-                if m == 0 or abs(a[c][1]) == 0 or abs(b[c][1]) == 0:
-                    col += [0.0] * 4
-                    continue
-                rel = noise[c] / m
-                d1 = np.log(b[c][1] / a[c][1]) / (hi - lo) / math.hypot(rel, FIT_FLOOR)
-                d2 = (b[c][2] - a[c][2]) / m / (hi - lo) / math.hypot(rel, FIT_FLOOR_2)
-                col += [d1.real, d1.imag, d2.real, d2.imag]
-        cols.append(col)
-    J = np.array(cols, dtype=float).T
-    return J / math.sqrt(len(base))  # offsets averaged
+        pa, pb = predict(_unit_combo(combo, xa)), predict(_unit_combo(combo, xb))
+        cols.append([(_weighted_difference(b, a, noise, used, floor) / (hi - lo))
+                     for a, b in zip(pa, pb, strict=True)])
+    if not cols:
+        return [np.zeros((4 * len(used), 0)) for _ in base]
+    return [np.array([cols[i][o] for i in range(len(x0))]).T for o in range(len(base))]
 
 
-def _present(result, candidates, noise, narrow):
-    """Pairwise fit separations (squared) of the candidates on the present runs, and the
-    parameters' information there."""
+def _prior(pa, pb, n_nuis):
+    """Prior precision of the absorbing parameters: a candidate's unit-scaled parameters
+    :data:`PRIOR_STD`, the nuisance parameters one (their unit is one standard deviation)."""
+    return np.array([1.0 / PRIOR_STD**2] * (pa + pb) + [1.0] * n_nuis)
+
+
+def _covariance(info):
+    p = info.shape[0]
+    return np.linalg.inv(info + np.eye(p) / PRIOR_STD**2)
+
+
+def _present(result, candidates, noise, narrow, floor=FIT_FLOOR):
+    """On the present runs: the pairwise least-squares terms (:func:`_pair_terms`, summed
+    over runs) and the narrowed candidate's (index ``narrow``) parameter information."""
     internal = result["_internal"]
     problem = internal["problem"]
     features = internal["features"]
     idx = list(range(len(features)))
     preds = [problem.predictions(idx, c.combo) for c in candidates]
     pairs = [(i, j) for i in range(len(candidates)) for j in range(i + 1, len(candidates))]
-    s0 = np.zeros(len(pairs))
-    p = len(_unit_x(narrow)) if narrow else 0
-    info = np.zeros((p, p))
+    sizes = [len(_unit_x(c.combo)) for c in candidates]
+    hooks = nuisance_hooks()
+    total = None
+    info = np.zeros((sizes[narrow],) * 2) if narrow is not None else np.zeros((0, 0))
     for r, f in enumerate(features):
         own = {c: f.noise[c][1] for c in f.noise}
         used = sorted(c for c in problem.mask[r]
                       if abs(f.phasors[c][1]) > USE_FACTOR * own[c])
-        for q, (i, j) in enumerate(pairs):
-            s0[q] += separation(preds[i][r], preds[j][r], own, used)[1]
-        if narrow and used:
-            J = _jacobian(problem.forward, lambda combo, r=r: problem.predictions([r], combo),
-                          narrow, used, own)
-            info += J.T @ J
-    return s0, info
+        if not used:
+            continue
+        nominal = problem.predictions([r], [])
+        shifted = []
+        if not f.needs_alignment:
+            shifted = [[problem.forward.predict(f.run, channels=used, reference=f.reference,
+                                                core_hook=h)] for h in hooks]
+        jacs = [_jacobians(lambda combo, r=r: problem.predictions([r], combo), c.combo,
+                           used, own, floor) if c.combo else None for c in candidates]
+        terms = _pair_terms([[p[r]] for p in preds], nominal, shifted, jacs, own, used, floor,
+                            pairs, sizes, len(hooks))
+        total = terms if total is None else [tuple(x + y for x, y in zip(t0, t1, strict=True))
+                                             for t0, t1 in zip(total, terms, strict=True)]
+        if narrow is not None:
+            info = info + _info(jacs[narrow], used)
+    if total is None:
+        total = [(0.0, np.zeros(sizes[i] + sizes[j] + len(hooks)),
+                  np.zeros((sizes[i] + sizes[j] + len(hooks),) * 2)) for i, j in pairs]
+    return total, info
 
 
 def _confusion(s):
@@ -367,14 +491,14 @@ def _logdet(info):
     p = info.shape[0]
     if p == 0:
         return 0.0
-    sign, val = np.linalg.slogdet(info + 1e-6 * np.eye(p))
+    sign, val = np.linalg.slogdet(info + np.eye(p) / PRIOR_STD**2)
     return float(val) if sign > 0 else -1e300
 
 
 def _stds(narrow, info):
     """Standard deviations (physical units) of the parameters from the information."""
     p = info.shape[0]
-    cov = np.linalg.pinv(info + 1e-9 * np.eye(p))
+    cov = _covariance(info) if p else np.zeros((0, 0))
     out, k = {}, 0
     for eff, _ in narrow:
         d = out.setdefault(eff.name, {})
@@ -385,11 +509,21 @@ def _stds(narrow, info):
     return out
 
 
-def _greedy(planner, s0, info0, n, progress=None):
-    """Choose ``n`` plan runs greedily; return the suggestion dicts and the accumulated
-    pairwise fit separations (squared)."""
+def _add(t0, t1):
+    return tuple(x + y for x, y in zip(t0, t1, strict=True))
+
+
+def _greedy(planner, terms0, info0, n, progress=None):
+    """Choose ``n`` plan runs greedily; return the suggestion dicts and the pairwise
+    squared distances over the present and the chosen runs."""
     say = progress or (lambda _m: None)
-    s = np.array(s0, dtype=float)
+    terms = list(terms0)
+    npairs = len(planner.pairs)
+
+    def dist(ts):
+        return np.array([_distance(t, planner.priors[q]) for q, t in enumerate(ts)])
+
+    s = dist(terms)
     info = np.array(info0, dtype=float)
     p = info.shape[0]
     chosen, out = set(), []
@@ -397,51 +531,55 @@ def _greedy(planner, s0, info0, n, progress=None):
     for step in range(n):
         conf = _confusion(s)
         ld = _logdet(info)
-        best, best_score = None, -math.inf
+        best, best_score, best_s = None, -math.inf, None
         for k in range(len(planner.specs)):
             if k in chosen or not planner.used[k]:
                 continue
-            score = conf - _confusion(s + planner.fit[k])
+            s_new = dist([_add(terms[q], planner.terms[k][q]) for q in range(npairs)])
+            score = conf - _confusion(s_new)
             if p:
                 score += D_WEIGHT * 0.5 * (_logdet(info + planner.info[k]) - ld) / p
             if score > best_score + 1e-12:
-                best, best_score = k, score
+                best, best_score, best_s = k, score, s_new
         if best is None:
             break
         chosen.add(best)
         k = best
         spec = planner.specs[k]
-        drops = [ndtr(-math.sqrt(s[q]) / 2) - ndtr(-math.sqrt(s[q] + planner.fit[k, q]) / 2)
-                 for q in range(len(planner.pairs))]
-        order = sorted(range(len(planner.pairs)), key=lambda q: -drops[q])
+        drops = [ndtr(-math.sqrt(s[q]) / 2) - ndtr(-math.sqrt(best_s[q]) / 2)
+                 for q in range(npairs)]
+        order = sorted(range(npairs), key=lambda q: -drops[q])
         separates = []
         for q in order:
             open_pair = ndtr(-math.sqrt(s[q]) / 2) > 0.01
             if drops[q] > 1e-4 and (not separates or (open_pair and
-                                                      math.sqrt(planner.fit[k, q]) >= 2.0)):
+                                                      math.sqrt(planner.fit[k, q]) >= 1.0)):
                 separates.append(q)
-        if not separates and planner.pairs:  # all resolved: the closest pair left
-            separates = [int(np.argmin(s))]
+        if not separates and npairs:  # all resolved: the closest pair left
+            separates = [int(np.argmin(best_s))]
+        first = separates[0] if separates else None
         entry = {
             "spec": spec.spec(),
             "separates": [[names[planner.pairs[q][0]], names[planner.pairs[q][1]]]
                           for q in separates],
-            "expected_separation": (round(math.sqrt(planner.pure[k, separates[0]]), 4)
-                                    if separates else None),
-            "expected_separation_fit": (round(math.sqrt(planner.fit[k, separates[0]]), 4)
-                                        if separates else None),
+            "expected_separation": (None if first is None else
+                                    round(math.sqrt(planner.pure[k, first]), 4)),
+            "expected_separation_fit": (None if first is None else
+                                        round(math.sqrt(planner.fit[k, first]), 4)),
             "separations": [{"candidates": [names[i], names[j]],
                              "expected_separation": round(math.sqrt(planner.pure[k, q]), 4),
-                             "expected_separation_fit": round(math.sqrt(planner.fit[k, q]), 4)}
+                             "expected_separation_fit": round(math.sqrt(planner.fit[k, q]), 4),
+                             "separation_with_previous_fit": round(math.sqrt(best_s[q]), 4)}
                             for q, (i, j) in enumerate(planner.pairs)],
             "channels": list(planner.used[k]),
             "noise": {c: planner.noise[c] for c in planner.used[k]},
             "confusion_before": round(conf, 6),
-            "confusion_after": round(_confusion(s + planner.fit[k]), 6),
+            "confusion_after": round(_confusion(best_s), 6),
         }
         if p:
-            before = _stds(planner.narrow, info)
-            after = _stds(planner.narrow, info + planner.info[k])
+            combo = planner.candidates[planner.narrow].combo
+            before = _stds(combo, info)
+            after = _stds(combo, info + planner.info[k])
             entry["narrows"] = {e: {par: {"std_before": round(before[e][par], 6),
                                           "std_after": round(after[e][par], 6)}
                                     for par in before[e]} for e in before}
@@ -449,7 +587,8 @@ def _greedy(planner, s0, info0, n, progress=None):
             entry["narrows"] = {}
         out.append(entry)
         say(f"suggest: run {step + 1}/{n}: {entry['spec']}")
-        s = s + planner.fit[k]
+        terms = [_add(terms[q], planner.terms[k][q]) for q in range(npairs)]
+        s = best_s
         info = info + planner.info[k]
     return out, s
 
@@ -479,42 +618,64 @@ def suggest_runs(result, n, *, plan=None, progress=None):
     narrow = None
     sel = [c for c in cands if c.origin == "selected"]
     if sel:
-        narrow = sel[0].combo
+        narrow = cands.index(sel[0])
     elif len(cands) > 1:
-        narrow = cands[1].combo  # the best-ranked effect
-    s0, info0 = _present(result, cands, noise, narrow)
-    planner = _Planner(forward, cands, plan, noise, channels, narrow=narrow, progress=progress)
-    runs, _ = _greedy(planner, s0, info0, int(n), progress=progress)
+        narrow = 1  # the best-ranked effect
+    # the data's own misfit level: the best candidate's held-out gap (rms log ratio), when
+    # above the fit's floor, is what a difference must beat to move the diagnosis
+    fitted = [c.heldout_gap for c in cands if c.name != "none" and c.heldout_gap]
+    floor = max([FIT_FLOOR, *fitted[:1]]) if not sel else max(FIT_FLOOR, min(fitted))
+    terms0, info0 = _present(result, cands, noise, narrow, floor)
+    planner = _Planner(forward, cands, plan, noise, channels, narrow=narrow, floor=floor,
+                       progress=progress)
+    runs, _ = _greedy(planner, terms0, info0, int(n), progress=progress)
+    s0 = [_distance(t, planner.priors[q]) for q, t in enumerate(terms0)]
     basis = {"candidates": [c.to_dict() for c in cands], "test_plan": plan.to_dict(),
-             "narrowed": [e.name for e, _ in narrow or ()],
+             "floor": round(floor, 5),
+             "narrowed": [] if narrow is None else [e.name for e, _ in cands[narrow].combo],
              "present_separation_fit": {f"{cands[i].name}|{cands[j].name}":
                                         round(math.sqrt(s0[q]), 4)
                                         for q, (i, j) in enumerate(planner.pairs)}}
     return runs, basis
 
 
+def choose_runs(forward, candidates, n, *, plan=None, noise=None, channels=None,
+                progress=None):
+    """The greedy choice of ``n`` runs of ``plan`` among explicit ``candidates``
+    (``{name: [(effect, values)]}``, ``"none"`` = ``[]``) from zero separation, with
+    ``noise`` (``{channel: SI}``, default the sensor model's :func:`phasor_noise`) on
+    ``channels`` (default all the model predicts). Returns ``(suggested_runs, planner)``."""
+    plan = plan or TestPlan()
+    cands = [c if isinstance(c, Candidate) else Candidate(c, list(candidates[c]), "given")
+             for c in candidates]
+    channels = sorted(channels or MODEL_OUTPUTS)
+    noise = noise or phasor_noise(None, forward.sensors, channels)
+    planner = _Planner(forward, cands, plan, noise, channels, progress=progress)
+    zero = [(0.0, np.zeros(len(pr)), np.zeros((len(pr), len(pr)))) for pr in planner.priors]
+    runs, s = _greedy(planner, zero, np.zeros((0, 0)), int(n), progress=progress)
+    planner.accumulated = s
+    return runs, planner
+
+
 def first_plan(vehicle, n, *, plan=None, effects=None, forward=None, progress=None):
     """``nibble-drake plan``: before any run, the ``n`` runs of ``plan`` that best separate
     the library's effects (each at its typical visible size, ``synth_magnitude``) and the
-    nominal from each other on this vehicle: the same greedy choice from zero separation
-    (it raises the least separated pairs first), noise from the sensor model."""
+    nominal from each other on this vehicle: the greedy choice from zero separation (it
+    raises the least separated pairs first), noise from the sensor model."""
     plan = plan or TestPlan()
     forward = forward or ForwardModel(vehicle)
     names = list(effects or EFFECTS)
-    cands = [Candidate("none", [], "nominal")]
-    cands += [Candidate(nm, [(effect_by_name(nm), dict(effect_by_name(nm).synth_magnitude))],
-                        "library") for nm in names]
-    channels = sorted(MODEL_OUTPUTS)
-    noise = phasor_noise(None, forward.sensors, channels)
-    planner = _Planner(forward, cands, plan, noise, channels, progress=progress)
-    s0 = np.zeros(len(planner.pairs))
-    runs, s = _greedy(planner, s0, np.zeros((0, 0)), int(n), progress=progress)
+    cands = {"none": []}
+    for nm in names:
+        eff = effect_by_name(nm)
+        cands[nm] = [(eff, dict(eff.synth_magnitude))]
+    runs, planner = choose_runs(forward, cands, n, plan=plan, progress=progress)
+    s = planner.accumulated
     least = int(np.argmin(s)) if len(s) else None
-    return {"suggested_runs": runs, "candidates": [c.to_dict() for c in cands],
+    names = [c.name for c in planner.candidates]
+    return {"suggested_runs": runs, "candidates": [c.to_dict() for c in planner.candidates],
             "test_plan": plan.to_dict(),
             "least_separated": None if least is None else {
-                "candidates": [cands[planner.pairs[least][0]].name,
-                               cands[planner.pairs[least][1]].name],
+                "candidates": [names[planner.pairs[least][0]], names[planner.pairs[least][1]]],
                 "expected_separation_fit": round(math.sqrt(s[least]), 4)},
             "confusion_after": round(_confusion(s), 6)}
-

@@ -74,6 +74,12 @@ NUISANCE_SCALE = 0.03
 choice (the scatter synth-measured draws: rack and SW inertia, torsion-bar stiffness,
 hydraulic damping, tire force transmission)."""
 NUISANCE_COUNT = 5
+NUISANCE_KEYS = ("rack_m", "sw_m", "k_tbar", "c_d", "tire")
+NUISANCE_MODE = "whiten"
+"""How the nuisance enters the separation: ``"whiten"`` (each channel's variance raised by
+what the nuisance moves it, at one standard deviation: the diagnosis leaves the nuisance in
+its residual) or ``"fit"`` (the nuisance as global parameters fitted with the candidates'
+own, unit prior)."""
 RECORD_S, SETTLE_S, RATE_HZ = 3.0, 0.5, 1000.0
 """Record length (s), settle (s) and sample rate (Hz) of a planned run (sensor-model noise)."""
 
@@ -287,7 +293,7 @@ class _Planner:
         self.hooks = nuisance_hooks() if nuisance else []
         self.floor = floor
         self.sizes = [len(_unit_x(c.combo)) for c in candidates]
-        self.priors = [_prior(self.sizes[i], self.sizes[j], len(self.hooks))
+        self.priors = [_prior(self.sizes[i], self.sizes[j], _n_nuis(self.hooks))
                        for i, j in self.pairs]
         self.terms = []
         n = len(self.specs)
@@ -332,7 +338,7 @@ class _Planner:
                            self.noise, self.floor) if c.combo else None
                 for c in self.candidates]
         terms = _pair_terms(preds, nominal, shifted, jacs, self.noise, used, self.floor,
-                            self.pairs, self.sizes, len(self.hooks))
+                            self.pairs, self.sizes, _n_nuis(self.hooks))
         self.terms.append(terms)
         for q, t in enumerate(terms):
             self.fit[k, q] = _distance(t, self.priors[q])
@@ -348,13 +354,20 @@ def _pair_terms(preds, nominal, shifted, jacs, noise, used, floor, pairs, sizes,
     used channels (the diagnosis's gap is an rms over channels) and over mark offsets."""
     n_off, rows = len(nominal), 4 * len(used)
     scale = 1.0 / (n_off * len(used))
-    nuis = []
+    nuis, white = [], []
     for o in range(n_off):
         if shifted:
-            nuis.append(np.array([_weighted_difference(sh[o], nominal[o], noise, used, floor)
-                                  for sh in shifted]).T)
+            nz = np.array([_weighted_difference(sh[o], nominal[o], noise, used, floor)
+                           for sh in shifted]).T
         else:
-            nuis.append(np.zeros((rows, n_nuis)))
+            nz = np.zeros((rows, len(NUISANCE_KEYS)))
+        if NUISANCE_MODE == "fit":
+            nuis.append(nz)
+            white.append(np.ones(rows))
+        else:  # the nuisance as extra variance of each component (the diagnosis leaves it
+            # in the residual; it does not fit it)
+            nuis.append(np.zeros((rows, 0)))
+            white.append(1.0 / np.sqrt(1.0 + np.sum(nz**2, axis=1)))
     out = []
     for i, j in pairs:
         m = sizes[i] + sizes[j] + n_nuis
@@ -362,8 +375,8 @@ def _pair_terms(preds, nominal, shifted, jacs, noise, used, floor, pairs, sizes,
         for o in range(n_off):
             ja = jacs[i][o] if jacs[i] is not None else np.zeros((rows, 0))
             jb = jacs[j][o] if jacs[j] is not None else np.zeros((rows, 0))
-            G = np.hstack([ja, -jb, nuis[o]])
-            d = _weighted_difference(preds[i][o], preds[j][o], noise, used, floor)
+            G = np.hstack([ja, -jb, nuis[o]]) * white[o][:, None]
+            d = _weighted_difference(preds[i][o], preds[j][o], noise, used, floor) * white[o]
             c += float(d @ d)
             bv += G.T @ d
             A += G.T @ G
@@ -434,6 +447,11 @@ def _jacobians(predict, combo, used, noise, floor=FIT_FLOOR):
     return [np.array([cols[i][o] for i in range(len(x0))]).T for o in range(len(base))]
 
 
+def _n_nuis(hooks):
+    """Number of nuisance columns fitted in the separation (0 when whitened)."""
+    return len(hooks) if NUISANCE_MODE == "fit" else 0
+
+
 def _prior(pa, pb, n_nuis):
     """Prior precision of the absorbing parameters: a candidate's unit-scaled parameters
     :data:`PRIOR_STD`, the nuisance parameters one (their unit is one standard deviation)."""
@@ -472,14 +490,14 @@ def _present(result, candidates, noise, narrow, floor=FIT_FLOOR):
         jacs = [_jacobians(lambda combo, r=r: problem.predictions([r], combo), c.combo,
                            used, own, floor) if c.combo else None for c in candidates]
         terms = _pair_terms([[p[r]] for p in preds], nominal, shifted, jacs, own, used, floor,
-                            pairs, sizes, len(hooks))
+                            pairs, sizes, _n_nuis(hooks))
         total = terms if total is None else [tuple(x + y for x, y in zip(t0, t1, strict=True))
                                              for t0, t1 in zip(total, terms, strict=True)]
         if narrow is not None:
             info = info + _info(jacs[narrow], used)
     if total is None:
-        total = [(0.0, np.zeros(sizes[i] + sizes[j] + len(hooks)),
-                  np.zeros((sizes[i] + sizes[j] + len(hooks),) * 2)) for i, j in pairs]
+        m = [sizes[i] + sizes[j] + _n_nuis(hooks) for i, j in pairs]
+        total = [(0.0, np.zeros(k), np.zeros((k, k))) for k in m]
     return total, info
 
 

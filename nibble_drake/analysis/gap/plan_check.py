@@ -1,10 +1,11 @@
 """Acceptance of the test planning (issue 18): suggested runs against random runs.
 
 A case is a withheld truth (one library effect at a magnitude, a nuisance seed) and a few
-first runs (:data:`FIRST_RUNS` road runs, 28 g on the left rim, at speeds drawn from the
-test plan). Cases whose first diagnosis is already right and sure are not ambiguous and
-are skipped (counted): a case is kept when the first diagnosis names the wrong effects, or
-when its two best-ranked candidates' held-out gaps are within
+first runs (:data:`FIRST_RUNS` road runs, 28 g on the left rim, at consecutive speeds of
+the test plan, 2.5 mph apart, from a random start: a test that covered one speed band).
+Cases whose first diagnosis is already right and sure are not ambiguous and are skipped
+(counted): a case is kept when the first diagnosis names the wrong effects, or when its
+two best-ranked candidates' held-out gaps are within
 :data:`~nibble_drake.analysis.gap.plan.CLOSE_RATIO` of each other. For each kept case,
 :data:`ADDED` runs are added twice, each time synthesised from the same truth with the same
 seed (the same nuisance draw; the first runs come out identical): the ``--suggest`` runs of
@@ -25,9 +26,11 @@ __all__ = ["ADDED", "FIRST_RUNS", "case_list", "run_case", "suggestion_check"]
 
 FIRST_RUNS = 3
 ADDED = 3
-MAGNITUDE = (0.3, 0.8)
-"""Range of the truth's magnitude (x the typical visible size): small effects, so that a
-few runs leave the diagnosis unsure."""
+MAGNITUDE = (0.6, 1.2)
+"""Range of the truth's magnitude (x the typical visible size). Smaller effects (0.3-0.8)
+sit at the level of the nuisance scatter on every run of the plan (a 3 % parameter scatter
+moves the channels by 0.035-0.048 rms log ratio, as much as such an effect): there the
+diagnosis's verdict follows the nuisance draw whatever runs are added (measured: docs/gap.md)."""
 
 _STATE = {}
 
@@ -42,11 +45,11 @@ def case_list(n, seed):
     speeds = list(TestPlan().speeds_mph)
     out = []
     for i in range(n):
+        start = int(rng.integers(0, len(speeds) - FIRST_RUNS + 1))
         out.append({"effect": names[i % len(names)],
                     "magnitude": float(rng.uniform(*MAGNITUDE)),
                     "seed": int(rng.integers(0, 2**31 - 1)),
-                    "speeds_mph": sorted(float(s) for s in
-                                         rng.choice(speeds, FIRST_RUNS, replace=False)),
+                    "speeds_mph": [float(s) for s in speeds[start:start + FIRST_RUNS]],
                     "random_seed": int(rng.integers(0, 2**31 - 1))})
     return out
 

@@ -27,15 +27,17 @@ from nibble_drake.vehicle import load_vehicle  # noqa: E402
 
 
 def timing(vehicle):
-    """Seconds of the 12-run thesis diagnosis and of ``suggest_runs(.., 3)`` after it."""
+    """Seconds (wall and CPU of this process) of the 12-run thesis diagnosis and of
+    ``suggest_runs(.., 3)`` after it."""
     runs, _ = synth_runs(effect="steering_dissipation+strain_gauge_gain", seed=7, runs="12",
                          vehicle=vehicle)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = diagnose(runs, vehicle=vehicle)
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     suggested, basis = suggest_runs(res, 3)
-    t2 = time.perf_counter()
+    t2, c2 = time.perf_counter(), time.process_time()
     return {"diagnose_s": round(t1 - t0, 1), "suggest_s": round(t2 - t1, 1),
+            "diagnose_cpu_s": round(c1 - c0, 1), "suggest_cpu_s": round(c2 - c1, 1),
             "effects": res["effects"], "suggested": [s["spec"] for s in suggested],
             "candidates": [c["name"] for c in basis["candidates"]]}
 

@@ -279,7 +279,7 @@ class _Planner:
     and the parameters' information per run."""
 
     def __init__(self, forward, candidates, plan, noise, channels, *, narrow=None,
-                 nuisance=True, floor=FIT_FLOOR, progress=None):
+                 nuisance=True, floor=FIT_FLOOR, prior_std=None, progress=None):
         self.forward = forward
         self.candidates = candidates
         self.specs = plan.specs()
@@ -293,7 +293,8 @@ class _Planner:
         self.hooks = nuisance_hooks() if nuisance else []
         self.floor = floor
         self.sizes = [len(_unit_x(c.combo)) for c in candidates]
-        self.priors = [_prior(self.sizes[i], self.sizes[j], _n_nuis(self.hooks))
+        prior_std = PRIOR_STD if prior_std is None else prior_std
+        self.priors = [_prior(self.sizes[i], self.sizes[j], _n_nuis(self.hooks), prior_std)
                        for i, j in self.pairs]
         self.terms = []
         n = len(self.specs)
@@ -335,8 +336,8 @@ class _Planner:
                                        for a, b in zip(preds[i], preds[j], strict=True)])
         shifted = [self.predictions(spec, [], core_hook=h) for h in self.hooks]
         jacs = [_jacobians(lambda combo: self.predictions(spec, combo), c.combo, used,
-                           self.noise, self.floor) if c.combo else None
-                for c in self.candidates]
+                           self.noise, self.floor, base=pr) if c.combo else None
+                for c, pr in zip(self.candidates, preds, strict=True)]
         terms = _pair_terms(preds, nominal, shifted, jacs, self.noise, used, self.floor,
                             self.pairs, self.sizes, _n_nuis(self.hooks))
         self.terms.append(terms)
@@ -428,20 +429,20 @@ PRIOR_STD = 0.5
 """Prior standard deviation of a unit-scaled parameter (its bounds) in the covariances."""
 
 
-def _jacobians(predict, combo, used, noise, floor=FIT_FLOOR):
+def _jacobians(predict, combo, used, noise, floor=FIT_FLOOR, base=None):
     """Per prediction (mark offset): rows for each used channel Re/Im of d log p1 / dx x the
     fit weight (order 2 likewise, relative to |p1|); columns the unit-scaled parameters of
-    ``combo``, by central differences (one-sided at a bound)."""
+    ``combo``, by forward differences (backward at the upper bound)."""
     x0 = _unit_x(combo)
-    base = predict(_unit_combo(combo, x0))
+    base = predict(_unit_combo(combo, x0)) if base is None else base
     cols = []
     for i in range(len(x0)):
-        lo, hi = max(x0[i] - STEP, 0.0), min(x0[i] + STEP, 1.0)
-        xa, xb = x0.copy(), x0.copy()
-        xa[i], xb[i] = lo, hi
-        pa, pb = predict(_unit_combo(combo, xa)), predict(_unit_combo(combo, xb))
-        cols.append([(_weighted_difference(b, a, noise, used, floor) / (hi - lo))
-                     for a, b in zip(pa, pb, strict=True)])
+        h = STEP if x0[i] + STEP <= 1.0 else -STEP
+        x1 = x0.copy()
+        x1[i] += h
+        p1 = predict(_unit_combo(combo, x1))
+        cols.append([(_weighted_difference(b, a, noise, used, floor) / h)
+                     for a, b in zip(base, p1, strict=True)])
     if not cols:
         return [np.zeros((4 * len(used), 0)) for _ in base]
     return [np.array([cols[i][o] for i in range(len(x0))]).T for o in range(len(base))]
@@ -452,10 +453,11 @@ def _n_nuis(hooks):
     return len(hooks) if NUISANCE_MODE == "fit" else 0
 
 
-def _prior(pa, pb, n_nuis):
+def _prior(pa, pb, n_nuis, prior_std=PRIOR_STD):
     """Prior precision of the absorbing parameters: a candidate's unit-scaled parameters
-    :data:`PRIOR_STD`, the nuisance parameters one (their unit is one standard deviation)."""
-    return np.array([1.0 / PRIOR_STD**2] * (pa + pb) + [1.0] * n_nuis)
+    ``prior_std`` (default :data:`PRIOR_STD`), the nuisance parameters one (their unit is
+    one standard deviation)."""
+    return np.array([1.0 / prior_std**2] * (pa + pb) + [1.0] * n_nuis)
 
 
 def _covariance(info):
@@ -658,17 +660,20 @@ def suggest_runs(result, n, *, plan=None, progress=None):
 
 
 def choose_runs(forward, candidates, n, *, plan=None, noise=None, channels=None,
-                progress=None):
+                refit=False, progress=None):
     """The greedy choice of ``n`` runs of ``plan`` among explicit ``candidates``
     (``{name: [(effect, values)]}``, ``"none"`` = ``[]``) from zero separation, with
     ``noise`` (``{channel: SI}``, default the sensor model's :func:`phasor_noise`) on
-    ``channels`` (default all the model predicts). Returns ``(suggested_runs, planner)``."""
+    ``channels`` (default all the model predicts). The candidates' parameters are held at
+    the given values (each is a hypothesis at that size) unless ``refit``. Returns
+    ``(suggested_runs, planner)``."""
     plan = plan or TestPlan()
     cands = [c if isinstance(c, Candidate) else Candidate(c, list(candidates[c]), "given")
              for c in candidates]
     channels = sorted(channels or MODEL_OUTPUTS)
     noise = noise or phasor_noise(None, forward.sensors, channels)
-    planner = _Planner(forward, cands, plan, noise, channels, progress=progress)
+    planner = _Planner(forward, cands, plan, noise, channels,
+                       prior_std=PRIOR_STD if refit else 1e-4, progress=progress)
     zero = [(0.0, np.zeros(len(pr)), np.zeros((len(pr), len(pr)))) for pr in planner.priors]
     runs, s = _greedy(planner, zero, np.zeros((0, 0)), int(n), progress=progress)
     planner.accumulated = s

@@ -2,7 +2,8 @@
 
 A case is a withheld truth (one library effect at a magnitude, a nuisance seed) and a few
 first runs (:data:`FIRST_RUNS` road runs, 28 g on the left rim, at consecutive speeds of
-the test plan, 2.5 mph apart, from a random start: a test that covered one speed band).
+the test plan, 2.5 mph apart, in a band away from the steering resonance: 55-60, 57.5-62.5,
+77.5-82.5 or 80-85 mph, drawn per case: a test that covered one speed band).
 Cases whose first diagnosis is already right and sure are not ambiguous and are skipped
 (counted): a case is kept when the first diagnosis names the wrong effects, or when its
 two best-ranked candidates' held-out gaps are within
@@ -44,8 +45,10 @@ def case_list(n, seed):
     names = list(EFFECTS)
     speeds = list(TestPlan().speeds_mph)
     out = []
+    # the bands away from the steering resonance (~65-72 mph): the low and the high end
+    starts = [0, 1, len(speeds) - FIRST_RUNS - 1, len(speeds) - FIRST_RUNS]
     for i in range(n):
-        start = int(rng.integers(0, len(speeds) - FIRST_RUNS + 1))
+        start = starts[int(rng.integers(0, len(starts)))]
         out.append({"effect": names[i % len(names)],
                     "magnitude": float(rng.uniform(*MAGNITUDE)),
                     "seed": int(rng.integers(0, 2**31 - 1)),
@@ -144,7 +147,10 @@ def suggestion_check(*, cases, seed, vehicle, workers=1, max_tried=None, progres
         say(f"suggest-check: {len(tried)} tried, {len(kept)} kept: {rec['effect']} first "
             f"{'+'.join(rec['first_named'])}"
             + (f", suggested {'+'.join(rec['suggested_named'])}, random "
-               f"{'+'.join(rec['random_named'])}" if rec["ambiguous"] else " (not kept)"))
+               f"{'+'.join(rec['random_named'])}; wall first {rec['first_wall_s']} s, "
+               f"suggest {rec['suggest_wall_s']} s, with suggested "
+               f"{rec['suggested_wall_s']} s, with random {rec['random_wall_s']} s"
+               if rec["ambiguous"] else f" (not kept; {rec['first_wall_s']} s)"))
 
     if workers > 1:
         with ProcessPoolExecutor(max_workers=workers) as pool:

@@ -294,6 +294,7 @@ class _Planner:
         self.floor = floor
         self.sizes = [len(_unit_x(c.combo)) for c in candidates]
         prior_std = PRIOR_STD if prior_std is None else prior_std
+        self.pair_sizes = [(self.sizes[i], self.sizes[j]) for i, j in self.pairs]
         self.priors = [_prior(self.sizes[i], self.sizes[j], _n_nuis(self.hooks), prior_std)
                        for i, j in self.pairs]
         self.terms = []
@@ -342,7 +343,7 @@ class _Planner:
                             self.pairs, self.sizes, _n_nuis(self.hooks))
         self.terms.append(terms)
         for q, t in enumerate(terms):
-            self.fit[k, q] = _distance(t, self.priors[q])
+            self.fit[k, q] = _distance(t, self.priors[q], *self.pair_sizes[q])
         if self.narrow is not None:
             self.info[k] = _info(jacs[self.narrow], used)
 
@@ -385,13 +386,28 @@ def _pair_terms(preds, nominal, shifted, jacs, noise, used, floor, pairs, sizes,
     return out
 
 
-def _distance(terms, prior):
-    """Squared distance left after the absorbing parameters are fitted (ridge with the
-    precision ``prior``): ``d.d - b^T (A + P)^-1 b``."""
+def _one_way(terms, prior, cols):
+    """``d.d - b_S^T (A_SS + P_S)^-1 b_S`` over the columns ``S``: the squared distance left
+    when the parameters ``S`` are fitted to take the difference up (ridge, precision P)."""
     c, bv, A = terms
-    if bv.size == 0:
+    if not len(cols):
         return max(c, 0.0)
-    return max(float(c - bv @ np.linalg.solve(A + np.diag(prior), bv)), 0.0)
+    idx = np.asarray(cols)
+    bs = bv[idx]
+    return max(float(c - bs @ np.linalg.solve(A[np.ix_(idx, idx)] + np.diag(prior[idx]),
+                                               bs)), 0.0)
+
+
+def _distance(terms, prior, pa, pb):
+    """Squared separation of a pair ``(a, b)`` from its least-squares terms: the mean of the
+    two ways round, "a true, b refitted (its own parameters and the nuisance)" and "b true,
+    a refitted". Nested candidates (the nominal inside an effect) are then half separated:
+    the effect can mimic the nominal, not the other way; the diagnosis's parsimony settles
+    the rest. Columns: a's ``pa`` parameters, b's ``pb``, then the nuisance."""
+    nuis = list(range(pa + pb, len(prior)))
+    ab = _one_way(terms, prior, list(range(pa, pa + pb)) + nuis)
+    ba = _one_way(terms, prior, list(range(pa)) + nuis)
+    return 0.5 * (ab + ba)
 
 
 def _info(jac, used):
@@ -541,7 +557,8 @@ def _greedy(planner, terms0, info0, n, progress=None):
     npairs = len(planner.pairs)
 
     def dist(ts):
-        return np.array([_distance(t, planner.priors[q]) for q, t in enumerate(ts)])
+        return np.array([_distance(t, planner.priors[q], *planner.pair_sizes[q])
+                         for q, t in enumerate(ts)])
 
     s = dist(terms)
     info = np.array(info0, dtype=float)
@@ -649,7 +666,8 @@ def suggest_runs(result, n, *, plan=None, progress=None):
     planner = _Planner(forward, cands, plan, noise, channels, narrow=narrow, floor=floor,
                        progress=progress)
     runs, _ = _greedy(planner, terms0, info0, int(n), progress=progress)
-    s0 = [_distance(t, planner.priors[q]) for q, t in enumerate(terms0)]
+    s0 = [_distance(t, planner.priors[q], *planner.pair_sizes[q])
+          for q, t in enumerate(terms0)]
     basis = {"candidates": [c.to_dict() for c in cands], "test_plan": plan.to_dict(),
              "floor": round(floor, 5),
              "narrowed": [] if narrow is None else [e.name for e, _ in cands[narrow].combo],

@@ -190,8 +190,8 @@ def locate(ratios, features):
         return {"subsystem": "none", "channels": [], "speeds_mph": [], "band_hz": [], **base}
     chans = sorted([c for c, s in sig1.items() if s], key=lambda c: -gaps1[c])
     layer = _sensor_layer(ratios, wheel)
-    if layer is not None:
-        sub = "sensor" if layer == "sensor" else "tire"
+    if layer is not None or not deps:  # (no link has both its channels: a sparse set)
+        sub = "unknown" if layer is None else "sensor" if layer == "sensor" else "tire"
         per_run = [max((abs(r[c][0]) for c in chans if c in r), default=0.0) for r in ratios]
         run_sig = [p > GAP_FLOOR for p in per_run]
         link = None

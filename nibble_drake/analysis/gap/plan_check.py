@@ -12,6 +12,7 @@ two best-ranked candidates' held-out gaps are within
 seed (the same nuisance draw; the first runs come out identical): the ``--suggest`` runs of
 the first diagnosis, and runs drawn at random from the same :class:`~.plan.TestPlan`. Both
 sets are diagnosed and scored against the truth (the named effects equal the truth's).
+Every run logs :data:`INSTRUMENTS` only (and the wheel angles, the shaker force).
 
 Rerun: ``benchmarks/gap_suggest.py`` (or :func:`suggestion_check`).
 """
@@ -27,6 +28,13 @@ __all__ = ["ADDED", "FIRST_RUNS", "case_list", "run_case", "suggestion_check"]
 
 FIRST_RUNS = 3
 ADDED = 3
+INSTRUMENTS = ("sw_angular_acceleration", "tie_rod_force_left")
+"""The channels every run of a case logs (besides the wheel angles and the shaker force):
+the minimal instrumentation of a nibble test, the steering-wheel accelerometer and one
+tie-rod gauge. With all channels a 3-run diagnosis is rarely unsure (measured: 7 of 34
+cases in 55-62.5 / 77.5-85 mph bands were, and the suggested and random additions then
+agreed on 6 of the 7); with two channels effects that move the same channels alike are
+confusable, which is what more runs must settle."""
 MAGNITUDE = (0.6, 1.2)
 """Range of the truth's magnitude (x the typical visible size). Smaller effects (0.3-0.8)
 sit at the level of the nuisance scatter on every run of the plan (a 3 % parameter scatter
@@ -95,6 +103,11 @@ def run_case(case, vehicle):
     def runs_of(specs):
         runs, _ = synth_runs(effect=case["effect"], magnitude=case["magnitude"],
                              seed=case["seed"], runs=specs, vehicle=vehicle, forward=forward)
+        for run in runs:  # the case's instrumentation only
+            keep = [c for c in run.channels if c in INSTRUMENTS or c.startswith("wheel_angle")
+                    or c == "shaker_force"]
+            run.channels = {c: run.channels[c] for c in keep}
+            run.units = {c: u for c, u in (run.units or {}).items() if c in keep}
         return runs
 
     t0 = time.perf_counter()

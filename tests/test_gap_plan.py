@@ -128,3 +128,23 @@ def test_suggest_must_be_a_positive_integer(value, capsys):
 def test_plan_runs_count_must_be_a_positive_integer(value, capsys):
     assert main(["plan", "--runs-count", value]) == 2
     assert "--runs-count" in capsys.readouterr().err
+
+
+def test_locate_without_any_link_names_no_path_subsystem():
+    """Two channels that are no link's ends (the plan check's SW accelerometer + left gauge)
+    with a significant gap: the location is "unknown", not an error (regression)."""
+    from types import SimpleNamespace
+
+    from nibble_drake.analysis.gap.locate import locate
+
+    ratios = [{"sw_angular_acceleration": (0.3 + 0.1j, 0.001, 0j, 0.001),
+               "tie_rod_force_left": (0.2 - 0.1j, 0.001, 0j, 0.001)} for _ in range(3)]
+    feats = [SimpleNamespace(run=SimpleNamespace(test="road"), speed_mph=s, wheel_hz=s / 5)
+             for s in (60.0, 65.0, 70.0)]
+    loc = locate(ratios, feats)
+    assert loc["subsystem"] == "unknown" and loc["links"] == {}
+    assert loc["channels"] == ["sw_angular_acceleration", "tie_rod_force_left"]
+    # negative control: with the knuckle gyro the excitation->knuckle link exists
+    for r in ratios:
+        r["knuckle_yaw_rate"] = (0.25 + 0j, 0.001, 0j, 0.001)
+    assert locate(ratios, feats)["subsystem"] != "unknown"

@@ -1,43 +1,41 @@
 """Test planning: which runs to measure next (``diagnose --suggest N``) or first (``plan``).
 
 A test can do a finite set of runs (:class:`TestPlan`): road (or shop) runs at the speeds of
-a test plan with standard wheel weights on the left rim, the right rim or both (at a chosen
-phasing), and modal shaker runs at a frequency and force. Each candidate explanation of the
-gap (a set of effects with fitted parameters, or the nominal model ``"none"``) predicts
-every such run through the forward model (linear-model phasors; no time domain). A run
-*separates* two candidates when their predictions differ by much more than the
-measurement noise of the channels.
+a test plan with standard wheel weights on the left rim, the right rim or both, and modal
+shaker runs at a frequency and force. Each candidate explanation of the gap (a set of
+effects with fitted parameters, or the nominal model ``"none"``) predicts every such run
+through the forward model (linear-model phasors, cached linearisations; no time domain).
+docs/gap.md "Which run next" has the method, the keys and the measurements.
 
-Separation of candidates ``a``, ``b`` on a run (one run, the channels ``C`` a run would log
-and use, order 1 and 2):
+Separation of candidates ``a``, ``b`` on a run, over the channels ``C`` it would use (its
+nominal order-1 amplitude above 10 x the noise, the diagnosis's threshold):
 
 * ``expected_separation`` (reported; in units of the measurement noise):
-  ``sqrt(sum_{c in C, k in (1, 2)} |p_a[c][k] - p_b[c][k]|^2 / sigma_c^2)`` with ``p`` the
-  forward model's predicted phasors (SI, through the sensor models) under each candidate
-  with its fitted parameters and ``sigma_c`` the standard error of a fitted phasor of
-  channel ``c`` (the median over the present runs, else the sensor model's rms noise x
-  ``sqrt(2 / samples)`` of a 3 s record at 1 kHz less the 0.5 s settle);
-* ``expected_separation_fit`` (used for the choice): the same distance measured the way the
-  diagnosis's fit weighs residuals: order 1 as the complex log ratio over
-  ``hypot(sigma_c / |p|, FIT_FLOOR)``, order 2 relative to order 1 over
-  ``hypot(sigma_c / |p|, FIT_FLOOR_2)``; the 3 % floor stands for the nuisance (parameter
-  scatter, sensor gains) that pure noise does not cover.
+  ``sqrt(sum_{c in C, k in (1, 2)} |p_a[c][k] - p_b[c][k]|^2 / sigma_c^2)``, ``p`` the
+  predicted phasors (SI, through the sensor models) under each candidate with its fitted
+  parameters, ``sigma_c`` the standard error of a fitted phasor of channel ``c`` (the median
+  over the present runs, else the sensor model's rms x ``sqrt(2 / samples)`` of a 3 s record
+  at 1 kHz less the 0.5 s settle);
+* ``expected_separation_fit`` (what the choice uses): the difference weighted as the
+  diagnosis's fit weighs residuals (order 1 as the complex log ratio over
+  ``hypot(sigma / |p|, floor)``, order 2 relative to order 1), ``floor`` the larger of
+  ``FIT_FLOOR`` and the best candidate's held-out gap; each component's variance raised by
+  what the nominal model's nuisance (synth-measured's 3 % scatter, :func:`nuisance_hooks`)
+  moves it; mean over channels; and what is left after a refit: with a's predictions as
+  the truth, what b cannot take up with its own parameters (linearised least squares, prior
+  :data:`PRIOR_STD` of the bounds), and the other way round, averaged (:func:`_distance`).
 
-A channel counts when its nominal order-1 prediction is above 10 x its noise (the
-diagnosis's use threshold). Runs with weights on both rims: the right wheel's mark offset
-is not chosen by the test (it is logged, not set), so their separations are averaged over
-four offsets (0, 90, 180, 270 deg; the friction state at offset 0); their phasing is then
-immaterial and the first phasing of the plan is written.
+Both-rim runs: the right wheel's mark offset is logged, not set, so their separations are
+averaged over four offsets (0, 90, 180, 270 deg; the friction state at offset 0) and the
+phasing is immaterial (the first of the plan is written).
 
-Choice (greedy, each next run given the present runs and the suggestions before it): the
-pairwise fit separations accumulate as squared distances ``S_ab`` over runs (the present
-runs included), and a run's score is the drop of the summed pairwise confusion bound
-``sum_ab Phi(-sqrt(S_ab) / 2)`` (the Bayes error of two Gaussian hypotheses at Mahalanobis
-distance ``sqrt(S_ab)``), which goes first to the pairs the runs leave least separated,
-plus :data:`D_WEIGHT` x the D-optimal gain on the selected effects' parameters: the rise
-of ``0.5 log det F / p`` with ``F`` the Gauss-Newton information of the parameters (unit
-scale, the fit's weights) over the runs. The covariance ``F^-1`` gives the parameters'
-standard deviations before and after each suggestion (``narrows``).
+Choice (greedy, each run given the present runs and the suggestions before it): the
+least-squares terms accumulate over runs; a run's score is the drop of the summed pairwise
+confusion bound ``sum_ab Phi(-d_ab / 2)`` (the Bayes error of two Gaussian hypotheses at
+distance ``d_ab``: it goes first to the pairs left least separated) plus :data:`D_WEIGHT` x
+the D-optimal gain on the narrowed effects' parameters (the rise of ``0.5 log det F / p``,
+``F`` their Gauss-Newton information, unit scale, prior included). ``F^-1`` gives the
+parameters' standard deviations before and after each suggestion (``narrows``).
 """
 
 import dataclasses as dc

@@ -148,3 +148,15 @@ def test_locate_without_any_link_names_no_path_subsystem():
     for r in ratios:
         r["knuckle_yaw_rate"] = (0.25 + 0j, 0.001, 0j, 0.001)
     assert locate(ratios, feats)["subsystem"] != "unknown"
+
+
+@pytest.mark.slow
+def test_suggested_runs_beat_random_runs_on_ambiguous_cases(vehicle):
+    """Issue 18's acceptance (benchmarks/gap_suggest.py; ~8 min with 2 workers): over 24
+    ambiguous cases the suggested runs make the diagnosis right more often than random runs
+    from the same test plan, by >= 0.15 (measured 0.542 vs 0.333, docs/gap.md)."""
+    from nibble_drake.analysis.gap.plan_check import suggestion_check
+
+    res = suggestion_check(cases=24, seed=18, vehicle=vehicle, workers=2)
+    assert res["cases"] == 24
+    assert res["accuracy_suggested"] - res["accuracy_random"] >= 0.15

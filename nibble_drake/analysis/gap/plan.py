@@ -161,7 +161,8 @@ def phasor_noise(features=None, sensors=None, channels=None):
             out[c] = float(np.median(vals))
         else:
             out[c] = sensor_model(CHANNEL_SENSORS[c], sensors)[3] * math.sqrt(2.0 / n)
-    return out
+    # a noise-free channel would make every difference infinite: one part in 1e12 of SI
+    return {c: max(v, 1e-12) for c, v in out.items()}
 
 
 def separation(pa, pb, noise, channels, floor=FIT_FLOOR):

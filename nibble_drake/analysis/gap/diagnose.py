@@ -28,7 +28,7 @@ import math
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 
-from nibble_drake.analysis.gap.effects import EFFECTS, effect_by_name
+from nibble_drake.analysis.gap.effects import EFFECTS
 from nibble_drake.analysis.gap.features import band_comparison, run_features, skip_reason
 from nibble_drake.analysis.gap.forward import ForwardModel, combine, other_factor
 from nibble_drake.analysis.gap.locate import (
@@ -37,6 +37,11 @@ from nibble_drake.analysis.gap.locate import (
     locate,
     log_ratios,
     resonance,
+)
+from nibble_drake.analysis.gap.param_effects import (
+    effect_named,
+    screen_names,
+    screen_parameters,
 )
 from nibble_drake.errors import InputError
 
@@ -52,6 +57,12 @@ FIT_FLOOR = 0.03
 FIT_FLOOR_2 = 0.01
 BOOTSTRAP = 200
 RESIDUAL_LIMIT = GAP_FLOOR
+PARAM_PENALTY = 0.15
+"""Physical effects first: a parameter effect's ranking score (held-out gap x (1 + PENALTY
+x parameters)) is multiplied by ``1 + PARAM_PENALTY``, so a parameter change ranks above a
+physical effect only when its held-out gap is more than ~13 % smaller."""
+SCREEN_FIT = 3
+"""How many of the screen's best parameters are fitted as candidates (--screen-params)."""
 """Largest held-out gap left after the selection for it to count as the explanation;
 above it the selection is reported as ``partial_effects`` and the gap as unexplained."""
 
@@ -204,7 +215,8 @@ class _Problem:
             vals = dict(fixed)
             for p in eff.parameters:
                 lo, hi = eff.bounds[p]
-                vals[p] = lo + float(np.clip(x[k], 0, 1)) * (hi - lo)
+                u = float(np.clip(x[k], 0, 1))
+                vals[p] = lo * (hi / lo) ** u if p in eff.log_parameters else lo + u * (hi - lo)
                 k += 1
             out.append((eff, vals))
         return out
@@ -227,7 +239,10 @@ class _Problem:
 
 
 def _unit(eff, values):
-    return [(values[p] - eff.bounds[p][0]) / (eff.bounds[p][1] - eff.bounds[p][0])
+    return [math.log(values[p] / eff.bounds[p][0]) / math.log(eff.bounds[p][1]
+                                                               / eff.bounds[p][0])
+            if p in eff.log_parameters else
+            (values[p] - eff.bounds[p][0]) / (eff.bounds[p][1] - eff.bounds[p][0])
             for p in eff.parameters]
 
 
@@ -299,7 +314,7 @@ PAIR_CANDIDATES = 4
 def _best_pair(problem, ranking, cv, folds, say):
     """The pair (of the top :data:`PAIR_CANDIDATES`) with the smallest held-out gap."""
     best = None
-    top = [EFFECTS[r["effect"]] for r in ranking[:PAIR_CANDIDATES]]
+    top = [effect_named(r["effect"]) for r in ranking[:PAIR_CANDIDATES]]
     for i, a in enumerate(top):
         for b in top[i + 1:]:
             if a.grid is not None and b.grid is not None:
@@ -328,7 +343,7 @@ def _interval(x):
 
 
 def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
-             progress=None, max_effects=3):
+             progress=None, max_effects=3, screen_params=False, screen_fit=SCREEN_FIT):
     """Diagnose the gap between the nominal model and measured runs.
 
     Args:
@@ -340,6 +355,9 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         seed: bootstrap seed.
         progress: optional callable(str) for progress lines.
         max_effects: most effects forward selection may combine.
+        screen_params: rank every vehicle parameter by the gap a change of it explains
+            (param_effects.screen_parameters; result key ``parameter_screen``) and add the
+            best ``screen_fit`` as ``param:NAME`` candidates.
 
     Returns:
         dict with the keys of the ``diagnose`` command (location, gap_before,
@@ -347,7 +365,7 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
     """
     say = progress or (lambda _msg: None)
     names = list(EFFECTS) if not effects else list(effects)
-    library = [effect_by_name(nm) for nm in names]
+    library = [effect_named(nm) for nm in names]
     forward = forward or ForwardModel(vehicle)
     features, skipped = [], []
     for run in runs:
@@ -390,6 +408,18 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         warnings.append("one condition only: held-out scores are in-sample")
         folds = [all_idx, all_idx]
     rng = np.random.default_rng(seed)
+    screen = None
+    if screen_params or any(e.is_parameter for e in library):
+        forward.share_speeds = True  # a changed vehicle: one linearisation per condition
+    if screen_params:
+        say("diagnose: screening the vehicle parameters")
+        screen = screen_parameters(
+            problem, lambda combo: _residual_vector(problem.ratios(all_idx, combo)),
+            screen_names(vehicle), progress=say)
+        for r in screen[:screen_fit]:
+            eff = effect_named(r["name"])
+            if r["score"] > 0 and eff not in library:
+                library.append(eff)
     ranking, cv = [], {}
     for eff in library:
         say(f"diagnose: fitting {eff.name}")
@@ -402,7 +432,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
                         "heldout_gap_after": after,
                         "shrink_fraction": 1 - after / gap_before["overall"]
                         if gap_before["overall"] > 0 else 0.0,
-                        "score": after * (1 + PENALTY * len(eff.parameters))})
+                        "score": after * (1 + PENALTY * len(eff.parameters))
+                        * (1 + PARAM_PENALTY * eff.is_parameter)})
     ranking.sort(key=lambda r: r["score"])
     _, sig = channel_gaps(ratios0)
     significant_gap = any(sig.values())
@@ -416,7 +447,7 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         top = ranking[0]
         sq_top = cv[top["effect"]][0]
         if top["shrink_fraction"] >= MIN_SHRINK and significant(sq0, sq_top, MIN_SHRINK):
-            selected = [EFFECTS[top["effect"]]]
+            selected = [effect_named(top["effect"])]
             sq_sel = sq_top
             x_prev = [np.mean(cv[top["effect"]][1], axis=0)]
         else:
@@ -440,7 +471,7 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         best = None
         grid_used = any(e.grid is not None for e in selected)
         for r in ranking[:6]:
-            eff = EFFECTS[r["effect"]]
+            eff = effect_named(r["effect"])
             if eff in selected or (grid_used and eff.grid is not None):
                 continue
             say(f"diagnose: trying {'+'.join(e.name for e in selected)}+{eff.name}")
@@ -478,7 +509,7 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
                 fitted[e.name] = {p: vals[p] for p in e.parameters}
     for r in ranking:
         xs = cv[r["effect"]][1]
-        eff = EFFECTS[r["effect"]]
+        eff = effect_named(r["effect"])
         r["parameters"] = {p: vals[p] for p in eff.parameters
                            for _, vals in [problem.combo([(eff, {})], np.mean(xs, axis=0))[0]]}
         if r["effect"] in fitted and len(selected) == 1:
@@ -512,6 +543,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         "folds": [[features[i].name for i in fold] for fold in folds],
         "warnings": warnings,
     }
+    if screen is not None:
+        result["parameter_screen"] = screen
     if not selected:
         result["gap_after"] = result["gap_before"]
     result["_internal"] = {"features": features, "problem": problem, "selected": selected,

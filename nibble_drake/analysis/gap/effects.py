@@ -76,6 +76,8 @@ class Effect:
     synth_magnitude = {}  # typical values of a clearly visible effect (synth-measured)
     grid = None  # (param, values) for a vehicle-parameter effect: re-linearised nodes
     road_only = False
+    log_parameters = ()  # parameters fitted in log scale (bounds > 0)
+    is_parameter = False  # a vehicle-parameter change (param:NAME, param_effects.py)
 
     def vehicle(self, vehicle, values):
         return vehicle
@@ -404,8 +406,9 @@ EFFECTS = {cls.name: cls() for cls in (
 
 
 def effect_by_name(name):
-    """The effect called ``name``; InputError listing the library otherwise."""
+    """The library effect called ``name``; InputError listing the library otherwise
+    (``param:NAME`` effects: :func:`~nibble_drake.analysis.gap.param_effects.effect_named`)."""
     if name not in EFFECTS:
         raise InputError(f"--effects: unknown effect {name!r} (expected one of "
-                         f"{', '.join(EFFECTS)})")
+                         f"{', '.join(EFFECTS)} or param:NAME[,NAME...])")
     return EFFECTS[name]

@@ -27,6 +27,12 @@ import numpy as np
 
 from nibble_drake.analysis.gap.effects import EFFECTS, add_force
 from nibble_drake.analysis.gap.forward import HUB, MODEL_OUTPUTS, ForwardModel, PhaseReference
+from nibble_drake.analysis.gap.param_effects import (
+    PARAM_PREFIX,
+    SCALE_BOUNDS,
+    ParameterEffect,
+    valid_parameter,
+)
 from nibble_drake.analysis.gap.runs import RIGS, Imbalance, Run, Shaker, write_run
 from nibble_drake.errors import InputError
 from nibble_drake.params import SensorParams
@@ -210,19 +216,44 @@ def _scatter_hook(rng, scale):
 
 
 def _truth_effects(name):
-    """The truth's effects: ``"none"``, one name, or names joined by ``+``."""
+    """The truth's effects: ``"none"``, one name, or names joined by ``+``; a parameter
+    change is ``param:NAME=SCALE`` (NAME a dotted vehicle-file key, SCALE the factor,
+    0.25-4; ``param:NAME`` alone: 0.5)."""
     if name == "none":
         return []
     out = []
     for part in str(name).split("+"):
-        if part in EFFECTS:
+        if part.startswith(PARAM_PREFIX):
+            out.append(_param_truth(part))
+        elif part in EFFECTS:
             out.append(EFFECTS[part])
         elif part in OUTSIDE:
             out.append(OUTSIDE[part])
         else:
             raise InputError(f"--effect: expected none, one of {', '.join(EFFECTS)} or "
-                             f"{', '.join(OUTSIDE)} (or names joined by +), got {part!r}")
+                             f"{', '.join(OUTSIDE)} or param:NAME=SCALE (or names joined by "
+                             f"+), got {part!r}")
     return out
+
+
+def _param_truth(part):
+    """``param:NAME[=SCALE]`` -> a :class:`ParameterEffect` whose synth scale is SCALE."""
+    key, _, value = part[len(PARAM_PREFIX):].partition("=")
+    try:
+        valid_parameter(key.strip())
+    except InputError as e:
+        raise InputError(str(e).replace("--effects:", "--effect:", 1)) from None
+    scale = 0.5
+    if value:
+        try:
+            scale = float(value)
+        except ValueError:
+            scale = math.nan
+        lo, hi = SCALE_BOUNDS
+        if not (math.isfinite(scale) and lo <= scale <= hi):
+            raise InputError(f"--effect: expected param:NAME=SCALE with SCALE {lo:g}-{hi:g}, "
+                             f"got {part!r}")
+    return ParameterEffect(key.strip(), synth_scale=scale)
 
 
 def truth_values(effect, magnitude):
@@ -234,7 +265,10 @@ def truth_values(effect, magnitude):
         nominal = {"scale": 1.0, "phase_deg": 0.0}
     vals = {}
     for k, v in effect.synth_magnitude.items():
-        x = nominal.get(k, 0.0) + magnitude * (v - nominal.get(k, 0.0))
+        if k in getattr(effect, "log_parameters", ()):  # a scale factor: in log scale
+            x = nominal[k] * (v / nominal[k]) ** magnitude
+        else:
+            x = nominal.get(k, 0.0) + magnitude * (v - nominal.get(k, 0.0))
         if hasattr(effect, "bounds") and k in effect.bounds:
             x = float(np.clip(x, *effect.bounds[k]))
         vals[k] = x
@@ -267,6 +301,7 @@ def synth_runs(*, effect="none", magnitude=1.0, seed=0, runs=DEFAULT_RUNS, vehic
              "subsystem": effs[0].subsystem if effs else "none",
              "subsystems": [e.subsystem for e in effs],
              "in_library": all(e.name in EFFECTS for e in effs) and bool(effs),
+             "parameter_truth": any(getattr(e, "is_parameter", False) for e in effs),
              "scatter": scatter_draw}
     return out, truth
 
@@ -276,7 +311,9 @@ def _synth_one(k, spec, forward, effs, values, hook, gain_scatter, sensors, rng,
     """One synthetic run (road/shop: wheel angles of both wheels with a random offset;
     modal: the shaker force logged through its load cell)."""
     t = np.arange(int(duration_s * sample_rate_hz)) / sample_rate_hz
-    lib_effects = [(e, values[e.name]) for e in effs if e.name in EFFECTS]
+    # library effects and parameter changes (exact: re-linearised at the value, no grid)
+    lib_effects = [(e, {**values[e.name], "_node": True} if e.is_parameter else values[e.name])
+                   for e in effs if e.name not in OUTSIDE]
     imbalance = [Imbalance(w, m, a) for w, m, a in spec.weights]
     if spec.test == "modal":
         f_true, force = spec.shaker

@@ -24,6 +24,19 @@ from nibble_drake.commands.common import (
 from nibble_drake.errors import InputError
 
 
+def _effect_names(token):
+    """One ``--effects`` token -> effect names: a library effect, or ``param:NAME[,NAME...]``
+    (dotted vehicle-file keys; checked against the vehicle's dataclasses)."""
+    from nibble_drake.analysis.gap.param_effects import is_param, parse_param_effects
+
+    if is_param(token):
+        return parse_param_effects(token)
+    if token not in EFFECTS:
+        raise InputError(f"--effects: unknown effect {token!r} (expected one of "
+                         f"{', '.join(EFFECTS)} or param:NAME[,NAME...])")
+    return [token]
+
+
 def _check_effect(text):
     """``--effect``: none, a library effect, one outside it, or names joined by ``+``."""
     from nibble_drake.analysis.gap.synth import _truth_effects
@@ -111,17 +124,22 @@ def _diagnose(args):
     import sys
 
     from nibble_drake.analysis.gap.diagnose import diagnose
+    from nibble_drake.analysis.gap.param_effects import is_param, valid_parameter
     from nibble_drake.analysis.gap.runs import load_runs
 
     vehicle = vehicle_from_args(args)
-    for name in args.effects or ():
-        if name not in EFFECTS:
-            raise InputError(f"--effects: unknown effect {name!r} (expected one of "
-                             f"{', '.join(EFFECTS)})")
+    effects = None
+    if args.effects:
+        effects = [n for token in args.effects for n in _effect_names(token)]
+        effects = list(dict.fromkeys(effects))
+        for name in effects:  # numeric and nonzero in this vehicle file too
+            if is_param(name):
+                valid_parameter(name.split(":", 1)[1], vehicle)
     out = out_dir(args)
     runs = load_runs(args.paths)
     quiet = os.environ.get("NIBBLE_DRAKE_QUIET") == "1"
-    result = diagnose(runs, vehicle=vehicle, effects=args.effects,
+    result = diagnose(runs, vehicle=vehicle, effects=effects,
+                      screen_params=args.screen_params,
                       progress=None if quiet else lambda m: sys.stderr.write(m + "\n"))
     internal = result.pop("_internal")
     if out is not None:
@@ -153,7 +171,7 @@ def _check(args):
         sys.stderr.write(msg + "\n")
 
     result = diagnose_check(cases=n, seed=seed, vehicle=vehicle, workers=workers,
-                            runs_spec=args.runs, progress=say)
+                            runs_spec=args.runs, progress=say, truths=args.truths)
     return result, check_text(result)
 
 
@@ -204,7 +222,9 @@ def register(sub):
                                    "vehicle with one effect plus nuisance; the truth goes "
                                    "only to DIR/truth.json.")
     p.add_argument("--effect", required=True, type=spec_type(_check_effect, "--effect"),
-                   help=f"none, {', '.join(EFFECTS)} (library) or {', '.join(OUTSIDE)}")
+                   help=f"none, {', '.join(EFFECTS)} (library), {', '.join(OUTSIDE)} or "
+                        "param:NAME=SCALE (a vehicle parameter x SCALE, 0.25-4); names "
+                        "joined by +")
     p.add_argument("--magnitude", default="1",
                    type=number_type("--magnitude", minimum=0.0, maximum=100.0),
                    help="0 nominal .. 1 typical size (default 1)")
@@ -226,8 +246,15 @@ def register(sub):
                                    "calibration conditions and score them on held-out ones.")
     d.add_argument("paths", metavar="RUN_OR_DIR", nargs="+")
     d.add_argument("--effects", nargs="+", metavar="NAME", default=None,
-                   choices=list(EFFECTS),
-                   help=f"effects to consider (default all: {', '.join(EFFECTS)})")
+                   type=spec_type(_effect_names, "--effects"),
+                   help=f"effects to consider (default all: {', '.join(EFFECTS)}); "
+                        "param:NAME[,NAME...] adds vehicle-parameter changes (dotted "
+                        "vehicle-file keys, e.g. param:suspension.tie_rod_stiffness: a "
+                        "scale 0.25-4x)")
+    d.add_argument("--screen-params", action="store_true",
+                   help="rank every vehicle parameter by how much of the gap a change of "
+                        "it explains (JSON parameter_screen) and fit the best 3 as "
+                        "param:NAME candidates (docs/gap.md)")
     add_vehicle(d)
     add_out(d)
     add_json(d)
@@ -246,6 +273,11 @@ def register(sub):
                    help="processes (default 2)")
     c.add_argument("--runs", default=DEFAULT_RUNS, type=spec_type(parse_runs, "--runs"),
                    help="runs per case (as synth-measured)")
+    c.add_argument("--truths", default="library", choices=["library", "params"],
+                   help="library (default): library effects, none controls, effects outside "
+                        "the library; params: vehicle-parameter changes (param:NAME=SCALE, "
+                        "diagnosed with --screen-params; scores parameter_named_rate, "
+                        "sensor_blame_rate)")
     add_vehicle(c)
     add_json(c)
     c.set_defaults(handler=_check)

@@ -12,6 +12,14 @@ Scores: ``accuracy`` (the named effects equal the truth's effect, or
 right, over cases with an effect), ``false_alarm_rate`` (none controls given an
 effect), ``unexplained_recall`` (outside cases called unexplained),
 ``median_shrink_fraction`` (library cases), ``confusion`` (truth -> named).
+
+Parameter truths (``truths="params"``, issue 17): each case is one vehicle parameter of
+:data:`PARAM_TRUTHS` (cycled) scaled by a factor 1.7-2.3 (log-uniform) up or down
+(alternating where both are visible), ``param:NAME=SCALE``, diagnosed with the parameter
+screen on (``diagnose(screen_params=True)``). Scores: ``parameter_named_rate`` (the
+truth's parameter among the named effects with its fitted scale within
+:data:`SCALE_TOLERANCE` of the truth's), ``sensor_blame_rate`` (a sensor effect named),
+``accuracy`` (exactly the truth's parameter named), ``median_scale_error``.
 """
 
 import os
@@ -23,9 +31,39 @@ import numpy as np
 from nibble_drake.analysis.gap.effects import EFFECTS
 from nibble_drake.analysis.gap.synth import OUTSIDE
 
-__all__ = ["case_list", "diagnose_check", "run_case"]
+__all__ = ["PARAM_TRUTHS", "case_list", "diagnose_check", "param_case_list", "run_case"]
 
 _STATE = {}
+
+PARAM_TRUTHS = (
+    ("suspension.tie_rod_stiffness", (-1, 1)),
+    ("steering.torsion_bar_stiffness", (-1, 1)),
+    ("suspension.kingpin_inertia", (-1, 1)),
+    ("suspension.knuckle_mass", (1,)),
+    ("suspension.uca_bushing_axial_stiffness", (-1, 1)),
+)
+"""Parameter truths of the check: (dotted name, directions: -1 = down, 1 = up). The
+thesis's suspects whose factor-2 change shows in the default runs (nominal gap, no
+scatter, at x0.5 / x2: tie rod 1.38 / 0.62, torsion bar 0.43 / 0.28, kingpin inertia
+1.06 / 1.89, knuckle mass 0.10 / 0.18, upper-arm bushing 0.15 / 0.22; rack mass, column
+mount and housing stiffness stay below the 0.08 floor and are left out)."""
+SCALE_TOLERANCE = 0.25
+"""Largest relative error of a fitted parameter scale for the parameter to count as named."""
+
+
+def param_case_list(n, seed):
+    """The ``n`` parameter-truth cases (effect ``param:NAME=SCALE``, seed, angle)."""
+    rng = np.random.default_rng(seed)
+    cases = []
+    for i in range(n):
+        name, directions = PARAM_TRUTHS[i % len(PARAM_TRUTHS)]
+        direction = directions[(i // len(PARAM_TRUTHS)) % len(directions)]
+        factor = float(np.exp(rng.uniform(np.log(1.7), np.log(2.3))))
+        scale = factor if direction > 0 else 1.0 / factor
+        cases.append({"effect": f"param:{name}={scale:.4f}", "magnitude": 1.0,
+                      "seed": int(rng.integers(0, 2**31 - 1)),
+                      "angle_deg": float(rng.uniform(0, 360)), "screen_params": True})
+    return cases
 
 
 def case_list(n, seed):
@@ -70,9 +108,21 @@ def run_case(case, vehicle, runs_spec="12"):
         write_synth(runs, truth, tmp)
         os.remove(os.path.join(tmp, "truth.json"))  # blind: the key is not even on disk
         loaded = load_runs(tmp)
-        result = diagnose(loaded, vehicle=vehicle, forward=forward, seed=case["seed"])
+        result = diagnose(loaded, vehicle=vehicle, forward=forward, seed=case["seed"],
+                          screen_params=case.get("screen_params", False))
     result.pop("_internal", None)
-    return {"truth": case["effect"], "truth_subsystem": truth["subsystem"],
+    extra = {}
+    if truth.get("parameter_truth"):
+        from nibble_drake.analysis.gap.param_effects import effect_named
+
+        name = truth["effects"][0]
+        fitted = result["parameters"].get(name, {}).get("scale")
+        extra = {"truth_parameter": name, "truth_scale": truth["parameters"][name]["scale"],
+                 "fitted_scale": fitted,
+                 "named_subsystems": [effect_named(e).subsystem for e in result["effects"]
+                                      if e != "unexplained"],
+                 "screen_top": [r["name"] for r in result.get("parameter_screen", [])[:3]]}
+    return {**extra, "truth": case["effect"], "truth_subsystem": truth["subsystem"],
             "in_library": truth["in_library"], "magnitude": case["magnitude"],
             "named": result["effects"], "subsystem": result["location"]["subsystem"],
             "shrink_fraction": result["shrink_fraction"],
@@ -85,10 +135,16 @@ def _worker(args):
     return run_case(case, vehicle, spec)
 
 
-def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progress=None):
-    """Run the blind check; return the score dict (and ``"cases"``: the per-case records)."""
+def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progress=None,
+                   truths="library"):
+    """Run the blind check; return the score dict (and ``"cases"``: the per-case records).
+    ``truths``: ``"library"`` (:func:`case_list`) or ``"params"`` (:func:`param_case_list`)."""
     say = progress or (lambda _m: None)
-    todo = case_list(cases, seed)
+    if truths not in ("library", "params"):
+        from nibble_drake.errors import InputError
+
+        raise InputError(f"--truths: expected library or params, got {truths!r}")
+    todo = case_list(cases, seed) if truths == "library" else param_case_list(cases, seed)
     workers = workers or min(2, os.cpu_count() or 1)
     records = []
     if workers > 1:
@@ -103,7 +159,40 @@ def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progre
             records.append(rec)
             say(f"diagnose-check: case {k + 1}/{len(todo)} {rec['truth']} -> "
                 f"{','.join(rec['named'])}")
-    return score(records)
+    return score(records) if truths == "library" else param_score(records)
+
+
+def param_score(records):
+    """The scores of parameter-truth cases (see the module docstring)."""
+    def named(r):
+        f = r["fitted_scale"]
+        return (r["truth_parameter"] in r["named"] and f is not None
+                and abs(f / r["truth_scale"] - 1.0) <= SCALE_TOLERANCE)
+
+    errors = [abs(r["fitted_scale"] / r["truth_scale"] - 1.0) for r in records
+              if r["fitted_scale"] is not None]
+    confusion = {}
+    for r in records:
+        row = confusion.setdefault(r["truth_parameter"], {})
+        key = "+".join(r["named"])
+        row[key] = row.get(key, 0) + 1
+
+    def frac(pred):
+        return float(np.mean([pred(r) for r in records])) if records else None
+
+    return {
+        "parameter_named_rate": frac(named),
+        "sensor_blame_rate": frac(lambda r: "sensor" in r["named_subsystems"]),
+        "accuracy": frac(lambda r: r["named"] == [r["truth_parameter"]]),
+        "location_accuracy": frac(lambda r: r["subsystem"] == r["truth_subsystem"]),
+        "median_scale_error": float(np.median(errors)) if errors else None,
+        "median_shrink_fraction": float(np.median([r["shrink_fraction"] for r in records]))
+        if records else None,
+        "n_parameters": len({r["truth_parameter"] for r in records}),
+        "confusion": confusion,
+        "n_cases": len(records),
+        "cases": records,
+    }
 
 
 def score(records):

@@ -17,6 +17,7 @@ from nibble_drake.analysis.gap.param_effects import (
     screen_names,
     screen_parameters,
 )
+from nibble_drake.analysis.gap.param_forward import ParamForwardModel
 from nibble_drake.analysis.gap.synth import parse_runs, synth_runs
 from nibble_drake.cli import main
 from nibble_drake.errors import InputError
@@ -29,9 +30,7 @@ CHANNELS = ("sw_angular_acceleration", "tie_rod_force_left", "rack_acceleration"
 
 @pytest.fixture(scope="module")
 def forward(vehicle):
-    fm = ForwardModel(vehicle)
-    fm.share_speeds = True
-    return fm
+    return ParamForwardModel(vehicle)
 
 
 def _meta_runs(vehicle):
@@ -78,6 +77,8 @@ def test_scale_one_is_the_nominal_and_log_scale_round_trips(vehicle, forward):
     a = forward.predict(run)
     b = forward.predict(run, effects=[(eff, {"scale": 1.0})])
     assert all(a[c][1] == b[c][1] for c in a)
+    plain = ForwardModel(vehicle).predict(run)  # the nominal: exactly the base model's
+    assert all(a[c][k] == plain[c][k] for c in a for k in (1, 2))
     for s in (0.25, 0.5, 1.0, 3.1, 4.0):
         (u,) = dg._unit(eff, {"scale": s})
         assert dg._Problem.combo([(eff, {})], [u])[0][1]["scale"] == pytest.approx(s)

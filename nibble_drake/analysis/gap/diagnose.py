@@ -38,11 +38,8 @@ from nibble_drake.analysis.gap.locate import (
     log_ratios,
     resonance,
 )
-from nibble_drake.analysis.gap.param_effects import (
-    effect_named,
-    screen_names,
-    screen_parameters,
-)
+from nibble_drake.analysis.gap.param_effects import effect_named, screen_candidates
+from nibble_drake.analysis.gap.param_forward import ParamForwardModel
 from nibble_drake.errors import InputError
 
 __all__ = ["MIN_SHRINK", "MIN_STEP", "PENALTY", "diagnose"]
@@ -58,11 +55,7 @@ FIT_FLOOR_2 = 0.01
 BOOTSTRAP = 200
 RESIDUAL_LIMIT = GAP_FLOOR
 PARAM_PENALTY = 0.15
-"""Physical effects first: a parameter effect's ranking score (held-out gap x (1 + PENALTY
-x parameters)) is multiplied by ``1 + PARAM_PENALTY``, so a parameter change ranks above a
-physical effect only when its held-out gap is more than ~13 % smaller."""
-SCREEN_FIT = 3
-"""How many of the screen's best parameters are fitted as candidates (--screen-params)."""
+"""Physical effects first: a parameter effect's ranking score is x (1 + PARAM_PENALTY)."""
 """Largest held-out gap left after the selection for it to count as the explanation;
 above it the selection is reported as ``partial_effects`` and the gap as unexplained."""
 
@@ -343,7 +336,7 @@ def _interval(x):
 
 
 def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
-             progress=None, max_effects=3, screen_params=False, screen_fit=SCREEN_FIT):
+             progress=None, max_effects=3, screen_params=False):
     """Diagnose the gap between the nominal model and measured runs.
 
     Args:
@@ -356,8 +349,7 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         progress: optional callable(str) for progress lines.
         max_effects: most effects forward selection may combine.
         screen_params: rank every vehicle parameter by the gap a change of it explains
-            (param_effects.screen_parameters; result key ``parameter_screen``) and add the
-            best ``screen_fit`` as ``param:NAME`` candidates.
+            (key ``parameter_screen``) and add the best as candidates (param_effects.py).
 
     Returns:
         dict with the keys of the ``diagnose`` command (location, gap_before,
@@ -367,6 +359,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
     names = list(EFFECTS) if not effects else list(effects)
     library = [effect_named(nm) for nm in names]
     forward = forward or ForwardModel(vehicle)
+    if screen_params or any(e.is_parameter for e in library):
+        forward = ParamForwardModel.wrap(forward)  # fast re-linearisation (param_forward)
     features, skipped = [], []
     for run in runs:
         why = skip_reason(run)
@@ -408,18 +402,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         warnings.append("one condition only: held-out scores are in-sample")
         folds = [all_idx, all_idx]
     rng = np.random.default_rng(seed)
-    screen = None
-    if screen_params or any(e.is_parameter for e in library):
-        forward.share_speeds = True  # a changed vehicle: one linearisation per condition
-    if screen_params:
-        say("diagnose: screening the vehicle parameters")
-        screen = screen_parameters(
-            problem, lambda combo: _residual_vector(problem.ratios(all_idx, combo)),
-            screen_names(vehicle), progress=say)
-        for r in screen[:screen_fit]:
-            eff = effect_named(r["name"])
-            if r["score"] > 0 and eff not in library:
-                library.append(eff)
+    screen = screen_candidates(problem, lambda c: _residual_vector(problem.ratios(all_idx, c)),
+                               vehicle, library, progress=say) if screen_params else None
     ranking, cv = [], {}
     for eff in library:
         say(f"diagnose: fitting {eff.name}")

@@ -294,12 +294,6 @@ class ForwardModel:
         self._op_cache = {}
         self._sensor_cache = {}
         self._frf_cache = {}
-        self.share_speeds = False
-        """Opt-in (parameter effects, issue 17): a changed vehicle's rolling cores come from
-        one linearisation per condition, re-labelled per speed, when the nominal's are
-        speed independent (checked once, at 50 and 80 mph, to 1e-10)."""
-        self._speed_independent = {}
-        self._interp_cores = {}  # interpolated state spaces of grid effects ("matrices")
 
     def operating_core(self, core, u, freq_hz):
         """The core with its contacts at the harmonic-balance amplitudes of the nominal
@@ -388,38 +382,9 @@ class ForwardModel:
         key_speed = round(speed_mph / SPEED_STEP_MPH) * SPEED_STEP_MPH
         key = (_vehicle_key(vehicle), condition, key_speed)
         if key not in self._cache:
-            if self.share_speeds and vehicle is not self.vehicle and \
-                    self.speed_independent(condition):
-                self._cache[key] = self._shared_core(vehicle, condition, key_speed)
-            else:
-                self._cache[key] = linearise_core(vehicle, speed=key_speed * MPH_TO_MPS,
-                                                  condition=condition)
+            self._cache[key] = linearise_core(vehicle, speed=key_speed * MPH_TO_MPS,
+                                              condition=condition)
         return self._cache[key]
-
-    def speed_independent(self, condition):
-        """True when the nominal vehicle's rolling linearisation (``condition`` road/shop)
-        is the same at 50 and 80 mph (A, B, C, D to 1e-10 of their largest entry)."""
-        hit = self._speed_independent.get(condition)
-        if hit is None:
-            a, b = (self.core(s, condition) for s in (50.0, 80.0))
-            hit = all(x.shape == y.shape and float(np.max(np.abs(x - y), initial=0.0))
-                      <= 1e-10 * max(float(np.max(np.abs(x), initial=0.0)), 1e-300)
-                      for x, y in ((a.A, b.A), (a.B, b.B), (a.C, b.C), (a.D, b.D)))
-            self._speed_independent[condition] = hit
-        return hit
-
-    def _shared_core(self, vehicle, condition, key_speed):
-        """One linearisation of ``vehicle`` per condition, re-labelled for ``key_speed``."""
-        from nibble_drake.analysis.linear.vehicle.response import at_speed
-
-        skey = (_vehicle_key(vehicle), condition, "shared")
-        base = self._cache.get(skey)
-        speed = key_speed * MPH_TO_MPS
-        if base is None:
-            base = self._cache[skey] = linearise_core(vehicle, speed=speed,
-                                                      condition=condition)
-        vlm = None if base.vlm is None else at_speed(base.vlm, vehicle, speed)
-        return dc.replace(base, speed=speed, vlm=vlm)
 
     # -------------------------------------------------------------- predict
     def predict(self, run, *, effects=(), channels=None, core_hook=None, reference=None,
@@ -458,9 +423,6 @@ class ForwardModel:
             vehicle = eff.vehicle(vehicle, values)
         exc = excitation_of(run, vehicle, reference=ref)
         core = self.core(run.speed_mph or 0.0, condition, vehicle, rig=rig_of(run))
-        for _eff, values in effects:  # a state space interpolated between grid nodes
-            if values.get("_core_at") is not None:
-                core = values["_core_at"](run.speed_mph or 0.0, condition, rig_of(run))
         refit = (self.friction == "operating" and self.refit_friction and core.layout is None
                  and core.vlm is not None and bool(effects or core_hook)
                  and not any(e.name == "presliding_friction" for e, _ in effects))
@@ -523,41 +485,6 @@ class ForwardModel:
             return result
         return combine(result, other_factor(ref) if ref.offset_rad is not None else 1.0)
 
-    def _matrix_interpolated(self, run, effects, i, nodes, weights, channels, core_hook, ref,
-                             parts, friction_offset):
-        """Predict with effect i's state space interpolated (Lagrange weights ``weights`` in
-        ln(value) over ``nodes``, each node re-linearised); the friction operating state
-        is re-solved on the interpolated state space."""
-        eff, values = effects[i]
-        param = eff.grid[0]
-        vehicle = self.vehicle
-        for e, vals in effects[:i]:
-            vehicle = e.vehicle(vehicle, vals)
-        near = nodes[int(np.argmax(weights))]
-        vkey = _vehicle_key(vehicle)
-
-        def core_at(speed_mph, condition, rig):
-            key_speed = round(speed_mph / SPEED_STEP_MPH) * SPEED_STEP_MPH
-            key = (eff.name, float(values[param]), vkey, condition, rig, key_speed)
-            hit = self._interp_cores.get(key)
-            if hit is None:
-                cores = [self.core(speed_mph, condition,
-                                   eff.vehicle(vehicle, {**values, param: nd}), rig=rig)
-                         for nd in nodes]
-                hit = _interp_core(cores, weights)
-                if hit is None:
-                    return self.core(speed_mph, condition,
-                                     eff.vehicle(vehicle, {**values, param: near}), rig=rig)
-                if len(self._interp_cores) > 4000:
-                    _matrix_cache_guard(self)
-                self._interp_cores[key] = hit
-            return hit
-
-        node_values = {**values, param: near, "_node": True, "_core_at": core_at}
-        eff_list = effects[:i] + [(eff, node_values)] + effects[i + 1:]
-        return self.predict(run, effects=eff_list, channels=channels, core_hook=core_hook,
-                            reference=ref, parts=parts, friction_offset=friction_offset)
-
     def _interpolated(self, run, effects, i, channels, core_hook, ref, parts,
                       friction_offset=None):
         """Blend predictions at the two grid nodes bracketing effect i's value (log scale)."""
@@ -578,41 +505,10 @@ class ForwardModel:
             return at(lo)
         if w >= 1 - 1e-12:
             return at(hi)
-        mode = getattr(eff, "interpolation", "linear")
-        if mode in ("cubic", "matrices") and len(nodes) >= 4:
-            # Lagrange cubic in ln(value) through the four nodes around the value
-            k = int(np.clip(j - 1, 0, len(nodes) - 4))
-            xs = [math.log(nd) for nd in nodes[k:k + 4]]
-            x = math.log(v)
-            weights = [math.prod((x - xs[m]) / (xs[n] - xs[m]) for m in range(4) if m != n)
-                       for n in range(4)]
-            if mode == "matrices" and (run.test != "modal" or rig_of(run) == "axle"):
-                return self._matrix_interpolated(run, effects, i, nodes[k:k + 4], weights,
-                                                 channels, core_hook, ref, parts,
-                                                 friction_offset)
-            preds = [at(nd) for nd in nodes[k:k + 4]]
-            if parts:
-                return {p: _weighted([q[p] for q in preds], weights) for p in preds[0]}
-            return _weighted(preds, weights)
         a, b = at(lo), at(hi)
         if parts:
             return {p: _blend(a[p], b[p], w) for p in a}
         return _blend(a, b, w)
-
-
-def _interp_core(cores, weights):
-    """The core whose vlm base matrices are ``sum weights[n] * cores[n]``'s (same layout;
-    the contacts, vehicle and layout of the node nearest the value, the largest weight);
-    None when the nodes' layouts differ."""
-    near = cores[int(np.argmax(weights))]
-    if near.vlm is None or any(c.vlm is None or c.states != near.states
-                               or c.vlm.base.A.shape != near.vlm.base.A.shape for c in cores):
-        return None
-    mats = [sum(w * getattr(c.vlm.base, m) for c, w in zip(cores, weights, strict=True))
-            for m in "ABCD"]
-    vlm = dc.replace(near.vlm, base=dc.replace(near.vlm.base, A=mats[0], B=mats[1],
-                                               C=mats[2], D=mats[3]))
-    return dc.replace(near.from_vlm(*mats), vlm=vlm, amplitudes=None)
 
 
 def combine(parts, factor):
@@ -623,23 +519,8 @@ def combine(parts, factor):
             for c in ref}
 
 
-def _matrix_cache_guard(forward):
-    """Clear the interpolated cores with the caches keyed by their ids (ids are reused
-    once the cores are freed)."""
-    forward._interp_cores.clear()
-    forward._op_cache.clear()
-    forward._frf_cache.clear()
-
-
 def _blend(a, b, w):
     return {c: {k: (1 - w) * a[c][k] + w * b[c][k] for k in a[c]} for c in a}
-
-
-def _weighted(preds, weights):
-    """``sum_n weights[n] * preds[n]`` per channel and order."""
-    first = preds[0]
-    return {c: {k: sum(w * p[c][k] for p, w in zip(preds, weights, strict=True))
-                for k in first[c]} for c in first}
 
 
 def linearise_core(vehicle, *, speed, condition):

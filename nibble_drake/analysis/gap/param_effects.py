@@ -28,9 +28,9 @@ import numpy as np
 from nibble_drake.analysis.gap.effects import Effect, effect_by_name
 from nibble_drake.errors import InputError
 
-__all__ = ["GRID_NODES", "PARAM_PREFIX", "SCALE_BOUNDS", "ParameterEffect", "effect_named",
-           "is_param", "param_effect", "parse_param_effects", "screen_names", "screen_parameters",
-           "valid_parameter"]
+__all__ = ["GRID_NODES", "PARAM_PREFIX", "SCALE_BOUNDS", "SCREEN_FIT", "ParameterEffect",
+           "effect_named", "is_param", "param_effect", "parse_param_effects",
+           "screen_candidates", "screen_names", "screen_parameters", "valid_parameter"]
 
 PARAM_PREFIX = "param:"
 """Prefix of a parameter effect's name (``param:suspension.tie_rod_stiffness``)."""
@@ -221,3 +221,21 @@ def screen_parameters(problem, residual, names, *, progress=None):
             say(f"diagnose: screened {k + 1}/{len(names)} parameters")
     out.sort(key=lambda r: -r["score"])
     return out
+
+
+SCREEN_FIT = 3
+"""How many of the screen's best parameters are fitted as candidates (``--screen-params``)."""
+
+
+def screen_candidates(problem, residual, vehicle, library, *, fit=SCREEN_FIT, progress=None):
+    """``diagnose --screen-params``: the screen of every :func:`screen_names` parameter
+    (:func:`screen_parameters`); its best ``fit`` with a positive score are appended to
+    ``library`` (the candidate list, in place). Returns the screen (``parameter_screen``)."""
+    say = progress or (lambda _m: None)
+    say("diagnose: screening the vehicle parameters")
+    screen = screen_parameters(problem, residual, screen_names(vehicle), progress=say)
+    for r in screen[:fit]:
+        eff = param_effect(r["name"])
+        if r["score"] > 0 and eff not in library:
+            library.append(eff)
+    return screen

@@ -1,6 +1,9 @@
 """Benchmark: wall time of a 12-run diagnosis from a cold start (issue 9: < 2 min, 2 cores).
 
-    /work/venv/bin/python benchmarks/gap_diagnose.py [--effect NAME] [--seed S]
+    /work/venv/bin/python benchmarks/gap_diagnose.py [--effect NAME] [--seed S] [--screen-params]
+
+(``--screen-params``: diagnose with the vehicle-parameter screen, issue 17; e.g.
+``--effect param:suspension.tie_rod_stiffness=0.5 --seed 3 --screen-params``.)
 
 Synthesises 12 runs (synth-measured), then times ``diagnose`` in a fresh
 ForwardModel (every linearisation built inside the timed part).
@@ -24,6 +27,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--effect", default="steering_dissipation+strain_gauge_gain")
     ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--screen-params", action="store_true")
     args = ap.parse_args()
     vehicle = load_vehicle()
     runs, _ = synth_runs(effect=args.effect, seed=args.seed, runs="12", vehicle=vehicle)
@@ -31,10 +35,13 @@ def main():
         write_synth(runs, {}, tmp)
         t0 = time.perf_counter()
         loaded = load_runs(tmp)
-        res = diagnose(loaded, vehicle=vehicle)
+        res = diagnose(loaded, vehicle=vehicle, screen_params=args.screen_params)
         wall = time.perf_counter() - t0
     print(f"12-run diagnosis: {wall:.1f} s wall; effects {res['effects']}, "
-          f"shrink {res['shrink_fraction']:.3f}")
+          f"parameters {res['parameters']}, shrink {res['shrink_fraction']:.3f}")
+    if args.screen_params:
+        print("screen top 3: " + ", ".join(f"{r['name']} {r['score']:.3f} (x{r['scale']:g})"
+                                           for r in res["parameter_screen"][:3]))
 
 
 if __name__ == "__main__":

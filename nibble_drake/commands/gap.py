@@ -154,6 +154,10 @@ def _diagnose(args):
     for r in result["ranking"][:5]:
         text.append(f"  {r['effect']:26s} held-out gap {r['heldout_gap_after']:.3f} "
                     f"shrink {r['shrink_fraction']:.2f}")
+    if result.get("parameter_screen"):
+        text.append("parameter screen (best 3): " + ", ".join(
+            f"{r['name']} x{r['scale']:g} (score {r['score']:.2f})"
+            for r in result["parameter_screen"][:3]))
     return result, "\n".join(text)
 
 

@@ -5,12 +5,12 @@ A **parameter effect** ``param:NAME`` (NAME a dotted vehicle-file key, e.g.
 :data:`~nibble_drake.analysis.studies.vehicle_sensitivity.DERIVED`) scales one vehicle
 parameter by a bounded factor ``scale`` (:data:`SCALE_BOUNDS`, fitted in log scale). It
 is an :class:`~nibble_drake.analysis.gap.effects.Effect` with a ``vehicle`` hook: the
-:class:`~nibble_drake.analysis.gap.forward.ForwardModel` re-linearises the changed
-vehicle (and re-solves its friction operating state) at the nodes of a log-scale grid
-(:data:`GRID_NODES`, ratio 2^(1/4)) and interpolates the predicted phasors between
-the bracketing nodes, cubically in ``ln scale`` (:attr:`ParameterEffect.interpolation`);
-tested against the exact re-linearisation between nodes. Its ``subsystem`` is the
-parameter's group (:data:`GROUP_SUBSYSTEM`).
+:class:`~nibble_drake.analysis.gap.param_forward.ParamForwardModel` re-linearises the
+changed vehicle at the nodes of a log-scale grid (:data:`GRID_NODES`, ratio 2^(1/4)) and
+interpolates the state space between them, cubically in ``ln scale``, the friction
+operating state re-solved on it (:attr:`ParameterEffect.interpolation`; friction
+parameters interpolate the predicted phasors); tested against the exact re-linearisation
+between nodes. Its ``subsystem`` is the parameter's group (:data:`GROUP_SUBSYSTEM`).
 
 The **screen** (:func:`screen_parameters`) ranks every scalable parameter
 (:func:`screen_names`) by how much of the gap a change of it explains: the weighted

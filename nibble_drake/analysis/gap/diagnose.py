@@ -29,7 +29,7 @@ import time
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 
-from nibble_drake.analysis.gap.effects import EFFECTS, effect_by_name
+from nibble_drake.analysis.gap.effects import EFFECTS
 from nibble_drake.analysis.gap.features import band_comparison, run_features, skip_reason
 from nibble_drake.analysis.gap.forward import ForwardModel, combine, other_factor
 from nibble_drake.analysis.gap.intervals import parameter_intervals
@@ -40,6 +40,8 @@ from nibble_drake.analysis.gap.locate import (
     log_ratios,
     resonance,
 )
+from nibble_drake.analysis.gap.param_effects import effect_named, screen_candidates
+from nibble_drake.analysis.gap.param_forward import ParamForwardModel
 from nibble_drake.errors import InputError
 from nibble_drake.progress import format_seconds
 
@@ -55,6 +57,8 @@ FIT_FLOOR = 0.03
 FIT_FLOOR_2 = 0.01
 BOOTSTRAP = 200
 RESIDUAL_LIMIT = GAP_FLOOR
+PARAM_PENALTY = 0.15
+"""Physical effects first: a parameter effect's ranking score is x (1 + PARAM_PENALTY)."""
 """Largest held-out gap left after the selection for it to count as the explanation;
 above it the selection is reported as ``partial_effects`` and the gap as unexplained."""
 
@@ -207,7 +211,8 @@ class _Problem:
             vals = dict(fixed)
             for p in eff.parameters:
                 lo, hi = eff.bounds[p]
-                vals[p] = lo + float(np.clip(x[k], 0, 1)) * (hi - lo)
+                u = float(np.clip(x[k], 0, 1))
+                vals[p] = lo * (hi / lo) ** u if p in eff.log_parameters else lo + u * (hi - lo)
                 k += 1
             out.append((eff, vals))
         return out
@@ -230,7 +235,10 @@ class _Problem:
 
 
 def _unit(eff, values):
-    return [(values[p] - eff.bounds[p][0]) / (eff.bounds[p][1] - eff.bounds[p][0])
+    return [math.log(values[p] / eff.bounds[p][0]) / math.log(eff.bounds[p][1]
+                                                               / eff.bounds[p][0])
+            if p in eff.log_parameters else
+            (values[p] - eff.bounds[p][0]) / (eff.bounds[p][1] - eff.bounds[p][0])
             for p in eff.parameters]
 
 
@@ -302,7 +310,7 @@ PAIR_CANDIDATES = 4
 def _best_pair(problem, ranking, cv, folds, say):
     """The pair (of the top :data:`PAIR_CANDIDATES`) with the smallest held-out gap."""
     best = None
-    top = [EFFECTS[r["effect"]] for r in ranking[:PAIR_CANDIDATES]]
+    top = [effect_named(r["effect"]) for r in ranking[:PAIR_CANDIDATES]]
     for i, a in enumerate(top):
         for b in top[i + 1:]:
             if a.grid is not None and b.grid is not None:
@@ -331,7 +339,7 @@ def _interval(x):
 
 
 def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
-             progress=None, max_effects=3):
+             progress=None, max_effects=3, screen_params=False):
     """Diagnose the gap between the nominal model and measured runs.
 
     Args:
@@ -343,6 +351,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         seed: bootstrap seed.
         progress: optional callable(str) for progress lines.
         max_effects: most effects forward selection may combine.
+        screen_params: rank every vehicle parameter by the gap a change of it explains
+            (key ``parameter_screen``) and add the best as candidates (param_effects.py).
 
     Returns:
         dict with the keys of the ``diagnose`` command (location, gap_before,
@@ -350,8 +360,10 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
     """
     say = progress or (lambda _msg: None)
     names = list(EFFECTS) if not effects else list(effects)
-    library = [effect_by_name(nm) for nm in names]
+    library = [effect_named(nm) for nm in names]
     forward = forward or ForwardModel(vehicle)
+    if screen_params or any(e.is_parameter for e in library):
+        forward = ParamForwardModel.wrap(forward)  # fast re-linearisation (param_forward)
     features, skipped = [], []
     for run in runs:
         why = skip_reason(run)
@@ -393,6 +405,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         warnings.append("one condition only: held-out scores are in-sample")
         folds = [all_idx, all_idx]
     rng = np.random.default_rng(seed)
+    screen = screen_candidates(problem, lambda c: _residual_vector(problem.ratios(all_idx, c)),
+                               vehicle, library, progress=say) if screen_params else None
     ranking, cv = [], {}
     t_rank = time.monotonic()
     for k, eff in enumerate(library):
@@ -408,7 +422,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
                         "heldout_gap_after": after,
                         "shrink_fraction": 1 - after / gap_before["overall"]
                         if gap_before["overall"] > 0 else 0.0,
-                        "score": after * (1 + PENALTY * len(eff.parameters))})
+                        "score": after * (1 + PENALTY * len(eff.parameters))
+                        * (1 + PARAM_PENALTY * eff.is_parameter)})
     ranking.sort(key=lambda r: r["score"])
     _, sig = channel_gaps(ratios0)
     significant_gap = any(sig.values())
@@ -422,7 +437,7 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         top = ranking[0]
         sq_top = cv[top["effect"]][0]
         if top["shrink_fraction"] >= MIN_SHRINK and significant(sq0, sq_top, MIN_SHRINK):
-            selected = [EFFECTS[top["effect"]]]
+            selected = [effect_named(top["effect"])]
             sq_sel = sq_top
             x_prev = [np.mean(cv[top["effect"]][1], axis=0)]
         else:
@@ -446,7 +461,7 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         best = None
         grid_used = any(e.grid is not None for e in selected)
         for r in ranking[:6]:
-            eff = EFFECTS[r["effect"]]
+            eff = effect_named(r["effect"])
             if eff in selected or (grid_used and eff.grid is not None):
                 continue
             say(f"diagnose: trying {'+'.join(e.name for e in selected)}+{eff.name}")
@@ -484,7 +499,7 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
                 fitted[e.name] = {p: vals[p] for p in e.parameters}
     for r in ranking:
         xs = cv[r["effect"]][1]
-        eff = EFFECTS[r["effect"]]
+        eff = effect_named(r["effect"])
         r["parameters"] = {p: vals[p] for p in eff.parameters
                            for _, vals in [problem.combo([(eff, {})], np.mean(xs, axis=0))[0]]}
         if r["effect"] in fitted and len(selected) == 1:
@@ -521,6 +536,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         "folds": [[features[i].name for i in fold] for fold in folds],
         "warnings": warnings,
     }
+    if screen is not None:
+        result["parameter_screen"] = screen
     if not selected:
         result["gap_after"] = result["gap_before"]
     result["_internal"] = {"features": features, "problem": problem, "selected": selected,

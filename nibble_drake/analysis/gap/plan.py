@@ -47,6 +47,7 @@ from scipy.special import ndtr
 from nibble_drake.analysis.gap.diagnose import FIT_FLOOR
 from nibble_drake.analysis.gap.effects import EFFECTS, effect_by_name
 from nibble_drake.analysis.gap.forward import MODEL_OUTPUTS, ForwardModel, combine
+from nibble_drake.analysis.gap.param_effects import effect_named
 from nibble_drake.analysis.gap.runs import Imbalance, Run, Shaker
 from nibble_drake.analysis.gap.separation import (
     NUISANCE_SCALE,
@@ -212,7 +213,7 @@ def candidates_of(result):
             close = r["heldout_gap_after"] <= CLOSE_RATIO * best
             if r["effect"] in names or not (close or i <= 1):
                 continue
-            eff = EFFECTS[r["effect"]]
+            eff = effect_named(r["effect"])  # a param:NAME candidate too
             out.append(Candidate(r["effect"], [(eff, dict(r["parameters"]))], "ranked",
                                  r["heldout_gap_after"]))
             names.add(r["effect"])

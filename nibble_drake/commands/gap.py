@@ -147,11 +147,22 @@ def _check(args):
     n = int(parse_number(args.cases, "--cases", minimum=1))
     seed = int(parse_number(args.seed, "--seed", minimum=0))
     workers = int(parse_number(args.workers, "--workers", minimum=1))
+    if args.truth == "time":  # before any work: modal runs refused, naming --runs
+        from nibble_drake.analysis.gap.synth import parse_runs
+        from nibble_drake.analysis.gap.truth_time import check_time_runs
+
+        check_time_runs(parse_runs(args.runs))
     vehicle = vehicle_from_args(args)
 
     def say(msg):
         sys.stderr.write(msg + "\n")
 
+    if args.truth == "time":
+        from nibble_drake.analysis.gap.truth_time import diagnose_check_time
+
+        result = diagnose_check_time(cases=n, seed=seed, vehicle=vehicle, workers=workers,
+                                     runs_spec=args.runs, progress=say)
+        return result, check_text(result)
     result = diagnose_check(cases=n, seed=seed, vehicle=vehicle, workers=workers,
                             runs_spec=args.runs, progress=say)
     return result, check_text(result)
@@ -245,7 +256,13 @@ def register(sub):
                                                                 maximum=64),
                    help="processes (default 2)")
     c.add_argument("--runs", default=DEFAULT_RUNS, type=spec_type(parse_runs, "--runs"),
-                   help="runs per case (as synth-measured)")
+                   help="runs per case (as synth-measured; --truth time: road/shop only)")
+    c.add_argument("--truth", default="model", choices=("model", "time"),
+                   help="where the cases' runs come from: model (the fast forward model, "
+                        "default) or time (slow: the Drake time domain of the axle with the "
+                        "vehicle's friction, the effect as a change of the vehicle; effects "
+                        "steering_dissipation, driver_hands, strain_gauge_gain, "
+                        "tire_lateral_force, sensor_filter and none; docs/gap.md)")
     add_vehicle(c)
     add_json(c)
     c.set_defaults(handler=_check)

@@ -1,0 +1,301 @@
+"""Blind check with truths from the Drake time domain (``diagnose-check --truth time``).
+
+The forward-model check (:mod:`~nibble_drake.analysis.gap.check`) makes each case's
+runs with the diagnosis's own fast model, so the model-form error between the
+linearised axle with describing-function friction and the nonlinear vehicle is not
+part of it. Here each case's runs come from
+:func:`~nibble_drake.analysis.time_domain.vehicle_run.simulate_vehicle` of the front
+axle (compiled leaf systems, the vehicle's own friction: the Iwan contacts by
+default), and the truth's effect is a **physical change of the Vehicle** (or of its
+sensors), so only effects that can be realised in the time domain take part
+(:data:`TIME_EFFECTS`):
+
+==========================  ==================================================
+effect                      change of the Vehicle (the forward model's parameters)
+==========================  ==================================================
+``steering_dissipation``    ``steering.hydraulic_damping`` + rack damping (the
+                            rack-housing damper; the housing's bushing is stiff, so
+                            it acts as the forward model's rack-to-ground damper)
+``driver_hands``            ``steering.sw_inertia`` + inertia,
+                            ``column_mount_stiffness`` + stiffness,
+                            ``column_bearing_damping`` + damping
+``strain_gauge_gain``       the logged tie-rod signals x gain (before the sensor's
+                            filter and noise: a calibration error)
+``tire_lateral_force``      ``tire.cornering_stiffness`` x cornering scale
+``sensor_filter``           ``sensors.bandwidth_hz`` = bandwidth (every channel's
+                            low pass)
+``none``                    nothing (the false-alarm control)
+==========================  ==================================================
+
+Not realisable here (no Vehicle parameter is that effect): ``misalignment`` (the
+time-domain tie rod is along the rack), ``chassis_mode`` (no chassis compliance),
+``kingpin_friction`` (no ball-joint friction), ``presliding_friction`` (defined
+relative to the nominal's friction state), ``second_order_excitation`` (a hub force
+the tire model would have to be given as a radial stiffness variation; left out).
+
+Runs (``--runs``: road/shop items; modal runs are refused): each is the axle at the
+run's speed (the true speed within 0.4 mph of the logged one) with its wheel weights,
+the first :data:`SETTLE_S` cut, :data:`RECORD_S` logged at 1 kHz through every
+channel's sensor model with noise and a 1 % gain scatter per channel, both wheel
+angles logged. They are written in the documented format, the key deleted, read back
+and diagnosed (``diagnose`` discards a further 0.5 s) by a
+``ForwardModel(vehicle, refit_friction=True)`` (the contacts re-solved by harmonic
+balance at every trial: the truth's effect changes how far the contacts slip).
+"""
+
+import dataclasses as dc
+import math
+import os
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from nibble_drake.analysis.gap.effects import EFFECTS
+from nibble_drake.errors import InputError
+
+__all__ = ["RECORD_S", "SETTLE_S", "TIME_CYCLE", "TIME_EFFECTS", "diagnose_check_time",
+           "realise", "time_case_list", "time_run", "time_truth_runs"]
+
+TIME_EFFECTS = ("steering_dissipation", "driver_hands", "strain_gauge_gain",
+                "tire_lateral_force", "sensor_filter")
+"""Library effects realisable as a change of the time-domain Vehicle (see :func:`realise`)."""
+
+TIME_CYCLE = TIME_EFFECTS + ("none",)
+"""The case cycle of ``diagnose-check --truth time``."""
+
+SETTLE_S = 0.5
+"""s simulated and cut before the record (measured: the order-1 SW acceleration of a
+run starting 1.0 s after the start, as ``diagnose`` reads it after its own 0.5 s cut, is
+within 0.05 % of a 3-4 s window's; starting at 0.5 s, 0.7 %: docs/gap.md)."""
+
+RECORD_S = 1.5
+"""s of record written per run (``diagnose`` analyses the last 1.0 s)."""
+
+
+def realise(vehicle, effect, values):
+    """The truth's Vehicle and tie-rod gauge gain for a library effect at ``values``.
+
+    Args:
+        vehicle: the nominal :class:`~nibble_drake.params.Vehicle`.
+        effect: a name of :data:`TIME_EFFECTS` or ``"none"``.
+        values: the effect's parameter values (its ``parameters``, SI as named).
+
+    Returns:
+        (changed Vehicle, gauge gain on the logged tie-rod forces, -).
+    """
+    if effect == "none":
+        return vehicle, 1.0
+    if effect not in TIME_EFFECTS:
+        raise InputError(f"--truth time: effect {effect!r} has no time-domain form (expected "
+                         f"one of {', '.join(TIME_CYCLE)})")
+    st, tire = vehicle.steering, vehicle.tire
+    if effect == "steering_dissipation":
+        return dc.replace(vehicle, steering=dc.replace(
+            st, hydraulic_damping=st.hydraulic_damping + values["rack_damping_Ns_per_m"])), 1.0
+    if effect == "driver_hands":
+        return dc.replace(vehicle, steering=dc.replace(
+            st, sw_inertia=st.sw_inertia + values["inertia_kgm2"],
+            column_mount_stiffness=st.column_mount_stiffness + values["stiffness_Nm_per_rad"],
+            column_bearing_damping=st.column_bearing_damping
+            + values["damping_Nms_per_rad"])), 1.0
+    if effect == "strain_gauge_gain":
+        return vehicle, float(values["gain"])
+    if effect == "tire_lateral_force":
+        return dc.replace(vehicle, tire=dc.replace(
+            tire, cornering_stiffness=tire.cornering_stiffness * values["cornering_scale"])), 1.0
+    # sensor_filter
+    return dc.replace(vehicle, sensors=dc.replace(
+        vehicle.sensors, bandwidth_hz=values["bandwidth_hz"])), 1.0
+
+
+def time_case_list(n, seed):
+    """The ``n`` case descriptions (effect, magnitude, seed, angle_deg) of a time check:
+    :data:`TIME_CYCLE` cycled, magnitude 0.7-1.3 x the typical visible size."""
+    rng = np.random.default_rng(seed)
+    return [{"effect": TIME_CYCLE[i % len(TIME_CYCLE)],
+             "magnitude": float(rng.uniform(0.7, 1.3)),
+             "seed": int(rng.integers(0, 2**31 - 1)),
+             "angle_deg": float(rng.uniform(0, 360))} for i in range(n)]
+
+
+def check_time_runs(specs):
+    """Refuse run specs the time truth cannot make (modal runs): InputError naming --runs."""
+    bad = [s.spec() for s in specs if s.test not in ("road", "shop")]
+    if bad:
+        raise InputError(f"--runs: --truth time makes road/shop runs only (the axle rolling "
+                         f"in the time domain), got {', '.join(bad[:3])}")
+
+
+def time_run(spec, vehicle, *, gauge_gain=1.0, seed=0, name="td00", settle_s=SETTLE_S,
+             record_s=RECORD_S, gain_scatter=0.01, speed_jitter_mph=0.4, accuracy=1e-5):
+    """One measured-like run of ``vehicle`` from the Drake time domain of the axle.
+
+    Args:
+        spec: a road/shop :class:`~nibble_drake.analysis.gap.synth.RunSpec`.
+        vehicle: the truth's Vehicle (its friction model, its sensors).
+        gauge_gain: factor on both logged tie-rod forces (before the sensor model).
+        seed: noise, gain-scatter and speed seed.
+        settle_s: s simulated and cut first; record_s: s written.
+        gain_scatter: relative rms of the per-channel sensor gain error.
+        speed_jitter_mph: the true speed is the logged one + uniform(-x, x) mph.
+
+    Returns:
+        :class:`~nibble_drake.analysis.gap.runs.Run` (SI channels, units as synth-measured).
+    """
+    from nibble_drake.analysis.gap.forward import MODEL_OUTPUTS
+    from nibble_drake.analysis.gap.runs import Imbalance, Run
+    from nibble_drake.analysis.gap.synth import _TD_NAMES, UNITS_OUT
+    from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
+    from nibble_drake.params import Nonuniformity
+    from nibble_drake.systems.sensors import CHANNEL_SENSORS, apply_sensor
+    from nibble_drake.units import MPH_TO_MPS
+
+    check_time_runs([spec])
+    rng = np.random.default_rng(seed)
+    nu = {side: Nonuniformity() for side in ("left", "right")}
+    for wheel, m, a in spec.weights:
+        nu[wheel] = Nonuniformity(rim_mass=m * 1e-3, rim_angle=math.radians(a))
+    true_mph = spec.speed_mph + rng.uniform(-speed_jitter_mph, speed_jitter_mph)
+    sim = simulate_vehicle(vehicle, model="axle", speed=true_mph * MPH_TO_MPS,
+                           condition=spec.test, duration=settle_s + record_s,
+                           settle_s=settle_s, accuracy=accuracy, nonuniformity=nu,
+                           leaf="compiled")
+    raw = sim.scalar_channels()
+    t = np.asarray(sim.time)
+    keep = t >= t[0] + settle_s - 1e-9
+    channels = {w: np.asarray(raw[w])[keep] for w in ("wheel_angle_left", "wheel_angle_right")}
+    for name_raw, y in raw.items():
+        c = _TD_NAMES.get(name_raw, name_raw)
+        if c not in MODEL_OUTPUTS:
+            continue
+        y = np.asarray(y, dtype=float)
+        if c.startswith("tie_rod_force"):
+            y = gauge_gain * y
+        y = (1.0 + rng.normal(0.0, gain_scatter)) * y
+        channels[c] = apply_sensor(t, y, CHANNEL_SENSORS[c], vehicle.sensors, rng)[keep]
+    tt = t[keep] - t[keep][0]
+    units = {c: UNITS_OUT.get(c, "m/s^2" if "acceleration" in c else "N") for c in channels}
+    return Run(name=name, test=spec.test, sample_rate_hz=1.0 / float(np.mean(np.diff(tt))),
+               time=tt, channels=channels, units=units, speed_mph=round(spec.speed_mph, 3),
+               imbalance=[Imbalance(w, m, a) for w, m, a in spec.weights],
+               notes=f"synthetic, Drake time domain (axle, friction "
+                     f"{vehicle.friction.model}), nibble-drake diagnose-check --truth time")
+
+
+def _truth(case, vehicle):
+    """(truth Vehicle, gauge gain, truth dict) of a case."""
+    from nibble_drake.analysis.gap.synth import truth_values
+
+    name = case["effect"]
+    eff = EFFECTS.get(name)
+    values = truth_values(eff, case["magnitude"]) if eff is not None else {}
+    truth_vehicle, gain = realise(vehicle, name, values)
+    truth = {"effect": name, "effects": [] if name == "none" else [name],
+             "parameters": {name: values} if eff is not None else {},
+             "magnitude": case["magnitude"], "seed": case["seed"],
+             "subsystem": eff.subsystem if eff is not None else "none",
+             "in_library": eff is not None, "source": "time_domain"}
+    return truth_vehicle, gain, truth
+
+
+def _run_jobs(case, k_case, vehicle, specs):
+    """The (args) of :func:`_run_worker` for each run of a case."""
+    truth_vehicle, gain, _ = _truth(case, vehicle)
+    runs = [s.rotated(case["angle_deg"]) for s in specs]
+    return [(k_case, j, spec, truth_vehicle, gain, case["seed"] * 1000 + j)
+            for j, spec in enumerate(runs)]
+
+
+def _run_worker(args):
+    k_case, j, spec, truth_vehicle, gain, seed = args
+    return k_case, j, time_run(spec, truth_vehicle, gauge_gain=gain, seed=seed,
+                               name=f"run{j:02d}")
+
+
+def time_truth_runs(case, vehicle, runs_spec="12"):
+    """A case's runs (serially) and its truth dict: for tests and ``synth``-like use."""
+    from nibble_drake.analysis.gap.synth import parse_runs
+
+    specs = parse_runs(runs_spec)
+    check_time_runs(specs)
+    jobs = _run_jobs(case, 0, vehicle, specs)
+    runs = [_run_worker(a)[2] for a in jobs]
+    return runs, _truth(case, vehicle)[2]
+
+
+def diagnose_time_case(case, runs, vehicle, forward):
+    """Write, delete the key, reload and diagnose a case's runs; the scored record."""
+    from nibble_drake.analysis.gap.diagnose import diagnose
+    from nibble_drake.analysis.gap.runs import load_runs
+    from nibble_drake.analysis.gap.synth import write_synth
+
+    truth = _truth(case, vehicle)[2]
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="nibble-check-time-") as tmp:
+        write_synth(runs, truth, tmp)
+        os.remove(os.path.join(tmp, "truth.json"))  # blind: the key is not even on disk
+        result = diagnose(load_runs(tmp), vehicle=vehicle, forward=forward, seed=case["seed"])
+    result.pop("_internal", None)
+    return {"truth": case["effect"], "truth_subsystem": truth["subsystem"],
+            "in_library": truth["in_library"], "magnitude": case["magnitude"],
+            "truth_parameters": truth["parameters"].get(case["effect"], {}),
+            "named": result["effects"], "parameters": result.get("parameters", {}),
+            "subsystem": result["location"]["subsystem"],
+            "shrink_fraction": result["shrink_fraction"],
+            "gap_before": result["gap_before"]["overall"],
+            "gap_after": result["gap_after"]["overall"],
+            "diagnose_wall_s": round(time.perf_counter() - start, 2)}
+
+
+def diagnose_check_time(*, cases, seed, vehicle, workers=2, runs_spec="12", progress=None,
+                        forward=None):
+    """``diagnose-check --truth time``: the score dict (as the model check's, plus
+    ``truth``, ``effects`` (the cycle), ``settle_s``, ``record_s``, ``wall_time_s``).
+
+    The runs of all cases go to a pool of ``workers`` processes (the time domain is the
+    cost); each case is diagnosed in this process as soon as its runs are in.
+    """
+    from nibble_drake.analysis.gap.check import score
+    from nibble_drake.analysis.gap.forward import ForwardModel
+    from nibble_drake.analysis.gap.synth import parse_runs
+    from nibble_drake.progress import Progress
+
+    say = progress or (lambda _m: None)
+    start = time.perf_counter()
+    specs = parse_runs(runs_spec)
+    check_time_runs(specs)
+    todo = time_case_list(cases, seed)
+    forward = forward or ForwardModel(vehicle, refit_friction=True)
+    jobs = [a for k, c in enumerate(todo) for a in _run_jobs(c, k, vehicle, specs)]
+    got = {k: {} for k in range(len(todo))}
+    records = [None] * len(todo)
+    with Progress(len(jobs) + len(todo), "diagnose-check --truth time (runs + cases)") as prog:
+        def finish(k):
+            rec = diagnose_time_case(todo[k], [got[k][j] for j in sorted(got[k])], vehicle,
+                                     forward)
+            records[k] = rec
+            prog.update()
+            say(f"diagnose-check: case {k + 1}/{len(todo)} {rec['truth']} -> "
+                f"{','.join(rec['named'])} (shrink {rec['shrink_fraction']:.2f})")
+
+        def collect(result):
+            k, j, run = result
+            got[k][j] = run
+            prog.update()
+            if len(got[k]) == len(specs):
+                finish(k)
+
+        if workers > 1:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                for result in pool.map(_run_worker, jobs):
+                    collect(result)
+        else:
+            for a in jobs:
+                collect(_run_worker(a))
+    out = score(records)
+    out.update({"truth": "time", "effects": list(TIME_CYCLE), "settle_s": SETTLE_S,
+                "record_s": RECORD_S, "forward": "ForwardModel(refit_friction=True)",
+                "wall_time_s": round(time.perf_counter() - start, 1)})
+    return out

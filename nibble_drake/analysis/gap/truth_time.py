@@ -38,7 +38,7 @@ run's speed (the true speed within 0.4 mph of the logged one) with its wheel wei
 the first :data:`SETTLE_S` cut, :data:`RECORD_S` logged at 1 kHz through every
 channel's sensor model with noise and a 1 % gain scatter per channel, both wheel
 angles logged. They are written in the documented format, the key deleted, read back
-and diagnosed (``diagnose`` discards a further 0.5 s) by a
+and diagnosed (``diagnose`` discards a further quarter of the record, 0.375 s) by a
 ``ForwardModel(vehicle, refit_friction=True)`` (the contacts re-solved by harmonic
 balance at every trial: the truth's effect changes how far the contacts slip).
 """
@@ -55,23 +55,34 @@ import numpy as np
 from nibble_drake.analysis.gap.effects import EFFECTS
 from nibble_drake.errors import InputError
 
-__all__ = ["RECORD_S", "SETTLE_S", "TIME_CYCLE", "TIME_EFFECTS", "diagnose_check_time",
-           "realise", "time_case_list", "time_run", "time_truth_runs"]
+__all__ = ["REALISATION", "RECORD_S", "SETTLE_S", "TIME_CYCLE", "TIME_EFFECTS",
+           "diagnose_check_time", "realise", "time_case_list", "time_run", "time_truth_runs"]
 
 TIME_EFFECTS = ("steering_dissipation", "driver_hands", "strain_gauge_gain",
                 "tire_lateral_force", "sensor_filter")
 """Library effects realisable as a change of the time-domain Vehicle (see :func:`realise`)."""
 
+REALISATION = {
+    "steering_dissipation": "steering.hydraulic_damping + rack_damping_Ns_per_m",
+    "driver_hands": "steering.sw_inertia + inertia_kgm2, steering.column_mount_stiffness + "
+                    "stiffness_Nm_per_rad, steering.column_bearing_damping + damping_Nms_per_rad",
+    "strain_gauge_gain": "logged tie_rod_force_left/right x gain (before the sensor model)",
+    "tire_lateral_force": "tire.cornering_stiffness x cornering_scale",
+    "sensor_filter": "sensors.bandwidth_hz = bandwidth_hz",
+    "none": "no change"}
+"""How each effect of :data:`TIME_CYCLE` is realised (the JSON's ``realisation``)."""
+
 TIME_CYCLE = TIME_EFFECTS + ("none",)
 """The case cycle of ``diagnose-check --truth time``."""
 
 SETTLE_S = 0.5
-"""s simulated and cut before the record (measured: the order-1 SW acceleration of a
-run starting 1.0 s after the start, as ``diagnose`` reads it after its own 0.5 s cut, is
-within 0.05 % of a 3-4 s window's; starting at 0.5 s, 0.7 %: docs/gap.md)."""
+"""s simulated and cut before the record. ``diagnose`` cuts a further quarter of the
+record, so its window starts 0.875 s into the simulation; measured (55 and 68 mph, 28 g,
+Iwan): the order-1 SW acceleration of a 1 s window starting at 0.5 s is within 0.4 % of
+a 3-4 s window's, at 1.0 s within 0.02 % (docs/gap.md)."""
 
 RECORD_S = 1.5
-"""s of record written per run (``diagnose`` analyses the last 1.0 s)."""
+"""s of record written per run (``diagnose`` analyses the last 1.125 s)."""
 
 
 def realise(vehicle, effect, values):
@@ -200,28 +211,33 @@ def _truth(case, vehicle):
     return truth_vehicle, gain, truth
 
 
-def _run_jobs(case, k_case, vehicle, specs):
+def _run_jobs(case, k_case, vehicle, specs, record_s=RECORD_S):
     """The (args) of :func:`_run_worker` for each run of a case."""
     truth_vehicle, gain, _ = _truth(case, vehicle)
     runs = [s.rotated(case["angle_deg"]) for s in specs]
-    return [(k_case, j, spec, truth_vehicle, gain, case["seed"] * 1000 + j)
+    return [(k_case, j, spec, truth_vehicle, gain, case["seed"] * 1000 + j, record_s)
             for j, spec in enumerate(runs)]
 
 
 def _run_worker(args):
-    k_case, j, spec, truth_vehicle, gain, seed = args
+    k_case, j, spec, truth_vehicle, gain, seed, record_s = args
     return k_case, j, time_run(spec, truth_vehicle, gauge_gain=gain, seed=seed,
-                               name=f"run{j:02d}")
+                               name=f"run{j:02d}", record_s=record_s)
 
 
-def time_truth_runs(case, vehicle, runs_spec="12"):
-    """A case's runs (serially) and its truth dict: for tests and ``synth``-like use."""
+def time_truth_runs(case, vehicle, runs_spec="12", *, record_s=RECORD_S, workers=1):
+    """A case's runs and its truth dict (``case`` as :func:`time_case_list`'s items;
+    ``workers`` > 1: a process pool over the runs)."""
     from nibble_drake.analysis.gap.synth import parse_runs
 
     specs = parse_runs(runs_spec)
     check_time_runs(specs)
-    jobs = _run_jobs(case, 0, vehicle, specs)
-    runs = [_run_worker(a)[2] for a in jobs]
+    jobs = _run_jobs(case, 0, vehicle, specs, record_s)
+    if workers > 1:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            runs = [r[2] for r in pool.map(_run_worker, jobs)]
+    else:
+        runs = [_run_worker(a)[2] for a in jobs]
     return runs, _truth(case, vehicle)[2]
 
 
@@ -295,7 +311,8 @@ def diagnose_check_time(*, cases, seed, vehicle, workers=2, runs_spec="12", prog
             for a in jobs:
                 collect(_run_worker(a))
     out = score(records)
-    out.update({"truth": "time", "effects": list(TIME_CYCLE), "settle_s": SETTLE_S,
+    out.update({"truth": "time", "effects": list(TIME_CYCLE), "realisation": REALISATION,
+                "settle_s": SETTLE_S,
                 "record_s": RECORD_S, "forward": "ForwardModel(refit_friction=True)",
                 "wall_time_s": round(time.perf_counter() - start, 1)})
     return out

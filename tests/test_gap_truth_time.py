@@ -1,0 +1,184 @@
+"""``diagnose-check --truth time`` (issue 17): truths from the Drake time domain of the axle.
+
+Regular tests: the case list holds only effects with a time-domain form; each such form
+(a change of the Vehicle, analysis/gap/truth_time.py ``realise``) equals the forward
+model's effect on the linear model (two independent paths: the changed vehicle through the
+Drake build and linearisation vs the effect's hook on the nominal core); the CLI option.
+Slow: the Acceptance case (extra hydraulic damping, Iwan friction) and the 12-case check.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from nibble_drake.analysis.gap.effects import EFFECTS
+from nibble_drake.analysis.gap.forward import MODEL_OUTPUTS, ForwardModel, linearise_core
+from nibble_drake.analysis.gap.runs import Imbalance, Run
+from nibble_drake.analysis.gap.synth import truth_values
+from nibble_drake.analysis.gap.truth_time import (
+    REALISATION,
+    TIME_CYCLE,
+    TIME_EFFECTS,
+    realise,
+    time_case_list,
+)
+from nibble_drake.cli import main
+from nibble_drake.errors import InputError
+from nibble_drake.units import MPH_TO_MPS
+
+SPEED = 68.0  # mph, near the nibble resonance
+
+
+def _meta(speed=SPEED):
+    return Run(name="m", test="road", sample_rate_hz=1000.0, time=np.arange(2.0), channels={},
+               speed_mph=speed, imbalance=[Imbalance("left", 28.0, 0.0)])
+
+
+def _rel(a, b):
+    """Largest channel difference of two order-1 predictions, relative to each channel."""
+    return max(abs(a[c][1] - b[c][1]) / abs(b[c][1]) for c in b)
+
+
+def test_time_case_list_cycles_only_realisable_effects():
+    cases = time_case_list(12, seed=4)
+    names = [c["effect"] for c in cases]
+    assert set(names) == set(TIME_CYCLE) and names.count("none") == 2
+    assert set(TIME_EFFECTS) <= set(EFFECTS) and set(REALISATION) == set(TIME_CYCLE)
+    assert all(0.7 <= c["magnitude"] <= 1.3 for c in cases)
+
+
+def test_realise_changes_the_vehicle_and_refuses_effects_without_a_time_form(vehicle):
+    for name in TIME_EFFECTS:
+        v2, gain = realise(vehicle, name, truth_values(EFFECTS[name], 1.0))
+        assert v2 != vehicle or gain != 1.0, name
+    assert realise(vehicle, "none", {}) == (vehicle, 1.0)
+    for name in set(EFFECTS) - set(TIME_EFFECTS):  # negative control
+        with pytest.raises(InputError, match="no time-domain form"):
+            realise(vehicle, name, truth_values(EFFECTS[name], 1.0))
+
+
+@pytest.mark.parametrize("name", ["steering_dissipation", "driver_hands"])
+def test_steering_realisation_equals_the_effect_on_the_linear_model(vehicle, name):
+    """The changed vehicle, linearised (Drake build), vs ``Effect.linear`` on the nominal
+    core: the FRF of every diagnosis channel at 10-16 Hz within 1 % of that channel's
+    largest response, where the effect itself moves it by more than 10 % (negative
+    control). ``steering_dissipation`` is realised as extra rack-housing (hydraulic)
+    damping, the effect is a rack-to-ground damper: the same on every channel but the
+    housing's acceleration (the damper's reaction on the housing; below the use threshold
+    on road runs, docs/gap.md), which is left out."""
+    eff = EFFECTS[name]
+    vals = truth_values(eff, 1.0)
+    speed = SPEED * MPH_TO_MPS
+    core = linearise_core(vehicle, speed=speed, condition="road")
+    mod = eff.linear(core, vals)
+    ref = linearise_core(realise(vehicle, name, vals)[0], speed=speed, condition="road")
+    rows = [core.output(out) for c, out in MODEL_OUTPUTS.items()
+            if not (name == "steering_dissipation" and c == "rack_housing_acceleration")]
+    freqs = (10.0, 12.0, 14.0, 16.0)
+    H1 = np.array([mod.frf(f)[rows, :2] for f in freqs])
+    H2 = np.array([ref.frf(f)[rows, :2] for f in freqs])
+    H0 = np.array([core.frf(f)[rows, :2] for f in freqs])
+    scale = np.abs(H2).max(axis=(0, 2))[None, :, None]
+    assert (np.abs(H1 - H2) / scale).max() < 0.01
+    assert (np.abs(H0 - H2) / scale).max() > 0.10
+
+
+@pytest.mark.parametrize("name", ["tire_lateral_force", "sensor_filter", "strain_gauge_gain"])
+def test_vehicle_and_sensor_realisations_equal_the_forward_effect(vehicle, name):
+    """The forward model of the changed vehicle (its own linearisation / sensor layer;
+    the gauge gain on the nominal prediction) vs the nominal forward model with the
+    effect (grid-interpolated re-linearisation, moved filters, post-gain): equal order-1
+    phasors, where the effect changes them (negative control). Stuck friction: the
+    comparison is of the structure, not of the friction state."""
+    eff = EFFECTS[name]
+    vals = truth_values(eff, 1.0)
+    v2, gain = realise(vehicle, name, vals)
+    nominal = ForwardModel(vehicle, friction="stuck")
+    with_effect = nominal.predict(_meta(), effects=[(eff, vals)])
+    truth = ForwardModel(v2, friction="stuck").predict(_meta())
+    for c in ("tie_rod_force_left", "tie_rod_force_right"):
+        truth[c] = {k: gain * p for k, p in truth[c].items()}
+    # the effect's grid node (2.5) is the truth's value: interpolation exact there
+    assert _rel(with_effect, truth) < 1e-6
+    assert _rel(nominal.predict(_meta()), truth) > 0.05
+
+
+def test_gauge_gain_before_the_sensor_is_the_gain_after(vehicle):
+    """The time truth scales the true tie-rod force before its sensor model; the forward
+    effect scales the measured phasor: the same for the linear sensor."""
+    from nibble_drake.systems.sensors import CHANNEL_SENSORS, apply_sensor
+
+    t = np.arange(1500) / 1000.0
+    y = 300.0 * np.sin(2 * math.pi * 11.0 * t) + 40.0 * np.cos(2 * math.pi * 22.0 * t)
+    kind = CHANNEL_SENSORS["tie_rod_force_left"]
+    a = apply_sensor(t, 1.9 * y, kind, vehicle.sensors)
+    b = 1.9 * apply_sensor(t, y, kind, vehicle.sensors)
+    assert np.max(np.abs(a - b)) < 1e-9 * np.max(np.abs(b))
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--truth", "bogus"], "--truth"),
+    (["--truth", "time", "--runs", "modal:14:66.7"], "--runs"),
+    (["--truth", "time", "--runs", "road:60:L28@0,modal:14:66.7"], "--runs"),
+    (["--truth", ""], "--truth"),
+])
+def test_truth_option_bad_values_and_conflicts_exit_2(capsys, argv, needle):
+    code = main(["diagnose-check", "--cases", "1", "--seed", "1", *argv])
+    assert code == 2
+    cap = capsys.readouterr()
+    err = cap.err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0] and cap.out == ""
+
+
+def test_truth_model_is_the_default_and_modal_runs_stay_allowed_there(vehicle):
+    """``--truth model`` (default) keeps the forward-model check; the modal refusal is
+    the time truth's only (negative control of the conflict)."""
+    from nibble_drake.analysis.gap.synth import parse_runs
+    from nibble_drake.analysis.gap.truth_time import check_time_runs
+    from nibble_drake.cli import build_parser
+
+    args = build_parser().parse_args(["diagnose-check", "--cases", "1", "--seed", "1"])
+    assert args.truth == "model"
+    check_time_runs(parse_runs("road:60:L28@0,shop:40:R20@90"))
+    with pytest.raises(InputError, match="--runs"):
+        check_time_runs(parse_runs("modal:14:66.7"))
+
+
+@pytest.mark.slow
+def test_time_truth_with_extra_hydraulic_damping_is_named_and_shrinks(tmp_path, vehicle):
+    """Acceptance (issue 17): 12 road runs from the Drake time domain of the axle with the
+    Iwan friction and the hydraulic damping raised by 6000 N s/m; written, key deleted,
+    reloaded, diagnosed with the friction refitted at every trial: steering_dissipation
+    named at about its size, held-out shrink >= 0.75. Records of 3 s (docs/gap.md: the
+    gap that is left is the order estimate's noise, measured on a nominal truth)."""
+    from nibble_drake.analysis.gap.diagnose import diagnose
+    from nibble_drake.analysis.gap.runs import load_runs
+    from nibble_drake.analysis.gap.synth import write_synth
+    from nibble_drake.analysis.gap.truth_time import time_truth_runs
+
+    case = {"effect": "steering_dissipation", "magnitude": 1.0, "seed": 11, "angle_deg": 0.0}
+    runs, truth = time_truth_runs(case, vehicle, "12", record_s=3.0, workers=2)
+    write_synth(runs, truth, tmp_path)
+    (tmp_path / "truth.json").unlink()
+    res = diagnose(load_runs(tmp_path), vehicle=vehicle,
+                   forward=ForwardModel(vehicle, refit_friction=True), seed=11)
+    assert res["effects"] == ["steering_dissipation"]
+    c = res["parameters"]["steering_dissipation"]["rack_damping_Ns_per_m"]
+    assert c == pytest.approx(6000.0, rel=0.15)
+    assert res["shrink_fraction"] >= 0.75
+
+
+@pytest.mark.slow
+def test_time_truth_check_accuracy():
+    """Acceptance (issue 17): ``diagnose-check --truth time --cases 12``: accuracy >= 0.85,
+    no false alarm (docs/gap.md has the measured scores and wall time)."""
+    from nibble_drake.analysis.gap.truth_time import diagnose_check_time
+    from nibble_drake.vehicle import load_vehicle
+
+    res = diagnose_check_time(cases=12, seed=1, vehicle=load_vehicle(), workers=2)
+    assert res["accuracy"] >= 0.85
+    assert res["false_alarm_rate"] == 0.0
+    assert {r["truth"] for r in res["cases"]} == set(TIME_CYCLE)
+
+

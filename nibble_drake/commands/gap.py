@@ -143,15 +143,18 @@ def _check(args):
     import sys
 
     from nibble_drake.analysis.gap.check import diagnose_check
+    from nibble_drake.analysis.gap.synth import DEFAULT_RUNS
 
     n = int(parse_number(args.cases, "--cases", minimum=1))
     seed = int(parse_number(args.seed, "--seed", minimum=0))
     workers = int(parse_number(args.workers, "--workers", minimum=1))
+    runs_spec = args.runs
     if args.truth == "time":  # before any work: modal runs refused, naming --runs
         from nibble_drake.analysis.gap.synth import parse_runs
-        from nibble_drake.analysis.gap.truth_time import check_time_runs
+        from nibble_drake.analysis.gap.truth_time import TIME_RUNS, check_time_runs
 
-        check_time_runs(parse_runs(args.runs))
+        runs_spec = TIME_RUNS if runs_spec is None else runs_spec
+        check_time_runs(parse_runs(runs_spec))
     vehicle = vehicle_from_args(args)
 
     def say(msg):
@@ -161,10 +164,11 @@ def _check(args):
         from nibble_drake.analysis.gap.truth_time import diagnose_check_time
 
         result = diagnose_check_time(cases=n, seed=seed, vehicle=vehicle, workers=workers,
-                                     runs_spec=args.runs, progress=say)
+                                     runs_spec=runs_spec, progress=say)
         return result, check_text(result)
     result = diagnose_check(cases=n, seed=seed, vehicle=vehicle, workers=workers,
-                            runs_spec=args.runs, progress=say)
+                            runs_spec=DEFAULT_RUNS if runs_spec is None else runs_spec,
+                            progress=say)
     return result, check_text(result)
 
 
@@ -255,8 +259,9 @@ def register(sub):
     c.add_argument("--workers", default="2", type=integer_type("--workers", minimum=1,
                                                                 maximum=64),
                    help="processes (default 2)")
-    c.add_argument("--runs", default=DEFAULT_RUNS, type=spec_type(parse_runs, "--runs"),
-                   help="runs per case (as synth-measured; --truth time: road/shop only)")
+    c.add_argument("--runs", default=None, type=spec_type(parse_runs, "--runs"),
+                   help=f"runs per case (as synth-measured; default {DEFAULT_RUNS}; --truth "
+                        "time: road/shop only, default 8)")
     c.add_argument("--truth", default="model", choices=("model", "time"),
                    help="where the cases' runs come from: model (the fast forward model, "
                         "default) or time (slow: the Drake time domain of the axle with the "

@@ -38,7 +38,7 @@ run's speed (the true speed within 0.4 mph of the logged one) with its wheel wei
 the first :data:`SETTLE_S` cut, :data:`RECORD_S` logged at 1 kHz through every
 channel's sensor model with noise and a 1 % gain scatter per channel, both wheel
 angles logged. They are written in the documented format, the key deleted, read back
-and diagnosed (``diagnose`` discards a further quarter of the record, 0.375 s) by a
+and diagnosed (``diagnose`` discards a further quarter of the record, 0.25 s) by a
 ``ForwardModel(vehicle, refit_friction=True)`` (the contacts re-solved by harmonic
 balance at every trial: the truth's effect changes how far the contacts slip).
 """
@@ -55,7 +55,7 @@ import numpy as np
 from nibble_drake.analysis.gap.effects import EFFECTS
 from nibble_drake.errors import InputError
 
-__all__ = ["REALISATION", "RECORD_S", "SETTLE_S", "TIME_CYCLE", "TIME_EFFECTS",
+__all__ = ["REALISATION", "RECORD_S", "SETTLE_S", "TIME_CYCLE", "TIME_EFFECTS", "TIME_RUNS",
            "diagnose_check_time", "realise", "time_case_list", "time_run", "time_truth_runs"]
 
 TIME_EFFECTS = ("steering_dissipation", "driver_hands", "strain_gauge_gain",
@@ -77,12 +77,18 @@ TIME_CYCLE = TIME_EFFECTS + ("none",)
 
 SETTLE_S = 0.5
 """s simulated and cut before the record. ``diagnose`` cuts a further quarter of the
-record, so its window starts 0.875 s into the simulation; measured (55 and 68 mph, 28 g,
+record, so its window starts 0.75 s into the simulation; measured (55 and 68 mph, 28 g,
 Iwan): the order-1 SW acceleration of a 1 s window starting at 0.5 s is within 0.4 % of
 a 3-4 s window's, at 1.0 s within 0.02 % (docs/gap.md)."""
 
-RECORD_S = 1.5
-"""s of record written per run (``diagnose`` analyses the last 1.125 s)."""
+RECORD_S = 1.0
+"""s of record written per run (``diagnose`` analyses the last 0.75 s: 7-11 wheel
+revolutions at 50-80 mph)."""
+
+TIME_RUNS = "8"
+"""The default ``--runs`` of ``--truth time``: 8 road runs 50-80 mph (28 g at 0 deg and
+20 g at 120 deg on the left rim), as the model check's 12 but fewer (the time domain is
+the cost)."""
 
 
 def realise(vehicle, effect, values):
@@ -265,7 +271,7 @@ def diagnose_time_case(case, runs, vehicle, forward):
             "diagnose_wall_s": round(time.perf_counter() - start, 2)}
 
 
-def diagnose_check_time(*, cases, seed, vehicle, workers=2, runs_spec="12", progress=None,
+def diagnose_check_time(*, cases, seed, vehicle, workers=2, runs_spec=TIME_RUNS, progress=None,
                         forward=None):
     """``diagnose-check --truth time``: the score dict (as the model check's, plus
     ``truth``, ``effects`` (the cycle), ``settle_s``, ``record_s``, ``wall_time_s``).

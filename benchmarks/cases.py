@@ -384,6 +384,24 @@ def diagnosis(quick=False):
             "target_met": bool(wall < 120.0)}
 
 
+def diagnosis_time(quick=False):
+    """``diagnose-check --truth time --cases 12`` (issue 17): blind cases from the Drake time
+    domain of the axle (Iwan friction), 8 road runs each, 2 workers; quick: one case of 2
+    runs. Target: accuracy >= 0.85."""
+    from nibble_drake.analysis.gap.truth_time import diagnose_check_time
+
+    kw = {"cases": 1, "runs_spec": "road:62:L28@0,road:70:L28@0"} if quick else {"cases": 12}
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = diagnose_check_time(seed=1, vehicle=load_vehicle(), workers=2, **kw)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return {"what": f"diagnose-check --truth time --cases {kw['cases']} --seed 1 --workers 2",
+            "wall_s": wall, "cpu_s_main_process": cpu, "accuracy": res["accuracy"],
+            "false_alarm_rate": res["false_alarm_rate"],
+            "median_shrink_fraction": res["median_shrink_fraction"],
+            "confusion": res["confusion"], "target": "accuracy >= 0.85",
+            "target_met": bool(res["accuracy"] >= 0.85)}
+
+
 def baseline(quick=False):
     """Import pydrake and nibble_drake, build and drop a corner: the memory baseline."""
     from nibble_drake.diagrams.corner import build_vehicle_model
@@ -395,4 +413,4 @@ def baseline(quick=False):
 
 
 CASES = {"baseline": baseline, "time_domain": time_domain, "coupling": coupling,
-         "peer": peer, "sweep": sweep, "diagnosis": diagnosis}
+         "peer": peer, "sweep": sweep, "diagnosis": diagnosis, "diagnosis_time": diagnosis_time}

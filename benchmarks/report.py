@@ -110,6 +110,11 @@ def _rows(name, r):
         return [(name, r["what"], f"{_f(r['wall_s'])} s wall, {_f(r['cpu_s'])} s CPU",
                  "2 minutes", f"effects {', '.join(r['effects'])}; shrink "
                  f"{_f(r['shrink_fraction'])}", _f(r["target_met"])), mem]
+    if name == "diagnosis_time":
+        return [(name, r["what"], f"{_f(r['wall_s'])} s wall", "",
+                 f"accuracy {_f(r['accuracy'])}, false alarms {_f(r['false_alarm_rate'])}, "
+                 f"median shrink {_f(r['median_shrink_fraction'])}", _f(r["target_met"])),
+                mem]
     return [mem]
 
 

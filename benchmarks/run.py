@@ -17,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from benchmarks.cases import CASES
+from benchmarks.cases import CASES, OPT_IN
 from benchmarks.report import markdown
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,8 +47,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m benchmarks.run", description=__doc__)
     ap.add_argument("--quick", action="store_true", help="short runs (smoke test)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
-    ap.add_argument("--cases", default=",".join(CASES),
-                    help=f"comma-separated subset of {','.join(CASES)}")
+    ap.add_argument("--cases", default=",".join(n for n in CASES if n not in OPT_IN),
+                    help=f"comma-separated subset of {','.join(CASES)} (default all but "
+                         f"{', '.join(f'{k}: {v}' for k, v in OPT_IN.items())})")
     ap.add_argument("--markdown", default=str(ROOT / "benchmarks" / "results.md"),
                     help="where to write the markdown table")
     ap.add_argument("--worker", help=argparse.SUPPRESS)

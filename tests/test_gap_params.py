@@ -223,7 +223,7 @@ def test_param_case_list_and_score():
     (["diagnose", "runs", "--effects", "strain_gauge_gain", "bogus"], "--effects"),
     (["synth-measured", "--effect", "param:steering.nope=0.5", "--seed", "1", "--out", "x"],
      "--effect"),
-    (["diagnose-check", "--cases", "2", "--seed", "1", "--truths", "maybe"], "--truths"),
+    (["diagnose-check", "--cases", "2", "--seed", "1", "--truth", "maybe"], "--truth"),
 ])
 def test_cli_bad_parameter_names_exit_2_naming_the_option(capsys, argv, option):
     assert main(argv) == 2

@@ -194,17 +194,33 @@ def _check(args):
     import sys
 
     from nibble_drake.analysis.gap.check import diagnose_check
+    from nibble_drake.analysis.gap.synth import DEFAULT_RUNS
 
     n = int(parse_number(args.cases, "--cases", minimum=1))
     seed = int(parse_number(args.seed, "--seed", minimum=0))
     workers = int(parse_number(args.workers, "--workers", minimum=1))
+    runs_spec = args.runs
+    if args.truth == "time":  # before any work: modal runs refused, naming --runs
+        from nibble_drake.analysis.gap.synth import parse_runs
+        from nibble_drake.analysis.gap.truth_time import TIME_RUNS, check_time_runs
+
+        runs_spec = TIME_RUNS if runs_spec is None else runs_spec
+        check_time_runs(parse_runs(runs_spec))
     vehicle = vehicle_from_args(args)
 
     def say(msg):
         sys.stderr.write(msg + "\n")
 
+    if args.truth == "time":
+        from nibble_drake.analysis.gap.truth_time import diagnose_check_time
+
+        result = diagnose_check_time(cases=n, seed=seed, vehicle=vehicle, workers=workers,
+                                     runs_spec=runs_spec, progress=say)
+        return result, check_text(result)
     result = diagnose_check(cases=n, seed=seed, vehicle=vehicle, workers=workers,
-                            runs_spec=args.runs, progress=say, truths=args.truths)
+                            runs_spec=DEFAULT_RUNS if runs_spec is None else runs_spec,
+                            progress=say,
+                            truths="params" if args.truth == "params" else "library")
     return result, check_text(result)
 
 
@@ -338,13 +354,19 @@ def register(sub):
     c.add_argument("--workers", default="2", type=integer_type("--workers", minimum=1,
                                                                 maximum=64),
                    help="processes (default 2)")
-    c.add_argument("--runs", default=DEFAULT_RUNS, type=spec_type(parse_runs, "--runs"),
-                   help="runs per case (as synth-measured)")
-    c.add_argument("--truths", default="library", choices=["library", "params"],
-                   help="library (default): library effects, none controls, effects outside "
-                        "the library; params: vehicle-parameter changes (param:NAME=SCALE, "
-                        "diagnosed with --screen-params; scores parameter_named_rate, "
-                        "sensor_blame_rate)")
+    c.add_argument("--runs", default=None, type=spec_type(parse_runs, "--runs"),
+                   help=f"runs per case (as synth-measured; default {DEFAULT_RUNS}; --truth "
+                        "time: road/shop only, default 8)")
+    c.add_argument("--truth", default="model", choices=("model", "time", "params"),
+                   help="what the cases' truths are and where their runs come from: model "
+                        "(default: library effects, none controls and effects outside the "
+                        "library, through the fast forward model); time (slow: the Drake "
+                        "time domain of the axle with the vehicle's friction, the effect as "
+                        "a change of the vehicle; effects steering_dissipation, "
+                        "driver_hands, strain_gauge_gain, tire_lateral_force, sensor_filter "
+                        "and none); params (vehicle-parameter changes param:NAME=SCALE "
+                        "through the forward model, diagnosed with --screen-params; scores "
+                        "parameter_named_rate, sensor_blame_rate); docs/gap.md")
     add_vehicle(c)
     add_json(c)
     c.set_defaults(handler=_check)

@@ -145,7 +145,7 @@ def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progre
     if truths not in ("library", "params"):
         from nibble_drake.errors import InputError
 
-        raise InputError(f"--truths: expected library or params, got {truths!r}")
+        raise InputError(f"--truth: expected model or params here, got {truths!r}")
     todo = case_list(cases, seed) if truths == "library" else param_case_list(cases, seed)
     workers = workers or min(2, os.cpu_count() or 1)
     records = []

@@ -28,6 +28,7 @@ import math
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 
+from nibble_drake.analysis.gap import tolerance as tol
 from nibble_drake.analysis.gap.effects import EFFECTS, effect_by_name
 from nibble_drake.analysis.gap.features import band_comparison, run_features, skip_reason
 from nibble_drake.analysis.gap.forward import ForwardModel, combine, other_factor
@@ -142,9 +143,14 @@ def align(feat, parts, *, with_offset=False, fixed_offset=None):
 
 
 class _Problem:
-    """The runs, their features and the forward model, with fitting helpers."""
+    """The runs, their features and the forward model, with fitting helpers.
 
-    def __init__(self, features, forward):
+    With ``tolerance`` the vehicle's build tolerance (tolerance.TOLERANCES) is fitted as
+    bounded, prior-penalised nuisance alongside every effect (linearised on the nominal:
+    :attr:`sens` holds, per run and channel, the derivatives of the order-1 and order-2
+    gaps per sigma of each toleranced parameter)."""
+
+    def __init__(self, features, forward, *, tolerance=True):
         self.features = features
         self.forward = forward
         self.mask = [set(f.phasors) for f in features]
@@ -153,6 +159,66 @@ class _Problem:
             for i, f in enumerate(features):
                 if f.needs_alignment and f.reference.free_offset(f.run):
                     self.friction_offset[i] = self._nominal_offset(i)
+        self.sens = None
+        self._g_cache = {}
+        if tolerance:
+            idx = list(range(len(features)))
+
+            def values_at(hook):
+                return [{c: np.array([v[0], v[2]]) for c, v in r.items()}
+                        for r in self.ratios(idx, [], core_hook=hook)]
+
+            self.sens = tol.sensitivities(values_at)
+
+    def _nuisance_matrix(self, ratios, idx):
+        """G (weighted residual rows of ``ratios`` over runs ``idx`` x parameters), in the
+        layout of :func:`_residual_vector`."""
+        key = tuple((i, tuple(sorted(r)), tuple(r[c][1] for c in sorted(r)))
+                    for i, r in zip(idx, ratios, strict=True))
+        hit = self._g_cache.get(key)
+        if hit is not None:
+            return hit
+        rows = []
+        m = len(tol.TOLERANCES)
+        for i, r in zip(idx, ratios, strict=True):
+            for c in sorted(r):
+                _e1, n1, _e2, n2 = r[c]
+                d = self.sens[i].get(c)
+                if d is None:
+                    d = np.zeros((2, m), dtype=complex)
+                w1 = 1.0 / math.hypot(n1, FIT_FLOOR)
+                w2 = 1.0 / math.hypot(n2, FIT_FLOOR_2)
+                rows += [d[0].real * w1, d[0].imag * w1, d[1].real * w2, d[1].imag * w2]
+        G = np.array(rows).reshape(len(rows), m)
+        if len(self._g_cache) > 256:
+            self._g_cache.clear()
+        self._g_cache[key] = G
+        return G
+
+    def nuisance(self, ratios, idx):
+        """(weighted residual with the nuisance fitted, nuisance z in sigma) of ``ratios``
+        over runs ``idx``; without tolerance the residual itself and z = []."""
+        r = _residual_vector(ratios)
+        if self.sens is None:
+            return r, np.zeros(0)
+        G = self._nuisance_matrix(ratios, idx)
+        z = tol.fit_nuisance(r, G)
+        return r + G @ z, z
+
+    def adjusted(self, ratios, idx, z):
+        """``ratios`` over runs ``idx`` with the nuisance ``z`` (sigma) applied."""
+        if self.sens is None or len(z) == 0:
+            return ratios
+        out = []
+        for i, r in zip(idx, ratios, strict=True):
+            row = {}
+            for c, (e1, n1, e2, n2) in r.items():
+                d = self.sens[i].get(c)
+                if d is not None:
+                    e1, e2 = e1 + complex(d[0] @ z), e2 + complex(d[1] @ z)
+                row[c] = (e1, n1, e2, n2)
+            out.append(row)
+        return out
 
     def _nominal_offset(self, i):
         """The unknown wheel offset of run i fitted under the nominal model with the friction
@@ -174,28 +240,29 @@ class _Problem:
                               options={"xatol": 1e-4})
         return float(sol.x)
 
-    def predictions(self, idx, combo):
+    def predictions(self, idx, combo, core_hook=None):
         out = []
         for i in idx:
             f = self.features[i]
             if f.needs_alignment:
                 parts = self.forward.predict(f.run, effects=combo, channels=sorted(self.mask[i]),
-                                             reference=f.reference, parts=True)
+                                             reference=f.reference, parts=True,
+                                             core_hook=core_hook)
                 if i in self.friction_offset:  # friction state at the nominal's offset
                     parts = self.forward.predict(
                         f.run, effects=combo, channels=sorted(self.mask[i]),
                         reference=f.reference, parts=True,
-                        friction_offset=self.friction_offset[i])
+                        friction_offset=self.friction_offset[i], core_hook=core_hook)
                 out.append(align(f, parts))
             else:
                 out.append(self.forward.predict(f.run, effects=combo,
                                                 channels=sorted(self.mask[i]),
-                                                reference=f.reference))
+                                                reference=f.reference, core_hook=core_hook))
         return out
 
-    def ratios(self, idx, combo):
+    def ratios(self, idx, combo, core_hook=None):
         feats = [self.features[i] for i in idx]
-        return log_ratios(feats, self.predictions(idx, combo))
+        return log_ratios(feats, self.predictions(idx, combo, core_hook))
 
     @staticmethod
     def combo(effects, x):
@@ -210,20 +277,27 @@ class _Problem:
         return out
 
     def fit(self, effects, idx, starts):
-        """Fit the parameters of ``effects`` on runs ``idx``; return (x, cost)."""
-        def fun(x):
-            return _residual_vector(self.ratios(idx, self.combo(effects, x)))
+        """Fit the parameters of ``effects`` on runs ``idx`` (with the tolerance nuisance
+        projected out at every trial); return (x, cost, nuisance z in sigma)."""
+        def fun_z(x):
+            r, z = self.nuisance(self.ratios(idx, self.combo(effects, x)), idx)
+            return np.concatenate([r, tol.PRIOR_WEIGHT * z]), z
 
+        if not any(len(x0) for x0 in starts):  # no effect parameters: the nuisance alone
+            r, z = fun_z(np.zeros(0))
+            return np.zeros(0), 0.5 * float(r @ r), z
         best = None
         for x0 in starts:
             try:
-                sol = least_squares(fun, x0, bounds=(0.0, 1.0), diff_step=1e-3,
-                                    max_nfev=40 * (len(x0) + 1), x_scale=1.0)
+                sol = least_squares(lambda x: fun_z(x)[0], x0, bounds=(0.0, 1.0),
+                                    diff_step=1e-3, max_nfev=40 * (len(x0) + 1), x_scale=1.0)
             except (ValueError, np.linalg.LinAlgError):
                 continue
             if best is None or sol.cost < best[1]:
                 best = (sol.x, float(sol.cost))
-        return best
+        if best is None:
+            return None
+        return best[0], best[1], fun_z(best[0])[1]
 
 
 def _unit(eff, values):
@@ -286,7 +360,8 @@ def _crossval(problem, effects, folds, previous=None):
             return None, None
         x = fitted[0]
         xs.append(x)
-        ratios = problem.ratios(test, problem.combo(effects, x))
+        ratios = problem.adjusted(problem.ratios(test, problem.combo(effects, x)), test,
+                                  fitted[2])
         for i, r in zip(test, _sq_gaps(ratios), strict=True):
             sq[i] = r
     return sq, xs
@@ -328,7 +403,7 @@ def _interval(x):
 
 
 def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
-             progress=None, max_effects=3):
+             progress=None, max_effects=3, tolerance=True):
     """Diagnose the gap between the nominal model and measured runs.
 
     Args:
@@ -340,6 +415,9 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         seed: bootstrap seed.
         progress: optional callable(str) for progress lines.
         max_effects: most effects forward selection may combine.
+        tolerance: fit the vehicle's build tolerance (tolerance.TOLERANCES) as bounded
+            nuisance: a gap a vehicle within it can produce is not significant and not an
+            effect (False: the nominal exactly, as before issue 17).
 
     Returns:
         dict with the keys of the ``diagnose`` command (location, gap_before,
@@ -367,7 +445,7 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         raise InputError(f"runs: expected at least 2 usable runs (road/shop runs with a wheel "
                          f"weight, or modal runs, with a channel the model predicts), got "
                          f"{len(features)}" + (f" (skipped {detail})" if detail else ""))
-    problem = _Problem(features, forward)
+    problem = _Problem(features, forward, tolerance=tolerance)
     all_idx = list(range(len(features)))
     say(f"diagnose: {len(features)} runs, nominal model")
     pred0 = problem.predictions(all_idx, [])
@@ -404,8 +482,26 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
                         if gap_before["overall"] > 0 else 0.0,
                         "score": after * (1 + PENALTY * len(eff.parameters))})
     ranking.sort(key=lambda r: r["score"])
-    _, sig = channel_gaps(ratios0)
+    # Significance beyond the build tolerance: the nominal's gap with the tolerance nuisance
+    # fitted on all runs (in-sample, bounded, prior-penalised); without it, the gap itself.
+    _, z0 = problem.nuisance(ratios0, all_idx)
+    ratios_tol = problem.adjusted(ratios0, all_idx, z0)
+    _, sig = channel_gaps(ratios_tol)
     significant_gap = any(sig.values())
+    # The baseline effects must beat: the held-out gap of the nominal within tolerance.
+    sq_base = sq0
+    tolerance_info = None
+    if problem.sens is not None:
+        sq_tol, _ = _crossval(problem, [], folds)
+        if sq_tol is not None and _overall(sq_tol) < _overall(sq0):
+            sq_base = sq_tol
+        tolerance_info = {
+            "sigma": {k: t.sigma for k, t in tol.TOLERANCES.items()},
+            "box_sigma": tol.TOLERANCE_BOX,
+            "deviations": {k: round(v, 5) for k, v in tol.deviations(z0).items()},
+            "gap_beyond_tolerance": round(_overall(_sq_gaps(ratios_tol)), 5),
+            "heldout_gap": round(_overall(sq_base), 5)}
+    base = _overall(sq_base)
 
     def significant(sq_old, sq_new, step):
         _, _, shr = _bootstrap(sq_old, sq_new, rng)
@@ -415,7 +511,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
     if significant_gap and ranking:
         top = ranking[0]
         sq_top = cv[top["effect"]][0]
-        if top["shrink_fraction"] >= MIN_SHRINK and significant(sq0, sq_top, MIN_SHRINK):
+        if base > 0 and 1 - _overall(sq_top) / base >= MIN_SHRINK and \
+                significant(sq_base, sq_top, MIN_SHRINK):
             selected = [EFFECTS[top["effect"]]]
             sq_sel = sq_top
             x_prev = [np.mean(cv[top["effect"]][1], axis=0)]
@@ -429,8 +526,9 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
                 effs, sq, xs = pair
                 after = _overall(sq)
                 alone = min(_overall(cv[e.name][0]) for e in effs)
-                if 1 - after / gap_before["overall"] >= MIN_SHRINK and \
-                        after < (1 - MIN_STEP) * alone and significant(sq0, sq, MIN_SHRINK):
+                if base > 0 and 1 - after / base >= MIN_SHRINK and \
+                        after < (1 - MIN_STEP) * alone and \
+                        significant(sq_base, sq, MIN_SHRINK):
                     selected, sq_sel = list(effs), sq
                     x_mean = np.mean(xs, axis=0)
                     k = len(effs[0].parameters)
@@ -508,6 +606,7 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
                         "shrink_fraction_90": _interval(s), "bootstrap": BOOTSTRAP,
                         "over": "runs"},
         "significant_gap": significant_gap,
+        "tolerance": tolerance_info,
         "runs": [f.name for f in features],
         "folds": [[features[i].name for i in fold] for fold in folds],
         "warnings": warnings,

@@ -293,6 +293,7 @@ class ForwardModel:
         self._cache = {}
         self._op_cache = {}
         self._sensor_cache = {}
+        self._sensor_key = None
         self._frf_cache = {}
 
     def operating_core(self, core, u, freq_hz):
@@ -345,7 +346,14 @@ class ForwardModel:
 
     def sensor_response(self, kind, params, freq_hz):
         """Cached complex sensor response (see sensors.frequency_response)."""
-        key = (kind, None if params is None else dc.astuple(params), float(freq_hz))
+        if params is None:
+            pkey = None
+        else:  # dc.astuple is slow: remember the last parameter set's tuple
+            last = self._sensor_key
+            if last is None or last[0] is not params:
+                last = self._sensor_key = (params, dc.astuple(params))
+            pkey = last[1]
+        key = (kind, pkey, float(freq_hz))
         h = self._sensor_cache.get(key)
         if h is None:
             h = complex(frequency_response(kind, params, [freq_hz])[0])

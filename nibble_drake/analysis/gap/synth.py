@@ -4,9 +4,11 @@ The truth is the nominal vehicle with one effect of the library (or ``"none"``,
 or an effect outside the library: :data:`OUTSIDE`), plus nuisance the
 diagnosis must tolerate:
 
-* parameter scatter: a few percent on the steering masses, the steering
-  stiffnesses/dampings and the tire's force transmission (applied to the
-  linearised model: exact for the linear steering, a gain for the tire);
+* parameter scatter: the vehicle's named build tolerance
+  (:data:`~nibble_drake.analysis.gap.tolerance.TOLERANCES`: 3 % on rack mass, SW
+  inertia, torsion-bar stiffness, hydraulic damping, tire force transmission; applied
+  to the linearised model by ``tolerance_hook``: exact for the linear steering, a gain
+  for the tire);
 * per-channel sensor gain scatter (1 %), sensor noise (SensorParams rms),
   constant offsets;
 * speed jitter: the true speed differs from the logged ``speed_mph`` by up to
@@ -25,9 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
-from nibble_drake.analysis.gap.effects import EFFECTS, add_force
-from nibble_drake.analysis.gap.forward import HUB, MODEL_OUTPUTS, ForwardModel, PhaseReference
+from nibble_drake.analysis.gap.effects import EFFECTS
+from nibble_drake.analysis.gap.forward import MODEL_OUTPUTS, ForwardModel, PhaseReference
 from nibble_drake.analysis.gap.runs import RIGS, Imbalance, Run, Shaker, write_run
+from nibble_drake.analysis.gap.tolerance import TOLERANCES, tolerance_hook
 from nibble_drake.errors import InputError
 from nibble_drake.params import SensorParams
 from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
@@ -172,41 +175,11 @@ def parse_runs(spec):
 
 
 def _scatter_hook(rng, scale):
-    """A core -> core function applying parameter scatter to the linearised model."""
-    e = {k: rng.normal(0.0, scale) for k in ("rack_m", "sw_m", "k_tbar", "c_d", "tire")}
-
-    def hook(core):
-        core = core.copy()
-        p = core.vehicle.steering
-        n = core.A.shape[0]
-        x, th = core.state("steering.x0"), core.state("steering.x2")
-        vx, w = core.state("steering.x3"), core.state("steering.x5")
-        rp = p.pinion_radius
-        # torsion-bar stiffness and hydraulic damping scatter
-        dk = e["k_tbar"] * p.torsion_bar_stiffness
-        g_sw = np.zeros(n)
-        g_sw[th] -= dk
-        g_sw[x] += dk / rp
-        add_force(core, "sw", g_sw)
-        g_r = np.zeros(n)
-        g_r[th] += dk / rp
-        g_r[x] -= dk / rp**2
-        g_r[vx] -= e["c_d"] * p.hydraulic_damping
-        add_force(core, "rack", g_r)
-        for key, row, out in (("rack_m", vx, "rack_acceleration"),
-                              ("sw_m", w, "sw_angular_acceleration")):
-            s = 1.0 / (1.0 + e[key])
-            o = core.output(out)
-            core.A[row] *= s
-            core.B[row] *= s
-            core.C[o] *= s
-            core.D[o] *= s
-        hub = [*HUB["left"], *HUB["right"]]
-        core.B[:, hub] *= 1.0 + e["tire"]
-        core.D[:, hub] *= 1.0 + e["tire"]
-        return core
-
-    return hook, e
+    """A core -> core function applying parameter scatter to the linearised model: relative
+    deviations of the named build tolerance (tolerance.TOLERANCES), each drawn from
+    N(0, ``scale`` x its sigma / 0.03) (``scale`` 0.03 = the tolerance itself)."""
+    e = {k: rng.normal(0.0, scale * t.sigma / 0.03) for k, t in TOLERANCES.items()}
+    return tolerance_hook(e), e
 
 
 def _truth_effects(name):

@@ -1,0 +1,156 @@
+"""The nominal vehicle's own parameter tolerance: a named set, its core transform, and the
+bounded, prior-penalised nuisance fit the diagnosis uses (issue 17).
+
+A built vehicle is not the nominal: its parameters scatter within a build tolerance. A gap
+that a vehicle within that tolerance can produce is not significant and is not an effect.
+:data:`TOLERANCES` names the parameters and their relative standard deviations (1 sigma);
+:func:`tolerance_hook` applies relative deviations of them to a linearised
+:class:`~nibble_drake.analysis.gap.forward.LinearCore` (exact for the linear steering rows,
+a gain on the hub-force columns for the tire), the same transform the synthesis draws its
+nuisance scatter with (synth.py), so the two cannot disagree about what "within tolerance"
+means.
+
+The diagnosis (diagnose.py) fits the deviations ``z`` (in sigma units) as nuisance
+alongside every effect, linearised: the residuals' sensitivities ``G`` to ``z`` are taken
+once on the nominal by central differences at +-1 sigma (:func:`sensitivities`), and for
+any residual vector ``r`` the nuisance is ``argmin |r + G z|^2 + PRIOR_WEIGHT^2 |z|^2``
+subject to ``|z_k| <= TOLERANCE_BOX`` (:func:`fit_nuisance`; a Gaussian prior at the
+tolerance and a hard box at 3 sigma, so the nuisance cannot absorb an effect of visible
+size). The residual left, ``r + G z``, is what significance and effect selection test.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from scipy.optimize import lsq_linear
+
+from nibble_drake.analysis.gap.effects import add_force
+from nibble_drake.analysis.gap.forward import HUB
+
+__all__ = ["PRIOR_WEIGHT", "TOLERANCES", "TOLERANCE_BOX", "Tolerance", "deviations",
+           "fit_nuisance", "sensitivities", "tolerance_hook"]
+
+
+@dc.dataclass(frozen=True)
+class Tolerance:
+    """One toleranced parameter: ``sigma`` is its relative standard deviation (1 sigma of the
+    build scatter, dimensionless) and ``what`` the vehicle-file parameter(s) it moves."""
+
+    sigma: float
+    what: str
+
+
+TOLERANCES = {
+    "rack_mass": Tolerance(0.03, "steering.rack_mass (the rack row's inertia)"),
+    "sw_inertia": Tolerance(0.03, "steering.sw_inertia (the steering-wheel row's inertia)"),
+    "torsion_bar_stiffness": Tolerance(0.03, "steering.torsion_bar_stiffness"),
+    "hydraulic_damping": Tolerance(0.03, "steering.hydraulic_damping"),
+    "tire_force_transmission": Tolerance(0.03, "the tire's hub-force transmission (a gain on "
+                                               "both hubs' force inputs)"),
+}
+"""The nominal vehicle's build tolerance (relative, 1 sigma): the parameters the synthesis
+scatters and the diagnosis accepts as nuisance. Order matters for the synthesis's draws."""
+
+TOLERANCE_BOX = 3.0
+"""Largest nuisance deviation (in sigma) a vehicle "within tolerance" may have."""
+PRIOR_WEIGHT = 1.0
+"""Weight of the Gaussian prior ``z / sigma`` against one weighted residual component."""
+
+
+def tolerance_hook(deviations):
+    """A core -> core function applying relative parameter deviations
+    ``{name in TOLERANCES: relative deviation}`` (missing names: 0) to a linearised core."""
+    e = {k: float(deviations.get(k, 0.0)) for k in TOLERANCES}
+
+    def hook(core):
+        core = core.copy()
+        p = core.vehicle.steering
+        n = core.A.shape[0]
+        x, th = core.state("steering.x0"), core.state("steering.x2")
+        vx, w = core.state("steering.x3"), core.state("steering.x5")
+        rp = p.pinion_radius
+        dk = e["torsion_bar_stiffness"] * p.torsion_bar_stiffness
+        g_sw = np.zeros(n)
+        g_sw[th] -= dk
+        g_sw[x] += dk / rp
+        add_force(core, "sw", g_sw)
+        g_r = np.zeros(n)
+        g_r[th] += dk / rp
+        g_r[x] -= dk / rp**2
+        g_r[vx] -= e["hydraulic_damping"] * p.hydraulic_damping
+        add_force(core, "rack", g_r)
+        for key, row, out in (("rack_mass", vx, "rack_acceleration"),
+                              ("sw_inertia", w, "sw_angular_acceleration")):
+            s = 1.0 / (1.0 + e[key])
+            o = core.output(out)
+            core.A[row] *= s
+            core.B[row] *= s
+            core.C[o] *= s
+            core.D[o] *= s
+        hub = [*HUB["left"], *HUB["right"]]
+        g = 1.0 + e["tire_force_transmission"]
+        core.B[:, hub] *= g
+        core.D[:, hub] *= g
+        return core
+
+    return hook
+
+
+def sensitivities(values_at):
+    """Derivatives per sigma of the nuisance, by central differences at +-1 sigma:
+    ``values_at(hook)`` returns a list (per run) of ``{key: complex array}`` (the quantity
+    under a core hook); the result is that structure with each array of shape
+    ``(..., len(TOLERANCES))`` (last axis: the parameters in TOLERANCES order)."""
+    cols = []
+    for name, tol in TOLERANCES.items():
+        up = values_at(tolerance_hook({name: tol.sigma}))
+        down = values_at(tolerance_hook({name: -tol.sigma}))
+        cols.append([{k: 0.5 * (np.asarray(u[k]) - np.asarray(d[k])) for k in u if k in d}
+                     for u, d in zip(up, down, strict=True)])
+    out = []
+    for i, first in enumerate(cols[0]):
+        keys = [k for k in first if all(k in c[i] for c in cols)]
+        out.append({k: np.stack([c[i][k] for c in cols], axis=-1) for k in keys})
+    return out
+
+
+def fit_nuisance(r, G):
+    """The nuisance ``z`` (sigma units, ``|z| <= TOLERANCE_BOX``) minimising
+    ``|r + G z|^2 + PRIOR_WEIGHT^2 |z|^2``: the ridge solution, or, when it leaves the box,
+    the box-constrained minimum (a small active-set iteration on the normal equations,
+    converged to the KKT conditions; few parameters)."""
+    r = np.asarray(r, dtype=float)
+    m = G.shape[1]
+    if r.size == 0 or m == 0:
+        return np.zeros(m)
+    H = G.T @ G + PRIOR_WEIGHT**2 * np.eye(m)
+    g = G.T @ r
+    z = np.linalg.solve(H, -g)
+    if np.all(np.abs(z) <= TOLERANCE_BOX):
+        return z
+    box = TOLERANCE_BOX
+    fixed = np.abs(z) > box
+    z = np.clip(z, -box, box)
+    for _ in range(4 * m + 4):
+        free = ~fixed
+        if np.any(free):
+            rhs = -g[free] - H[np.ix_(free, fixed)] @ z[fixed]
+            z[free] = np.linalg.solve(H[np.ix_(free, free)], rhs)
+        out = free & (np.abs(z) > box)
+        if np.any(out):  # free ones that left the box: clamp and solve again
+            z[out] = np.clip(z[out], -box, box)
+            fixed |= out
+            continue
+        grad = H @ z + g  # KKT: a clamped one stays only if the gradient pushes outwards
+        release = fixed & (np.sign(z) * grad > 0)
+        if not np.any(release):
+            return z
+        fixed &= ~release
+    A = np.vstack([G, PRIOR_WEIGHT * np.eye(m)])
+    b = np.concatenate([-r, np.zeros(m)])
+    return lsq_linear(A, b, bounds=(-box, box)).x
+
+
+def deviations(z):
+    """``{name: relative deviation}`` of a nuisance vector ``z`` (sigma units)."""
+    return {k: float(zk) * t.sigma for zk, (k, t) in zip(z, TOLERANCES.items(), strict=True)}

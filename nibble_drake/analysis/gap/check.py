@@ -12,6 +12,14 @@ Scores: ``accuracy`` (the named effects equal the truth's effect, or
 right, over cases with an effect), ``false_alarm_rate`` (none controls given an
 effect), ``unexplained_recall`` (outside cases called unexplained),
 ``median_shrink_fraction`` (library cases), ``confusion`` (truth -> named).
+
+Effects that cannot act on the check's run set are skipped (:func:`acting_effects`): a
+library effect at its typical visible size (magnitude 1) that moves no usable channel of
+the run set by more than ``GAP_FLOOR`` (rms over runs, the significance floor) cannot be
+seen there (e.g. ``tire_lateral_force`` and ``second_order_excitation`` act on rolling
+runs only, ``kingpin_friction`` needs the knuckles on the rack), so a case planted with
+it would score the run set, not the diagnosis. The cycle then runs over the effects that
+can act; the skipped ones are listed with the reason in ``skipped_effects``.
 """
 
 import os
@@ -23,14 +31,15 @@ import numpy as np
 from nibble_drake.analysis.gap.effects import EFFECTS
 from nibble_drake.analysis.gap.synth import OUTSIDE
 
-__all__ = ["case_list", "diagnose_check", "run_case"]
+__all__ = ["acting_effects", "case_list", "diagnose_check", "run_case"]
 
 _STATE = {}
 
 
-def case_list(n, seed):
-    """The ``n`` case descriptions (effect, magnitude, seed) for a check seed."""
-    cycle = list(EFFECTS) + ["none", "outside"]
+def case_list(n, seed, *, skip=()):
+    """The ``n`` case descriptions (effect, magnitude, seed) for a check seed; library
+    effects in ``skip`` are left out of the cycle (none skipped: the cases as before)."""
+    cycle = [e for e in EFFECTS if e not in skip] + ["none", "outside"]
     rng = np.random.default_rng(seed)
     outside = list(OUTSIDE)
     cases = []
@@ -54,6 +63,65 @@ def _forward(vehicle):
         _STATE["key"] = key
         _STATE["forward"] = ForwardModel(vehicle)
     return _STATE["forward"]
+
+
+def _spec_run(k, spec):
+    """The metadata-only :class:`Run` of a ``--runs`` item (for predictions)."""
+    from nibble_drake.analysis.gap.runs import Imbalance, Run, Shaker
+
+    if spec.test == "modal":
+        return Run(name=f"run{k:02d}", test="modal", sample_rate_hz=1000.0,
+                   time=np.arange(2.0), channels={},
+                   shaker=Shaker(spec.shaker[1], spec.shaker[0]), rig=spec.rig)
+    return Run(name=f"run{k:02d}", test=spec.test, sample_rate_hz=1000.0,
+               time=np.arange(2.0), channels={}, speed_mph=spec.speed_mph,
+               imbalance=[Imbalance(w, m, a) for w, m, a in spec.weights])
+
+
+def acting_effects(vehicle, runs_spec="12", *, forward=None, duration_s=3.0,
+                   settle_s=0.5, sample_rate_hz=1000.0):
+    """Which library effects can act on a run set.
+
+    A channel of a run counts when its nominal order-1 amplitude is above the diagnosis's
+    use threshold (10 x the phasor noise ``rms sqrt(2 / N)`` of the sensor model's noise
+    over the synthesis's settled record); an effect acts when, at its typical visible size
+    (``truth_values(effect, 1)``), some counted channel's gap (rms over runs of
+    ``|log(effected / nominal)|`` at order 1 and the order-2 change relative to order 1)
+    exceeds ``GAP_FLOOR``.
+
+    Returns:
+        (list of acting effect names, {skipped name: reason}).
+    """
+    from nibble_drake.analysis.gap.forward import ForwardModel
+    from nibble_drake.analysis.gap.locate import GAP_FLOOR
+    from nibble_drake.analysis.gap.synth import parse_runs, truth_values
+    from nibble_drake.params import SensorParams
+    from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
+
+    forward = forward or ForwardModel(vehicle)
+    sensors = getattr(vehicle, "sensors", None) or SensorParams()
+    n = max(int((duration_s - settle_s) * sample_rate_hz), 1)
+    runs = [_spec_run(k, s) for k, s in enumerate(parse_runs(runs_spec))]
+    nominal = [forward.predict(r) for r in runs]
+    acting, skipped = [], {}
+    for name, eff in EFFECTS.items():
+        values = truth_values(eff, 1.0)
+        sq = {}
+        for r, p0 in zip(runs, nominal, strict=True):
+            p1 = forward.predict(r, effects=[(eff, values)])
+            for c, v in p0.items():
+                noise = sensor_model(CHANNEL_SENSORS[c], sensors)[3] * (2.0 / n) ** 0.5
+                if abs(v[1]) <= 10 * noise or abs(p1[c][1]) == 0:
+                    continue
+                g = abs(np.log(p1[c][1] / v[1])) ** 2 + (abs(p1[c][2] - v[2]) / abs(v[1])) ** 2
+                sq.setdefault(c, []).append(g)
+        worst = max((float(np.sqrt(np.max(v))) for v in sq.values()), default=0.0)
+        if worst > GAP_FLOOR:
+            acting.append(name)
+        else:
+            skipped[name] = (f"at its typical size it moves no usable channel of these runs "
+                             f"by more than the gap floor {GAP_FLOOR} (largest {worst:.3f})")
+    return acting, skipped
 
 
 def run_case(case, vehicle, runs_spec="12"):
@@ -88,7 +156,10 @@ def _worker(args):
 def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progress=None):
     """Run the blind check; return the score dict (and ``"cases"``: the per-case records)."""
     say = progress or (lambda _m: None)
-    todo = case_list(cases, seed)
+    _, skipped = acting_effects(vehicle, runs_spec, forward=_forward(vehicle))
+    for name, why in skipped.items():
+        say(f"diagnose-check: skipping {name}: {why}")
+    todo = case_list(cases, seed, skip=skipped)
     workers = workers or min(2, os.cpu_count() or 1)
     records = []
     if workers > 1:
@@ -103,7 +174,9 @@ def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progre
             records.append(rec)
             say(f"diagnose-check: case {k + 1}/{len(todo)} {rec['truth']} -> "
                 f"{','.join(rec['named'])}")
-    return score(records)
+    out = score(records)
+    out["skipped_effects"] = [{"effect": k, "reason": v} for k, v in skipped.items()]
+    return out
 
 
 def score(records):

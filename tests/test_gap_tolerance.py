@@ -138,3 +138,27 @@ def test_checks_skip_effects_that_cannot_act(vehicle, forward):
     acting_road, skipped_road = acting_effects(vehicle, "12", forward=forward)
     assert skipped_road == {} and acting_road == list(EFFECTS)
     assert case_list(24, 7, skip=skipped_road) == case_list(24, 7)
+
+
+def test_refit_truth_and_diagnosis_with_the_same_friction_treatment(vehicle, forward):
+    """A truth made with the friction re-solved at the effect (refit_friction=True: extra
+    rack damping changes how far the Iwan contacts slip) and diagnosed with the same
+    treatment: the damping found to 3 % and the held-out gap left under 0.03 (measured
+    6031 vs 6000 N s/m, 0.017); diagnosed with the friction frozen at the nominal's state
+    (the mismatch the blind check no longer makes: one forward model per case) at least
+    twice that gap is left (measured 0.055, shrink 0.68 instead of 0.90)."""
+    from nibble_drake.analysis.gap.check import _forward
+
+    refit = ForwardModel(vehicle, refit_friction=True)
+    spec = "road:60:28:0,road:66:28:0,road:72:28:0"
+    runs, truth = synth_runs(effect="steering_dissipation", seed=5, runs=spec,
+                             vehicle=vehicle, forward=refit, scatter=0.0)
+    same = diagnose(runs, vehicle=vehicle, forward=refit, effects=["steering_dissipation"])
+    frozen = diagnose(runs, vehicle=vehicle, forward=forward, effects=["steering_dissipation"])
+    assert same["effects"] == ["steering_dissipation"]
+    got = same["parameters"]["steering_dissipation"]["rack_damping_Ns_per_m"]
+    assert got == pytest.approx(6000.0, rel=0.03)
+    assert same["gap_after"]["overall"] < 0.03
+    assert frozen["gap_after"]["overall"] > 2 * same["gap_after"]["overall"]
+    assert _forward(vehicle, True).refit_friction is True
+    assert _forward(vehicle, False).refit_friction is False

@@ -178,12 +178,15 @@ def check_text(result):
     cases) and the confusion matrix (truth -> named: count)."""
     lines = []
     for k, v in result.items():
-        if k in ("cases", "confusion"):
+        if k in ("cases", "confusion", "skipped_effects"):
             continue
         if v is None:
             lines.append(f"{k}: n/a ({_ABSENT.get(k, 'no cases')})")
         else:
             lines.append(f"{k}: {v:.3f}" if isinstance(v, float) else f"{k}: {v}")
+    if result.get("skipped_effects"):
+        lines.append("skipped (cannot act on these runs): "
+                     + ", ".join(e["effect"] for e in result["skipped_effects"]))
     lines.append("confusion (truth -> named: cases):")
     for truth, row in result.get("confusion", {}).items():
         lines += [f"  {truth} -> {named}: {count}" for named, count in row.items()]

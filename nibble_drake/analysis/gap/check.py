@@ -55,13 +55,17 @@ def case_list(n, seed, *, skip=()):
     return cases
 
 
-def _forward(vehicle):
+def _forward(vehicle, refit_friction=None):
+    """The process's forward model (one for the synthesis and the diagnosis of a case, so
+    truth and diagnosis have the same friction treatment); ``refit_friction`` None: the
+    ForwardModel default."""
     from nibble_drake.analysis.gap.forward import ForwardModel
 
-    key = repr(vehicle)
+    key = (repr(vehicle), refit_friction)
     if _STATE.get("key") != key:
         _STATE["key"] = key
-        _STATE["forward"] = ForwardModel(vehicle)
+        kw = {} if refit_friction is None else {"refit_friction": bool(refit_friction)}
+        _STATE["forward"] = ForwardModel(vehicle, **kw)
     return _STATE["forward"]
 
 
@@ -124,13 +128,14 @@ def acting_effects(vehicle, runs_spec="12", *, forward=None, duration_s=3.0,
     return acting, skipped
 
 
-def run_case(case, vehicle, runs_spec="12"):
-    """Synthesise, write, reload and diagnose one case; return the scored record."""
+def run_case(case, vehicle, runs_spec="12", refit_friction=None):
+    """Synthesise, write, reload and diagnose one case (one forward model for both:
+    ``refit_friction`` as :func:`_forward`); return the scored record."""
     from nibble_drake.analysis.gap.diagnose import diagnose
     from nibble_drake.analysis.gap.runs import load_runs
     from nibble_drake.analysis.gap.synth import parse_runs, synth_runs, write_synth
 
-    forward = _forward(vehicle)
+    forward = _forward(vehicle, refit_friction)
     specs = [r.rotated(case["angle_deg"]) for r in parse_runs(runs_spec)]
     runs, truth = synth_runs(effect=case["effect"], magnitude=case["magnitude"],
                              seed=case["seed"], runs=specs, vehicle=vehicle, forward=forward)
@@ -149,14 +154,17 @@ def run_case(case, vehicle, runs_spec="12"):
 
 
 def _worker(args):
-    case, vehicle, spec = args
-    return run_case(case, vehicle, spec)
+    case, vehicle, spec, refit = args
+    return run_case(case, vehicle, spec, refit)
 
 
-def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progress=None):
-    """Run the blind check; return the score dict (and ``"cases"``: the per-case records)."""
+def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progress=None,
+                   refit_friction=None):
+    """Run the blind check; return the score dict (and ``"cases"``: the per-case records).
+    ``refit_friction``: the friction treatment of truths and diagnoses alike (None: the
+    ForwardModel default)."""
     say = progress or (lambda _m: None)
-    _, skipped = acting_effects(vehicle, runs_spec, forward=_forward(vehicle))
+    _, skipped = acting_effects(vehicle, runs_spec, forward=_forward(vehicle, refit_friction))
     for name, why in skipped.items():
         say(f"diagnose-check: skipping {name}: {why}")
     todo = case_list(cases, seed, skip=skipped)
@@ -164,13 +172,14 @@ def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progre
     records = []
     if workers > 1:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            for k, rec in enumerate(pool.map(_worker, [(c, vehicle, runs_spec) for c in todo])):
+            for k, rec in enumerate(pool.map(_worker, [(c, vehicle, runs_spec, refit_friction)
+                                                     for c in todo])):
                 records.append(rec)
                 say(f"diagnose-check: case {k + 1}/{len(todo)} {rec['truth']} -> "
                     f"{','.join(rec['named'])}")
     else:
         for k, c in enumerate(todo):
-            rec = run_case(c, vehicle, runs_spec)
+            rec = run_case(c, vehicle, runs_spec, refit_friction)
             records.append(rec)
             say(f"diagnose-check: case {k + 1}/{len(todo)} {rec['truth']} -> "
                 f"{','.join(rec['named'])}")

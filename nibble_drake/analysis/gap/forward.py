@@ -294,6 +294,7 @@ class ForwardModel:
         self._op_cache = {}
         self._sensor_cache = {}
         self._sensor_key = None
+        self._refit_warm = {}
         self._frf_cache = {}
 
     def operating_core(self, core, u, freq_hz):
@@ -337,11 +338,20 @@ class ForwardModel:
 
         vlm = dc.replace(core.vlm, base=dc.replace(core.vlm.base, A=core.A, B=core.B,
                                                    C=core.C, D=core.D))
+        u = np.asarray(u, dtype=complex)
+        # warm start from this run's last balance (a fit's trials differ little), else the
+        # nominal's amplitudes
+        key = (core.condition, round(float(core.speed), 6), core.rig,
+               round(float(freq_hz), 6), np.round(u, 9).tobytes())
+        start = self._refit_warm.get(key, initial)
         try:
-            model, _ = solve_friction_amplitudes(vlm, np.asarray(u, dtype=complex),
-                                                 float(freq_hz), initial=initial)
+            model, info = solve_friction_amplitudes(vlm, u, float(freq_hz), initial=start)
         except (np.linalg.LinAlgError, ValueError):
             return core
+        if info.get("converged", True):
+            if len(self._refit_warm) > 20000:
+                self._refit_warm.clear()
+            self._refit_warm[key] = dict(model.amplitudes)
         return core.from_vlm(*model.matrices(float(freq_hz)))
 
     def sensor_response(self, kind, params, freq_hz):

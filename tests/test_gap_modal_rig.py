@@ -232,7 +232,8 @@ def test_nominal_modal_runs_at_15_lbf_resonance_and_no_gap(tmp_path, vehicle, fo
     synth-measured's defaults (seed 4; 3 % parameter scatter): the simulated modal resonance
     within 0.3 Hz of eq. 5.6's 13.97 Hz (measured 14.06) and no significant gap. (With the
     former axle reading: 11.7 Hz. Seeds whose scatter draw moves SW inertia or torsion-bar
-    stiffness by 4-8 % show a real steering gap on these precise runs: docs/gap.md.)"""
+    stiffness by 4-8 % show a gap to the nominal on these precise runs, not beyond the
+    vehicle's tolerance: tests/test_gap_tolerance.py, docs/gap.md.)"""
     runs, truth = synth_runs(effect="none", seed=4, runs=SPEC15, vehicle=vehicle,
                              forward=forward)
     write_synth(runs, truth, tmp_path)

@@ -1,9 +1,12 @@
 """Benchmark: wall time of a 12-run diagnosis from a cold start (issue 9: < 2 min, 2 cores).
 
     /work/venv/bin/python benchmarks/gap_diagnose.py [--effect NAME] [--seed S]
+        [--refit-friction]
 
 Synthesises 12 runs (synth-measured), then times ``diagnose`` in a fresh
-ForwardModel (every linearisation built inside the timed part).
+ForwardModel (every linearisation built inside the timed part). ``--refit-friction``:
+truth and diagnosis with the friction re-solved at every trial (issue 17's criterion:
+under 60 s).
 """
 
 import argparse
@@ -15,6 +18,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from nibble_drake.analysis.gap.diagnose import diagnose  # noqa: E402
+from nibble_drake.analysis.gap.forward import ForwardModel  # noqa: E402
 from nibble_drake.analysis.gap.runs import load_runs  # noqa: E402
 from nibble_drake.analysis.gap.synth import synth_runs, write_synth  # noqa: E402
 from nibble_drake.vehicle import load_vehicle  # noqa: E402
@@ -24,14 +28,17 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--effect", default="steering_dissipation+strain_gauge_gain")
     ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--refit-friction", action="store_true")
     args = ap.parse_args()
     vehicle = load_vehicle()
-    runs, _ = synth_runs(effect=args.effect, seed=args.seed, runs="12", vehicle=vehicle)
+    runs, _ = synth_runs(effect=args.effect, seed=args.seed, runs="12", vehicle=vehicle,
+                         forward=ForwardModel(vehicle, refit_friction=args.refit_friction))
     with tempfile.TemporaryDirectory() as tmp:
         write_synth(runs, {}, tmp)
         t0 = time.perf_counter()
         loaded = load_runs(tmp)
-        res = diagnose(loaded, vehicle=vehicle)
+        res = diagnose(loaded, vehicle=vehicle,
+                       forward=ForwardModel(vehicle, refit_friction=args.refit_friction))
         wall = time.perf_counter() - t0
     print(f"12-run diagnosis: {wall:.1f} s wall; effects {res['effects']}, "
           f"shrink {res['shrink_fraction']:.3f}")

@@ -18,6 +18,11 @@ Pipeline (:func:`diagnose`):
 4. gap before / after per channel and overall on the held-out predictions, with
    bootstrap (over runs) 90 % intervals.
 
+The vehicle's build tolerance (tolerance.py) is nuisance throughout: every fit re-solves
+the bounded, prior-penalised tolerance deviations at each trial, the nominal gap must be
+significant beyond them, and the first effect must shrink the held-out gap of the
+nominal within tolerance (docs/gap.md, "The vehicle's own tolerance").
+
 The fit residual of a run and channel is the complex order-1 log ratio,
 weighted by ``1 / sqrt(noise^2 + FIT_FLOOR^2)``, and the order-2 difference
 relative to the order-1 amplitude, weighted likewise.

@@ -248,7 +248,7 @@ def test_planted_effects_found_on_foreign_runs_with_modal_runs(tmp_path, vehicle
 def test_modal_runs_alone_locate_a_steering_gap_in_band(tmp_path, vehicle, forward, rig):
     """Modal runs only (no wheel rotation): the dissipation is found from the shaker FRF and
     its band is the resonance region of the rig: on the standing axle (``rig: axle``)
-    exactly the runs in the nominal's half-power band; on the isolated steering (the
+    within the nominal's half-power band, from its lowest run; on the isolated steering (the
     default), whose resonance is broad and which the rack damper acts on directly, at least
     those."""
     rng = np.random.default_rng(3)
@@ -278,8 +278,11 @@ def test_modal_runs_alone_locate_a_steering_gap_in_band(tmp_path, vehicle, forwa
     inside = [f for f in np.arange(10.0, 18.5, 1.0) if half.min() <= f <= half.max()]
     band = res["location"]["gaps"][0]["band_hz"]
     assert res["location"]["gaps"][0]["effect"] == "steering_dissipation"
-    if rig == "axle":
-        assert band == pytest.approx([min(inside), max(inside)], abs=0.05)
+    if rig == "axle":  # with the friction refitted at the effect (the default since issue
+        # 17) the band narrows to the runs nearest the peak: measured [10.001, 10.999] Hz
+        # (frozen friction: exactly the half-power band's runs, [10.001, 12.999])
+        assert band[0] == pytest.approx(min(inside), abs=0.05)
+        assert min(inside) - 0.05 <= band[1] <= max(inside) + 0.05
     else:  # measured band [10.0, 18.0]; the nominal: peak 11.5 Hz, half power 10.2-19.9 Hz
         assert band[0] <= min(inside) + 0.05 and band[1] >= max(inside) - 0.05
     mr = res["location"]["modal_resonance"]

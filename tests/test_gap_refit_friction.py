@@ -1,5 +1,5 @@
-"""Issue 17, second bullet (started, opt-in): the friction state re-solved at each effect
-trial (``ForwardModel(refit_friction=True)``). Not the diagnosis's default yet (docs/gap.md)."""
+"""Issue 17, second bullet: the friction state re-solved at each effect trial
+(``ForwardModel(refit_friction=True)``), the default for Iwan vehicles (docs/gap.md)."""
 
 import dataclasses as dc
 import math
@@ -50,12 +50,14 @@ def test_refit_effect_is_the_harmonic_balance_of_the_changed_vehicle(vehicle, sp
     assert abs(got[False] / hb["sw_accel_order1_dps2"] - 1) > 0.03
 
 
-def test_refit_is_off_by_default_and_nominal_unchanged(vehicle):
-    """Default off; with no effect and no nuisance the refit model is the nominal."""
-    assert ForwardModel(vehicle).refit_friction is False
+def test_refit_is_the_default_and_nominal_unchanged(vehicle):
+    """The default for the Iwan vehicle (issue 17), off when the friction is stuck; with no
+    effect and no nuisance the refit model is the nominal."""
+    assert ForwardModel(vehicle).refit_friction is True
+    assert ForwardModel(vehicle, friction="stuck").refit_friction is False
     meta = Run(name="m", test="road", sample_rate_hz=1000.0, time=np.arange(2.0), channels={},
                speed_mph=66.0, imbalance=[Imbalance("left", 28.0, 0.0)])
-    a = ForwardModel(vehicle).predict(meta)
+    a = ForwardModel(vehicle, refit_friction=False).predict(meta)
     b = ForwardModel(vehicle, refit_friction=True).predict(meta)
     for c in a:
         assert b[c][1] == pytest.approx(a[c][1], rel=1e-12, abs=1e-15)

@@ -140,7 +140,7 @@ def test_checks_skip_effects_that_cannot_act(vehicle, forward):
     assert case_list(24, 7, skip=skipped_road) == case_list(24, 7)
 
 
-def test_refit_truth_and_diagnosis_with_the_same_friction_treatment(vehicle, forward):
+def test_refit_truth_and_diagnosis_with_the_same_friction_treatment(vehicle):
     """A truth made with the friction re-solved at the effect (refit_friction=True: extra
     rack damping changes how far the Iwan contacts slip) and diagnosed with the same
     treatment: the damping found to 3 % and the held-out gap left under 0.03 (measured
@@ -154,7 +154,8 @@ def test_refit_truth_and_diagnosis_with_the_same_friction_treatment(vehicle, for
     runs, truth = synth_runs(effect="steering_dissipation", seed=5, runs=spec,
                              vehicle=vehicle, forward=refit, scatter=0.0)
     same = diagnose(runs, vehicle=vehicle, forward=refit, effects=["steering_dissipation"])
-    frozen = diagnose(runs, vehicle=vehicle, forward=forward, effects=["steering_dissipation"])
+    frozen = diagnose(runs, vehicle=vehicle, forward=ForwardModel(vehicle, refit_friction=False),
+                      effects=["steering_dissipation"])
     assert same["effects"] == ["steering_dissipation"]
     got = same["parameters"]["steering_dissipation"]["rack_damping_Ns_per_m"]
     assert got == pytest.approx(6000.0, rel=0.03)
@@ -162,3 +163,4 @@ def test_refit_truth_and_diagnosis_with_the_same_friction_treatment(vehicle, for
     assert frozen["gap_after"]["overall"] > 2 * same["gap_after"]["overall"]
     assert _forward(vehicle, True).refit_friction is True
     assert _forward(vehicle, False).refit_friction is False
+    assert _forward(vehicle).refit_friction is True  # the default: the Iwan vehicle refits

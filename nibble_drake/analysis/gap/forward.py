@@ -279,9 +279,12 @@ class ForwardModel:
         vehicle: the nominal :class:`~nibble_drake.params.Vehicle`.
         sensors: :class:`~nibble_drake.params.SensorParams` for the sensor layer
             (default ``vehicle.sensors`` if present, else built-in).
+        friction: "operating" (default for Iwan vehicles) or "stuck".
+        refit_friction: re-solve the contacts' amplitudes with each effect and nuisance
+            (default: True at the operating state).
     """
 
-    def __init__(self, vehicle, *, sensors=None, friction=None, refit_friction=False):
+    def __init__(self, vehicle, *, sensors=None, friction=None, refit_friction=None):
         self.vehicle = vehicle
         self.sensors = sensors if sensors is not None else getattr(vehicle, "sensors", None)
         if friction is None:
@@ -289,7 +292,10 @@ class ForwardModel:
         if friction not in ("operating", "stuck"):
             raise InputError(f"friction: expected operating or stuck, got {friction!r}")
         self.friction = friction
-        self.refit_friction = bool(refit_friction)
+        # the default (issue 17): the friction re-solved with each effect wherever there is an
+        # operating state to re-solve (Iwan vehicles); docs/gap.md "Measured performance"
+        self.refit_friction = (friction == "operating") if refit_friction is None \
+            else bool(refit_friction)
         self._cache = {}
         self._op_cache = {}
         self._sensor_cache = {}
@@ -331,9 +337,10 @@ class ForwardModel:
         return hit
 
     def refit_core(self, core, u, freq_hz, *, initial=None):
-        """Opt-in (``refit_friction=True``, issue 17): the contacts re-solved by harmonic
-        balance (solve_friction_amplitudes, from ``initial``) on the stuck ``core`` as the
-        effects and nuisance left it. Axle cores; not with ``presliding_friction``."""
+        """``refit_friction`` (issue 17; the default for Iwan vehicles): the contacts
+        re-solved by harmonic balance (solve_friction_amplitudes, from ``initial``) on the
+        stuck ``core`` as the effects and nuisance left it. Axle cores; not with
+        ``presliding_friction``."""
         from nibble_drake.analysis.linear.vehicle import solve_friction_amplitudes
 
         vlm = dc.replace(core.vlm, base=dc.replace(core.vlm.base, A=core.A, B=core.B,

@@ -18,11 +18,6 @@ Pipeline (:func:`diagnose`):
 4. gap before / after per channel and overall on the held-out predictions, with
    bootstrap (over runs) 90 % intervals.
 
-The vehicle's build tolerance (tolerance.py) is nuisance throughout: every fit re-solves
-the bounded, prior-penalised tolerance deviations at each trial, the nominal gap must be
-significant beyond them, and the first effect must shrink the held-out gap of the
-nominal within tolerance (docs/gap.md, "The vehicle's own tolerance").
-
 The fit residual of a run and channel is the complex order-1 log ratio,
 weighted by ``1 / sqrt(noise^2 + FIT_FLOOR^2)``, and the order-2 difference
 relative to the order-1 amplitude, weighted likewise.
@@ -148,12 +143,9 @@ def align(feat, parts, *, with_offset=False, fixed_offset=None):
 
 
 class _Problem:
-    """The runs, their features and the forward model, with fitting helpers.
-
-    With ``tolerance`` the vehicle's build tolerance (tolerance.TOLERANCES) is fitted as
-    bounded, prior-penalised nuisance alongside every effect (linearised on the nominal:
-    :attr:`sens` holds, per run and channel, the derivatives of the order-1 and order-2
-    gaps per sigma of each toleranced parameter)."""
+    """The runs, their features and the forward model, with fitting helpers; with
+    ``tolerance`` the build tolerance is nuisance in every fit (:class:`tol.Nuisance`), and
+    significance and the first effect are judged beyond it (docs/gap.md)."""
 
     def __init__(self, features, forward, *, tolerance=True):
         self.features = features
@@ -164,66 +156,11 @@ class _Problem:
             for i, f in enumerate(features):
                 if f.needs_alignment and f.reference.free_offset(f.run):
                     self.friction_offset[i] = self._nominal_offset(i)
-        self.sens = None
-        self._g_cache = {}
-        if tolerance:
-            idx = list(range(len(features)))
-
-            def values_at(hook):
-                return [{c: np.array([v[0], v[2]]) for c, v in r.items()}
-                        for r in self.ratios(idx, [], core_hook=hook)]
-
-            self.sens = tol.sensitivities(values_at)
-
-    def _nuisance_matrix(self, ratios, idx):
-        """G (weighted residual rows of ``ratios`` over runs ``idx`` x parameters), in the
-        layout of :func:`_residual_vector`."""
-        key = tuple((i, tuple(sorted(r)), tuple(r[c][1] for c in sorted(r)))
-                    for i, r in zip(idx, ratios, strict=True))
-        hit = self._g_cache.get(key)
-        if hit is not None:
-            return hit
-        rows = []
-        m = len(tol.TOLERANCES)
-        for i, r in zip(idx, ratios, strict=True):
-            for c in sorted(r):
-                _e1, n1, _e2, n2 = r[c]
-                d = self.sens[i].get(c)
-                if d is None:
-                    d = np.zeros((2, m), dtype=complex)
-                w1 = 1.0 / math.hypot(n1, FIT_FLOOR)
-                w2 = 1.0 / math.hypot(n2, FIT_FLOOR_2)
-                rows += [d[0].real * w1, d[0].imag * w1, d[1].real * w2, d[1].imag * w2]
-        G = np.array(rows).reshape(len(rows), m)
-        if len(self._g_cache) > 256:
-            self._g_cache.clear()
-        self._g_cache[key] = G
-        return G
-
-    def nuisance(self, ratios, idx):
-        """(weighted residual with the nuisance fitted, nuisance z in sigma) of ``ratios``
-        over runs ``idx``; without tolerance the residual itself and z = []."""
-        r = _residual_vector(ratios)
-        if self.sens is None:
-            return r, np.zeros(0)
-        G = self._nuisance_matrix(ratios, idx)
-        z = tol.fit_nuisance(r, G)
-        return r + G @ z, z
-
-    def adjusted(self, ratios, idx, z):
-        """``ratios`` over runs ``idx`` with the nuisance ``z`` (sigma) applied."""
-        if self.sens is None or len(z) == 0:
-            return ratios
-        out = []
-        for i, r in zip(idx, ratios, strict=True):
-            row = {}
-            for c, (e1, n1, e2, n2) in r.items():
-                d = self.sens[i].get(c)
-                if d is not None:
-                    e1, e2 = e1 + complex(d[0] @ z), e2 + complex(d[1] @ z)
-                row[c] = (e1, n1, e2, n2)
-            out.append(row)
-        return out
+        idx = list(range(len(features)))
+        self.tol = tol.Nuisance(tol.sensitivities(lambda hook: [
+            {c: np.array([v[0], v[2]]) for c, v in r.items()}
+            for r in self.ratios(idx, [], core_hook=hook)]) if tolerance else None,
+            (FIT_FLOOR, FIT_FLOOR_2))
 
     def _nominal_offset(self, i):
         """The unknown wheel offset of run i fitted under the nominal model with the friction
@@ -285,7 +222,8 @@ class _Problem:
         """Fit the parameters of ``effects`` on runs ``idx`` (with the tolerance nuisance
         projected out at every trial); return (x, cost, nuisance z in sigma)."""
         def fun_z(x):
-            r, z = self.nuisance(self.ratios(idx, self.combo(effects, x)), idx)
+            ratios = self.ratios(idx, self.combo(effects, x))
+            r, z = self.tol.fit(_residual_vector(ratios), ratios, idx)
             return np.concatenate([r, tol.PRIOR_WEIGHT * z]), z
 
         if not any(len(x0) for x0 in starts):  # no effect parameters: the nuisance alone
@@ -300,9 +238,7 @@ class _Problem:
                 continue
             if best is None or sol.cost < best[1]:
                 best = (sol.x, float(sol.cost))
-        if best is None:
-            return None
-        return best[0], best[1], fun_z(best[0])[1]
+        return None if best is None else (best[0], best[1], fun_z(best[0])[1])
 
 
 def _unit(eff, values):
@@ -365,8 +301,8 @@ def _crossval(problem, effects, folds, previous=None):
             return None, None
         x = fitted[0]
         xs.append(x)
-        ratios = problem.adjusted(problem.ratios(test, problem.combo(effects, x)), test,
-                                  fitted[2])
+        ratios = problem.tol.adjusted(problem.ratios(test, problem.combo(effects, x)), test,
+                                      fitted[2])
         for i, r in zip(test, _sq_gaps(ratios), strict=True):
             sq[i] = r
     return sq, xs
@@ -420,9 +356,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         seed: bootstrap seed.
         progress: optional callable(str) for progress lines.
         max_effects: most effects forward selection may combine.
-        tolerance: fit the vehicle's build tolerance (tolerance.TOLERANCES) as bounded
-            nuisance: a gap a vehicle within it can produce is not significant and not an
-            effect (False: the nominal exactly, as before issue 17).
+        tolerance: the build tolerance (tolerance.TOLERANCES) as nuisance (False: the
+            nominal exactly, as before issue 17).
 
     Returns:
         dict with the keys of the ``diagnose`` command (location, gap_before,
@@ -487,25 +422,16 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
                         if gap_before["overall"] > 0 else 0.0,
                         "score": after * (1 + PENALTY * len(eff.parameters))})
     ranking.sort(key=lambda r: r["score"])
-    # Significance beyond the build tolerance: the nominal's gap with the tolerance nuisance
-    # fitted on all runs (in-sample, bounded, prior-penalised); without it, the gap itself.
-    _, z0 = problem.nuisance(ratios0, all_idx)
-    ratios_tol = problem.adjusted(ratios0, all_idx, z0)
+    # significance beyond the build tolerance (nuisance fitted on all runs, in-sample)
+    _, z0 = problem.tol.fit(_residual_vector(ratios0), ratios0, all_idx)
+    ratios_tol = problem.tol.adjusted(ratios0, all_idx, z0)
     _, sig = channel_gaps(ratios_tol)
     significant_gap = any(sig.values())
-    # The baseline effects must beat: the held-out gap of the nominal within tolerance.
-    sq_base = sq0
-    tolerance_info = None
-    if problem.sens is not None:
+    sq_base, tolerance_info = sq0, None  # the baseline: the nominal within tolerance
+    if problem.tol.sens is not None:
         sq_tol, _ = _crossval(problem, [], folds)
-        if sq_tol is not None and _overall(sq_tol) < _overall(sq0):
-            sq_base = sq_tol
-        tolerance_info = {
-            "sigma": {k: t.sigma for k, t in tol.TOLERANCES.items()},
-            "box_sigma": tol.TOLERANCE_BOX,
-            "deviations": {k: round(v, 5) for k, v in tol.deviations(z0).items()},
-            "gap_beyond_tolerance": round(_overall(_sq_gaps(ratios_tol)), 5),
-            "heldout_gap": round(_overall(sq_base), 5)}
+        sq_base = sq_tol if sq_tol is not None and _overall(sq_tol) < _overall(sq0) else sq0
+        tolerance_info = tol.summary(z0, _overall(_sq_gaps(ratios_tol)), _overall(sq_base))
     base = _overall(sq_base)
 
     def significant(sq_old, sq_new, step):
@@ -532,8 +458,7 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
                 after = _overall(sq)
                 alone = min(_overall(cv[e.name][0]) for e in effs)
                 if base > 0 and 1 - after / base >= MIN_SHRINK and \
-                        after < (1 - MIN_STEP) * alone and \
-                        significant(sq_base, sq, MIN_SHRINK):
+                        after < (1 - MIN_STEP) * alone and significant(sq_base, sq, MIN_SHRINK):
                     selected, sq_sel = list(effs), sq
                     x_mean = np.mean(xs, axis=0)
                     k = len(effs[0].parameters)

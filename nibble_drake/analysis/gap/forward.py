@@ -292,8 +292,6 @@ class ForwardModel:
         if friction not in ("operating", "stuck"):
             raise InputError(f"friction: expected operating or stuck, got {friction!r}")
         self.friction = friction
-        # the default (issue 17): the friction re-solved with each effect wherever there is an
-        # operating state to re-solve (Iwan vehicles); docs/gap.md "Measured performance"
         self.refit_friction = (friction == "operating") if refit_friction is None \
             else bool(refit_friction)
         self._cache = {}
@@ -337,40 +335,16 @@ class ForwardModel:
         return hit
 
     def refit_core(self, core, u, freq_hz, *, initial=None):
-        """``refit_friction`` (issue 17; the default for Iwan vehicles): the contacts
-        re-solved by harmonic balance (solve_friction_amplitudes, from ``initial``) on the
-        stuck ``core`` as the effects and nuisance left it. Axle cores; not with
-        ``presliding_friction``."""
-        from nibble_drake.analysis.linear.vehicle import solve_friction_amplitudes
+        """The contacts re-solved with the effects (:func:`.refit.refit_core`)."""
+        from nibble_drake.analysis.gap.refit import refit_core
 
-        vlm = dc.replace(core.vlm, base=dc.replace(core.vlm.base, A=core.A, B=core.B,
-                                                   C=core.C, D=core.D))
-        u = np.asarray(u, dtype=complex)
-        # warm start from this run's last balance (a fit's trials differ little), else the
-        # nominal's amplitudes
-        key = (core.condition, round(float(core.speed), 6), core.rig,
-               round(float(freq_hz), 6), np.round(u, 9).tobytes())
-        start = self._refit_warm.get(key, initial)
-        try:
-            model, info = solve_friction_amplitudes(vlm, u, float(freq_hz), initial=start)
-        except (np.linalg.LinAlgError, ValueError):
-            return core
-        if info.get("converged", True):
-            if len(self._refit_warm) > 20000:
-                self._refit_warm.clear()
-            self._refit_warm[key] = dict(model.amplitudes)
-        return core.from_vlm(*model.matrices(float(freq_hz)))
+        return refit_core(core, u, freq_hz, initial=initial, warm=self._refit_warm)
 
     def sensor_response(self, kind, params, freq_hz):
         """Cached complex sensor response (see sensors.frequency_response)."""
-        if params is None:
-            pkey = None
-        else:  # dc.astuple is slow: remember the last parameter set's tuple
-            last = self._sensor_key
-            if last is None or last[0] is not params:
-                last = self._sensor_key = (params, dc.astuple(params))
-            pkey = last[1]
-        key = (kind, pkey, float(freq_hz))
+        if params is not None and (self._sensor_key or (None,))[0] is not params:
+            self._sensor_key = (params, dc.astuple(params))  # astuple is slow: once per set
+        key = (kind, None if params is None else self._sensor_key[1], float(freq_hz))
         h = self._sensor_cache.get(key)
         if h is None:
             h = complex(frequency_response(kind, params, [freq_hz])[0])

@@ -20,6 +20,7 @@ size). The residual left, ``r + G z``, is what significance and effect selection
 """
 
 import dataclasses as dc
+import math
 
 import numpy as np
 from scipy.optimize import lsq_linear
@@ -27,8 +28,8 @@ from scipy.optimize import lsq_linear
 from nibble_drake.analysis.gap.effects import add_force
 from nibble_drake.analysis.gap.forward import HUB
 
-__all__ = ["PRIOR_WEIGHT", "TOLERANCES", "TOLERANCE_BOX", "Tolerance", "deviations",
-           "fit_nuisance", "sensitivities", "tolerance_hook"]
+__all__ = ["PRIOR_WEIGHT", "TOLERANCES", "TOLERANCE_BOX", "Nuisance", "Tolerance",
+           "deviations", "fit_nuisance", "sensitivities", "summary", "tolerance_hook"]
 
 
 @dc.dataclass(frozen=True)
@@ -154,3 +155,67 @@ def fit_nuisance(r, G):
 def deviations(z):
     """``{name: relative deviation}`` of a nuisance vector ``z`` (sigma units)."""
     return {k: float(zk) * t.sigma for zk, (k, t) in zip(z, TOLERANCES.items(), strict=True)}
+
+
+def summary(z, gap_beyond, heldout_gap):
+    """The diagnosis's ``tolerance`` JSON: the set, the box, the fitted relative deviations
+    ``z`` (sigma) of the nominal, the gap beyond tolerance and its held-out gap."""
+    return {"sigma": {k: t.sigma for k, t in TOLERANCES.items()}, "box_sigma": TOLERANCE_BOX,
+            "deviations": {k: round(v, 5) for k, v in deviations(z).items()},
+            "gap_beyond_tolerance": round(gap_beyond, 5), "heldout_gap": round(heldout_gap, 5)}
+
+
+class Nuisance:
+    """The tolerance nuisance of a diagnosis: ``sens`` (per run, ``{channel: array (2, m)}``:
+    d(order-1 gap, order-2 gap)/d z from :func:`sensitivities`) and the fit's weight floors
+    ``floors`` (order 1, order 2), residual rows laid out as diagnose._residual_vector;
+    ``sens`` None: no nuisance (the residual unchanged, z empty)."""
+
+    def __init__(self, sens, floors):
+        self.sens = sens
+        self.floors = floors
+        self._cache = {}
+
+    def matrix(self, ratios, idx):
+        """G (weighted residual rows of ``ratios`` over runs ``idx`` x parameters)."""
+        key = tuple((i, tuple(sorted(r)), tuple(r[c][1] for c in sorted(r)))
+                    for i, r in zip(idx, ratios, strict=True))
+        G = self._cache.get(key)
+        if G is not None:
+            return G
+        m, rows = len(TOLERANCES), []
+        for i, r in zip(idx, ratios, strict=True):
+            for c in sorted(r):
+                d = self.sens[i].get(c)
+                d = np.zeros((2, m), dtype=complex) if d is None else d
+                w1 = 1.0 / math.hypot(r[c][1], self.floors[0])
+                w2 = 1.0 / math.hypot(r[c][3], self.floors[1])
+                rows += [d[0].real * w1, d[0].imag * w1, d[1].real * w2, d[1].imag * w2]
+        G = np.array(rows).reshape(len(rows), m)
+        if len(self._cache) > 256:
+            self._cache.clear()
+        self._cache[key] = G
+        return G
+
+    def fit(self, r, ratios, idx):
+        """(residual ``r`` with the nuisance fitted, the nuisance z in sigma)."""
+        if self.sens is None:
+            return r, np.zeros(0)
+        G = self.matrix(ratios, idx)
+        z = fit_nuisance(r, G)
+        return r + G @ z, z
+
+    def adjusted(self, ratios, idx, z):
+        """``ratios`` over runs ``idx`` with the nuisance ``z`` applied to their gaps."""
+        if self.sens is None or len(z) == 0:
+            return ratios
+        out = []
+        for i, r in zip(idx, ratios, strict=True):
+            row = {}
+            for c, (e1, n1, e2, n2) in r.items():
+                d = self.sens[i].get(c)
+                if d is not None:
+                    e1, e2 = e1 + complex(d[0] @ z), e2 + complex(d[1] @ z)
+                row[c] = (e1, n1, e2, n2)
+            out.append(row)
+        return out

@@ -29,9 +29,11 @@ import time
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 
+from nibble_drake.analysis.gap import tolerance as tol
+from nibble_drake.analysis.gap.align import FIT_FLOOR, align
 from nibble_drake.analysis.gap.effects import EFFECTS
 from nibble_drake.analysis.gap.features import band_comparison, run_features, skip_reason
-from nibble_drake.analysis.gap.forward import ForwardModel, combine, other_factor
+from nibble_drake.analysis.gap.forward import ForwardModel
 from nibble_drake.analysis.gap.intervals import parameter_intervals
 from nibble_drake.analysis.gap.locate import (
     GAP_FLOOR,
@@ -53,14 +55,13 @@ MIN_SHRINK = 0.3
 """Smallest held-out shrink fraction for the first effect to be selected."""
 MIN_STEP = 0.25
 """Smallest further relative shrink of the held-out gap to add another effect."""
-FIT_FLOOR = 0.03
 FIT_FLOOR_2 = 0.01
 BOOTSTRAP = 200
 RESIDUAL_LIMIT = GAP_FLOOR
-PARAM_PENALTY = 0.15
-"""Physical effects first: a parameter effect's ranking score is x (1 + PARAM_PENALTY)."""
 """Largest held-out gap left after the selection for it to count as the explanation;
 above it the selection is reported as ``partial_effects`` and the gap as unexplained."""
+PARAM_PENALTY = 0.15
+"""Physical effects first: a parameter effect's ranking score is x (1 + PARAM_PENALTY)."""
 
 
 def _residual_vector(ratios):
@@ -92,66 +93,12 @@ def _per_channel(sq, idx=None):
             for c in chans}
 
 
-_GRID = np.linspace(0.0, 2 * np.pi, 120, endpoint=False)
-
-
-def align(feat, parts, *, with_offset=False, fixed_offset=None):
-    """Combine a run's predicted parts with its unknown phases fitted to the measurement.
-
-    ``parts`` = ``{"ref", "other"}`` phasors (forward.predict(parts=True)). The other
-    wheel's offset (when unknown and both wheels are weighted) is found on a 3-degree
-    grid refined by a bounded scalar search; a free common phase (no phase reference)
-    is the weighted circular mean of the phase differences (order k turns by k times
-    it). Weights as in the fit: ``1 / hypot(relative noise, FIT_FLOOR)``.
-    """
-    ref = feat.reference
-    chans = [c for c in feat.phasors if c in parts["ref"]
-             and abs(feat.phasors[c][1]) > 10 * feat.noise[c][1]]
-    free_off = ref.free_offset(feat.run)
-    if not chans:
-        out = combine(parts, 1.0 if free_off or ref.offset_rad is None
-                      else other_factor(ref))
-        return (out, 0.0, 0.0) if with_offset else out
-    m = np.array([feat.phasors[c][1] for c in chans])
-    w2 = np.array([1.0 / ((feat.noise[c][1] / abs(feat.phasors[c][1])) ** 2 + FIT_FLOOR**2)
-                   for c in chans])
-    r = np.array([parts["ref"][c][1] for c in chans])
-    o = np.array([parts["other"][c][1] for c in chans])
-
-    def phase_and_cost(delta):
-        s1 = r + np.exp(1j * delta) * o if free_off else r + (
-            other_factor(ref) if ref.offset_rad is not None else 1.0) * o
-        ok = np.abs(s1) > 0
-        if not np.any(ok):
-            return 0.0, math.inf
-        q = m[ok] / s1[ok]
-        phi = float(np.angle(np.sum(w2[ok] * q / np.abs(q)))) if ref.free_phase else 0.0
-        e = np.log(q * np.exp(-1j * phi))
-        return phi, float(np.sum(w2[ok] * np.abs(e) ** 2))
-
-    delta = 0.0
-    if free_off and fixed_offset is not None:
-        delta = float(fixed_offset)
-    elif free_off:
-        costs = [phase_and_cost(d)[1] for d in _GRID]
-        d0 = _GRID[int(np.argmin(costs))]
-        step = _GRID[1] - _GRID[0]
-        sol = minimize_scalar(lambda d: phase_and_cost(d)[1], bounds=(d0 - step, d0 + step),
-                              method="bounded", options={"xatol": 1e-5})
-        delta = float(sol.x)
-    phi, cost = phase_and_cost(delta)
-    factor = np.exp(1j * delta) if free_off else (
-        other_factor(ref) if ref.offset_rad is not None else 1.0)
-    out = combine(parts, factor)
-    if phi:
-        out = {c: {k: v * np.exp(1j * k * phi) for k, v in d.items()} for c, d in out.items()}
-    return (out, delta, cost) if with_offset else out
-
-
 class _Problem:
-    """The runs, their features and the forward model, with fitting helpers."""
+    """The runs, their features and the forward model, with fitting helpers; with
+    ``tolerance`` the build tolerance is nuisance in every fit (:class:`tol.Nuisance`), and
+    significance and the first effect are judged beyond it (docs/gap.md)."""
 
-    def __init__(self, features, forward):
+    def __init__(self, features, forward, *, tolerance=True):
         self.features = features
         self.forward = forward
         self.mask = [set(f.phasors) for f in features]
@@ -160,6 +107,11 @@ class _Problem:
             for i, f in enumerate(features):
                 if f.needs_alignment and f.reference.free_offset(f.run):
                     self.friction_offset[i] = self._nominal_offset(i)
+        idx = list(range(len(features)))
+        self.tol = tol.Nuisance(tol.sensitivities(lambda hook: [
+            {c: np.array([v[0], v[2]]) for c, v in r.items()}
+            for r in self.ratios(idx, [], core_hook=hook)]) if tolerance else None,
+            (FIT_FLOOR, FIT_FLOOR_2))
 
     def _nominal_offset(self, i):
         """The unknown wheel offset of run i fitted under the nominal model with the friction
@@ -181,28 +133,29 @@ class _Problem:
                               options={"xatol": 1e-4})
         return float(sol.x)
 
-    def predictions(self, idx, combo):
+    def predictions(self, idx, combo, core_hook=None):
         out = []
         for i in idx:
             f = self.features[i]
             if f.needs_alignment:
                 parts = self.forward.predict(f.run, effects=combo, channels=sorted(self.mask[i]),
-                                             reference=f.reference, parts=True)
+                                             reference=f.reference, parts=True,
+                                             core_hook=core_hook)
                 if i in self.friction_offset:  # friction state at the nominal's offset
                     parts = self.forward.predict(
                         f.run, effects=combo, channels=sorted(self.mask[i]),
                         reference=f.reference, parts=True,
-                        friction_offset=self.friction_offset[i])
+                        friction_offset=self.friction_offset[i], core_hook=core_hook)
                 out.append(align(f, parts))
             else:
                 out.append(self.forward.predict(f.run, effects=combo,
                                                 channels=sorted(self.mask[i]),
-                                                reference=f.reference))
+                                                reference=f.reference, core_hook=core_hook))
         return out
 
-    def ratios(self, idx, combo):
+    def ratios(self, idx, combo, core_hook=None):
         feats = [self.features[i] for i in idx]
-        return log_ratios(feats, self.predictions(idx, combo))
+        return log_ratios(feats, self.predictions(idx, combo, core_hook))
 
     @staticmethod
     def combo(effects, x):
@@ -218,20 +171,26 @@ class _Problem:
         return out
 
     def fit(self, effects, idx, starts):
-        """Fit the parameters of ``effects`` on runs ``idx``; return (x, cost)."""
-        def fun(x):
-            return _residual_vector(self.ratios(idx, self.combo(effects, x)))
+        """Fit the parameters of ``effects`` on runs ``idx`` (with the tolerance nuisance
+        projected out at every trial); return (x, cost, nuisance z in sigma)."""
+        def fun_z(x):
+            ratios = self.ratios(idx, self.combo(effects, x))
+            r, z = self.tol.fit(_residual_vector(ratios), ratios, idx)
+            return np.concatenate([r, tol.PRIOR_WEIGHT * z]), z
 
+        if not any(len(x0) for x0 in starts):  # no effect parameters: the nuisance alone
+            r, z = fun_z(np.zeros(0))
+            return np.zeros(0), 0.5 * float(r @ r), z
         best = None
         for x0 in starts:
             try:
-                sol = least_squares(fun, x0, bounds=(0.0, 1.0), diff_step=1e-3,
-                                    max_nfev=40 * (len(x0) + 1), x_scale=1.0)
+                sol = least_squares(lambda x: fun_z(x)[0], x0, bounds=(0.0, 1.0),
+                                    diff_step=1e-3, max_nfev=40 * (len(x0) + 1), x_scale=1.0)
             except (ValueError, np.linalg.LinAlgError):
                 continue
             if best is None or sol.cost < best[1]:
                 best = (sol.x, float(sol.cost))
-        return best
+        return None if best is None else (best[0], best[1], fun_z(best[0])[1])
 
 
 def _unit(eff, values):
@@ -297,7 +256,8 @@ def _crossval(problem, effects, folds, previous=None):
             return None, None
         x = fitted[0]
         xs.append(x)
-        ratios = problem.ratios(test, problem.combo(effects, x))
+        ratios = problem.tol.adjusted(problem.ratios(test, problem.combo(effects, x)), test,
+                                      fitted[2])
         for i, r in zip(test, _sq_gaps(ratios), strict=True):
             sq[i] = r
     return sq, xs
@@ -339,7 +299,7 @@ def _interval(x):
 
 
 def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
-             progress=None, max_effects=3, screen_params=False):
+             progress=None, max_effects=3, screen_params=False, tolerance=True):
     """Diagnose the gap between the nominal model and measured runs.
 
     Args:
@@ -353,6 +313,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         max_effects: most effects forward selection may combine.
         screen_params: rank every vehicle parameter by the gap a change of it explains
             (key ``parameter_screen``) and add the best as candidates (param_effects.py).
+        tolerance: the build tolerance (tolerance.TOLERANCES) as nuisance (False: the
+            nominal exactly, as before issue 17).
 
     Returns:
         dict with the keys of the ``diagnose`` command (location, gap_before,
@@ -382,7 +344,7 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
         raise InputError(f"runs: expected at least 2 usable runs (road/shop runs with a wheel "
                          f"weight, or modal runs, with a channel the model predicts), got "
                          f"{len(features)}" + (f" (skipped {detail})" if detail else ""))
-    problem = _Problem(features, forward)
+    problem = _Problem(features, forward, tolerance=tolerance)
     all_idx = list(range(len(features)))
     say(f"diagnose: {len(features)} runs, nominal model")
     pred0 = problem.predictions(all_idx, [])
@@ -425,8 +387,17 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
                         "score": after * (1 + PENALTY * len(eff.parameters))
                         * (1 + PARAM_PENALTY * eff.is_parameter)})
     ranking.sort(key=lambda r: r["score"])
-    _, sig = channel_gaps(ratios0)
+    # significance beyond the build tolerance (nuisance fitted on all runs, in-sample)
+    _, z0 = problem.tol.fit(_residual_vector(ratios0), ratios0, all_idx)
+    ratios_tol = problem.tol.adjusted(ratios0, all_idx, z0)
+    _, sig = channel_gaps(ratios_tol)
     significant_gap = any(sig.values())
+    sq_base, tolerance_info = sq0, None  # the baseline: the nominal within tolerance
+    if problem.tol.sens is not None:
+        sq_tol, _ = _crossval(problem, [], folds)
+        sq_base = sq_tol if sq_tol is not None and _overall(sq_tol) < _overall(sq0) else sq0
+        tolerance_info = tol.summary(z0, _overall(_sq_gaps(ratios_tol)), _overall(sq_base))
+    base = _overall(sq_base)
 
     def significant(sq_old, sq_new, step):
         _, _, shr = _bootstrap(sq_old, sq_new, rng)
@@ -436,7 +407,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
     if significant_gap and ranking:
         top = ranking[0]
         sq_top = cv[top["effect"]][0]
-        if top["shrink_fraction"] >= MIN_SHRINK and significant(sq0, sq_top, MIN_SHRINK):
+        if base > 0 and 1 - _overall(sq_top) / base >= MIN_SHRINK and \
+                significant(sq_base, sq_top, MIN_SHRINK):
             selected = [effect_named(top["effect"])]
             sq_sel = sq_top
             x_prev = [np.mean(cv[top["effect"]][1], axis=0)]
@@ -450,8 +422,8 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
                 effs, sq, xs = pair
                 after = _overall(sq)
                 alone = min(_overall(cv[e.name][0]) for e in effs)
-                if 1 - after / gap_before["overall"] >= MIN_SHRINK and \
-                        after < (1 - MIN_STEP) * alone and significant(sq0, sq, MIN_SHRINK):
+                if base > 0 and 1 - after / base >= MIN_SHRINK and \
+                        after < (1 - MIN_STEP) * alone and significant(sq_base, sq, MIN_SHRINK):
                     selected, sq_sel = list(effs), sq
                     x_mean = np.mean(xs, axis=0)
                     k = len(effs[0].parameters)
@@ -532,6 +504,7 @@ def diagnose(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, seed=0,
                         "shrink_fraction_90": _interval(s), "bootstrap": BOOTSTRAP,
                         "over": "runs", "parameters_90": intervals},
         "significant_gap": significant_gap,
+        "tolerance": tolerance_info,
         "runs": [f.name for f in features],
         "folds": [[features[i].name for i in fold] for fold in folds],
         "warnings": warnings,

@@ -279,9 +279,12 @@ class ForwardModel:
         vehicle: the nominal :class:`~nibble_drake.params.Vehicle`.
         sensors: :class:`~nibble_drake.params.SensorParams` for the sensor layer
             (default ``vehicle.sensors`` if present, else built-in).
+        friction: "operating" (default for Iwan vehicles) or "stuck".
+        refit_friction: re-solve the contacts' amplitudes with each effect and nuisance
+            (default: True at the operating state).
     """
 
-    def __init__(self, vehicle, *, sensors=None, friction=None, refit_friction=False):
+    def __init__(self, vehicle, *, sensors=None, friction=None, refit_friction=None):
         self.vehicle = vehicle
         self.sensors = sensors if sensors is not None else getattr(vehicle, "sensors", None)
         if friction is None:
@@ -289,10 +292,13 @@ class ForwardModel:
         if friction not in ("operating", "stuck"):
             raise InputError(f"friction: expected operating or stuck, got {friction!r}")
         self.friction = friction
-        self.refit_friction = bool(refit_friction)
+        self.refit_friction = (friction == "operating") if refit_friction is None \
+            else bool(refit_friction)
         self._cache = {}
         self._op_cache = {}
         self._sensor_cache = {}
+        self._sensor_key = None
+        self._refit_warm = {}
         self._frf_cache = {}
 
     def operating_core(self, core, u, freq_hz):
@@ -329,23 +335,16 @@ class ForwardModel:
         return hit
 
     def refit_core(self, core, u, freq_hz, *, initial=None):
-        """Opt-in (``refit_friction=True``, issue 17): the contacts re-solved by harmonic
-        balance (solve_friction_amplitudes, from ``initial``) on the stuck ``core`` as the
-        effects and nuisance left it. Axle cores; not with ``presliding_friction``."""
-        from nibble_drake.analysis.linear.vehicle import solve_friction_amplitudes
+        """The contacts re-solved with the effects (:func:`.refit.refit_core`)."""
+        from nibble_drake.analysis.gap.refit import refit_core
 
-        vlm = dc.replace(core.vlm, base=dc.replace(core.vlm.base, A=core.A, B=core.B,
-                                                   C=core.C, D=core.D))
-        try:
-            model, _ = solve_friction_amplitudes(vlm, np.asarray(u, dtype=complex),
-                                                 float(freq_hz), initial=initial)
-        except (np.linalg.LinAlgError, ValueError):
-            return core
-        return core.from_vlm(*model.matrices(float(freq_hz)))
+        return refit_core(core, u, freq_hz, initial=initial, warm=self._refit_warm)
 
     def sensor_response(self, kind, params, freq_hz):
         """Cached complex sensor response (see sensors.frequency_response)."""
-        key = (kind, None if params is None else dc.astuple(params), float(freq_hz))
+        if params is not None and (self._sensor_key or (None,))[0] is not params:
+            self._sensor_key = (params, dc.astuple(params))  # astuple is slow: once per set
+        key = (kind, None if params is None else self._sensor_key[1], float(freq_hz))
         h = self._sensor_cache.get(key)
         if h is None:
             h = complex(frequency_response(kind, params, [freq_hz])[0])

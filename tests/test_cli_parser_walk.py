@@ -107,6 +107,19 @@ def _alarm(signum, frame):
     raise _TooSlow()
 
 
+def _main_within_limit(argv):
+    """``main(argv)``'s exit code; the test fails if it is still working after LIMIT_S."""
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, LIMIT_S)
+    try:
+        return main(argv)
+    except _TooSlow:
+        pytest.fail(f"{' '.join(argv)!r}: still working after {LIMIT_S:g} s (no refusal)")
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
 def test_every_leaf_command_has_a_base_command_line():
     assert set(LEAVES) == set(BASE), "add the new command's minimal valid argv to BASE"
     for (cmd, opt), legal in LEGAL.items():
@@ -134,16 +147,8 @@ def test_bad_value_exits_2_before_any_work(cmd, opt, strings, kind, value, tmp_p
         if k not in strings:
             argv += [k, v]
     argv.append(f"{opt}={value}")
-    previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, LIMIT_S)
     start = time.monotonic()
-    try:
-        rc = main(argv)
-    except _TooSlow:
-        pytest.fail(f"{' '.join(argv)!r}: still working after {LIMIT_S:g} s (no refusal)")
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+    rc = _main_within_limit(argv)
     elapsed = time.monotonic() - start
     captured = capsys.readouterr()
     assert rc == 2, f"{argv!r}: exit {rc}; stderr {captured.err[-500:]!r}"
@@ -193,15 +198,7 @@ def test_bad_path_exits_2_naming_it(cmd, kind, tmp_path, monkeypatch, capsys):
     argv = [*cmd, path]
     for k, v in base.items():
         argv += [k, v]
-    previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, LIMIT_S)
-    try:
-        rc = main(argv)
-    except _TooSlow:
-        pytest.fail(f"{' '.join(argv)!r}: still working after {LIMIT_S:g} s (no refusal)")
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+    rc = _main_within_limit(argv)
     captured = capsys.readouterr()
     assert rc == 2, f"{argv!r}: exit {rc}; stderr {captured.err[-500:]!r}"
     assert captured.out == ""

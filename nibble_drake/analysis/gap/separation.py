@@ -27,7 +27,10 @@ NUISANCE_MODE = "whiten"
 """How the nuisance enters the separation: ``"whiten"`` (each channel's variance raised by
 what the nuisance moves it, at one standard deviation: the diagnosis leaves the nuisance in
 its residual) or ``"fit"`` (the nuisance as global parameters fitted with the candidates'
-own, unit prior)."""
+own, unit prior). Since issue 17 the diagnosis fits the build tolerance as nuisance, which
+``"fit"`` mirrors; measured on the acceptance's first 14 ambiguous cases (seed 18) it chose
+no better runs (suggested right 5, random 5) than ``"whiten"`` (6, 5), so ``"whiten"``
+stays (docs/gap.md, "Which run next")."""
 def separation(pa, pb, noise, channels, floor=FIT_FLOOR):
     """(expected_separation, expected_separation_fit) squared, of two predictions
     ``{channel: {1: complex, 2: complex}}`` over ``channels`` (see the module text)."""

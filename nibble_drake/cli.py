@@ -89,29 +89,27 @@ def build_parser():
     return parser
 
 
+def _walk(parser, argv):
+    """Follow ``argv``'s leading command names down the parser tree: the parser reached,
+    the number of words used, and whether it is a command group (has subcommands)."""
+    node, k = parser, 0
+    while True:
+        subs = [a for a in node._actions if isinstance(a, argparse._SubParsersAction)]
+        if not subs or k == len(argv) or argv[k] not in subs[0].choices:
+            return node, k, bool(subs)
+        node, k = subs[0].choices[argv[k]], k + 1
+
+
 def _bare_group(parser, argv):
     """The parser whose help a bare ``nibble-drake [GROUP]`` asks for, or None."""
-    node = parser
-    for word in argv:
-        subs = [a for a in node._actions if isinstance(a, argparse._SubParsersAction)]
-        if not subs or word not in subs[0].choices:
-            return None
-        node = subs[0].choices[word]
-    has_sub = any(isinstance(a, argparse._SubParsersAction) for a in node._actions)
-    return node if has_sub else None
+    node, used, group = _walk(parser, argv)
+    return node if group and used == len(argv) else None
 
 
 def _leaf(parser, argv):
     """The leaf command's parser and the words after its name."""
-    node, k = parser, 0
-    while k < len(argv):
-        subs = [a for a in node._actions if isinstance(a, argparse._SubParsersAction)]
-        if not subs:
-            break
-        if argv[k] in subs[0].choices:
-            node = subs[0].choices[argv[k]]
-        k += 1
-    return node, argv[k:]
+    node, used, _ = _walk(parser, argv)
+    return node, argv[used:]
 
 
 def _write(payload, human, want_json):

@@ -55,17 +55,17 @@ def write_csv(path, columns):
     """Write ``columns`` (``{name with its unit: values}``, equal lengths) as a CSV file,
     atomically; returns the path as a string. The data behind a plot, beside it."""
     import csv
-    import os
+    import io
+
+    from nibble_drake.files import atomic_write_bytes
 
     names = list(columns)
     rows = zip(*(list(columns[n]) for n in names), strict=True)
-    tmp = Path(path).with_name(f".{Path(path).name}.tmp")
-    with open(tmp, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(names)
-        w.writerows([repr(float(v)) if isinstance(v, float) else v for v in row]
-                    for row in rows)
-    os.replace(tmp, path)
+    text = io.StringIO(newline="")
+    w = csv.writer(text)
+    w.writerow(names)
+    w.writerows([repr(float(v)) if isinstance(v, float) else v for v in row] for row in rows)
+    atomic_write_bytes(path, lambda fh: fh.write(text.getvalue().encode()))
     return str(path)
 
 

@@ -1,6 +1,5 @@
 """``nibble-drake simulate``: one time-domain run of the corner or front axle."""
 
-import csv
 import dataclasses as dc
 import math
 
@@ -15,6 +14,7 @@ from nibble_drake.commands.common import (
     parse_number,
     path_type,
     vehicle_from_args,
+    write_csv,
 )
 from nibble_drake.errors import InputError, WorkFailed
 from nibble_drake.params import Nonuniformity
@@ -170,16 +170,9 @@ def _write_outputs(run, directory, excitation=""):
 
     files = []
     scalars = run.scalar_channels()
-    path = directory / "time_histories.csv"
-    tmp = path.with_suffix(".csv.tmp")
-    with open(tmp, "w", newline="") as f:
-        w = csv.writer(f)
-        names = list(scalars)
-        w.writerow(["time_s", *(f"{n}_{channel_unit(n)}" for n in names)])
-        for i, t in enumerate(run.time):
-            w.writerow([repr(float(t)), *(repr(float(scalars[n][i])) for n in names)])
-    tmp.replace(path)
-    files.append(str(path))
+    files.append(write_csv(directory / "time_histories.csv",
+                           {"time_s": run.time,
+                            **{f"{n}_{channel_unit(n)}": scalars[n] for n in scalars}}))
     t = run.time
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     axes[0].plot(t, units.rad_to_deg(scalars["sw_angular_acceleration"]), lw=0.8,

@@ -95,18 +95,17 @@ def model_fixed(args, model):
 def write_options(study, args):
     """Write ``OPTIONS_FILE`` into a new study's directory (refused first if D holds one)."""
     import json
-    import os
     from pathlib import Path
 
     from nibble_drake.analysis.studies.store import ResultStore
+    from nibble_drake.files import atomic_write_bytes
 
     ResultStore(args.out, option="--out").check(study, resume=False)
     directory = Path(args.out)
+    text = json.dumps(_given_options(args), indent=2) + "\n"
     try:
         directory.mkdir(parents=True, exist_ok=True)
-        tmp = directory / f".{OPTIONS_FILE}.tmp"
-        tmp.write_text(json.dumps(_given_options(args), indent=2) + "\n")
-        os.replace(tmp, directory / OPTIONS_FILE)
+        atomic_write_bytes(directory / OPTIONS_FILE, lambda fh: fh.write(text.encode()))
     except OSError as e:
         raise InputError(f"--out {args.out}: cannot write {OPTIONS_FILE} ({e.strerror})") \
             from None

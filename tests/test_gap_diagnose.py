@@ -136,3 +136,16 @@ def test_time_domain_runs_of_the_nominal_vehicle_show_no_gap(tmp_path, vehicle, 
     assert res["effects"] == ["unexplained"]
     assert res["gap_before"]["sw_angular_acceleration"] < 0.05
     assert res["gap_before"]["tie_rod_force_left"] < 0.05
+
+
+def test_sensor_layer_skips_a_run_with_no_usable_channel():
+    """A run whose channels are all below the use threshold (a small weight at low speed)
+    has no log ratios; the sensor test reads the others (it raised on the empty run)."""
+    from nibble_drake.analysis.gap.locate import _sensor_layer
+
+    gain = 0.5 + 0j  # every channel 1.65 x at every speed: the excitation, not a sensor
+    full = {"tie_rod_force_left": (gain, 0j), "tie_rod_force_right": (gain, 0j)}
+    assert _sensor_layer([full, {}, full], [10.0, 7.0, 12.0]) == "excitation"
+    # every channel late by 2 ms (phase -2 pi f tau, no amplitude change): the logging
+    delay = [{c: (-2j * math.pi * f * 2e-3, 0j) for c in full} for f in (10.0, 12.0)]
+    assert _sensor_layer([delay[0], {}, delay[1]], [10.0, 7.0, 12.0]) == "sensor"

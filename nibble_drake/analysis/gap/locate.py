@@ -109,8 +109,10 @@ def _link_departures(ratios):
 
 def _sensor_layer(ratios, speeds_wheel_hz):
     """'sensor' / 'excitation' / None from the per-kind consistency of the log ratios."""
-    spread, common = [], []
-    for r in ratios:
+    spread, common, wheel = [], [], []
+    for r, f in zip(ratios, speeds_wheel_hz):
+        if not r:  # a run with no usable channel says nothing about the sensors
+            continue
         by_kind = {}
         for c, (e1, *_rest) in r.items():
             by_kind.setdefault(CHANNEL_SENSORS[c], []).append(e1)
@@ -120,11 +122,12 @@ def _sensor_layer(ratios, speeds_wheel_hz):
                 spread += [abs(v - mu) for v in vals]
         allv = [v[0] for v in r.values()]
         common.append((np.mean(allv), max(abs(v - np.mean(allv)) for v in allv)))
+        wheel.append(f)
     if not spread or math.sqrt(float(np.mean(np.square(spread)))) > 0.5 * GAP_FLOOR:
         return None
     if all(dev < 0.5 * GAP_FLOOR for _, dev in common):
         g = np.array([c for c, _ in common])
-        f = np.asarray(speeds_wheel_hz)
+        f = np.asarray(wheel)
         # a pure delay: no amplitude change, phase = -2 pi f tau through the origin
         tau = -float(np.sum(g.imag * 2 * np.pi * f) / np.sum((2 * np.pi * f) ** 2))
         resid = np.abs(g - (-2j * np.pi * f * tau))

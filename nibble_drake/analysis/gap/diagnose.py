@@ -29,6 +29,7 @@ import time
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 
+from nibble_drake.analysis.gap import locate as _locate
 from nibble_drake.analysis.gap import tolerance as tol
 from nibble_drake.analysis.gap.align import FIT_FLOOR, align
 from nibble_drake.analysis.gap.effects import EFFECTS
@@ -76,20 +77,27 @@ def _residual_vector(ratios):
 
 
 def _sq_gaps(ratios):
-    """Per run: {channel: |e1|^2 + |e2|^2}."""
-    return [{c: abs(v[0]) ** 2 + abs(v[2]) ** 2 for c, v in r.items()} for r in ratios]
+    """Per run: {channel: |e1|^2 + |e2|^2 - 2 (n1^2 + n2^2)} (``locate.DEBIAS``).
+
+    ``n1``, ``n2`` are the standard errors of a phasor component relative to the order-1
+    amplitude, so ``2 n^2`` is the mean square a pure-noise complex error adds; an entry
+    can be negative (a channel that agrees to within its noise), the means are clipped at
+    0 (:func:`_overall`, :func:`_per_channel`)."""
+    k = 2.0 if _locate.DEBIAS else 0.0
+    return [{c: abs(v[0]) ** 2 + abs(v[2]) ** 2 - k * (v[1] ** 2 + v[3] ** 2)
+             for c, v in r.items()} for r in ratios]
 
 
 def _overall(sq, idx=None):
     idx = range(len(sq)) if idx is None else idx
     vals = [v for i in idx for v in sq[i].values()]
-    return math.sqrt(float(np.mean(vals))) if vals else 0.0
+    return math.sqrt(max(float(np.mean(vals)), 0.0)) if vals else 0.0
 
 
 def _per_channel(sq, idx=None):
     idx = range(len(sq)) if idx is None else idx
     chans = sorted({c for i in idx for c in sq[i]})
-    return {c: math.sqrt(float(np.mean([sq[i][c] for i in idx if c in sq[i]])))
+    return {c: math.sqrt(max(float(np.mean([sq[i][c] for i in idx if c in sq[i]])), 0.0))
             for c in chans}
 
 

@@ -39,6 +39,11 @@ GAP_FLOOR = 0.08
 """Smallest |log ratio| (about 8 %, or 4.6 deg) called a gap: the nominal model's own
 scatter (parameter tolerances) is of this order."""
 
+DEBIAS = True
+"""Gaps net of the measurement noise (docs/gap.md "The gap"): each channel's squared log
+ratio less the mean square its phasor noise alone gives (``2 n^2`` for a complex error of
+component standard error ``n``); the diagnosis's reported gaps use the same."""
+
 LINKS = (
     ("excitation", "knuckle_yaw_rate", "tire"),
     ("knuckle_yaw_rate", "tie_rod_force_left", "suspension"),
@@ -76,15 +81,20 @@ def log_ratios(features, predictions):
 
 
 def channel_gaps(ratios, *, orders=(1, 2)):
-    """``{channel: rms gap over runs}`` and ``{channel: significant?}``."""
+    """``{channel: rms gap over runs}`` and ``{channel: significant?}``.
+
+    The gap is net of the phasor noise (the mean square ``2 n^2`` a pure-noise complex
+    error adds is subtracted, clipped at 0), as the diagnosis's reported gaps are."""
     gaps, sig = {}, {}
     chans = sorted({c for r in ratios for c in r})
     for c in chans:
         vals = [r[c] for r in ratios if c in r]
-        sq = [(abs(e1) ** 2 if 1 in orders else 0.0) + (abs(e2) ** 2 if 2 in orders else 0.0)
-              for e1, _, e2, _ in vals]
+        k = 2.0 if DEBIAS else 0.0
+        sq = [(abs(e1) ** 2 - k * n1**2 if 1 in orders else 0.0)
+              + (abs(e2) ** 2 - k * n2**2 if 2 in orders else 0.0)
+              for e1, n1, e2, n2 in vals]
         noise = math.sqrt(np.mean([n1**2 + n2**2 for _, n1, _, n2 in vals]))
-        g = math.sqrt(float(np.mean(sq)))
+        g = math.sqrt(max(float(np.mean(sq)), 0.0))
         gaps[c] = g
         sig[c] = bool(g > GAP_FLOOR and g > 3 * noise)
     return gaps, sig
@@ -110,7 +120,7 @@ def _link_departures(ratios):
 def _sensor_layer(ratios, speeds_wheel_hz):
     """'sensor' / 'excitation' / None from the per-kind consistency of the log ratios."""
     spread, common, wheel = [], [], []
-    for r, f in zip(ratios, speeds_wheel_hz):
+    for r, f in zip(ratios, speeds_wheel_hz, strict=True):
         if not r:  # a run with no usable channel says nothing about the sensors
             continue
         by_kind = {}

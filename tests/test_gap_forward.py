@@ -109,6 +109,32 @@ def test_wheel_offset_rotates_the_other_wheels_part(vehicle):
         assert turned[c][1] == pytest.approx(plain[c][1] * np.exp(0.7j), rel=1e-9)
 
 
+def test_second_order_excitation_stays_on_its_tire_whichever_wheel_is_the_reference(vehicle):
+    """The run-out of the left tire, on a run with the weight on the right rim: referenced
+    to the right wheel (what the diagnosis does with such a run) or to the left one, the
+    same signals, so every phasor differs only by the reference's angle, exp(-i k delta)
+    at order k. (The effect used to follow the reference wheel: on right-rim runs it
+    put the run-out on the right hub, where the synthesis had it on the left.)"""
+    from nibble_drake.analysis.gap.effects import SecondOrderExcitation
+
+    fm = ForwardModel(vehicle)
+    run = _meta(wheel="right", angle=10.0)
+    f = excitation_of(run, vehicle).frequency_hz
+    effect = [(SecondOrderExcitation(), {"force_N": 120.0, "phase_deg": 60.0})]
+    delta = 0.7
+    left = fm.predict(run, effects=effect,
+                      reference=PhaseReference(f, side="left", offset_rad=delta))
+    right = fm.predict(run, effects=effect,
+                       reference=PhaseReference(f, side="right", offset_rad=delta))
+    nominal = fm.predict(run, reference=PhaseReference(f, side="left", offset_rad=delta))
+    for c in left:
+        for k in (1, 2):
+            assert right[c][k] == pytest.approx(left[c][k] * np.exp(-1j * k * delta),
+                                                rel=1e-9, abs=1e-12)
+    moved = max(abs(left[c][2] - nominal[c][2]) / abs(nominal[c][1]) for c in left)
+    assert moved > 0.01  # the run-out shows at order 2
+
+
 def test_modal_prediction_is_the_shaker_force_frf(vehicle):
     """A modal run read as ``rig: axle`` (friction stuck) = the standing axle's shaker_force
     FRF (vehicle_linear) times the force, times the sensor response."""

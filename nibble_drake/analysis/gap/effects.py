@@ -78,6 +78,9 @@ class Effect:
     road_only = False
     log_parameters = ()  # parameters fitted in log scale (bounds > 0)
     is_parameter = False  # a vehicle-parameter change (param:NAME, param_effects.py)
+    wheel = None
+    """The physical wheel an excitation effect belongs to (``"left"``/``"right"``); None:
+    it follows the run's reference wheel."""
 
     def vehicle(self, vehicle, values):
         return vehicle
@@ -87,7 +90,8 @@ class Effect:
 
     def excitation(self, forces, values, *, run=None, wheel_hz=None, side="left"):
         """Added input phasors: ``forces[order]`` is an array over the core's inputs
-        (forward.INPUTS); ``side`` is the reference wheel (whose angle the phasors use)."""
+        (forward.INPUTS); ``side`` is the wheel whose angle the phasors use (the run's
+        reference wheel, or the effect's own :attr:`wheel` when that is the other one)."""
         return forces
 
     def sensor_params(self, params, values):
@@ -356,11 +360,16 @@ class SecondOrderExcitation(Effect):
     A second-harmonic radial hub force of amplitude ``force_N`` (N, speed-
     independent as stiffness-variation/run-out forces are at low speed) at
     phase ``phase_deg`` relative to the wheel angle: order-2 content in every
-    channel where the nominal has none.
+    channel where the nominal has none. It belongs to one tire, the left one
+    (:attr:`wheel`), whichever rim carries the run's weights: the phase is relative
+    to the left wheel's angle, and a run referenced to the right wheel (weights on
+    the right rim only) gets it through the measured offset between the two wheel
+    angles (forward.predict).
     """
 
     name = "second_order_excitation"
     subsystem = "tire"
+    wheel = "left"
     parameters = ("force_N", "phase_deg")
     bounds = {"force_N": (0.0, 400.0), "phase_deg": (-180.0, 180.0)}
     nominal = {"force_N": 0.0, "phase_deg": 0.0}
@@ -372,7 +381,7 @@ class SecondOrderExcitation(Effect):
         out = dict(forces)
         f2 = values["force_N"] * np.exp(1j * math.radians(values["phase_deg"]))
         u = np.array(out.get(2, np.zeros(len(INPUTS), dtype=complex)), dtype=complex)
-        u[HUB[side][1]] += f2  # radial force on the reference wheel, in its angle
+        u[HUB[side][1]] += f2  # radial force on that wheel's hub, in its angle
         out[2] = u
         return out
 

@@ -160,6 +160,10 @@ def run_features(run, vehicle, *, settle_s=0.5):
         if free_phase and track is not None:
             warnings.append(f"{run.name}: weight on the {side} wheel, only wheel_angle_"
                             f"{track} logged: phase fitted, amplitudes compared")
+        if "left" in angles and "right" in angles:
+            # the other wheel's angle too (an excitation of the unweighted tire, e.g. a
+            # second-order run-out, is phased by it)
+            offset = _circular_mean((angles["right"] - angles["left"])[tail])
     else:
         if "left" in angles and "right" in angles:
             side, track = "left", "left"

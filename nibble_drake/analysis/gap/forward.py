@@ -449,10 +449,14 @@ class ForwardModel:
                                            initial=nominal.amplitudes), False
         inputs = {p: dict(v) for p, v in exc.parts.items()}
         if condition != "modal":
+            ref_side = ref.side or "left"
             for eff, values in effects:
-                inputs["ref"] = eff.excitation(inputs["ref"], values, run=run,
-                                               wheel_hz=exc.frequency_hz,
-                                               side=ref.side or "left")
+                # an excitation of one physical wheel: the other wheel's part (in its own
+                # angle, turned by the measured offset) when the reference is the other one
+                part = "ref" if eff.wheel in (None, ref_side) else "other"
+                inputs[part] = eff.excitation(inputs[part], values, run=run,
+                                              wheel_hz=exc.frequency_hz,
+                                              side=ref_side if part == "ref" else eff.wheel)
         names = [c for c in (channels or MODEL_OUTPUTS) if c in MODEL_OUTPUTS]
         rows = [core.channel_row(c) for c in names]
         sensor_params = self.sensors

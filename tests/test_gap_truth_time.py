@@ -152,12 +152,12 @@ def test_time_truth_with_extra_hydraulic_damping_is_named_and_shrinks(tmp_path, 
     reloaded, diagnosed with the friction refitted at every trial: steering_dissipation
     named alone at about its size, and the held-out gap left is the nominal's own floor
     (the same runs of the nominal vehicle: no effect named, their gap is the model-form
-    error plus the order estimate's noise; docs/gap.md). Measured: shrink 0.748 (the
-    issue asks 0.75), gap 0.163 -> 0.041 with the nominal's at 0.040; after the merge with
-    the tolerance nuisance and the refit default: 0.747, 0.1625 -> 0.0411, rack damping
-    6092 N s/m, nominal floor 0.0400 (the floor caps the shrink at 0.754). Negative
-    control: with the friction frozen at the nominal's state the dissipation alone does
-    not reach that floor (held-out gap 0.066, shrink 0.59 after the merge; 0.43 before)."""
+    error; docs/gap.md). Measured with the gaps net of the measurement noise (session 6):
+    shrink 0.881, gap 0.158 -> 0.0188, rack damping 6092 N s/m, the nominal's floor
+    0.0186 (raw rms, before: shrink 0.747, 0.1625 -> 0.0411, floor 0.0400, most of it the
+    noise of the channels admitted at 10x their noise). Negative control: with the
+    friction frozen at the nominal's state the dissipation alone does not reach that floor
+    (held-out gap 0.0555, shrink 0.65; raw: 0.066, 0.59)."""
     from nibble_drake.analysis.gap.diagnose import diagnose
     from nibble_drake.analysis.gap.runs import load_runs
     from nibble_drake.analysis.gap.synth import write_synth
@@ -182,7 +182,7 @@ def test_time_truth_with_extra_hydraulic_damping_is_named_and_shrinks(tmp_path, 
     before = res["gap_before"]["overall"]
     assert before > 3 * floor
     assert res["gap_after"]["overall"] <= 1.1 * floor
-    assert res["shrink_fraction"] >= 0.74
+    assert res["shrink_fraction"] >= 0.75  # the issue's line
     frozen = diagnose(out["steering_dissipation"], vehicle=vehicle, forward=ForwardModel(
         vehicle, refit_friction=False), effects=["steering_dissipation"], seed=11)
     assert frozen["gap_after"]["overall"] > 1.5 * floor

@@ -81,8 +81,8 @@ def _verdict(result):
         items = "".join(f"<li>{_e(d)}</li>" for d in details)
         parts.append(f'<div class="effect"><b>{_e(name)}</b><ul>{items}</ul></div>')
     parts.append(f"<p>{_e(_cap(how_far_line(result)))} (rms of the complex log ratio "
-                 "measured/model over channels and runs; each run's 'after' from a fit "
-                 "that did not see its condition).</p>")
+                 "measured/model over channels and runs, net of the measurement noise; "
+                 "each run's 'after' from a fit that did not see its condition).</p>")
     return '<div class="verdict">' + "".join(parts) + "</div>"
 
 
@@ -116,8 +116,8 @@ def _gap_table(result):
         note = (f'<p class="note">Overall, 90 % intervals (bootstrap over runs): before '
                 f"{b[0]:.3f}-{b[1]:.3f}, after {a[0]:.3f}-{a[1]:.3f}. The gap of a channel "
                 "is the rms over the runs of |ln(measured/model)| of its order-1 phasor "
-                "(and the order-2 difference): 0.1 is about a 10 % amplitude or 6 deg "
-                "phase difference.</p>")
+                "(and the order-2 difference), less what the measurement noise alone "
+                "gives: 0.1 is about a 10 % amplitude or 6 deg phase difference.</p>")
     return "<table>" + "".join(rows) + "</table>" + note
 
 

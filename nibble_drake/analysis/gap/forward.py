@@ -449,14 +449,12 @@ class ForwardModel:
                                            initial=nominal.amplitudes), False
         inputs = {p: dict(v) for p, v in exc.parts.items()}
         if condition != "modal":
-            ref_side = ref.side or "left"
-            for eff, values in effects:
-                # an excitation of one physical wheel: the other wheel's part (in its own
-                # angle, turned by the measured offset) when the reference is the other one
-                part = "ref" if eff.wheel in (None, ref_side) else "other"
-                inputs[part] = eff.excitation(inputs[part], values, run=run,
-                                              wheel_hz=exc.frequency_hz,
-                                              side=ref_side if part == "ref" else eff.wheel)
+            for eff, values in effects:  # a one-wheel excitation on the other wheel's
+                # part (its own angle, turned by the measured offset) if that is its wheel
+                side = eff.wheel if eff.wheel not in (None, ref.side or "left") else None
+                part = "other" if side else "ref"
+                inputs[part] = eff.excitation(inputs[part], values, run=run, side=side
+                                              or ref.side or "left", wheel_hz=exc.frequency_hz)
         names = [c for c in (channels or MODEL_OUTPUTS) if c in MODEL_OUTPUTS]
         rows = [core.channel_row(c) for c in names]
         sensor_params = self.sensors
@@ -515,8 +513,7 @@ class ForwardModel:
 
 
 def combine(parts, factor):
-    """``ref + factor * other`` per channel (order 1; order 2 of the other wheel is zero in
-    the model, it is combined with ``factor**2``)."""
+    """``ref + factor**k * other`` per channel and order ``k`` (1, 2)."""
     ref, other = parts["ref"], parts["other"]
     return {c: {1: ref[c][1] + factor * other[c][1], 2: ref[c][2] + factor**2 * other[c][2]}
             for c in ref}

@@ -87,6 +87,36 @@ def test_candidates_differing_only_on_the_road_get_a_road_run_first(forward):
             assert planner.fit[k, 0] > 0.1 and planner.pure[k, 0] > 1.0
 
 
+def test_an_unlogged_channel_is_suggested_where_only_it_can_settle_the_pair(vehicle, forward):
+    """Only the SW accelerometer logged and a gauge-gain truth: the nominal and the gain
+    predict the SW channels identically (the gain acts on the tie-rod channels only), so
+    no run settles them; `suggested_channels` names the tie-rod gauges, and only them
+    (every other channel adds no difference: negative control), and without any of them
+    the confusion is the greedy choice's own last value (two paths)."""
+    runs, _ = synth_runs(effect="strain_gauge_gain", magnitude=1.0, seed=5,
+                         runs="road:60:28:0,road:70:28:0,road:80:28:0", vehicle=vehicle,
+                         forward=forward)
+    for run in runs:
+        run.channels = {c: v for c, v in run.channels.items()
+                        if c == "sw_angular_acceleration" or c.startswith("wheel_angle")}
+    res = diagnose(runs, vehicle=vehicle, forward=forward, effects=["strain_gauge_gain"])
+    suggested, basis = suggest_runs(res, 2, plan=SMALL)
+    assert [c["name"] for c in basis["candidates"]] == ["none", "strain_gauge_gain"]
+    gains = basis["suggested_channels"]
+    assert gains and {g["channel"] for g in gains} <= {"tie_rod_force_left",
+                                                        "tie_rod_force_right"}
+    for g in gains:
+        assert g["separates"] == ["none", "strain_gauge_gain"]
+        assert g["confusion_without"] == pytest.approx(suggested[-1]["confusion_after"],
+                                                       abs=1e-6)
+        assert g["confusion_without"] > 0.4  # inseparable on the SW channel
+        assert g["confusion_with"] < 0.05  # one gauge on the suggested runs settles it
+    from nibble_drake.analysis.gap.report_html import _suggested
+
+    assert "also log <code>tie_rod_force_" in _suggested({"suggested_runs": suggested,
+                                                           "suggestion_basis": basis})
+
+
 def test_expected_separation_equals_two_forward_model_predictions(vehicle):
     fresh = ForwardModel(vehicle)  # an independent cache
     eff = EFFECTS["steering_dissipation"]

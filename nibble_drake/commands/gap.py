@@ -158,6 +158,10 @@ def _diagnose(args):
             for r in result["parameter_screen"][:3]))
     if result.get("suggested_runs") is not None:
         text += suggestion_text(result["suggested_runs"], "suggested runs")
+        for g in (result.get("suggestion_basis") or {}).get("suggested_channels", [])[:3]:
+            text.append(f"  also log {g['channel']} on them: {' vs '.join(g['separates'])} "
+                        f"(confusion {g['confusion_without']:.2f} -> "
+                        f"{g['confusion_with']:.2f})")
     return result, "\n".join(text)
 
 

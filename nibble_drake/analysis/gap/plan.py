@@ -40,6 +40,7 @@ parameters' standard deviations before and after each suggestion (``narrows``).
 
 import dataclasses as dc
 import math
+from types import SimpleNamespace
 
 import numpy as np
 from scipy.special import ndtr
@@ -452,13 +453,58 @@ def suggest_runs(result, n, *, plan=None, progress=None):
     runs, _ = _greedy(planner, terms0, info0, int(n), progress=progress)
     s0 = [_distance(t, planner.priors[q], *planner.pair_sizes[q])
           for q, t in enumerate(terms0)]
+    extra = [c for c in MODEL_OUTPUTS if c not in channels]
+    gains = _channel_gains(forward, cands, runs, channels, extra, terms0, features, floor,
+                           planner) if runs and extra else []
     basis = {"candidates": [c.to_dict() for c in cands], "test_plan": plan.to_dict(),
              "floor": round(floor, 5),
              "narrowed": [] if narrow is None else [e.name for e, _ in cands[narrow].combo],
              "present_separation_fit": {f"{cands[i].name}|{cands[j].name}":
                                         round(math.sqrt(s0[q]), 4)
-                                        for q, (i, j) in enumerate(planner.pairs)}}
+                                        for q, (i, j) in enumerate(planner.pairs)},
+             "suggested_channels": gains}
     return runs, basis
+
+
+CHANNEL_GAIN_MIN = 0.01
+"""Smallest drop of the summed confusion bound for an unlogged channel to be suggested."""
+
+
+def _channel_gains(forward, cands, runs, channels, extra, terms0, features, floor, planner):
+    """Unlogged channels that would settle more if the suggested ``runs`` also logged them:
+    per channel ``c`` of ``extra``, the summed confusion bound after the present runs and
+    the suggested ones with ``c`` added to their channels (noise: the sensor model's),
+    against the same without it (the greedy choice's own last value). Best first, those
+    that lower it by at least :data:`CHANNEL_GAIN_MIN`: ``channel``, ``confusion_without``,
+    ``confusion_with``, ``separates`` (the pair whose confusion drops most)."""
+    from nibble_drake.analysis.gap.synth import parse_runs
+
+    specs = [parse_runs(r["spec"])[0] for r in runs]
+    sub = SimpleNamespace(specs=lambda: specs)  # a "plan" of the suggested runs only
+    noise = phasor_noise(features, forward.sensors, list(channels) + list(extra))
+    names = [c.name for c in cands]
+
+    def after(chans):
+        p = _Planner(forward, cands, sub, noise, chans, floor=floor)
+        terms = list(terms0)
+        for t in p.terms:
+            if t is not None:
+                terms = [_add(a, b) for a, b in zip(terms, t, strict=True)]
+        return np.array([_distance(t, planner.priors[q], *planner.pair_sizes[q])
+                         for q, t in enumerate(terms)])
+
+    base = after(list(channels))
+    c0 = _confusion(base)
+    out = []
+    for c in extra:
+        s1 = after(list(channels) + [c])
+        c1 = _confusion(s1)
+        if c0 - c1 >= CHANNEL_GAIN_MIN:
+            drops = ndtr(-np.sqrt(base) / 2) - ndtr(-np.sqrt(s1) / 2)
+            i, j = planner.pairs[int(np.argmax(drops))]
+            out.append({"channel": c, "confusion_without": round(c0, 6),
+                        "confusion_with": round(c1, 6), "separates": [names[i], names[j]]})
+    return sorted(out, key=lambda g: g["confusion_with"])
 
 
 def choose_runs(forward, candidates, n, *, plan=None, noise=None, channels=None,

@@ -155,7 +155,12 @@ def _suggested(result):
         value = f"{value:.3g}" if isinstance(value, (int, float)) else _e(value)
         rows.append(f'<tr><td class="name"><code>{_e(r.get("spec", ""))}</code></td>'
                     f'<td class="name">{_e(sep)}</td><td>{value}</td></tr>')
-    return "<table>" + "".join(rows) + "</table>"
+    gains = (result.get("suggestion_basis") or {}).get("suggested_channels") or []
+    extra = "".join(f"<li>also log <code>{_e(g['channel'])}</code> on them: "
+                    f"{_e(' vs '.join(g['separates']))} (summed confusion "
+                    f"{g['confusion_without']:.2f} -> {g['confusion_with']:.2f})</li>"
+                    for g in gains[:3])
+    return "<table>" + "".join(rows) + "</table>" + (f"<ul>{extra}</ul>" if extra else "")
 
 
 def _runs(result):

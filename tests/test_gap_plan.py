@@ -92,7 +92,7 @@ def test_an_unlogged_channel_is_suggested_where_only_it_can_settle_the_pair(vehi
     predict the SW channels identically (the gain acts on the tie-rod channels only), so
     no run settles them; `suggested_channels` names the tie-rod gauges, and only them
     (every other channel adds no difference: negative control), and without any of them
-    the confusion is the greedy choice's own last value (two paths)."""
+    the confusion is the greedy choice's own last value."""
     runs, _ = synth_runs(effect="strain_gauge_gain", magnitude=1.0, seed=5,
                          runs="road:60:28:0,road:70:28:0,road:80:28:0", vehicle=vehicle,
                          forward=forward)

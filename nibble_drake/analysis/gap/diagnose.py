@@ -29,7 +29,6 @@ import time
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 
-from nibble_drake.analysis.gap import locate as _locate
 from nibble_drake.analysis.gap import tolerance as tol
 from nibble_drake.analysis.gap.align import FIT_FLOOR, align
 from nibble_drake.analysis.gap.effects import EFFECTS
@@ -42,6 +41,7 @@ from nibble_drake.analysis.gap.locate import (
     locate,
     log_ratios,
     resonance,
+    squared_gap,
 )
 from nibble_drake.analysis.gap.param_effects import effect_named, screen_candidates
 from nibble_drake.analysis.gap.param_forward import ParamForwardModel
@@ -77,15 +77,9 @@ def _residual_vector(ratios):
 
 
 def _sq_gaps(ratios):
-    """Per run: {channel: |e1|^2 + |e2|^2 - 2 (n1^2 + n2^2)} (``locate.DEBIAS``).
-
-    ``n1``, ``n2`` are the standard errors of a phasor component relative to the order-1
-    amplitude, so ``2 n^2`` is the mean square a pure-noise complex error adds; an entry
-    can be negative (a channel that agrees to within its noise), the means are clipped at
-    0 (:func:`_overall`, :func:`_per_channel`)."""
-    k = 2.0 if _locate.DEBIAS else 0.0
-    return [{c: abs(v[0]) ** 2 + abs(v[2]) ** 2 - k * (v[1] ** 2 + v[3] ** 2)
-             for c, v in r.items()} for r in ratios]
+    """Per run: {channel: squared gap net of the noise} (``locate.squared_gap``; the means
+    are clipped at 0 in :func:`_overall`, :func:`_per_channel`)."""
+    return [{c: squared_gap(v) for c, v in r.items()} for r in ratios]
 
 
 def _overall(sq, idx=None):

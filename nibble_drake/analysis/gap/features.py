@@ -152,7 +152,11 @@ def run_features(run, vehicle, *, settle_s=0.5):
               if f"wheel_angle_{s}" in run.channels}
     weighted = sorted({i.wheel for i in run.imbalance if i.mass_g > 0})
     warnings = []
-    free_phase, offset = False, 0.0
+    # theta_right - theta_left when both are logged (also on a one-rim run: an excitation
+    # of the unweighted tire, e.g. a second-order run-out, is phased by it)
+    both = "left" in angles and "right" in angles
+    d = (angles["right"] - angles["left"])[tail] if both else None
+    free_phase, offset = False, _circular_mean(d) if both else 0.0
     if len(weighted) == 1:
         side = weighted[0]
         track = side if side in angles else next(iter(angles), None)
@@ -160,15 +164,9 @@ def run_features(run, vehicle, *, settle_s=0.5):
         if free_phase and track is not None:
             warnings.append(f"{run.name}: weight on the {side} wheel, only wheel_angle_"
                             f"{track} logged: phase fitted, amplitudes compared")
-        if "left" in angles and "right" in angles:
-            # the other wheel's angle too (an excitation of the unweighted tire, e.g. a
-            # second-order run-out, is phased by it)
-            offset = _circular_mean((angles["right"] - angles["left"])[tail])
     else:
-        if "left" in angles and "right" in angles:
+        if both:
             side, track = "left", "left"
-            d = (angles["right"] - angles["left"])[tail]
-            offset = _circular_mean(d)
             drift = np.ptp(np.unwrap(d - offset))
             if drift > 0.5:
                 warnings.append(f"{run.name}: the wheel-angle offset drifts by {drift:.2f} rad "

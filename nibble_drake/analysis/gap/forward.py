@@ -449,12 +449,12 @@ class ForwardModel:
                                            initial=nominal.amplitudes), False
         inputs = {p: dict(v) for p, v in exc.parts.items()}
         if condition != "modal":
-            for eff, values in effects:  # a one-wheel excitation on the other wheel's
-                # part (its own angle, turned by the measured offset) if that is its wheel
-                side = eff.wheel if eff.wheel not in (None, ref.side or "left") else None
-                part = "other" if side else "ref"
-                inputs[part] = eff.excitation(inputs[part], values, run=run, side=side
-                                              or ref.side or "left", wheel_hz=exc.frequency_hz)
+            for eff, values in effects:  # a one-wheel excitation stays on its wheel: the
+                # other wheel's part (its own angle, turned by the offset) if not the reference
+                side = eff.wheel or ref.side or "left"
+                part = "ref" if side == (ref.side or "left") else "other"
+                inputs[part] = eff.excitation(inputs[part], values, run=run, side=side,
+                                              wheel_hz=exc.frequency_hz)
         names = [c for c in (channels or MODEL_OUTPUTS) if c in MODEL_OUTPUTS]
         rows = [core.channel_row(c) for c in names]
         sensor_params = self.sensors

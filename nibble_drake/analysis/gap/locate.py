@@ -80,6 +80,17 @@ def log_ratios(features, predictions):
     return out
 
 
+def squared_gap(entry, orders=(1, 2)):
+    """One channel-run's squared gap from its :func:`log_ratios` entry ``(e1, n1, e2, n2)``:
+    ``|e_k|^2`` over ``orders``, less ``2 n_k^2`` (what a pure-noise complex error of
+    component standard error ``n_k`` adds on average) with :data:`DEBIAS`; can be negative
+    (a channel that agrees to within its noise): clip the mean, not the entry."""
+    e1, n1, e2, n2 = entry
+    k = 2.0 if DEBIAS else 0.0
+    return ((abs(e1) ** 2 - k * n1**2 if 1 in orders else 0.0)
+            + (abs(e2) ** 2 - k * n2**2 if 2 in orders else 0.0))
+
+
 def channel_gaps(ratios, *, orders=(1, 2)):
     """``{channel: rms gap over runs}`` and ``{channel: significant?}``.
 
@@ -89,10 +100,7 @@ def channel_gaps(ratios, *, orders=(1, 2)):
     chans = sorted({c for r in ratios for c in r})
     for c in chans:
         vals = [r[c] for r in ratios if c in r]
-        k = 2.0 if DEBIAS else 0.0
-        sq = [(abs(e1) ** 2 - k * n1**2 if 1 in orders else 0.0)
-              + (abs(e2) ** 2 - k * n2**2 if 2 in orders else 0.0)
-              for e1, n1, e2, n2 in vals]
+        sq = [squared_gap(v, orders) for v in vals]
         noise = math.sqrt(np.mean([n1**2 + n2**2 for _, n1, _, n2 in vals]))
         g = math.sqrt(max(float(np.mean(sq)), 0.0))
         gaps[c] = g

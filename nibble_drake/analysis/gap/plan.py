@@ -450,12 +450,12 @@ def suggest_runs(result, n, *, plan=None, progress=None):
     terms0, info0 = _present(result, cands, noise, narrow, floor)
     planner = _Planner(forward, cands, plan, noise, channels, narrow=narrow, floor=floor,
                        progress=progress)
-    runs, _ = _greedy(planner, terms0, info0, int(n), progress=progress)
+    runs, s_end = _greedy(planner, terms0, info0, int(n), progress=progress)
     s0 = [_distance(t, planner.priors[q], *planner.pair_sizes[q])
           for q, t in enumerate(terms0)]
     extra = [c for c in MODEL_OUTPUTS if c not in channels]
-    gains = _channel_gains(forward, cands, runs, channels, extra, terms0, features, floor,
-                           planner) if runs and extra else []
+    gains = _channel_gains(forward, cands, runs, channels, extra, terms0, s_end, features,
+                           floor, planner) if runs and extra else []
     basis = {"candidates": [c.to_dict() for c in cands], "test_plan": plan.to_dict(),
              "floor": round(floor, 5),
              "narrowed": [] if narrow is None else [e.name for e, _ in cands[narrow].combo],
@@ -470,11 +470,13 @@ CHANNEL_GAIN_MIN = 0.01
 """Smallest drop of the summed confusion bound for an unlogged channel to be suggested."""
 
 
-def _channel_gains(forward, cands, runs, channels, extra, terms0, features, floor, planner):
+def _channel_gains(forward, cands, runs, channels, extra, terms0, base, features, floor,
+                   planner):
     """Unlogged channels that would settle more if the suggested ``runs`` also logged them:
     per channel ``c`` of ``extra``, the summed confusion bound after the present runs and
     the suggested ones with ``c`` added to their channels (noise: the sensor model's),
-    against the same without it (the greedy choice's own last value). Best first, those
+    against the same without it (``base``: the pairwise squared distances the greedy
+    choice ended with). Best first, those
     that lower it by at least :data:`CHANNEL_GAIN_MIN`: ``channel``, ``confusion_without``,
     ``confusion_with``, ``separates`` (the pair whose confusion drops most)."""
     from nibble_drake.analysis.gap.synth import parse_runs
@@ -493,7 +495,6 @@ def _channel_gains(forward, cands, runs, channels, extra, terms0, features, floo
         return np.array([_distance(t, planner.priors[q], *planner.pair_sizes[q])
                          for q, t in enumerate(terms)])
 
-    base = after(list(channels))
     c0 = _confusion(base)
     out = []
     for c in extra:

@@ -35,8 +35,6 @@ tie-rod gauge. With all channels a 3-run diagnosis is rarely unsure (measured: 7
 cases in 55-62.5 / 77.5-85 mph bands were, and the suggested and random additions then
 agreed on 6 of the 7); with two channels effects that move the same channels alike are
 confusable, which is what more runs must settle."""
-FIRST_SPEEDS_MPH = tuple(float(s) for s in np.arange(55.0, 85.01, 2.5))
-"""The highway grid the first runs' speed band is drawn from (a nibble test at 55-85 mph)."""
 MAGNITUDE = (0.6, 1.2)
 """Range of the truth's magnitude (x the typical visible size). Smaller effects (0.3-0.8)
 sit at the level of the nuisance scatter on every run of the plan (a 3 % parameter scatter
@@ -49,9 +47,11 @@ _STATE = {}
 def case_list(n, seed):
     """``n`` candidate cases: effect (cycling through the library), magnitude, seed, first
     speeds, and the seed of the random baseline's draw."""
+    from nibble_drake.analysis.gap.plan import TestPlan
+
     rng = np.random.default_rng(seed)
     names = list(EFFECTS)
-    speeds = list(FIRST_SPEEDS_MPH)
+    speeds = list(TestPlan().speeds_mph)
     out = []
     # the bands away from the steering resonance (~65-72 mph): the low and the high end
     starts = [0, 1, len(speeds) - FIRST_RUNS - 1, len(speeds) - FIRST_RUNS]

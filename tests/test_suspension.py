@@ -88,7 +88,7 @@ def test_curb_alignment_matches_hand_calculation(rig, curb, vehicle):
     # Spin axis = corner y at the rigid curb configuration: camber and toe are
     # only what compliance adds (small), toe from the tie rod's static stretch.
     assert abs(math.degrees(al["camber"])) < 0.1
-    # Signs (systems/suspension.py): tie-rod force tension positive, toe > 0 toe-in. The
+    # Signs (systems/suspension/loads.py): tie-rod force tension positive, toe > 0 toe-in. The
     # outer tie-rod joint is ahead of the kingpin (knuckle x = +0.131 m), so a compressed
     # (shortened) rod pulls the front of the wheel inboard: toe-in. toe = G * stretch with
     # G = d(toe)/d(rod length) < 0 for a rigid turn about the kingpin (a convention of

@@ -365,9 +365,9 @@ def diagnosis(quick=False):
     """Wall time of a 12-run diagnosis from a cold start (target under 2 minutes)."""
     import tempfile
 
-    from nibble_drake.analysis.gap.diagnose import diagnose
-    from nibble_drake.analysis.gap.runs import load_runs
-    from nibble_drake.analysis.gap.synth import synth_runs, write_synth
+    from nibble_drake.analysis.gap.checks.synth import synth_runs, write_synth
+    from nibble_drake.analysis.gap.fit.diagnose import diagnose
+    from nibble_drake.analysis.gap.io.runs import load_runs
 
     vehicle = load_vehicle()
     runs, _ = synth_runs(effect="steering_dissipation+strain_gauge_gain", seed=11,
@@ -388,7 +388,7 @@ def diagnosis_time(quick=False):
     """``diagnose-check --truth time --cases 12`` (issue 17): blind cases from the Drake time
     domain of the axle (Iwan friction), 8 road runs each, 2 workers; quick: one case of 2
     runs. Target: accuracy >= 0.85."""
-    from nibble_drake.analysis.gap.truth_time import diagnose_check_time
+    from nibble_drake.analysis.gap.checks.truth_time import diagnose_check_time
 
     kw = {"cases": 1, "runs_spec": "road:62:L28@0,road:70:L28@0"} if quick else {"cases": 12}
     t0, c0 = time.perf_counter(), time.process_time()

@@ -16,9 +16,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from nibble_drake.analysis.gap.diagnose import diagnose  # noqa: E402
-from nibble_drake.analysis.gap.forward import ForwardModel  # noqa: E402
-from nibble_drake.analysis.gap.synth import synth_runs  # noqa: E402
+from nibble_drake.analysis.gap.checks.synth import synth_runs  # noqa: E402
+from nibble_drake.analysis.gap.fit.diagnose import diagnose  # noqa: E402
+from nibble_drake.analysis.gap.model.forward import ForwardModel  # noqa: E402
 from nibble_drake.vehicle import load_vehicle  # noqa: E402
 
 TRUTHS = ("strain_gauge_gain", "steering_dissipation", "driver_hands", "misalignment")

@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/gap_suggest.py [--cases 24] [--seed 18] [--workers 1]
     .venv/bin/python benchmarks/gap_suggest.py --timing-only
 
-1. Acceptance (:func:`nibble_drake.analysis.gap.plan_check.suggestion_check`): ambiguous
+1. Acceptance (:func:`nibble_drake.analysis.gap.checks.plan_check.suggestion_check`): ambiguous
    cases (3 road runs of a withheld small library effect whose first diagnosis is wrong or
    unsure); 3 runs added by ``--suggest 3`` vs 3 drawn at random from the same test plan,
    both synthesised from the same truth and seed; both accuracies and the wall times.
@@ -19,10 +19,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from nibble_drake.analysis.gap.diagnose import diagnose  # noqa: E402
-from nibble_drake.analysis.gap.plan import suggest_runs  # noqa: E402
-from nibble_drake.analysis.gap.plan_check import suggestion_check  # noqa: E402
-from nibble_drake.analysis.gap.synth import synth_runs  # noqa: E402
+from nibble_drake.analysis.gap.checks.plan_check import suggestion_check  # noqa: E402
+from nibble_drake.analysis.gap.checks.synth import synth_runs  # noqa: E402
+from nibble_drake.analysis.gap.fit.diagnose import diagnosis_of  # noqa: E402
+from nibble_drake.analysis.gap.plan.suggest import suggest_runs  # noqa: E402
 from nibble_drake.vehicle import load_vehicle  # noqa: E402
 
 
@@ -32,9 +32,10 @@ def timing(vehicle):
     runs, _ = synth_runs(effect="steering_dissipation+strain_gauge_gain", seed=7, runs="12",
                          vehicle=vehicle)
     t0, c0 = time.perf_counter(), time.process_time()
-    res = diagnose(runs, vehicle=vehicle)
+    diagnosis = diagnosis_of(runs, vehicle=vehicle)
+    res = diagnosis.result
     t1, c1 = time.perf_counter(), time.process_time()
-    suggested, basis = suggest_runs(res, 3)
+    suggested, basis = suggest_runs(diagnosis, 3)
     t2, c2 = time.perf_counter(), time.process_time()
     return {"diagnose_s": round(t1 - t0, 1), "suggest_s": round(t2 - t1, 1),
             "diagnose_cpu_s": round(c1 - c0, 1), "suggest_cpu_s": round(c2 - c1, 1),

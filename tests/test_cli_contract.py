@@ -582,8 +582,8 @@ def test_a_directory_mixing_two_data_sets_is_refused(command, tmp_path, capsys):
 def test_run_files_written_anywhere_have_the_mode_of_a_plain_file(tmp_path):
     import stat
 
-    from nibble_drake.analysis.gap.runs import load_run, write_run
-    from nibble_drake.analysis.gap.synth import synth_runs
+    from nibble_drake.analysis.gap.checks.synth import synth_runs
+    from nibble_drake.analysis.gap.io.runs import load_run, write_run
     from nibble_drake.files import default_file_mode
     from nibble_drake.vehicle import load_vehicle
 
@@ -600,20 +600,20 @@ def test_a_diagnosis_whose_numerics_fail_exits_3_not_internal_error(tmp_path, ca
                                                                    monkeypatch):
     import numpy as np
 
-    import nibble_drake.analysis.gap.diagnose as diagnose_module
+    import nibble_drake.analysis.gap.fit.diagnose as diagnose_module
 
     _synth(tmp_path / "D", 1, 2, capsys)
 
     def singular(*_a, **_k):
         raise np.linalg.LinAlgError("Singular matrix")
 
-    monkeypatch.setattr(diagnose_module, "diagnose", singular)
+    monkeypatch.setattr(diagnose_module, "diagnosis_of", singular)
     rc = main(["diagnose", str(tmp_path / "D"), "--json"])
     captured = capsys.readouterr()
     assert rc == EXIT_FAILED, captured.err
     assert captured.out == "" and "internal error" not in captured.err
     assert "could not run" in captured.err and "Singular matrix" in captured.err
     # A programming error stays an internal error (exit 1): only numerics are "failed".
-    monkeypatch.setattr(diagnose_module, "diagnose", lambda *a, **k: {}["missing"])
+    monkeypatch.setattr(diagnose_module, "diagnosis_of", lambda *a, **k: {}["missing"])
     assert main(["diagnose", str(tmp_path / "D"), "--json"]) == 1
     capsys.readouterr()

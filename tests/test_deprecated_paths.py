@@ -24,6 +24,7 @@ MOVED = {
     "nibble_drake.analysis.sweep": "nibble_drake.analysis.studies.sweep",
     "nibble_drake.analysis.standin_cases": "nibble_drake.analysis.studies.standin_cases",
     "nibble_drake.analysis.vehicle_case": "nibble_drake.analysis.studies.vehicle_case",
+    "nibble_drake.analysis.gap.runs": "nibble_drake.analysis.gap.io.runs",
 }
 
 

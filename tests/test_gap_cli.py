@@ -4,9 +4,9 @@ import json
 
 import pytest
 
-from nibble_drake.analysis.gap.check import case_list, score
-from nibble_drake.analysis.gap.effects import EFFECTS
-from nibble_drake.analysis.gap.runs import load_runs
+from nibble_drake.analysis.gap.checks.check import case_list, score
+from nibble_drake.analysis.gap.io.runs import load_runs
+from nibble_drake.analysis.gap.model.effects import EFFECTS
 from nibble_drake.cli import main
 
 
@@ -92,7 +92,7 @@ def test_synth_runs_spec_both_wheels_right_and_modal(tmp_path, capsys):
     ("road:70:X28@0", "weights like"), ("road:abc:28:0", "expected a number"),
 ])
 def test_runs_spec_errors_name_the_item(spec, needle):
-    from nibble_drake.analysis.gap.synth import parse_runs
+    from nibble_drake.analysis.gap.io.specs import parse_runs
     from nibble_drake.errors import InputError
 
     with pytest.raises(InputError, match=needle):
@@ -100,7 +100,7 @@ def test_runs_spec_errors_name_the_item(spec, needle):
 
 
 def test_runs_spec_round_trips():
-    from nibble_drake.analysis.gap.synth import parse_runs
+    from nibble_drake.analysis.gap.io.specs import parse_runs
 
     spec = "road:75:28:10,shop:60:L28@0+R28@180,road:71:R40@200,modal:14:100"
     runs = parse_runs(spec)

@@ -11,10 +11,10 @@ import math
 import numpy as np
 import pytest
 
-from nibble_drake.analysis.gap.diagnose import diagnose
-from nibble_drake.analysis.gap.effects import EFFECTS
-from nibble_drake.analysis.gap.forward import ForwardModel
-from nibble_drake.analysis.gap.runs import Imbalance, Run, load_runs
+from nibble_drake.analysis.gap.fit.diagnose import diagnose
+from nibble_drake.analysis.gap.io.runs import Imbalance, Run, load_runs
+from nibble_drake.analysis.gap.model.effects import EFFECTS
+from nibble_drake.analysis.gap.model.forward import ForwardModel
 from nibble_drake.errors import InputError
 
 _FILE_UNITS = {"sw_angular_acceleration": ("deg/s^2", math.pi / 180),
@@ -124,8 +124,8 @@ def test_diagnose_needs_usable_runs(tmp_path, vehicle, forward):
 def test_time_domain_runs_of_the_nominal_vehicle_show_no_gap(tmp_path, vehicle, forward):
     """The pipeline on Drake time-domain data (sensors + noise): the nominal vehicle
     with stuck friction is what the model is, so no significant gap and no effect."""
-    from nibble_drake.analysis.gap.runs import write_run
-    from nibble_drake.analysis.gap.synth import time_domain_runs
+    from nibble_drake.analysis.gap.checks.truth_time import time_domain_runs
+    from nibble_drake.analysis.gap.io.runs import write_run
 
     runs = time_domain_runs(vehicle=vehicle, speeds_mph=(62.0, 72.0, 80.0), duration_s=2.5,
                             settle_s=1.5, seed=2)
@@ -141,7 +141,7 @@ def test_time_domain_runs_of_the_nominal_vehicle_show_no_gap(tmp_path, vehicle, 
 def test_sensor_layer_skips_a_run_with_no_usable_channel():
     """A run whose channels are all below the use threshold (a small weight at low speed)
     has no log ratios; the sensor test reads the others (it raised on the empty run)."""
-    from nibble_drake.analysis.gap.locate import _sensor_layer
+    from nibble_drake.analysis.gap.fit.locate import _sensor_layer
 
     gain = 0.5 + 0j  # every channel 1.65 x at every speed: the excitation, not a sensor
     full = {"tie_rod_force_left": (gain, 0j), "tie_rod_force_right": (gain, 0j)}

@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 from scipy import io as sio
 
-from nibble_drake.analysis.gap.diagnose import diagnose
-from nibble_drake.analysis.gap.effects import EFFECTS
-from nibble_drake.analysis.gap.forward import ForwardModel, PhaseReference
-from nibble_drake.analysis.gap.locate import GAP_FLOOR
-from nibble_drake.analysis.gap.runs import Imbalance, Run, Shaker, load_run, load_runs
+from nibble_drake.analysis.gap.fit.diagnose import diagnose
+from nibble_drake.analysis.gap.fit.locate import GAP_FLOOR
+from nibble_drake.analysis.gap.io.runs import Imbalance, Run, Shaker, load_run, load_runs
+from nibble_drake.analysis.gap.model.effects import EFFECTS
+from nibble_drake.analysis.gap.model.forward import ForwardModel, PhaseReference
 from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
 from nibble_drake.units import MPH_TO_MPS
 
@@ -207,8 +207,8 @@ def test_phases_without_a_reference_are_fitted_not_assumed(tmp_path, vehicle, fo
     assert res["gap_before"]["overall"] < 0.5 * GAP_FLOOR
     assert any("phase is fitted" in w for w in res["warnings"])
     # the same records read as if the right mark coincided with the left one: a real gap
-    from nibble_drake.analysis.gap.features import run_features
-    from nibble_drake.analysis.gap.locate import log_ratios
+    from nibble_drake.analysis.gap.fit.features import run_features
+    from nibble_drake.analysis.gap.fit.locate import log_ratios
 
     run = load_run(paths[2])
     feat = run_features(run, vehicle)

@@ -6,15 +6,15 @@ import math
 import numpy as np
 import pytest
 
-from nibble_drake.analysis.gap.effects import EFFECTS, DriverHands, PreslidingFriction
-from nibble_drake.analysis.gap.forward import (
+from nibble_drake.analysis.gap.io.runs import Imbalance, Run, Shaker
+from nibble_drake.analysis.gap.model.effects import EFFECTS, DriverHands, PreslidingFriction
+from nibble_drake.analysis.gap.model.forward import (
     HUB,
     ForwardModel,
     PhaseReference,
     excitation_of,
     linearise_core,
 )
-from nibble_drake.analysis.gap.runs import Imbalance, Run, Shaker
 from nibble_drake.analysis.signals import order_amplitudes
 from nibble_drake.params import SensorParams
 from nibble_drake.systems.sensors import CHANNEL_SENSORS
@@ -115,7 +115,7 @@ def test_second_order_excitation_stays_on_its_tire_whichever_wheel_is_the_refere
     same signals, so every phasor differs only by the reference's angle, exp(-i k delta)
     at order k. (The effect used to follow the reference wheel: on right-rim runs it
     put the run-out on the right hub, where the synthesis had it on the left.)"""
-    from nibble_drake.analysis.gap.effects import SecondOrderExcitation
+    from nibble_drake.analysis.gap.model.effects import SecondOrderExcitation
 
     fm = ForwardModel(vehicle)
     run = _meta(wheel="right", angle=10.0)
@@ -258,8 +258,8 @@ def test_forward_model_matches_the_time_domain(vehicle, weights):
 def test_resonance_from_a_speed_series_is_the_steering_mode(vehicle, core):
     """Peak of SW acceleration per unit centrifugal force over a speed series = the
     lightly damped ~14 Hz steering mode of the linearised axle."""
-    from nibble_drake.analysis.gap.features import RunFeatures
-    from nibble_drake.analysis.gap.locate import resonance
+    from nibble_drake.analysis.gap.fit.features import RunFeatures
+    from nibble_drake.analysis.gap.fit.locate import resonance
     from nibble_drake.analysis.linear.vehicle import linearize_vehicle
     from nibble_drake.analysis.linear.vehicle.response import speed_sweep
 

@@ -11,10 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from nibble_drake.analysis.gap.diagnose import diagnose
-from nibble_drake.analysis.gap.forward import ForwardModel, PhaseReference
-from nibble_drake.analysis.gap.runs import Run, RunFileError, Shaker, load_run, load_runs
-from nibble_drake.analysis.gap.synth import parse_runs, synth_runs, write_synth
+from nibble_drake.analysis.gap.checks.synth import synth_runs, write_synth
+from nibble_drake.analysis.gap.fit.diagnose import diagnose
+from nibble_drake.analysis.gap.io.runs import Run, RunFileError, Shaker, load_run, load_runs
+from nibble_drake.analysis.gap.io.specs import parse_runs
+from nibble_drake.analysis.gap.model.forward import ForwardModel, PhaseReference
 from nibble_drake.analysis.identification.identify_steering import VehicleRig
 from nibble_drake.analysis.identification.rig_response import (
     _linear_receptance,

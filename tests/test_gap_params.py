@@ -7,18 +7,18 @@ import math
 import numpy as np
 import pytest
 
-from nibble_drake.analysis.gap import diagnose as dg
-from nibble_drake.analysis.gap.check import param_case_list, param_score
-from nibble_drake.analysis.gap.features import run_features
-from nibble_drake.analysis.gap.forward import ForwardModel
-from nibble_drake.analysis.gap.param_effects import (
-    GRID_NODES,
-    param_effect,
-    screen_names,
-    screen_parameters,
-)
-from nibble_drake.analysis.gap.param_forward import ParamForwardModel
-from nibble_drake.analysis.gap.synth import parse_runs, synth_runs
+from nibble_drake.analysis.gap.checks.check import param_case_list, param_score
+from nibble_drake.analysis.gap.checks.synth import synth_runs
+from nibble_drake.analysis.gap.fit import diagnose as dg
+from nibble_drake.analysis.gap.fit.features import run_features
+from nibble_drake.analysis.gap.fit.problem import FitProblem
+from nibble_drake.analysis.gap.fit.screen import screen_names, screen_parameters
+from nibble_drake.analysis.gap.fit.weights import residual_vector
+from nibble_drake.analysis.gap.io.specs import parse_runs
+from nibble_drake.analysis.gap.model.forward import ForwardModel
+from nibble_drake.analysis.gap.model.param_effects import GRID_NODES, param_effect
+from nibble_drake.analysis.gap.model.param_forward import ParamForwardModel
+from nibble_drake.analysis.gap.model.scaling import to_unit
 from nibble_drake.cli import main
 from nibble_drake.errors import InputError
 from nibble_drake.vehicle import get_parameter, with_parameter
@@ -83,9 +83,9 @@ def test_scale_one_is_the_nominal_and_log_scale_round_trips(vehicle, forward):
     assert all(plain[c][k] == pytest.approx(a[c][k], rel=1e-6, abs=0)
                for c in a for k in (1, 2))
     for s in (0.25, 0.5, 1.0, 3.1, 4.0):
-        (u,) = dg._unit(eff, {"scale": s})
-        assert dg._Problem.combo([(eff, {})], [u])[0][1]["scale"] == pytest.approx(s)
-    assert dg._unit(eff, {"scale": 1.0})[0] == pytest.approx(0.5)  # log scale: 1 mid-way
+        (u,) = to_unit(eff, {"scale": s})
+        assert FitProblem.combo([(eff, {})], [u])[0][1]["scale"] == pytest.approx(s)
+    assert to_unit(eff, {"scale": 1.0})[0] == pytest.approx(0.5)  # log scale: 1 mid-way
     assert eff.subsystem == "suspension"
     assert param_effect("param:friction.iwan.stiffness").subsystem == "steering"
 
@@ -94,9 +94,9 @@ def _problem(vehicle, forward, effect, seed=5):
     runs, truth = synth_runs(effect=effect, seed=seed, vehicle=vehicle, forward=forward,
                              runs=RUNS, duration_s=2.0)
     feats = [run_features(r, vehicle) for r in runs]
-    problem = dg._Problem(feats, forward)
+    problem = FitProblem(feats, forward)
     idx = list(range(len(feats)))
-    return problem, (lambda combo: dg._residual_vector(problem.ratios(idx, combo))), truth
+    return problem, (lambda combo: residual_vector(problem.ratios(idx, combo))), truth
 
 
 SCREEN = ["suspension.tie_rod_stiffness", "steering.torsion_bar_stiffness",
@@ -161,21 +161,21 @@ def test_physical_effect_preferred_when_a_parameter_explains_it_equally():
 
 
 def test_synth_parameter_truth_grammar(vehicle):
-    from nibble_drake.analysis.gap.synth import _truth_effects, truth_values
+    from nibble_drake.analysis.gap.checks.synth import truth_effects, truth_values
 
-    (eff,) = _truth_effects("param:suspension.tie_rod_stiffness=0.5")
+    (eff,) = truth_effects("param:suspension.tie_rod_stiffness=0.5")
     assert eff.name == "param:suspension.tie_rod_stiffness"
     assert truth_values(eff, 1.0) == {"scale": 0.5}
     assert truth_values(eff, 0.5)["scale"] == pytest.approx(math.sqrt(0.5))  # log scale
     assert truth_values(eff, 0.0) == {"scale": 1.0}
-    effs = _truth_effects("param:steering.torsion_bar_stiffness=2+strain_gauge_gain")
+    effs = truth_effects("param:steering.torsion_bar_stiffness=2+strain_gauge_gain")
     assert [e.name for e in effs] == ["param:steering.torsion_bar_stiffness",
                                       "strain_gauge_gain"]
     for bad in ("param:steering.nope=0.5", "param:suspension.tie_rod_stiffness=9",
                 "param:suspension.tie_rod_stiffness=x", "param:sensors.bandwidth_hz=2",
                 "param:suspension.geometry=2"):
         with pytest.raises(InputError, match="--effect"):
-            _truth_effects(bad)
+            truth_effects(bad)
 
 
 def test_parameter_truth_is_the_exact_changed_vehicle(vehicle):

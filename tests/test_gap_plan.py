@@ -5,13 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from nibble_drake.analysis.gap.diagnose import diagnose
-from nibble_drake.analysis.gap.effects import EFFECTS
-from nibble_drake.analysis.gap.forward import ForwardModel
-from nibble_drake.analysis.gap.plan import TestPlan as Plan  # (not a pytest class)
-from nibble_drake.analysis.gap.plan import choose_runs, suggest_runs
-from nibble_drake.analysis.gap.runs import Imbalance, Run, Shaker
-from nibble_drake.analysis.gap.synth import parse_runs, synth_runs
+from nibble_drake.analysis.gap.checks.synth import synth_runs
+from nibble_drake.analysis.gap.fit.diagnose import diagnosis_of
+from nibble_drake.analysis.gap.io.runs import Imbalance, Run, Shaker
+from nibble_drake.analysis.gap.io.specs import parse_runs
+from nibble_drake.analysis.gap.model.effects import EFFECTS
+from nibble_drake.analysis.gap.model.forward import ForwardModel
+from nibble_drake.analysis.gap.plan.suggest import TestPlan as Plan  # (not a pytest class)
+from nibble_drake.analysis.gap.plan.suggest import choose_runs, suggest_runs
 from nibble_drake.cli import main
 from nibble_drake.vehicle import load_vehicle
 
@@ -35,8 +36,8 @@ def few_runs_diagnosis(vehicle, forward):
     runs, _ = synth_runs(effect="strain_gauge_gain", magnitude=0.6, seed=3,
                          runs="road:60:28:0,road:70:28:0,road:80:28:0", vehicle=vehicle,
                          forward=forward)
-    return diagnose(runs, vehicle=vehicle, forward=forward,
-                    effects=["strain_gauge_gain", "sensor_filter"])
+    return diagnosis_of(runs, vehicle=vehicle, forward=forward,
+                        effects=["strain_gauge_gain", "sensor_filter"])
 
 
 def test_suggested_specs_parse_and_lie_in_the_test_plan(few_runs_diagnosis):
@@ -99,7 +100,7 @@ def test_an_unlogged_channel_is_suggested_where_only_it_can_settle_the_pair(vehi
     for run in runs:
         run.channels = {c: v for c, v in run.channels.items()
                         if c == "sw_angular_acceleration" or c.startswith("wheel_angle")}
-    res = diagnose(runs, vehicle=vehicle, forward=forward, effects=["strain_gauge_gain"])
+    res = diagnosis_of(runs, vehicle=vehicle, forward=forward, effects=["strain_gauge_gain"])
     suggested, basis = suggest_runs(res, 2, plan=SMALL)
     assert [c["name"] for c in basis["candidates"]] == ["none", "strain_gauge_gain"]
     gains = basis["suggested_channels"]
@@ -111,7 +112,7 @@ def test_an_unlogged_channel_is_suggested_where_only_it_can_settle_the_pair(vehi
                                                        abs=1e-6)
         assert g["confusion_without"] > 0.4  # inseparable on the SW channel
         assert g["confusion_with"] < 0.05  # one gauge on the suggested runs settles it
-    from nibble_drake.analysis.gap.report_html import _suggested
+    from nibble_drake.analysis.gap.report.html import _suggested
 
     assert "also log <code>tie_rod_force_" in _suggested({"suggested_runs": suggested,
                                                            "suggestion_basis": basis})
@@ -165,7 +166,7 @@ def test_locate_without_any_link_names_no_path_subsystem():
     with a significant gap: the location is "unknown", not an error (regression)."""
     from types import SimpleNamespace
 
-    from nibble_drake.analysis.gap.locate import locate
+    from nibble_drake.analysis.gap.fit.locate import locate
 
     ratios = [{"sw_angular_acceleration": (0.3 + 0.1j, 0.001, 0j, 0.001),
                "tie_rod_force_left": (0.2 - 0.1j, 0.001, 0j, 0.001)} for _ in range(3)]
@@ -185,7 +186,7 @@ def test_suggested_runs_beat_random_runs_on_ambiguous_cases(vehicle):
     """Issue 18's acceptance (benchmarks/gap_suggest.py; ~8 min with 2 workers): over 24
     ambiguous cases the suggested runs make the diagnosis right more often than random runs
     from the same test plan, by >= 0.15 (measured 0.542 vs 0.333, docs/gap.md)."""
-    from nibble_drake.analysis.gap.plan_check import suggestion_check
+    from nibble_drake.analysis.gap.checks.plan_check import suggestion_check
 
     res = suggestion_check(cases=24, seed=18, vehicle=vehicle, workers=2)
     assert res["cases"] == 24

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from nibble_drake.analysis.gap.effects import EFFECTS
-from nibble_drake.analysis.gap.forward import ForwardModel
-from nibble_drake.analysis.gap.runs import Imbalance, Run
+from nibble_drake.analysis.gap.io.runs import Imbalance, Run
+from nibble_drake.analysis.gap.model.effects import EFFECTS
+from nibble_drake.analysis.gap.model.forward import ForwardModel
 from nibble_drake.params import Nonuniformity, SensorParams
 from nibble_drake.units import MPH_TO_MPS
 
@@ -88,9 +88,9 @@ def test_thesis_case_with_refit_friction(tmp_path, vehicle):
     damping 6126 vs 6000 N s/m, shrink 0.880)."""
     import time
 
-    from nibble_drake.analysis.gap.diagnose import diagnose
-    from nibble_drake.analysis.gap.runs import load_runs
-    from nibble_drake.analysis.gap.synth import synth_runs, write_synth
+    from nibble_drake.analysis.gap.checks.synth import synth_runs, write_synth
+    from nibble_drake.analysis.gap.fit.diagnose import diagnose
+    from nibble_drake.analysis.gap.io.runs import load_runs
 
     runs, truth = synth_runs(effect="steering_dissipation+strain_gauge_gain", seed=7, runs="12",
                              vehicle=vehicle, forward=ForwardModel(vehicle, refit_friction=True))

@@ -13,13 +13,18 @@ from html.parser import HTMLParser
 import numpy as np
 import pytest
 
-from nibble_drake.analysis.gap.diagnose import diagnose
-from nibble_drake.analysis.gap.features import run_features
-from nibble_drake.analysis.gap.forward import ForwardModel
-from nibble_drake.analysis.gap.report import channel_figure, excitation, normalised, write_report
-from nibble_drake.analysis.gap.report_html import SECTIONS, render_html
-from nibble_drake.analysis.gap.synth import synth_runs
-from nibble_drake.analysis.gap.verdict import parameter_label, parameter_text, verdict_lines
+from nibble_drake.analysis.gap.checks.synth import synth_runs
+from nibble_drake.analysis.gap.fit.diagnose import diagnose, diagnosis_of
+from nibble_drake.analysis.gap.fit.features import run_features
+from nibble_drake.analysis.gap.model.forward import ForwardModel
+from nibble_drake.analysis.gap.report.figures import (
+    channel_figure,
+    excitation,
+    normalised,
+    write_report,
+)
+from nibble_drake.analysis.gap.report.html import SECTIONS, render_html
+from nibble_drake.analysis.gap.report.verdict import parameter_label, parameter_text, verdict_lines
 from nibble_drake.commands.gap import diagnose_text
 from nibble_drake.vehicle import load_vehicle
 
@@ -46,14 +51,14 @@ def report(vehicle, stuck, tmp_path_factory):
 
     runs, truth = synth_runs(effect="steering_dissipation+strain_gauge_gain", seed=7,
                              runs=RUNS, vehicle=vehicle, forward=stuck)
-    result = diagnose(runs, vehicle=vehicle, forward=stuck,
-                      effects=["strain_gauge_gain", "steering_dissipation"])
-    internal = result.pop("_internal")
+    diagnosis = diagnosis_of(runs, vehicle=vehicle, forward=stuck,
+                             effects=["strain_gauge_gain", "steering_dissipation"])
+    result = diagnosis.result
     out = tmp_path_factory.mktemp("report")
     plotting.CUT_LABELS.clear()
-    result["report"] = write_report(out, result, internal)
+    result["report"] = write_report(out, diagnosis)
     cut = dict(plotting.CUT_LABELS)
-    return {"result": result, "internal": internal, "out": out, "truth": truth, "cut": cut,
+    return {"result": result, "diagnosis": diagnosis, "out": out, "truth": truth, "cut": cut,
             "html": (out / "report.html").read_text()}
 
 
@@ -238,8 +243,8 @@ def test_per_gram_normalisation_makes_a_28_g_and_a_20_g_run_agree(vehicle, stuck
     phasors differ by 28/20 and by the angle (negative control). The synthesis jitters each
     run's true speed by up to 0.4 mph, so each per-gram phasor is compared with the model's
     response to 1 g at 0 deg at that run's own (measured) wheel frequency."""
-    from nibble_drake.analysis.gap.forward import PhaseReference
-    from nibble_drake.analysis.gap.runs import Imbalance, Run
+    from nibble_drake.analysis.gap.io.runs import Imbalance, Run
+    from nibble_drake.analysis.gap.model.forward import PhaseReference
     from nibble_drake.units import MPH_TO_MPS
 
     runs, _ = synth_runs(effect="none", seed=2, runs="road:66:28:0,road:66:20:120",
@@ -267,7 +272,7 @@ def test_per_gram_normalisation_makes_a_28_g_and_a_20_g_run_agree(vehicle, stuck
 
 
 def _fake_runs(sizes, unit="g"):
-    from nibble_drake.analysis.gap.report import Excitation
+    from nibble_drake.analysis.gap.report.figures import Excitation
 
     return [Excitation(s, 0.0, unit) for s in sizes]
 
@@ -469,11 +474,11 @@ def test_report_of_a_nominal_truth_says_no_effect_is_needed(vehicle, stuck, tmp_
     """Negative control: a nominal truth gives a page and a text without any effect, its
     figures with the nominal model only."""
     runs, _ = synth_runs(effect="none", seed=5, runs=RUNS, vehicle=vehicle, forward=stuck)
-    result = diagnose(runs, vehicle=vehicle, forward=stuck,
-                      effects=["strain_gauge_gain", "steering_dissipation"])
-    internal = result.pop("_internal")
+    diagnosis = diagnosis_of(runs, vehicle=vehicle, forward=stuck,
+                             effects=["strain_gauge_gain", "steering_dissipation"])
+    result = diagnosis.result
     assert result["effects"] == ["unexplained"] and not result["parameters"]
-    result["report"] = write_report(tmp_path, result, internal)
+    result["report"] = write_report(tmp_path, diagnosis)
     page = _parse((tmp_path / "report.html").read_text())
     assert page.sections == list(SECTIONS)
     verdict = page.text_of["verdict"]

@@ -8,19 +8,14 @@ import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
 
-from nibble_drake.analysis.gap.check import acting_effects, case_list
-from nibble_drake.analysis.gap.diagnose import diagnose
-from nibble_drake.analysis.gap.effects import EFFECTS
-from nibble_drake.analysis.gap.forward import ForwardModel
-from nibble_drake.analysis.gap.runs import Imbalance, Run
-from nibble_drake.analysis.gap.synth import synth_runs
-from nibble_drake.analysis.gap.tolerance import (
-    PRIOR_WEIGHT,
-    TOLERANCE_BOX,
-    TOLERANCES,
-    fit_nuisance,
-    tolerance_hook,
-)
+from nibble_drake.analysis.gap.checks.check import acting_effects, case_list
+from nibble_drake.analysis.gap.checks.synth import synth_runs
+from nibble_drake.analysis.gap.fit.diagnose import diagnose
+from nibble_drake.analysis.gap.fit.nuisance import PRIOR_WEIGHT, fit_nuisance
+from nibble_drake.analysis.gap.io.runs import Imbalance, Run
+from nibble_drake.analysis.gap.model.effects import EFFECTS
+from nibble_drake.analysis.gap.model.forward import ForwardModel
+from nibble_drake.analysis.gap.model.tolerance import TOLERANCE_BOX, TOLERANCES, tolerance_hook
 
 SPEC15 = ",".join(f"modal:{f:g}:66.7" for f in np.round(np.linspace(10, 20, 15), 3))
 """Issue 17's acceptance set: 15 stepped-sine modal runs at 66.7 N (15 lbf), 10-20 Hz."""
@@ -147,7 +142,7 @@ def test_refit_truth_and_diagnosis_with_the_same_friction_treatment(vehicle):
     6031 vs 6000 N s/m, 0.017); diagnosed with the friction frozen at the nominal's state
     (the mismatch the blind check no longer makes: one forward model per case) at least
     twice that gap is left (measured 0.055, shrink 0.68 instead of 0.90)."""
-    from nibble_drake.analysis.gap.check import _forward
+    from nibble_drake.analysis.gap.checks.check import _forward
 
     refit = ForwardModel(vehicle, refit_friction=True)
     spec = "road:60:28:0,road:66:28:0,road:72:28:0"

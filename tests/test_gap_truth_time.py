@@ -12,17 +12,17 @@ import math
 import numpy as np
 import pytest
 
-from nibble_drake.analysis.gap.effects import EFFECTS
-from nibble_drake.analysis.gap.forward import MODEL_OUTPUTS, ForwardModel, linearise_core
-from nibble_drake.analysis.gap.runs import Imbalance, Run
-from nibble_drake.analysis.gap.synth import truth_values
-from nibble_drake.analysis.gap.truth_time import (
+from nibble_drake.analysis.gap.checks.synth import truth_values
+from nibble_drake.analysis.gap.checks.truth_time import (
     REALISATION,
     TIME_CYCLE,
     TIME_EFFECTS,
     realise,
     time_case_list,
 )
+from nibble_drake.analysis.gap.io.runs import Imbalance, Run
+from nibble_drake.analysis.gap.model.effects import EFFECTS
+from nibble_drake.analysis.gap.model.forward import MODEL_OUTPUTS, ForwardModel, linearise_core
 from nibble_drake.cli import main
 from nibble_drake.errors import InputError
 from nibble_drake.units import MPH_TO_MPS
@@ -134,8 +134,8 @@ def test_truth_option_bad_values_and_conflicts_exit_2(capsys, argv, needle):
 def test_truth_model_is_the_default_and_modal_runs_stay_allowed_there(vehicle):
     """``--truth model`` (default) keeps the forward-model check; the modal refusal is
     the time truth's only (negative control of the conflict)."""
-    from nibble_drake.analysis.gap.synth import parse_runs
-    from nibble_drake.analysis.gap.truth_time import check_time_runs
+    from nibble_drake.analysis.gap.checks.truth_time import check_time_runs
+    from nibble_drake.analysis.gap.io.specs import parse_runs
     from nibble_drake.cli import build_parser
 
     args = build_parser().parse_args(["diagnose-check", "--cases", "1", "--seed", "1"])
@@ -158,10 +158,10 @@ def test_time_truth_with_extra_hydraulic_damping_is_named_and_shrinks(tmp_path, 
     noise of the channels admitted at 10x their noise). Negative control: with the
     friction frozen at the nominal's state the dissipation alone does not reach that floor
     (held-out gap 0.0555, shrink 0.65; raw: 0.066, 0.59)."""
-    from nibble_drake.analysis.gap.diagnose import diagnose
-    from nibble_drake.analysis.gap.runs import load_runs
-    from nibble_drake.analysis.gap.synth import write_synth
-    from nibble_drake.analysis.gap.truth_time import time_truth_runs
+    from nibble_drake.analysis.gap.checks.synth import write_synth
+    from nibble_drake.analysis.gap.checks.truth_time import time_truth_runs
+    from nibble_drake.analysis.gap.fit.diagnose import diagnose
+    from nibble_drake.analysis.gap.io.runs import load_runs
 
     out = {}
     for effect in ("steering_dissipation", "none"):
@@ -192,7 +192,7 @@ def test_time_truth_with_extra_hydraulic_damping_is_named_and_shrinks(tmp_path, 
 def test_time_truth_check_accuracy():
     """Acceptance (issue 17): ``diagnose-check --truth time --cases 12``: accuracy >= 0.85,
     no false alarm (docs/gap.md has the measured scores and wall time)."""
-    from nibble_drake.analysis.gap.truth_time import diagnose_check_time
+    from nibble_drake.analysis.gap.checks.truth_time import diagnose_check_time
     from nibble_drake.vehicle import load_vehicle
 
     res = diagnose_check_time(cases=12, seed=1, vehicle=load_vehicle(), workers=2)

@@ -6,8 +6,13 @@ is a circle whenever it closes) and on an import against the written direction
 analysis -> commands -> cli, and within analysis ``signals`` first, ``linear`` and
 ``time_domain`` on it, ``periodic`` on ``linear``, ``identification`` and ``studies`` on
 those, ``gap`` also on ``identification`` (the modal test's rig model) and ``studies``.
-Deprecated aliases of moved modules are imported by nobody in the package. Also: no module
-in ``analysis/`` over 600 lines.
+Within ``gap`` the rooms follow ``io -> model -> fit -> {report, plan} -> checks``
+(``nibble_drake/analysis/gap/__init__.py``; report and plan never import each other).
+Deprecated aliases of moved modules are imported by nobody in the package. No module
+imports a private name (``_x``) of another module, and no ``result["_internal"]`` back
+door is left: what the report and the planner need of a diagnosis is a public object.
+Also: no module in ``nibble_drake/`` over 600 lines, no function in ``analysis/gap`` over
+80 lines.
 """
 
 import ast
@@ -35,6 +40,17 @@ ANALYSIS_ROOMS = {
 }
 """Analysis room -> the other rooms it may import."""
 
+GAP_ROOMS = {
+    "io": set(),
+    "model": {"io"},
+    "fit": {"io", "model"},
+    "report": {"io", "model", "fit"},
+    "plan": {"io", "model", "fit"},
+    "checks": {"io", "model", "fit", "report", "plan"},
+}
+"""Room of ``analysis/gap`` -> the other gap rooms it may import (the package's own
+``__init__`` and the deprecated aliases at its top are outside the rooms)."""
+
 EXCEPTIONS = {
     ("nibble_drake.systems.sensors", "nibble_drake.analysis.signals"):
         "the sensor models filter with the signal tools; systems/ is outside issue 19's "
@@ -47,7 +63,8 @@ KNOWN_CIRCLE_EDGES = {}
 
 DEPRECATED_HELPER = "nibble_drake.analysis._deprecated"
 
-MAX_ANALYSIS_LINES = 600
+MAX_MODULE_LINES = 600
+MAX_GAP_FUNCTION_LINES = 80
 
 
 def module_name(path, root):
@@ -140,6 +157,15 @@ def analysis_room(name):
     return parts[2] if len(parts) > 2 else ""
 
 
+def gap_room(name):
+    """The room of a module of ``analysis/gap`` ('' for its package or top-level modules,
+    None outside gap)."""
+    parts = name.split(".")
+    if parts[1:3] != ["analysis", "gap"]:
+        return None
+    return parts[3] if len(parts) > 4 or (len(parts) == 4 and parts[3] in GAP_ROOMS) else ""
+
+
 def direction_violations(graph):
     """``importer -> imported: why`` for every edge against the written direction."""
     shims = {m for m, deps in graph.items() if DEPRECATED_HELPER in deps}
@@ -157,6 +183,9 @@ def direction_violations(graph):
                 a, b = analysis_room(src), analysis_room(dst)
                 if a and b and a != b and b not in ANALYSIS_ROOMS.get(a, set()):
                     why = f"analysis room {a!r} may not import {b!r}"
+                ga, gb = gap_room(src), gap_room(dst)
+                if not why and ga and gb and ga != gb and gb not in GAP_ROOMS.get(ga, set()):
+                    why = f"gap room {ga!r} may not import {gb!r}"
             if why:
                 bad.append(f"{src} -> {dst}: {why}")
     return bad
@@ -186,10 +215,65 @@ def test_the_exceptions_cannot_pull_in_the_layers_above():
         assert {layer(d) for d in graph[dst]} <= {"foundation"}, graph[dst]
 
 
-def test_no_analysis_module_is_over_600_lines():
-    long = {str(p.relative_to(PACKAGE_DIR)): n for p in (PACKAGE_DIR / "analysis").rglob("*.py")
-            if (n := len(p.read_text().splitlines())) > MAX_ANALYSIS_LINES}
+def private_imports(root=PACKAGE_DIR):
+    """``module: from X import _name`` for every private name imported from another
+    package module (``__dunder__`` names are not private)."""
+    modules = source_modules(root)
+    bad = []
+    for name, path in modules.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith(
+                    root.name) and not node.level:
+                for alias in node.names:
+                    n = alias.name
+                    if n.startswith("_") and not n.startswith("__") and \
+                            f"{node.module}.{n}" not in modules:
+                        bad.append(f"{name}: from {node.module} import {n}")
+    return bad
+
+
+def internal_back_doors(root=PACKAGE_DIR):
+    """``module:line`` of every ``x["_internal"]`` in the package."""
+    out = []
+    for name, path in source_modules(root).items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Constant) and node.value == "_internal":
+                out.append(f"{name}:{node.lineno}")
+    return out
+
+
+def long_functions(root, limit):
+    """``path:line name (n lines)`` of every function over ``limit`` lines under ``root``."""
+    out = []
+    for p in sorted(root.rglob("*.py")):
+        for node in ast.walk(ast.parse(p.read_text())):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                n = node.end_lineno - node.lineno + 1
+                if n > limit:
+                    out.append(f"{p.relative_to(root)}:{node.lineno} {node.name} ({n} lines)")
+    return out
+
+
+def test_no_module_is_over_600_lines():
+    long = {str(p.relative_to(PACKAGE_DIR)): n for p in PACKAGE_DIR.rglob("*.py")
+            if (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES}
     assert long == {}
+
+
+def test_no_gap_function_is_over_80_lines():
+    assert long_functions(PACKAGE_DIR / "analysis" / "gap", MAX_GAP_FUNCTION_LINES) == []
+
+
+def test_no_private_name_crosses_a_module_and_no_internal_back_door():
+    assert [b for b in private_imports() if b.startswith("nibble_drake.analysis.gap")] == []
+    assert internal_back_doors() == []
+
+
+def test_every_gap_room_exists_and_says_its_direction():
+    for room in GAP_ROOMS:
+        init = PACKAGE_DIR / "analysis" / "gap" / room / "__init__.py"
+        doc = ast.get_docstring(ast.parse(init.read_text())) or ""
+        assert "import" in doc and "room of ``analysis/gap``" in doc, room
 
 
 def test_every_subpackage_says_what_it_holds_and_may_import():
@@ -208,6 +292,10 @@ def _package(tmp_path, files):
     return root
 
 
+_GAP = {"__init__.py": "", "analysis/__init__.py": "", "analysis/gap/__init__.py": "",
+        **{f"analysis/gap/{room}/__init__.py": "" for room in GAP_ROOMS}}
+
+
 @pytest.mark.parametrize("files, expected", [
     ({"__init__.py": "", "errors.py": "", "analysis/__init__.py": "",
       "analysis/linear/__init__.py": "", "analysis/linear/a.py": "from . import b\n",
@@ -220,6 +308,17 @@ def _package(tmp_path, files):
     ({"__init__.py": "", "systems/__init__.py": "", "diagrams/__init__.py": "",
       "systems/x.py": "import nibble_drake.diagrams.d\n", "diagrams/d.py": ""},
      "systems may not import diagrams"),
+    (_GAP | {"analysis/gap/io/runs.py": "def f():\n    from ..fit import diagnose\n",
+             "analysis/gap/fit/diagnose.py": ""},
+     "gap room 'io' may not import 'fit'"),
+    (_GAP | {"analysis/gap/model/forward.py":
+             "from nibble_drake.analysis.gap.checks.synth import x\n",
+             "analysis/gap/checks/synth.py": "x = 1\n"},
+     "gap room 'model' may not import 'checks'"),
+    (_GAP | {"analysis/gap/report/figures.py":
+             "from nibble_drake.analysis.gap.plan.suggest import y\n",
+             "analysis/gap/plan/suggest.py": "y = 1\n"},
+     "gap room 'report' may not import 'plan'"),
 ])
 def test_the_checker_finds_a_planted_bad_import(tmp_path, files, expected):
     graph = import_graph(_package(tmp_path, files))
@@ -227,3 +326,14 @@ def test_the_checker_finds_a_planted_bad_import(tmp_path, files, expected):
     found = ["circle"] if cycle else []
     found += direction_violations(graph)
     assert any(expected in f for f in found), found
+
+
+def test_the_checker_finds_a_private_import_and_a_back_door(tmp_path):
+    root = _package(tmp_path, {**_GAP, "analysis/gap/fit/a.py": "_secret = 1\n",
+                               "analysis/gap/plan/b.py":
+                               "from nibble_drake.analysis.gap.fit.a import _secret\n"
+                               "def f(r):\n    return r['_internal']\n"})
+    assert private_imports(root) == [
+        "nibble_drake.analysis.gap.plan.b: from nibble_drake.analysis.gap.fit.a import _secret"]
+    assert internal_back_doors(root) == ["nibble_drake.analysis.gap.plan.b:3"]
+    assert long_functions(root, 1) == ["analysis/gap/plan/b.py:2 f (2 lines)"]

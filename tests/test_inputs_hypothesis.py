@@ -20,7 +20,7 @@ import yaml
 from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
-from nibble_drake.analysis.gap.runs import CHANNELS, FORMAT, TESTS, load_run, unit_factor
+from nibble_drake.analysis.gap.io.runs import CHANNELS, FORMAT, TESTS, load_run, unit_factor
 from nibble_drake.cli import main
 from nibble_drake.commands.common import parse_grid, parse_number
 from nibble_drake.errors import InputError

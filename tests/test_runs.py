@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy import io as sio
 
-from nibble_drake.analysis.gap.runs import (
+from nibble_drake.analysis.gap.io.runs import (
     CHANNELS,
     FORMAT,
     Imbalance,

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nibble_drake.analysis.gap.runs import CHANNELS, UNITS, Imbalance, Run, Shaker, write_run
+from nibble_drake.analysis.gap.io.runs import CHANNELS, UNITS, Imbalance, Run, Shaker, write_run
 from nibble_drake.cli import main
 from nibble_drake.params import TireParams
 from nibble_drake.systems.sensors import apply_sensor, frequency_response
@@ -135,7 +135,7 @@ def test_doc_worked_example_loads(tmp_path):
     rows = [",".join([repr(float(ti))] + ["0.5"] * len(names)) for ti in t]
     (tmp_path / "road_75mph_left28g.json").write_text(json.dumps(meta))
     (tmp_path / "road_75mph_left28g.csv").write_text(header + "\n" + "\n".join(rows))
-    from nibble_drake.analysis.gap.runs import load_run
+    from nibble_drake.analysis.gap.io.runs import load_run
 
     run = load_run(tmp_path / "road_75mph_left28g.json")
     assert run.channels["sw_angular_acceleration"][0] == pytest.approx(np.deg2rad(0.5))

@@ -71,7 +71,7 @@ def test_strain_gauge_gain_and_params_used():
 
 
 def test_every_channel_has_a_sensor_kind():
-    from nibble_drake.analysis.gap.runs import CHANNELS
+    from nibble_drake.analysis.gap.io.runs import CHANNELS
 
     assert set(CHANNEL_SENSORS) == set(CHANNELS)
     assert set(CHANNEL_SENSORS.values()) <= set(SENSOR_KINDS)

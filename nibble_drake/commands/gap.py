@@ -10,7 +10,7 @@ chooses the first runs of a test (``diagnose --suggest`` the next ones).
 
 from pathlib import Path
 
-from nibble_drake.analysis.gap.effects import EFFECTS
+from nibble_drake.analysis.gap.model.effects import EFFECTS
 from nibble_drake.commands.common import (
     add_json,
     add_out,
@@ -29,7 +29,7 @@ from nibble_drake.errors import InputError, SimulationError, WorkFailed
 def _effect_names(token):
     """One ``--effects`` token -> effect names: a library effect, or ``param:NAME[,NAME...]``
     (dotted vehicle-file keys; checked against the vehicle's dataclasses)."""
-    from nibble_drake.analysis.gap.param_effects import is_param, parse_param_effects
+    from nibble_drake.analysis.gap.model.param_effects import is_param, parse_param_effects
 
     if is_param(token):
         return parse_param_effects(token)
@@ -41,13 +41,13 @@ def _effect_names(token):
 
 def _check_effect(text):
     """``--effect``: none, a library effect, one outside it, or names joined by ``+``."""
-    from nibble_drake.analysis.gap.synth import _truth_effects
+    from nibble_drake.analysis.gap.checks.synth import truth_effects
 
-    _truth_effects(text)
+    truth_effects(text)
 
 
 def _synth(args):
-    from nibble_drake.analysis.gap.synth import synth_runs, write_synth
+    from nibble_drake.analysis.gap.checks.synth import synth_runs, write_synth
 
     magnitude = parse_number(args.magnitude, "--magnitude", minimum=0.0)
     seed = int(parse_number(args.seed, "--seed", minimum=0))
@@ -74,7 +74,7 @@ def _previous_data_set(directory, *, force):
     """
     import json
 
-    from nibble_drake.analysis.gap.runs import FORMAT
+    from nibble_drake.analysis.gap.io.runs import FORMAT
 
     if not directory.is_dir():
         if directory.exists():
@@ -111,9 +111,9 @@ def _diagnose(args):
 
     import numpy as np
 
-    from nibble_drake.analysis.gap.diagnose import diagnose
-    from nibble_drake.analysis.gap.param_effects import is_param, valid_parameter
-    from nibble_drake.analysis.gap.runs import load_runs
+    from nibble_drake.analysis.gap.fit.diagnose import diagnosis_of
+    from nibble_drake.analysis.gap.io.runs import load_runs
+    from nibble_drake.analysis.gap.model.param_effects import is_param, valid_parameter
 
     vehicle = vehicle_from_args(args)
     effects = None
@@ -128,13 +128,14 @@ def _diagnose(args):
     quiet = os.environ.get("NIBBLE_DRAKE_QUIET") == "1"
     say = None if quiet else lambda m: sys.stderr.write(m + "\n")
     try:
-        result = diagnose(runs, vehicle=vehicle, effects=effects,
-                          screen_params=args.screen_params, progress=say)
+        diagnosis = diagnosis_of(runs, vehicle=vehicle, effects=effects,
+                                 screen_params=args.screen_params, progress=say)
+        result = diagnosis.result
         if args.suggest:
-            from nibble_drake.analysis.gap.plan import suggest_runs
+            from nibble_drake.analysis.gap.plan.suggest import suggest_runs
 
             result["suggested_runs"], result["suggestion_basis"] = suggest_runs(
-                result, args.suggest, progress=say)
+                diagnosis, args.suggest, progress=say)
     except (InputError, SimulationError):
         raise
     except (ArithmeticError, ValueError, RuntimeError, np.linalg.LinAlgError) as e:
@@ -143,11 +144,10 @@ def _diagnose(args):
         first = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise WorkFailed(f"the diagnosis could not run on these {len(runs)} runs: "
                          f"{type(e).__name__}: {first}") from e
-    internal = result.pop("_internal")
     if out is not None:
-        from nibble_drake.analysis.gap.report import write_report
+        from nibble_drake.analysis.gap.report.figures import write_report
 
-        result["report"] = write_report(out, result, internal)
+        result["report"] = write_report(out, diagnosis)
     text = diagnose_text(result)
     for r in result["ranking"][:5]:
         text.append(f"  {r['effect']:26s} held-out gap {r['heldout_gap_after']:.3f} "
@@ -180,7 +180,7 @@ def _plan(args):
     import os
     import sys
 
-    from nibble_drake.analysis.gap.plan import first_plan
+    from nibble_drake.analysis.gap.plan.suggest import first_plan
 
     vehicle = vehicle_from_args(args)
     quiet = os.environ.get("NIBBLE_DRAKE_QUIET") == "1"
@@ -197,16 +197,16 @@ def _plan(args):
 def _check(args):
     import sys
 
-    from nibble_drake.analysis.gap.check import diagnose_check
-    from nibble_drake.analysis.gap.synth import DEFAULT_RUNS
+    from nibble_drake.analysis.gap.checks.check import diagnose_check
+    from nibble_drake.analysis.gap.io.specs import DEFAULT_RUNS
 
     n = int(parse_number(args.cases, "--cases", minimum=1))
     seed = int(parse_number(args.seed, "--seed", minimum=0))
     workers = int(parse_number(args.workers, "--workers", minimum=1))
     runs_spec = args.runs
     if args.truth == "time":  # before any work: modal runs refused, naming --runs
-        from nibble_drake.analysis.gap.synth import parse_runs
-        from nibble_drake.analysis.gap.truth_time import TIME_RUNS, check_time_runs
+        from nibble_drake.analysis.gap.checks.truth_time import TIME_RUNS, check_time_runs
+        from nibble_drake.analysis.gap.io.specs import parse_runs
 
         runs_spec = TIME_RUNS if runs_spec is None else runs_spec
         check_time_runs(parse_runs(runs_spec))
@@ -216,7 +216,7 @@ def _check(args):
         sys.stderr.write(msg + "\n")
 
     if args.truth == "time":
-        from nibble_drake.analysis.gap.truth_time import diagnose_check_time
+        from nibble_drake.analysis.gap.checks.truth_time import diagnose_check_time
 
         result = diagnose_check_time(cases=n, seed=seed, vehicle=vehicle, workers=workers,
                                      runs_spec=runs_spec, progress=say)
@@ -232,7 +232,7 @@ def diagnose_text(result):
     """``diagnose``'s summary: the verdict (where; each effect with its parameters, their
     90 % intervals, the channels and speeds where it acts; how far the gap shrinks), the
     gap's location when no effect is named, then the ranking's head."""
-    from nibble_drake.analysis.gap.verdict import verdict_lines
+    from nibble_drake.analysis.gap.report.verdict import verdict_lines
 
     text = verdict_lines(result)
     if not result.get("location", {}).get("gaps"):
@@ -279,12 +279,8 @@ def check_text(result):
 
 def register(sub):
     """Add ``synth-measured``, ``diagnose``, ``plan`` and ``diagnose-check``."""
-    from nibble_drake.analysis.gap.synth import (
-        DEFAULT_RUNS,
-        OUTSIDE,
-        RUNS_SPEC_HELP,
-        parse_runs,
-    )
+    from nibble_drake.analysis.gap.checks.synth import OUTSIDE
+    from nibble_drake.analysis.gap.io.specs import DEFAULT_RUNS, RUNS_SPEC_HELP, parse_runs
 
     p = sub.add_parser("synth-measured", help="synthetic measured runs from a withheld truth",
                        description="Write runs in the nibble-run/1 format from the nominal "

@@ -9,7 +9,7 @@ and the vehicle's rolling radius; a modal run is fitted at the shaker frequency.
 
 import math
 
-from nibble_drake.analysis.gap.runs import CHANNELS, SI_UNITS, load_runs
+from nibble_drake.analysis.gap.io.runs import CHANNELS, SI_UNITS, load_runs
 from nibble_drake.analysis.signals import harmonic_fit, order_amplitudes
 from nibble_drake.commands.common import (
     add_json,

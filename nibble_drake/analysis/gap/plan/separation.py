@@ -2,10 +2,10 @@
 
 A candidate's predictions of a run are forward-model phasors; two candidates are compared
 on the channels a run would use. :func:`separation` is the plain distance in units of the
-measurement noise; the choice works with least-squares terms (:func:`_pair_terms`) of the
+measurement noise; the choice works with least-squares terms (:func:`pair_terms`) of the
 fit-weighted difference against the parameters that could take it up (each candidate's
 own, the nominal model's nuisance), summed over runs, and with the distance left after that
-refit (:func:`_distance`). Units and the method: plan.py's module text and docs/gap.md.
+refit (:func:`distance`). Units and the method: plan.py's module text and docs/gap.md.
 """
 
 import math
@@ -13,9 +13,13 @@ import math
 import numpy as np
 from scipy.special import ndtr
 
-from nibble_drake.analysis.gap.diagnose import FIT_FLOOR, FIT_FLOOR_2
+from nibble_drake.analysis.gap.fit import weights as wts
+from nibble_drake.analysis.gap.fit.weights import FIT_FLOOR, FIT_FLOOR_2
+from nibble_drake.analysis.gap.model.scaling import combo_from_unit, unit_of_combo, unit_step
 
-__all__ = ["NUISANCE_MODE", "NUISANCE_SCALE", "PRIOR_STD", "nuisance_hooks", "separation"]
+__all__ = ["NUISANCE_MODE", "NUISANCE_SCALE", "PRIOR_STD", "add", "confusion", "distance", "info",
+           "jacobians", "logdet", "n_nuis", "nuisance_hooks", "pair_terms", "prior",
+           "separation", "stds"]
 
 NUISANCE_SCALE = 0.03
 """Relative standard deviation of the nominal model's own parameters allowed for in the
@@ -60,9 +64,9 @@ def _weighted_difference(pa, pb, noise, channels, floor=FIT_FLOOR):
             out += [0.0] * 4
             continue
         rel = noise[c] / math.sqrt(ma * mb)
-        e1 = np.log(a1 / b1) / math.hypot(rel, floor)
-        e2 = (pa[c][2] - pb[c][2]) / math.sqrt(ma * mb) / math.hypot(rel, FIT_FLOOR_2)
-        out += [e1.real, e1.imag, e2.real, e2.imag]
+        w1, w2 = wts.weights(rel, rel, (floor, FIT_FLOOR_2))
+        out += wts.components(np.log(a1 / b1), (pa[c][2] - pb[c][2]) / math.sqrt(ma * mb),
+                              w1, w2)
     return np.array(out, dtype=float)
 
 
@@ -78,19 +82,19 @@ class _FixedDraw:
 
 def nuisance_hooks(scale=NUISANCE_SCALE):
     """One ``core -> core`` hook per nuisance parameter of the synthesis's scatter
-    (synth._scatter_hook: rack and SW inertia, torsion-bar stiffness, hydraulic damping,
+    (synth.scatter_hook: rack and SW inertia, torsion-bar stiffness, hydraulic damping,
     tire force transmission), each at +``scale`` (relative) with the others at 0."""
-    from nibble_drake.analysis.gap.synth import _scatter_hook
+    from nibble_drake.analysis.gap.model.tolerance import scatter_hook
 
     hooks = []
     for i in range(NUISANCE_COUNT):
-        hook, _ = _scatter_hook(_FixedDraw([scale if j == i else 0.0
+        hook, _ = scatter_hook(_FixedDraw([scale if j == i else 0.0
                                             for j in range(NUISANCE_COUNT)]), scale)
         hooks.append(hook)
     return hooks
 
 
-def _pair_terms(preds, nominal, shifted, jacs, noise, used, floor, pairs, sizes, n_nuis):
+def pair_terms(preds, nominal, shifted, jacs, noise, used, floor, pairs, sizes, n_nuis):
     """Per candidate pair ``(a, b)``: the least-squares terms ``(d.d, G^T d, G^T G)`` of one
     run, ``d`` the fit-weighted difference of the two predictions and ``G`` its Jacobian
     with respect to the parameters that may absorb it: a's and b's own parameters (a refit)
@@ -140,7 +144,7 @@ def _one_way(terms, prior, cols):
                                                bs)), 0.0)
 
 
-def _distance(terms, prior, pa, pb):
+def distance(terms, prior, pa, pb):
     """Squared separation of a pair ``(a, b)`` from its least-squares terms: the mean of the
     two ways round, "a true, b refitted (its own parameters and the nuisance)" and "b true,
     a refitted". Nested candidates (the nominal inside an effect) are then half separated:
@@ -152,33 +156,12 @@ def _distance(terms, prior, pa, pb):
     return 0.5 * (ab + ba)
 
 
-def _info(jac, used):
+def info(jac, used):
     """Gauss-Newton information (unit-scaled parameters) of one run in the units of
-    :func:`_pair_terms` (mean over channels and offsets)."""
+    :func:`pair_terms` (mean over channels and offsets)."""
     if jac is None or not used:
         return 0.0
     return sum(J.T @ J for J in jac) / (len(jac) * len(used))
-
-
-def _unit_combo(narrow, x):
-    out, k = [], 0
-    for eff, values in narrow:
-        vals = dict(values)
-        for p in eff.parameters:
-            lo, hi = eff.bounds[p]
-            vals[p] = lo + float(x[k]) * (hi - lo)
-            k += 1
-        out.append((eff, vals))
-    return out
-
-
-def _unit_x(narrow):
-    x = []
-    for eff, values in narrow:
-        for p in eff.parameters:
-            lo, hi = eff.bounds[p]
-            x.append((values[p] - lo) / (hi - lo))
-    return np.clip(np.array(x, dtype=float), 0.0, 1.0)
 
 
 STEP = 0.01
@@ -187,18 +170,18 @@ PRIOR_STD = 0.5
 """Prior standard deviation of a unit-scaled parameter (its bounds) in the covariances."""
 
 
-def _jacobians(predict, combo, used, noise, floor=FIT_FLOOR, base=None):
+def jacobians(predict, combo, used, noise, floor=FIT_FLOOR, base=None):
     """Per prediction (mark offset): rows for each used channel Re/Im of d log p1 / dx x the
     fit weight (order 2 likewise, relative to |p1|); columns the unit-scaled parameters of
     ``combo``, by forward differences (backward at the upper bound)."""
-    x0 = _unit_x(combo)
-    base = predict(_unit_combo(combo, x0)) if base is None else base
+    x0 = unit_of_combo(combo)
+    base = predict(combo_from_unit(combo, x0)) if base is None else base
     cols = []
     for i in range(len(x0)):
         h = STEP if x0[i] + STEP <= 1.0 else -STEP
         x1 = x0.copy()
         x1[i] += h
-        p1 = predict(_unit_combo(combo, x1))
+        p1 = predict(combo_from_unit(combo, x1))
         cols.append([(_weighted_difference(b, a, noise, used, floor) / h)
                      for a, b in zip(base, p1, strict=True)])
     if not cols:
@@ -206,12 +189,12 @@ def _jacobians(predict, combo, used, noise, floor=FIT_FLOOR, base=None):
     return [np.array([cols[i][o] for i in range(len(x0))]).T for o in range(len(base))]
 
 
-def _n_nuis(hooks):
+def n_nuis(hooks):
     """Number of nuisance columns fitted in the separation (0 when whitened)."""
     return len(hooks) if NUISANCE_MODE == "fit" else 0
 
 
-def _prior(pa, pb, n_nuis, prior_std=PRIOR_STD):
+def prior(pa, pb, n_nuis, prior_std=PRIOR_STD):
     """Prior precision of the absorbing parameters: a candidate's unit-scaled parameters
     ``prior_std`` (default :data:`PRIOR_STD`), the nuisance parameters one (their unit is
     one standard deviation)."""
@@ -223,11 +206,11 @@ def _covariance(info):
     return np.linalg.inv(info + np.eye(p) / PRIOR_STD**2)
 
 
-def _confusion(s):
+def confusion(s):
     return float(np.sum(ndtr(-np.sqrt(np.maximum(s, 0.0)) / 2.0)))
 
 
-def _logdet(info):
+def logdet(info):
     p = info.shape[0]
     if p == 0:
         return 0.0
@@ -235,19 +218,18 @@ def _logdet(info):
     return float(val) if sign > 0 else -1e300
 
 
-def _stds(narrow, info):
+def stds(narrow, info):
     """Standard deviations (physical units) of the parameters from the information."""
     p = info.shape[0]
     cov = _covariance(info) if p else np.zeros((0, 0))
     out, k = {}, 0
-    for eff, _ in narrow:
+    for eff, values in narrow:
         d = out.setdefault(eff.name, {})
         for par in eff.parameters:
-            lo, hi = eff.bounds[par]
-            d[par] = float(math.sqrt(max(cov[k, k], 0.0)) * (hi - lo))
+            d[par] = float(abs(unit_step(eff, par, values[par], math.sqrt(max(cov[k, k], 0.0)))))
             k += 1
     return out
 
 
-def _add(t0, t1):
+def add(t0, t1):
     return tuple(x + y for x, y in zip(t0, t1, strict=True))

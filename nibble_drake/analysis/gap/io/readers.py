@@ -3,7 +3,7 @@
 Each returns ``(time, {column name: values}, line numbers or None)`` in the
 file's units, raising :class:`RunFileError` naming the file, the line or the
 variable. Channel-name, unit and consistency rules are applied by
-:func:`nibble_drake.analysis.gap.runs.load_run`.
+:func:`nibble_drake.analysis.gap.io.runs.load_run`.
 """
 
 import csv
@@ -12,7 +12,7 @@ import re
 
 import numpy as np
 
-from nibble_drake.analysis.gap.channels import CHANNELS, RunFileError, unknown_channel
+from nibble_drake.analysis.gap.io.channels import CHANNELS, RunFileError, unknown_channel
 
 __all__ = ["TIME_NAMES_MAT", "read_csv_columns", "read_mat_columns"]
 

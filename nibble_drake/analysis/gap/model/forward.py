@@ -19,7 +19,7 @@ configuration) times the excitation phasor:
 * a modal run's shaker force (outer tie-rod end, along the tie rod, vehicle
   standing) is the rack force input (``shaker_force`` of linear.vehicle) at the
   shaker frequency, on the rig the run names (``run.rig``,
-  :data:`~nibble_drake.analysis.gap.runs.RIGS`): by default the steering
+  :data:`~nibble_drake.analysis.gap.io.runs.RIGS`): by default the steering
   identification's own isolated-steering rig (:func:`linearise_rig_core`, the Iwan
   contact at the identification's describing-function amplitude), or the one-knuckle
   rig of ``steering-identify --rig vehicle``, or the axle linearised at zero speed;
@@ -48,7 +48,7 @@ import math
 
 import numpy as np
 
-from nibble_drake.analysis.gap.runs import DEFAULT_RIG, RIGS
+from nibble_drake.analysis.gap.io.runs import DEFAULT_RIG, RIGS
 from nibble_drake.analysis.linear import frf_matrix
 from nibble_drake.analysis.linear.vehicle.response import rim_weight_phasor
 from nibble_drake.errors import InputError
@@ -120,7 +120,7 @@ class LinearCore:
 
     ``A, B, C, D`` with inputs :data:`INPUTS` (N) and outputs the rows named in
     ``outputs`` (SI). ``states`` names the state rows; ``speed`` is m/s. Effects
-    transform copies of it (:mod:`nibble_drake.analysis.gap.effects`).
+    transform copies of it (:mod:`nibble_drake.analysis.gap.model.effects`).
     """
 
     A: np.ndarray
@@ -336,7 +336,7 @@ class ForwardModel:
 
     def refit_core(self, core, u, freq_hz, *, initial=None):
         """The contacts re-solved with the effects (:func:`.refit.refit_core`)."""
-        from nibble_drake.analysis.gap.refit import refit_core
+        from nibble_drake.analysis.gap.model.refit import refit_core
 
         return refit_core(core, u, freq_hz, initial=initial, warm=self._refit_warm)
 
@@ -393,8 +393,7 @@ class ForwardModel:
         For a modal run order 1 is the shaker frequency (order 2 is zero).
 
         Args:
-            run: a :class:`~nibble_drake.analysis.gap.runs.Run` (only its metadata is
-                used).
+            run: a :class:`~nibble_drake.analysis.gap.io.runs.Run` (only its metadata is used).
             effects: ``[(effect, values)]`` applied in order (see effects.py).
             channels: channels to predict (default: all the model knows).
             core_hook: optional callable ``core -> core`` (nuisance scatter).
@@ -412,9 +411,8 @@ class ForwardModel:
             if eff.grid is not None and not values.get("_node"):
                 if eff.road_only and condition != "road":
                     rest = effects[:i] + effects[i + 1:]
-                    return self.predict(run, effects=rest, channels=channels,
-                                        core_hook=core_hook, reference=ref, parts=parts,
-                                        friction_offset=friction_offset)
+                    return self.predict(run, effects=rest, channels=channels, core_hook=core_hook,
+                                        reference=ref, parts=parts, friction_offset=friction_offset)
                 return self._interpolated(run, effects, i, channels, core_hook, ref, parts,
                                           friction_offset)
         vehicle = self.vehicle
@@ -426,8 +424,7 @@ class ForwardModel:
                  and core.vlm is not None and bool(effects or core_hook)
                  and not any(e.name == "presliding_friction" for e, _ in effects))
         if self.friction == "operating":
-            # the nominal response's friction amplitudes (other wheel at its known offset,
-            # 0 when it is unknown: an approximation for that case)
+            # nominal friction amplitudes (other wheel at its known offset, else 0: approximate)
             factor = other_factor(ref) if ref.offset_rad is not None else \
                 np.exp(1j * (friction_offset or 0.0))
             u_nom = exc.parts["ref"][1] + factor * exc.parts["other"][1]
@@ -447,14 +444,7 @@ class ForwardModel:
         if refit:
             core, cached = self.refit_core(core, u_nom, exc.frequency_hz,
                                            initial=nominal.amplitudes), False
-        inputs = {p: dict(v) for p, v in exc.parts.items()}
-        if condition != "modal":
-            for eff, values in effects:  # a one-wheel excitation stays on its wheel: the
-                # other wheel's part (its own angle, turned by the offset) if not the reference
-                side = eff.wheel or ref.side or "left"
-                part = "ref" if side == (ref.side or "left") else "other"
-                inputs[part] = eff.excitation(inputs[part], values, run=run, side=side,
-                                              wheel_hz=exc.frequency_hz)
+        inputs = self._part_inputs(run, effects, exc, ref, condition)
         names = [c for c in (channels or MODEL_OUTPUTS) if c in MODEL_OUTPUTS]
         rows = [core.channel_row(c) for c in names]
         sensor_params = self.sensors
@@ -466,25 +456,34 @@ class ForwardModel:
             inputs["ref"] = {k: u / h for k, u in inputs["ref"].items()}
         result = {}
         for part, by_order in inputs.items():
-            out = {c: {} for c in names}
-            for order in (1, 2):
-                f = order * exc.frequency_hz
-                u = by_order.get(order)
-                if u is None or not np.any(u) or f <= 0:
-                    for c in names:
-                        out[c][order] = 0j
-                    continue
-                H = self._frf(core, f, cached)
-                y = H[rows] @ u
-                for c, v in zip(names, y, strict=True):
-                    h = self.sensor_response(CHANNEL_SENSORS[c], sensor_params, f)
-                    out[c][order] = complex(v) * h
+            ys = [self._order_phasors(core, by_order.get(k), k * exc.frequency_hz, names, rows,
+                                      sensor_params, cached) for k in (1, 2)]
+            out = {c: {1: ys[0][c], 2: ys[1][c]} for c in names}
             for eff, values in effects:
                 out = eff.post(out, values, run=run)
             result[part] = out
-        if parts:
-            return result
-        return combine(result, other_factor(ref) if ref.offset_rad is not None else 1.0)
+        return result if parts else combine(
+            result, other_factor(ref) if ref.offset_rad is not None else 1.0)
+
+    def _part_inputs(self, run, effects, exc, ref, condition):
+        """The input phasors (N) per part and order; road/shop: through the effects' excitations."""
+        inputs = {p: dict(v) for p, v in exc.parts.items()}
+        if condition != "modal":
+            for eff, values in effects:  # a one-wheel excitation stays on its wheel: the
+                # other wheel's part (its own angle, turned by the offset) if not the reference
+                side = eff.wheel or ref.side or "left"
+                part = "ref" if side == (ref.side or "left") else "other"
+                inputs[part] = eff.excitation(inputs[part], values, run=run, side=side,
+                                              wheel_hz=exc.frequency_hz)
+        return inputs
+
+    def _order_phasors(self, core, u, f, names, rows, sensor_params, cached):
+        """The channels' phasors (SI, through the sensors) of one input ``u`` (N) at ``f`` (Hz)."""
+        if u is None or not np.any(u) or f <= 0:
+            return dict.fromkeys(names, 0j)
+        y = self._frf(core, f, cached)[rows] @ u
+        return {c: complex(v) * self.sensor_response(CHANNEL_SENSORS[c], sensor_params, f)
+                for c, v in zip(names, y, strict=True)}
 
     def _interpolated(self, run, effects, i, channels, core_hook, ref, parts,
                       friction_offset=None):

@@ -3,7 +3,7 @@
 Each effect is a small class with 1-3 named, bounded parameters (SI unless the
 name says otherwise), a ``subsystem`` (tire, suspension, steering, chassis,
 sensor: where its gap first shows along the transfer path) and up to five hooks
-that the :class:`~nibble_drake.analysis.gap.forward.ForwardModel` calls:
+that the :class:`~nibble_drake.analysis.gap.model.forward.ForwardModel` calls:
 
 * ``vehicle(vehicle, values)``: a parameter change, re-linearised (cached on a
   grid of the single parameter and interpolated, see ``grid``);
@@ -309,7 +309,7 @@ class KingpinFriction(Effect):
     synth_magnitude = {"toe_damping_N_per_radps": 3.0e3}
 
     def linear(self, core, values):
-        from nibble_drake.analysis.gap.forward import HUB
+        from nibble_drake.analysis.gap.model.forward import HUB
 
         core = core.copy()
         c = values["toe_damping_N_per_radps"]
@@ -376,7 +376,7 @@ class SecondOrderExcitation(Effect):
     synth_magnitude = {"force_N": 120.0, "phase_deg": 60.0}
 
     def excitation(self, forces, values, *, run=None, wheel_hz=None, side="left"):
-        from nibble_drake.analysis.gap.forward import HUB, INPUTS
+        from nibble_drake.analysis.gap.model.forward import HUB, INPUTS
 
         out = dict(forces)
         f2 = values["force_N"] * np.exp(1j * math.radians(values["phase_deg"]))
@@ -416,7 +416,8 @@ EFFECTS = {cls.name: cls() for cls in (
 
 def effect_by_name(name):
     """The library effect called ``name``; InputError listing the library otherwise
-    (``param:NAME`` effects: :func:`~nibble_drake.analysis.gap.param_effects.effect_named`)."""
+    (``param:NAME`` effects:
+    :func:`~nibble_drake.analysis.gap.model.param_effects.effect_named`)."""
     if name not in EFFECTS:
         raise InputError(f"--effects: unknown effect {name!r} (expected one of "
                          f"{', '.join(EFFECTS)} or param:NAME[,NAME...])")

@@ -11,13 +11,10 @@ import math
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from nibble_drake.analysis.gap.forward import combine, other_factor
+from nibble_drake.analysis.gap.fit.weights import usable, weights
+from nibble_drake.analysis.gap.model.forward import combine, other_factor
 
-__all__ = ["FIT_FLOOR", "align"]
-
-FIT_FLOOR = 0.03
-"""Floor of a channel's relative error in the fit's weights ``1 / hypot(noise, floor)``
-(log-amplitude and phase in rad): the model's own accuracy, not only the sensor noise."""
+__all__ = ["align"]
 
 _GRID = np.linspace(0.0, 2 * np.pi, 120, endpoint=False)
 
@@ -33,15 +30,15 @@ def align(feat, parts, *, with_offset=False, fixed_offset=None):
     """
     ref = feat.reference
     chans = [c for c in feat.phasors if c in parts["ref"]
-             and abs(feat.phasors[c][1]) > 10 * feat.noise[c][1]]
+             and usable(feat.phasors[c][1], feat.noise[c][1])]
     free_off = ref.free_offset(feat.run)
     if not chans:
         out = combine(parts, 1.0 if free_off or ref.offset_rad is None
                       else other_factor(ref))
         return (out, 0.0, 0.0) if with_offset else out
     m = np.array([feat.phasors[c][1] for c in chans])
-    w2 = np.array([1.0 / ((feat.noise[c][1] / abs(feat.phasors[c][1])) ** 2 + FIT_FLOOR**2)
-                   for c in chans])
+    w2 = np.array([weights(feat.noise[c][1] / abs(feat.phasors[c][1]), 0.0)[0] ** 2
+                   for c in chans])  # the fit's order-1 weight, squared
     r = np.array([parts["ref"][c][1] for c in chans])
     o = np.array([parts["other"][c][1] for c in chans])
 

@@ -1,6 +1,6 @@
 """The forward model for parameter effects (issue 17): fast re-linearisation on a grid.
 
-:class:`ParamForwardModel` is the :class:`~nibble_drake.analysis.gap.forward.ForwardModel`
+:class:`ParamForwardModel` is the :class:`~nibble_drake.analysis.gap.model.forward.ForwardModel`
 with two additions the ``param:NAME`` effects (param_effects.py) need to stay fast:
 
 * **one linearisation per changed vehicle and condition**: the front axle's rolling
@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from nibble_drake.analysis.gap.forward import SPEED_STEP_MPH, ForwardModel, rig_of
+from nibble_drake.analysis.gap.model.forward import SPEED_STEP_MPH, ForwardModel, rig_of
 from nibble_drake.units import MPH_TO_MPS
 
 __all__ = ["ParamForwardModel"]

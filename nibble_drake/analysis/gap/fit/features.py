@@ -12,7 +12,7 @@ Road/shop runs (any wheel weights: left, right or both):
 * the other wheel's weights are referenced to its own angle: with both angles
   logged the offset ``theta_right - theta_left`` (circular mean) is applied; with
   one angle and both wheels weighted it is unknown and fitted per run
-  (:class:`~nibble_drake.analysis.gap.forward.PhaseReference`).
+  (:class:`~nibble_drake.analysis.gap.model.forward.PhaseReference`).
 
 Modal runs: the first harmonic of every channel at the shaker frequency (time
 reference of the record), with the ``shaker_force`` channel's phasor as the
@@ -31,7 +31,7 @@ import math
 import numpy as np
 from scipy import signal as sps
 
-from nibble_drake.analysis.gap.forward import MODEL_OUTPUTS, PhaseReference
+from nibble_drake.analysis.gap.model.forward import MODEL_OUTPUTS, PhaseReference
 from nibble_drake.analysis.signals import order_amplitudes
 
 __all__ = ["NIBBLE_BAND_HZ", "RunFeatures", "band_comparison", "run_features",
@@ -47,7 +47,7 @@ class RunFeatures:
     (the same shape, real: standard error of each phasor's modulus, SI).
 
     ``wheel_hz`` is the excitation frequency (wheel Hz, or the shaker Hz for a modal
-    run); ``reference`` the :class:`~nibble_drake.analysis.gap.forward.PhaseReference`;
+    run); ``reference`` the :class:`~nibble_drake.analysis.gap.model.forward.PhaseReference`;
     ``band`` the measured band power per channel (``{channel: (power, log-rms error)}``);
     ``angle`` the reference angle ``theta(t)`` over ``time`` used for the fit
     (for the band comparison); ``warnings`` what was assumed."""

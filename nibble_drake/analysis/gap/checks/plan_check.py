@@ -7,7 +7,7 @@ the test plan, 2.5 mph apart, in a band away from the steering resonance: 55-60,
 Cases whose first diagnosis is already right and sure are not ambiguous and are skipped
 (counted): a case is kept when the first diagnosis names the wrong effects, or when its
 two best-ranked candidates' held-out gaps are within
-:data:`~nibble_drake.analysis.gap.plan.CLOSE_RATIO` of each other. For each kept case,
+:data:`~nibble_drake.analysis.gap.plan.suggest.CLOSE_RATIO` of each other. For each kept case,
 :data:`ADDED` runs are added twice, each time synthesised from the same truth with the same
 seed (the same nuisance draw; the first runs come out identical): the ``--suggest`` runs of
 the first diagnosis, and runs drawn at random from the same :class:`~.plan.TestPlan`. Both
@@ -22,7 +22,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from nibble_drake.analysis.gap.effects import EFFECTS
+from nibble_drake.analysis.gap.model.effects import EFFECTS
 
 __all__ = ["ADDED", "FIRST_RUNS", "case_list", "run_case", "suggestion_check"]
 
@@ -47,7 +47,7 @@ _STATE = {}
 def case_list(n, seed):
     """``n`` candidate cases: effect (cycling through the library), magnitude, seed, first
     speeds, and the seed of the random baseline's draw."""
-    from nibble_drake.analysis.gap.plan import TestPlan
+    from nibble_drake.analysis.gap.plan.suggest import TestPlan
 
     rng = np.random.default_rng(seed)
     names = list(EFFECTS)
@@ -66,7 +66,7 @@ def case_list(n, seed):
 
 
 def _forward(vehicle):
-    from nibble_drake.analysis.gap.forward import ForwardModel
+    from nibble_drake.analysis.gap.model.forward import ForwardModel
 
     key = repr(vehicle)
     if _STATE.get("key") != key:
@@ -85,7 +85,7 @@ def _ambiguous(result, truth):
         return True
     if len(ranking) < 2:
         return False
-    from nibble_drake.analysis.gap.plan import CLOSE_RATIO
+    from nibble_drake.analysis.gap.plan.suggest import CLOSE_RATIO
 
     return ranking[1]["heldout_gap_after"] <= CLOSE_RATIO * ranking[0]["heldout_gap_after"]
 
@@ -93,9 +93,10 @@ def _ambiguous(result, truth):
 def run_case(case, vehicle):
     """One case: the first diagnosis, and (when ambiguous) the suggested and the random
     additions diagnosed; returns the record (named effects, right or not, wall times s)."""
-    from nibble_drake.analysis.gap.diagnose import diagnose
-    from nibble_drake.analysis.gap.plan import TestPlan, suggest_runs
-    from nibble_drake.analysis.gap.synth import RunSpec, synth_runs
+    from nibble_drake.analysis.gap.checks.synth import synth_runs
+    from nibble_drake.analysis.gap.fit.diagnose import diagnose, diagnosis_of
+    from nibble_drake.analysis.gap.io.specs import RunSpec
+    from nibble_drake.analysis.gap.plan.suggest import TestPlan, suggest_runs
 
     forward = _forward(vehicle)
     first = [RunSpec("road", s, (("left", 28.0, 0.0),)) for s in case["speeds_mph"]]
@@ -111,7 +112,9 @@ def run_case(case, vehicle):
         return runs
 
     t0 = time.perf_counter()
-    res0 = diagnose(runs_of(first), vehicle=vehicle, forward=forward, seed=case["seed"])
+    first_diagnosis = diagnosis_of(runs_of(first), vehicle=vehicle, forward=forward,
+                                   seed=case["seed"])
+    res0 = first_diagnosis.result
     t_first = time.perf_counter() - t0
     rec = {**case, "first_named": res0["effects"],
            "first_right": _right(res0["effects"], case["effect"]),
@@ -120,9 +123,9 @@ def run_case(case, vehicle):
         return rec
     plan = TestPlan()
     t0 = time.perf_counter()
-    suggested, _ = suggest_runs(res0, ADDED, plan=plan)
+    suggested, _ = suggest_runs(first_diagnosis, ADDED, plan=plan)
     rec["suggest_wall_s"] = round(time.perf_counter() - t0, 2)
-    from nibble_drake.analysis.gap.synth import parse_runs
+    from nibble_drake.analysis.gap.io.specs import parse_runs
 
     added_s = [parse_runs(s["spec"])[0] for s in suggested]
     specs = plan.specs()

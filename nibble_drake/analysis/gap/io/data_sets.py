@@ -8,7 +8,7 @@ id per data set. Runs of two data sets in one directory would be diagnosed as on
 import json
 from pathlib import Path
 
-from nibble_drake.analysis.gap.channels import RunFileError
+from nibble_drake.analysis.gap.io.channels import RunFileError
 
 __all__ = ["check_one_data_set"]
 

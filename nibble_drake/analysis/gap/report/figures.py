@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 
-from nibble_drake.analysis.gap.channels import CHANNELS
-from nibble_drake.analysis.gap.verdict import CHANNEL_LABELS
+from nibble_drake.analysis.gap.io.channels import CHANNELS
+from nibble_drake.analysis.gap.report.verdict import CHANNEL_LABELS
 from nibble_drake.plotting import display_unit, save_figure, threshold_line
 
 __all__ = ["Excitation", "channel_figure", "excitation", "normalised", "write_report"]
@@ -83,6 +83,75 @@ def _display(channel):
     return CHANNEL_LABELS.get(channel, channel), unit, factor
 
 
+def _model_lines(ax1, ax2, xs, models, norm, groups, ex_sorted, names, factor):
+    """Draw the models as lines per excitation; return the nominal's phase branch (x, deg)."""
+    branch = None  # the nominal's unwrapped phase over all runs (for the measured phase)
+    for k, (label, phasors) in enumerate(models):
+        y = norm(phasors)
+        ok = np.isfinite(y)
+        style = {"ls": ("-", "--", "-.")[k % 3], "color": ("C0", "C3", "C2")[k % 3]}
+        if branch is None and np.any(ok):
+            branch = (xs[ok], np.degrees(np.unwrap(np.angle(y[ok]))))
+        # one line per excitation: a response that is not quite linear in the weight (the
+        # friction's partial slip) is not drawn as a zigzag between alternating weights
+        for g_k, size in enumerate(groups):
+            sel = ok if size is None else ok & np.isclose(ex_sorted, size)
+            if not np.any(sel):
+                continue
+            tag = label if size is None else f"{label}, {names[size]}"
+            alpha = 1.0 if g_k == 0 else 0.55
+            # a weight with one run only: a short level line at its point (a line of one
+            # point would not show)
+            one = {"marker": "_", "ms": 14, "mew": 1.6} if np.sum(sel) == 1 else {}
+            ax1.plot(xs[sel], factor * np.abs(y[sel]), lw=1.6, alpha=alpha, label=tag,
+                     **style, **one)
+            ax2.plot(xs[sel], np.degrees(np.unwrap(np.angle(y[sel]))), lw=1.6, alpha=alpha,
+                     **style, **one)
+    return branch
+
+
+def _measured_markers(ax1, ax2, xs, m, err, groups, ex_sorted, names, factor, branch):
+    """Draw the measured phasors as markers: amplitude with 90 % bars, phase (deg) on branch."""
+    for k, size in enumerate(groups):
+        sel = np.isfinite(m) if size is None else np.isclose(ex_sorted, size) & np.isfinite(m)
+        if not np.any(sel):
+            continue
+        label = "measured" + (f", {names[size]}" if size is not None else "")
+        ax1.errorbar(xs[sel], factor * np.abs(m[sel]),
+                     yerr=None if err is None else 1.645 * factor * err[sel],
+                     fmt=_MARKERS[k % len(_MARKERS)], color="k", ms=5, mfc="none",
+                     capsize=2, lw=0.8, label=label)
+        ph = np.degrees(np.angle(m[sel]))
+        if branch is not None:  # on the nominal's branch of the unwrapped phase
+            ref_ph = np.interp(xs[sel], branch[0], branch[1])
+            ph = ref_ph + (ph - ref_ph + 180.0) % 360.0 - 180.0
+        ax2.plot(xs[sel], ph, _MARKERS[k % len(_MARKERS)], color="k", ms=5, mfc="none")
+
+
+def _finish_axes(fig, ax1, ax2, words, amp_label, xlabel, *, modal, absolute):
+    """Threshold line, title, axis labels (amplitude unit, deg, mph or Hz), grid and legend."""
+    if absolute:
+        threshold_line(ax1, label="400 deg/s^2 (barely acceptable)")
+    ax1.set_ylim(bottom=0)
+    group = "modal runs" if modal else "road/shop runs"
+    ax1.set_title(f"{words}, order 1 ({group})", fontsize=11)
+    ax1.set_ylabel(amp_label, fontsize=10)
+    ax2.set_ylabel("phase (deg)", fontsize=10)
+    ax2.set_xlabel(xlabel, fontsize=10)
+    for a in (ax1, ax2):
+        a.grid(alpha=0.3)
+        a.tick_params(labelsize=9)
+    handles, labels = ax1.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", fontsize=8, frameon=False,
+               ncol=min(len(handles), 3 if max(map(len, labels)) < 24 else 2))
+
+
+def _description(words, amp_label, xlabel, absolute):
+    """The figure's text: what its axes show, with their units."""
+    return (f"{words}: {amp_label} and phase (deg) against {xlabel}; measured as "
+            "markers, models as lines" + ("; the 400 deg/s^2 line" if absolute else ""))
+
+
 def channel_figure(channel, x, excitations, measured, models, *, modal, noise=None):
     """Order-1 amplitude and phase of one channel over the runs of one group.
 
@@ -130,77 +199,30 @@ def channel_figure(channel, x, excitations, measured, models, *, modal, noise=No
     groups = sorted(set(np.round(ex_sorted, 6)), reverse=True) if differ else [None]
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.4, 6.0), sharex=True,
                                    layout="constrained")
-    branch = None  # the nominal's unwrapped phase over all runs (for the measured phase)
-    for k, (label, phasors) in enumerate(models):
-        y = norm(phasors)
-        ok = np.isfinite(y)
-        style = {"ls": ("-", "--", "-.")[k % 3], "color": ("C0", "C3", "C2")[k % 3]}
-        if branch is None and np.any(ok):
-            branch = (xs[ok], np.degrees(np.unwrap(np.angle(y[ok]))))
-        # one line per excitation: a response that is not quite linear in the weight (the
-        # friction's partial slip) is not drawn as a zigzag between alternating weights
-        for g_k, size in enumerate(groups):
-            sel = ok if size is None else ok & np.isclose(ex_sorted, size)
-            if not np.any(sel):
-                continue
-            tag = label if size is None else f"{label}, {names[size]}"
-            alpha = 1.0 if g_k == 0 else 0.55
-            # a weight with one run only: a short level line at its point (a line of one
-            # point would not show)
-            one = {"marker": "_", "ms": 14, "mew": 1.6} if np.sum(sel) == 1 else {}
-            ax1.plot(xs[sel], factor * np.abs(y[sel]), lw=1.6, alpha=alpha, label=tag,
-                     **style, **one)
-            ax2.plot(xs[sel], np.degrees(np.unwrap(np.angle(y[sel]))), lw=1.6, alpha=alpha,
-                     **style, **one)
+    branch = _model_lines(ax1, ax2, xs, models, norm, groups, ex_sorted, names, factor)
     m = norm(measured)
     err = None if noise is None else np.array(
         [n * (scale_to or 1.0) / e.size if e.size > 0 else math.nan
          for n, e in zip(noise, excitations, strict=True)])[order]
-    for k, size in enumerate(groups):
-        sel = np.isfinite(m) if size is None else np.isclose(ex_sorted, size) & np.isfinite(m)
-        if not np.any(sel):
-            continue
-        label = "measured" + (f", {names[size]}" if size is not None else "")
-        ax1.errorbar(xs[sel], factor * np.abs(m[sel]),
-                     yerr=None if err is None else 1.645 * factor * err[sel],
-                     fmt=_MARKERS[k % len(_MARKERS)], color="k", ms=5, mfc="none",
-                     capsize=2, lw=0.8, label=label)
-        ph = np.degrees(np.angle(m[sel]))
-        if branch is not None:  # on the nominal's branch of the unwrapped phase
-            ref_ph = np.interp(xs[sel], branch[0], branch[1])
-            ph = ref_ph + (ph - ref_ph + 180.0) % 360.0 - 180.0
-        ax2.plot(xs[sel], ph, _MARKERS[k % len(_MARKERS)], color="k", ms=5, mfc="none")
-    if absolute:
-        threshold_line(ax1, label="400 deg/s^2 (barely acceptable)")
-    ax1.set_ylim(bottom=0)
-    group = "modal runs" if modal else "road/shop runs"
-    ax1.set_title(f"{words}, order 1 ({group})", fontsize=11)
-    ax1.set_ylabel(amp_label, fontsize=10)
-    ax2.set_ylabel("phase (deg)", fontsize=10)
+    _measured_markers(ax1, ax2, xs, m, err, groups, ex_sorted, names, factor, branch)
     xlabel = "shaker frequency (Hz)" if modal else "speed (mph)"
-    ax2.set_xlabel(xlabel, fontsize=10)
-    for a in (ax1, ax2):
-        a.grid(alpha=0.3)
-        a.tick_params(labelsize=9)
-    handles, labels = ax1.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", fontsize=8, frameon=False,
-               ncol=min(len(handles), 3 if max(map(len, labels)) < 24 else 2))
-    description = (f"{words}: {amp_label} and phase (deg) against {xlabel}; measured as "
-                   "markers, models as lines" + ("; the 400 deg/s^2 line" if absolute else ""))
-    return fig, description
+    _finish_axes(fig, ax1, ax2, words, amp_label, xlabel, modal=modal, absolute=absolute)
+    return fig, _description(words, amp_label, xlabel, absolute)
 
 
-def write_report(out, result, internal):
+def write_report(out, diagnosis):
     """Write ``diagnosis.json``, ``gap_<channel>.png`` (order-1 amplitude and phase vs speed
     over the road/shop runs: measured, nominal model, model with the selected effects),
     ``gap_modal_<channel>.png`` (vs shaker frequency) for modal runs, and ``report.html``
-    (:func:`~nibble_drake.analysis.gap.report_html.write_html`: the verdict, the gap table,
-    these figures embedded, the suggested runs). Returns ``{"json", "html", "plots"}``."""
-    from nibble_drake.analysis.gap.report_html import write_html
+    (:func:`~nibble_drake.analysis.gap.report.html.write_html`: the verdict, the gap table,
+    these figures embedded, the suggested runs) of a
+    :class:`~nibble_drake.analysis.gap.fit.diagnose.Diagnosis`. Returns ``{"json", "html",
+    "plots"}``."""
+    from nibble_drake.analysis.gap.report.html import write_html
 
-    features, problem = internal["features"], internal["problem"]
-    combo = [(e, internal["fitted"].get(e.name, e.synth_magnitude))
-             for e in internal["selected"]]
+    result = diagnosis.result
+    features, problem = diagnosis.features, diagnosis.problem
+    combo = diagnosis.combo()
     idx = list(range(len(features)))
     before = problem.predictions(idx, [])
     after = problem.predictions(idx, combo) if combo else before
@@ -208,7 +230,7 @@ def write_report(out, result, internal):
     chans = sorted({c for f in features for c in f.phasors})
     gb = result.get("gap_before", {})
     chans.sort(key=lambda c: (c != SW, -float(gb.get(c, 0.0))))
-    effects = [e.name for e in internal["selected"]]
+    effects = [e.name for e in diagnosis.selected]
     groups = (("gap", [i for i in idx if not features[i].is_modal],
                lambda f: f.speed_mph, False),
               ("gap_modal", [i for i in idx if features[i].is_modal],

@@ -11,14 +11,19 @@ actually left sets the width, and the channels of one run are not taken as indep
 parameter shift a systematic error of the fit's floor (``FIT_FLOOR``, 3 % in amplitude
 and 0.03 rad in phase, per channel, the same in every run: a gauge calibration, a
 nominal parameter a few per cent off) would cause, ``1.645 sigma_sys`` (a bias the
-scatter over runs cannot show); mapped to the parameters' units and clipped to their
-bounds. ``2 p + 1`` evaluations of the forward model over the runs; no refit.
+scatter over runs cannot show); mapped to the parameters' units on the fit's own scale
+(log for a ``param:`` scale: :mod:`~nibble_drake.analysis.gap.model.scaling`) and
+clipped to their bounds. ``2 p + 1`` evaluations of the forward model over the runs; no
+refit.
 """
 
 import math
 
 import numpy as np
 from scipy import stats
+
+from nibble_drake.analysis.gap.fit import weights as wts
+from nibble_drake.analysis.gap.model.scaling import unit_of_combo, value_at
 
 __all__ = ["parameter_intervals"]
 
@@ -32,11 +37,10 @@ def parameter_intervals(problem, selected, fitted, residual_vector, *, floor=0.0
 
     Args:
         problem: the diagnosis' ``_Problem`` (features and forward model).
-        selected: the selected :class:`~nibble_drake.analysis.gap.effects.Effect` list.
+        selected: the selected :class:`~nibble_drake.analysis.gap.model.effects.Effect` list.
         fitted: ``{effect: {parameter: value}}`` (parameters' own units).
-        residual_vector: callable(ratios) -> weighted residual array (the fit's: per run,
-            per channel in sorted order, ``[Re e1 w1, Im e1 w1, Re e2 w2, Im e2 w2]`` with
-            ``w1 = 1 / hypot(noise, floor)``).
+        residual_vector: callable(ratios) -> weighted residual array (the fit's,
+            :func:`~nibble_drake.analysis.gap.fit.weights.residual_vector`).
         floor: the systematic relative error per channel (amplitude, and phase in rad)
             common to all runs that the fit's weights assume (``diagnose.FIT_FLOOR``).
         level: two-sided coverage.
@@ -44,14 +48,7 @@ def parameter_intervals(problem, selected, fitted, residual_vector, *, floor=0.0
     if not selected or any(e.name not in fitted for e in selected):
         return {}
     combo = [(e, {}) for e in selected]
-    x0, span, lo_b = [], [], []
-    for e in selected:
-        for p in e.parameters:
-            lo, hi = e.bounds[p]
-            x0.append((fitted[e.name][p] - lo) / (hi - lo))
-            span.append(hi - lo)
-            lo_b.append(lo)
-    x0 = np.clip(np.array(x0, dtype=float), 0.0, 1.0)
+    x0 = unit_of_combo([(e, fitted[e.name]) for e in selected])
     idx = list(range(len(problem.features)))
 
     def res(x):  # per run: its weighted residuals
@@ -77,10 +74,11 @@ def parameter_intervals(problem, selected, fitted, residual_vector, *, floor=0.0
     push = {}
     for j, ratio in zip(jac, ratios0, strict=True):
         for m, c in enumerate(sorted(ratio)):
-            w1 = 1.0 / math.hypot(ratio[c][1], floor) if floor > 0 else 0.0
-            for part in (0, 1):  # real (amplitude), imaginary (phase)
+            w1 = wts.weights(ratio[c][1], ratio[c][3], (floor, wts.FIT_FLOOR_2))[0] \
+                if floor > 0 else 0.0
+            for part in (wts.ORDER1_AMPLITUDE, wts.ORDER1_PHASE):
                 key = (c, part)
-                push[key] = push.get(key, 0.0) + j[4 * m + part] * w1
+                push[key] = push.get(key, 0.0) + j[wts.ROWS_PER_CHANNEL * m + part] * w1
     cov_sys = sum(np.outer(bread @ g, bread @ g) for g in push.values()) * floor**2 \
         if push else np.zeros((p, p))
     half = np.sqrt(stats.t.ppf(0.5 + level / 2, n - p) ** 2 * np.clip(np.diag(cov_runs), 0, None)
@@ -90,8 +88,7 @@ def parameter_intervals(problem, selected, fitted, residual_vector, *, floor=0.0
         out[e.name] = {}
         for prm in e.parameters:
             lo, hi = e.bounds[prm]
-            a = lo_b[k] + span[k] * (x0[k] - half[k])
-            b = lo_b[k] + span[k] * (x0[k] + half[k])
+            a, b = value_at(e, prm, x0[k] - half[k]), value_at(e, prm, x0[k] + half[k])
             if not (math.isfinite(a) and math.isfinite(b)):
                 a, b = lo, hi
             out[e.name][prm] = [_round(max(lo, a)), _round(min(hi, b))]

@@ -1,100 +1,27 @@
-"""The nominal vehicle's own parameter tolerance: a named set, its core transform, and the
-bounded, prior-penalised nuisance fit the diagnosis uses (issue 17).
+"""The build tolerance as nuisance of the diagnosis's fits (issue 17).
 
-A built vehicle is not the nominal: its parameters scatter within a build tolerance. A gap
-that a vehicle within that tolerance can produce is not significant and is not an effect.
-:data:`TOLERANCES` names the parameters and their relative standard deviations (1 sigma);
-:func:`tolerance_hook` applies relative deviations of them to a linearised
-:class:`~nibble_drake.analysis.gap.forward.LinearCore` (exact for the linear steering rows,
-a gain on the hub-force columns for the tire), the same transform the synthesis draws its
-nuisance scatter with (synth.py), so the two cannot disagree about what "within tolerance"
-means.
-
-The diagnosis (diagnose.py) fits the deviations ``z`` (in sigma units) as nuisance
-alongside every effect, linearised: the residuals' sensitivities ``G`` to ``z`` are taken
-once on the nominal by central differences at +-1 sigma (:func:`sensitivities`), and for
-any residual vector ``r`` the nuisance is ``argmin |r + G z|^2 + PRIOR_WEIGHT^2 |z|^2``
-subject to ``|z_k| <= TOLERANCE_BOX`` (:func:`fit_nuisance`; a Gaussian prior at the
-tolerance and a hard box at 3 sigma, so the nuisance cannot absorb an effect of visible
-size). The residual left, ``r + G z``, is what significance and effect selection test.
+The diagnosis fits the deviations ``z`` (in sigma units) of the vehicle's build tolerance
+(:data:`~nibble_drake.analysis.gap.model.tolerance.TOLERANCES`) as nuisance alongside
+every effect, linearised: the residuals' sensitivities ``G`` to ``z`` are taken once on the
+nominal by central differences at +-1 sigma (:func:`sensitivities`), and for any residual
+vector ``r`` the nuisance is ``argmin |r + G z|^2 + PRIOR_WEIGHT^2 |z|^2`` subject to
+``|z_k| <= TOLERANCE_BOX`` (:func:`fit_nuisance`; a Gaussian prior at the tolerance and a
+hard box at 3 sigma, so the nuisance cannot absorb an effect of visible size). The residual
+left, ``r + G z``, is what significance and effect selection test. Residual rows are laid
+out as :func:`~nibble_drake.analysis.gap.fit.weights.residual_vector`.
 """
-
-import dataclasses as dc
-import math
 
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from nibble_drake.analysis.gap.effects import add_force
-from nibble_drake.analysis.gap.forward import HUB
+from nibble_drake.analysis.gap.fit import weights as wts
+from nibble_drake.analysis.gap.model.tolerance import TOLERANCE_BOX, TOLERANCES, tolerance_hook
 
-__all__ = ["PRIOR_WEIGHT", "TOLERANCES", "TOLERANCE_BOX", "Nuisance", "Tolerance",
-           "deviations", "fit_nuisance", "sensitivities", "summary", "tolerance_hook"]
+__all__ = ["PRIOR_WEIGHT", "Nuisance", "deviations", "fit_nuisance", "sensitivities",
+           "summary"]
 
-
-@dc.dataclass(frozen=True)
-class Tolerance:
-    """One toleranced parameter: ``sigma`` is its relative standard deviation (1 sigma of the
-    build scatter, dimensionless) and ``what`` the vehicle-file parameter(s) it moves."""
-
-    sigma: float
-    what: str
-
-
-TOLERANCES = {
-    "rack_mass": Tolerance(0.03, "steering.rack_mass (the rack row's inertia)"),
-    "sw_inertia": Tolerance(0.03, "steering.sw_inertia (the steering-wheel row's inertia)"),
-    "torsion_bar_stiffness": Tolerance(0.03, "steering.torsion_bar_stiffness"),
-    "hydraulic_damping": Tolerance(0.03, "steering.hydraulic_damping"),
-    "tire_force_transmission": Tolerance(0.03, "the tire's hub-force transmission (a gain on "
-                                               "both hubs' force inputs)"),
-}
-"""The nominal vehicle's build tolerance (relative, 1 sigma): the parameters the synthesis
-scatters and the diagnosis accepts as nuisance. Order matters for the synthesis's draws."""
-
-TOLERANCE_BOX = 3.0
-"""Largest nuisance deviation (in sigma) a vehicle "within tolerance" may have."""
 PRIOR_WEIGHT = 1.0
 """Weight of the Gaussian prior ``z / sigma`` against one weighted residual component."""
-
-
-def tolerance_hook(deviations):
-    """A core -> core function applying relative parameter deviations
-    ``{name in TOLERANCES: relative deviation}`` (missing names: 0) to a linearised core."""
-    e = {k: float(deviations.get(k, 0.0)) for k in TOLERANCES}
-
-    def hook(core):
-        core = core.copy()
-        p = core.vehicle.steering
-        n = core.A.shape[0]
-        x, th = core.state("steering.x0"), core.state("steering.x2")
-        vx, w = core.state("steering.x3"), core.state("steering.x5")
-        rp = p.pinion_radius
-        dk = e["torsion_bar_stiffness"] * p.torsion_bar_stiffness
-        g_sw = np.zeros(n)
-        g_sw[th] -= dk
-        g_sw[x] += dk / rp
-        add_force(core, "sw", g_sw)
-        g_r = np.zeros(n)
-        g_r[th] += dk / rp
-        g_r[x] -= dk / rp**2
-        g_r[vx] -= e["hydraulic_damping"] * p.hydraulic_damping
-        add_force(core, "rack", g_r)
-        for key, row, out in (("rack_mass", vx, "rack_acceleration"),
-                              ("sw_inertia", w, "sw_angular_acceleration")):
-            s = 1.0 / (1.0 + e[key])
-            o = core.output(out)
-            core.A[row] *= s
-            core.B[row] *= s
-            core.C[o] *= s
-            core.D[o] *= s
-        hub = [*HUB["left"], *HUB["right"]]
-        g = 1.0 + e["tire_force_transmission"]
-        core.B[:, hub] *= g
-        core.D[:, hub] *= g
-        return core
-
-    return hook
 
 
 def sensitivities(values_at):
@@ -168,7 +95,7 @@ def summary(z, gap_beyond, heldout_gap):
 class Nuisance:
     """The tolerance nuisance of a diagnosis: ``sens`` (per run, ``{channel: array (2, m)}``:
     d(order-1 gap, order-2 gap)/d z from :func:`sensitivities`) and the fit's weight floors
-    ``floors`` (order 1, order 2), residual rows laid out as diagnose._residual_vector;
+    ``floors`` (order 1, order 2), residual rows laid out as weights.residual_vector;
     ``sens`` None: no nuisance (the residual unchanged, z empty)."""
 
     def __init__(self, sens, floors):
@@ -188,9 +115,8 @@ class Nuisance:
             for c in sorted(r):
                 d = self.sens[i].get(c)
                 d = np.zeros((2, m), dtype=complex) if d is None else d
-                w1 = 1.0 / math.hypot(r[c][1], self.floors[0])
-                w2 = 1.0 / math.hypot(r[c][3], self.floors[1])
-                rows += [d[0].real * w1, d[0].imag * w1, d[1].real * w2, d[1].imag * w2]
+                w1, w2 = wts.weights(r[c][1], r[c][3], self.floors)
+                rows += wts.components(d[0], d[1], w1, w2)
         G = np.array(rows).reshape(len(rows), m)
         if len(self._cache) > 256:
             self._cache.clear()

@@ -45,29 +45,19 @@ from types import SimpleNamespace
 import numpy as np
 from scipy.special import ndtr
 
-from nibble_drake.analysis.gap.diagnose import FIT_FLOOR
-from nibble_drake.analysis.gap.effects import EFFECTS, effect_by_name
-from nibble_drake.analysis.gap.forward import MODEL_OUTPUTS, ForwardModel, combine
-from nibble_drake.analysis.gap.param_effects import effect_named
-from nibble_drake.analysis.gap.runs import Imbalance, Run, Shaker
-from nibble_drake.analysis.gap.separation import (
+from nibble_drake.analysis.gap.fit.weights import FIT_FLOOR, usable
+from nibble_drake.analysis.gap.io.specs import RunSpec, spec_run
+from nibble_drake.analysis.gap.model.effects import EFFECTS, effect_by_name
+from nibble_drake.analysis.gap.model.forward import MODEL_OUTPUTS, ForwardModel, combine
+from nibble_drake.analysis.gap.model.param_effects import effect_named
+from nibble_drake.analysis.gap.model.scaling import unit_of_combo
+from nibble_drake.analysis.gap.plan import separation as sep
+from nibble_drake.analysis.gap.plan.separation import (
     NUISANCE_SCALE,
     PRIOR_STD,
-    _add,
-    _confusion,
-    _distance,
-    _info,
-    _jacobians,
-    _logdet,
-    _n_nuis,
-    _pair_terms,
-    _prior,
-    _stds,
-    _unit_x,
     nuisance_hooks,
     separation,
 )
-from nibble_drake.analysis.gap.synth import RunSpec
 from nibble_drake.errors import InputError
 from nibble_drake.params import SensorParams
 from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
@@ -84,8 +74,6 @@ D_WEIGHT = 0.05
 bound (a probability summed over pairs) in a run's score."""
 OFFSETS = np.radians([0.0, 90.0, 180.0, 270.0])
 """Mark offsets (rad) over which a both-rim run's separation is averaged."""
-USE_FACTOR = 10.0
-"""A channel is used when its nominal order-1 amplitude exceeds this x its noise."""
 RECORD_S, SETTLE_S, RATE_HZ = 3.0, 0.5, 1000.0
 """Record length (s), settle (s) and sample rate (Hz) of a planned run (sensor-model noise)."""
 
@@ -116,7 +104,7 @@ class TestPlan:
     rig: str | None = None
 
     def specs(self):
-        """Every run of the plan as a :class:`~nibble_drake.analysis.gap.synth.RunSpec`."""
+        """Every run of the plan as a :class:`~nibble_drake.analysis.gap.checks.synth.RunSpec`."""
         out = []
         for test in self.tests:
             for s in self.speeds_mph:
@@ -148,13 +136,7 @@ class TestPlan:
 
 def run_of(spec):
     """A metadata-only :class:`Run` of a RunSpec (what the forward model needs)."""
-    if spec.test == "modal":
-        f, force = spec.shaker
-        return Run(name="planned", test="modal", sample_rate_hz=RATE_HZ, time=np.arange(2.0),
-                   channels={}, shaker=Shaker(force, f), rig=spec.rig)
-    return Run(name="planned", test=spec.test, sample_rate_hz=RATE_HZ, time=np.arange(2.0),
-               channels={}, speed_mph=spec.speed_mph,
-               imbalance=[Imbalance(w, m, a) for w, m, a in spec.weights])
+    return spec_run(spec, "planned", RATE_HZ)
 
 
 def phasor_noise(features=None, sensors=None, channels=None):
@@ -190,13 +172,14 @@ class Candidate:
                 "heldout_gap_after": self.heldout_gap}
 
 
-def candidates_of(result):
-    """The candidates a diagnosis leaves open: the selection (fitted on all runs), the
-    nominal (``"none"``, standing for "unexplained"), and the ranked single effects whose
-    held-out gaps are within :data:`CLOSE_RATIO` of the best (cross-validated parameters),
-    the runner-up always among them."""
-    internal = result["_internal"]
-    selected, fitted = internal["selected"], internal["fitted"]
+def candidates_of(diagnosis):
+    """The candidates a :class:`~nibble_drake.analysis.gap.fit.diagnose.Diagnosis` leaves
+    open: the selection (fitted on all runs), the nominal (``"none"``, standing for
+    "unexplained"), and the ranked single effects whose held-out gaps are within
+    :data:`CLOSE_RATIO` of the best (cross-validated parameters), the runner-up always
+    among them."""
+    result = diagnosis.result
+    selected, fitted = diagnosis.selected, diagnosis.fitted
     out = [Candidate("none", [], "nominal", result["gap_before"]["overall"])]
     names = set()
     if selected and all(e.name in fitted for e in selected):
@@ -240,17 +223,17 @@ class _Planner:
         say = progress or (lambda _m: None)
         self.hooks = nuisance_hooks() if nuisance else []
         self.floor = floor
-        self.sizes = [len(_unit_x(c.combo)) for c in candidates]
+        self.sizes = [len(unit_of_combo(c.combo)) for c in candidates]
         prior_std = PRIOR_STD if prior_std is None else prior_std
         self.pair_sizes = [(self.sizes[i], self.sizes[j]) for i, j in self.pairs]
-        self.priors = [_prior(self.sizes[i], self.sizes[j], _n_nuis(self.hooks), prior_std)
+        self.priors = [sep.prior(self.sizes[i], self.sizes[j], sep.n_nuis(self.hooks), prior_std)
                        for i, j in self.pairs]
         self.terms = []
         n = len(self.specs)
         self.pure = np.zeros((n, len(self.pairs)))
         self.fit = np.zeros((n, len(self.pairs)))
         self.used = []
-        p = 0 if narrow is None else len(_unit_x(candidates[narrow].combo))
+        p = 0 if narrow is None else len(unit_of_combo(candidates[narrow].combo))
         self.info = np.zeros((n, p, p))
         for k, spec in enumerate(self.specs):
             if k % 50 == 0:
@@ -275,7 +258,7 @@ class _Planner:
         nominal = preds[0] if self.candidates[0].name == "none" else \
             self.predictions(spec, [])
         used = [c for c in self.channels
-                if np.mean([abs(p[c][1]) for p in nominal]) > USE_FACTOR * self.noise[c]]
+                if usable(np.mean([abs(p[c][1]) for p in nominal]), self.noise[c])]
         self.used.append(used)
         if not used:
             self.terms.append(None)
@@ -284,35 +267,35 @@ class _Planner:
             self.pure[k, q] = np.mean([separation(a, b, self.noise, used, self.floor)[0]
                                        for a, b in zip(preds[i], preds[j], strict=True)])
         shifted = [self.predictions(spec, [], core_hook=h) for h in self.hooks]
-        jacs = [_jacobians(lambda combo: self.predictions(spec, combo), c.combo, used,
+        jacs = [sep.jacobians(lambda combo: self.predictions(spec, combo), c.combo, used,
                            self.noise, self.floor, base=pr) if c.combo else None
                 for c, pr in zip(self.candidates, preds, strict=True)]
-        terms = _pair_terms(preds, nominal, shifted, jacs, self.noise, used, self.floor,
-                            self.pairs, self.sizes, _n_nuis(self.hooks))
+        terms = sep.pair_terms(preds, nominal, shifted, jacs, self.noise, used, self.floor,
+                            self.pairs, self.sizes, sep.n_nuis(self.hooks))
         self.terms.append(terms)
         for q, t in enumerate(terms):
-            self.fit[k, q] = _distance(t, self.priors[q], *self.pair_sizes[q])
+            self.fit[k, q] = sep.distance(t, self.priors[q], *self.pair_sizes[q])
         if self.narrow is not None:
-            self.info[k] = _info(jacs[self.narrow], used)
+            self.info[k] = sep.info(jacs[self.narrow], used)
 
 
-def _present(result, candidates, noise, narrow, floor=FIT_FLOOR):
-    """On the present runs: the pairwise least-squares terms (:func:`_pair_terms`, summed
-    over runs) and the narrowed candidate's (index ``narrow``) parameter information."""
-    internal = result["_internal"]
-    problem = internal["problem"]
-    features = internal["features"]
+def _present(diagnosis, candidates, noise, narrow, floor=FIT_FLOOR):
+    """On the present runs: the pairwise least-squares terms (``separation.pair_terms``,
+    summed over runs) and the narrowed candidate's (index ``narrow``) parameter
+    information."""
+    problem = diagnosis.problem
+    features = diagnosis.features
     idx = list(range(len(features)))
     preds = [problem.predictions(idx, c.combo) for c in candidates]
     pairs = [(i, j) for i in range(len(candidates)) for j in range(i + 1, len(candidates))]
-    sizes = [len(_unit_x(c.combo)) for c in candidates]
+    sizes = [len(unit_of_combo(c.combo)) for c in candidates]
     hooks = nuisance_hooks()
     total = None
     info = np.zeros((sizes[narrow],) * 2) if narrow is not None else np.zeros((0, 0))
     for r, f in enumerate(features):
         own = {c: f.noise[c][1] for c in f.noise}
         used = sorted(c for c in problem.mask[r]
-                      if abs(f.phasors[c][1]) > USE_FACTOR * own[c])
+                      if usable(f.phasors[c][1], own[c]))
         if not used:
             continue
         nominal = problem.predictions([r], [])
@@ -320,16 +303,16 @@ def _present(result, candidates, noise, narrow, floor=FIT_FLOOR):
         if not f.needs_alignment:
             shifted = [[problem.forward.predict(f.run, channels=used, reference=f.reference,
                                                 core_hook=h)] for h in hooks]
-        jacs = [_jacobians(lambda combo, r=r: problem.predictions([r], combo), c.combo,
+        jacs = [sep.jacobians(lambda combo, r=r: problem.predictions([r], combo), c.combo,
                            used, own, floor) if c.combo else None for c in candidates]
-        terms = _pair_terms([[p[r]] for p in preds], nominal, shifted, jacs, own, used, floor,
-                            pairs, sizes, _n_nuis(hooks))
+        terms = sep.pair_terms([[p[r]] for p in preds], nominal, shifted, jacs, own, used, floor,
+                            pairs, sizes, sep.n_nuis(hooks))
         total = terms if total is None else [tuple(x + y for x, y in zip(t0, t1, strict=True))
                                              for t0, t1 in zip(total, terms, strict=True)]
         if narrow is not None:
-            info = info + _info(jacs[narrow], used)
+            info = info + sep.info(jacs[narrow], used)
     if total is None:
-        m = [sizes[i] + sizes[j] + _n_nuis(hooks) for i, j in pairs]
+        m = [sizes[i] + sizes[j] + sep.n_nuis(hooks) for i, j in pairs]
         total = [(0.0, np.zeros(k), np.zeros((k, k))) for k in m]
     return total, info
 
@@ -342,7 +325,7 @@ def _greedy(planner, terms0, info0, n, progress=None):
     npairs = len(planner.pairs)
 
     def dist(ts):
-        return np.array([_distance(t, planner.priors[q], *planner.pair_sizes[q])
+        return np.array([sep.distance(t, planner.priors[q], *planner.pair_sizes[q])
                          for q, t in enumerate(ts)])
 
     s = dist(terms)
@@ -351,16 +334,16 @@ def _greedy(planner, terms0, info0, n, progress=None):
     chosen, out = set(), []
     names = [c.name for c in planner.candidates]
     for step in range(n):
-        conf = _confusion(s)
-        ld = _logdet(info)
+        conf = sep.confusion(s)
+        ld = sep.logdet(info)
         best, best_score, best_s = None, -math.inf, None
         for k in range(len(planner.specs)):
             if k in chosen or not planner.used[k]:
                 continue
-            s_new = dist([_add(terms[q], planner.terms[k][q]) for q in range(npairs)])
-            score = conf - _confusion(s_new)
+            s_new = dist([sep.add(terms[q], planner.terms[k][q]) for q in range(npairs)])
+            score = conf - sep.confusion(s_new)
             if p:
-                score += D_WEIGHT * 0.5 * (_logdet(info + planner.info[k]) - ld) / p
+                score += D_WEIGHT * 0.5 * (sep.logdet(info + planner.info[k]) - ld) / p
             if score > best_score + 1e-12:
                 best, best_score, best_s = k, score, s_new
         if best is None:
@@ -396,12 +379,12 @@ def _greedy(planner, terms0, info0, n, progress=None):
             "channels": list(planner.used[k]),
             "noise": {c: planner.noise[c] for c in planner.used[k]},
             "confusion_before": round(conf, 6),
-            "confusion_after": round(_confusion(best_s), 6),
+            "confusion_after": round(sep.confusion(best_s), 6),
         }
         if p:
             combo = planner.candidates[planner.narrow].combo
-            before = _stds(combo, info)
-            after = _stds(combo, info + planner.info[k])
+            before = sep.stds(combo, info)
+            after = sep.stds(combo, info + planner.info[k])
             entry["narrows"] = {e: {par: {"std_before": round(before[e][par], 6),
                                           "std_after": round(after[e][par], 6)}
                                     for par in before[e]} for e in before}
@@ -409,17 +392,18 @@ def _greedy(planner, terms0, info0, n, progress=None):
             entry["narrows"] = {}
         out.append(entry)
         say(f"suggest: run {step + 1}/{n}: {entry['spec']}")
-        terms = [_add(terms[q], planner.terms[k][q]) for q in range(npairs)]
+        terms = [sep.add(terms[q], planner.terms[k][q]) for q in range(npairs)]
         s = best_s
         info = info + planner.info[k]
     return out, s
 
 
-def suggest_runs(result, n, *, plan=None, progress=None):
+def suggest_runs(diagnosis, n, *, plan=None, progress=None):
     """``diagnose --suggest N``: the ``n`` runs of ``plan`` (default :class:`TestPlan`) that
-    best separate the candidates the diagnosis ``result`` leaves open and narrow the
-    selected effects' parameters (module text). ``result`` must still hold ``_internal``
-    (the diagnosis's fits, features and forward model, reused).
+    best separate the candidates a
+    :class:`~nibble_drake.analysis.gap.fit.diagnose.Diagnosis` leaves open and narrow the
+    selected effects' parameters (module text); the diagnosis's fits, features and forward
+    model are reused.
 
     Returns:
         ``(suggested_runs, basis)``: the list of suggestions (keys ``spec``, ``separates``,
@@ -430,13 +414,12 @@ def suggest_runs(result, n, *, plan=None, progress=None):
     if int(n) != n or n < 1:
         raise InputError(f"--suggest: expected an integer >= 1, got {n!r}")
     plan = plan or TestPlan()
-    internal = result["_internal"]
-    problem = internal["problem"]
-    features = internal["features"]
+    problem = diagnosis.problem
+    features = diagnosis.features
     forward = problem.forward
     channels = sorted(set().union(*problem.mask))
     noise = phasor_noise(features, forward.sensors, channels)
-    cands = candidates_of(result)
+    cands = candidates_of(diagnosis)
     narrow = None
     sel = [c for c in cands if c.origin == "selected"]
     if sel:
@@ -447,11 +430,11 @@ def suggest_runs(result, n, *, plan=None, progress=None):
     # above the fit's floor, is what a difference must beat to move the diagnosis
     fitted = [c.heldout_gap for c in cands if c.name != "none" and c.heldout_gap]
     floor = max([FIT_FLOOR, *fitted[:1]]) if not sel else max(FIT_FLOOR, min(fitted))
-    terms0, info0 = _present(result, cands, noise, narrow, floor)
+    terms0, info0 = _present(diagnosis, cands, noise, narrow, floor)
     planner = _Planner(forward, cands, plan, noise, channels, narrow=narrow, floor=floor,
                        progress=progress)
     runs, s_end = _greedy(planner, terms0, info0, int(n), progress=progress)
-    s0 = [_distance(t, planner.priors[q], *planner.pair_sizes[q])
+    s0 = [sep.distance(t, planner.priors[q], *planner.pair_sizes[q])
           for q, t in enumerate(terms0)]
     extra = [c for c in MODEL_OUTPUTS if c not in channels]
     gains = _channel_gains(forward, cands, runs, channels, extra, terms0, s_end, features,
@@ -479,7 +462,7 @@ def _channel_gains(forward, cands, runs, channels, extra, terms0, base, features
     choice ended with). Best first, those
     that lower it by at least :data:`CHANNEL_GAIN_MIN`: ``channel``, ``confusion_without``,
     ``confusion_with``, ``separates`` (the pair whose confusion drops most)."""
-    from nibble_drake.analysis.gap.synth import parse_runs
+    from nibble_drake.analysis.gap.io.specs import parse_runs
 
     specs = [parse_runs(r["spec"])[0] for r in runs]
     sub = SimpleNamespace(specs=lambda: specs)  # a "plan" of the suggested runs only
@@ -491,15 +474,15 @@ def _channel_gains(forward, cands, runs, channels, extra, terms0, base, features
         terms = list(terms0)
         for t in p.terms:
             if t is not None:
-                terms = [_add(a, b) for a, b in zip(terms, t, strict=True)]
-        return np.array([_distance(t, planner.priors[q], *planner.pair_sizes[q])
+                terms = [sep.add(a, b) for a, b in zip(terms, t, strict=True)]
+        return np.array([sep.distance(t, planner.priors[q], *planner.pair_sizes[q])
                          for q, t in enumerate(terms)])
 
-    c0 = _confusion(base)
+    c0 = sep.confusion(base)
     out = []
     for c in extra:
         s1 = after(list(channels) + [c])
-        c1 = _confusion(s1)
+        c1 = sep.confusion(s1)
         if c0 - c1 >= CHANNEL_GAIN_MIN:
             drops = ndtr(-np.sqrt(base) / 2) - ndtr(-np.sqrt(s1) / 2)
             i, j = planner.pairs[int(np.argmax(drops))]
@@ -550,4 +533,4 @@ def first_plan(vehicle, n, *, plan=None, effects=None, forward=None, progress=No
             "least_separated": None if least is None else {
                 "candidates": [names[planner.pairs[least][0]], names[planner.pairs[least][1]]],
                 "expected_separation_fit": round(math.sqrt(s[least]), 4)},
-            "confusion_after": round(_confusion(s), 6)}
+            "confusion_after": round(sep.confusion(s), 6)}

@@ -1,6 +1,6 @@
 """Blind check with truths from the Drake time domain (``diagnose-check --truth time``).
 
-The forward-model check (:mod:`~nibble_drake.analysis.gap.check`) makes each case's
+The forward-model check (:mod:`~nibble_drake.analysis.gap.checks.check`) makes each case's
 runs with the diagnosis's own fast model, so the model-form error between the
 linearised axle with describing-function friction and the nonlinear vehicle is not
 part of it. Here each case's runs come from
@@ -45,18 +45,17 @@ balance at every trial: the truth's effect changes how far the contacts slip).
 
 import dataclasses as dc
 import math
-import os
-import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from nibble_drake.analysis.gap.effects import EFFECTS
+from nibble_drake.analysis.gap.model.effects import EFFECTS
 from nibble_drake.errors import InputError
 
-__all__ = ["REALISATION", "RECORD_S", "SETTLE_S", "TIME_CYCLE", "TIME_EFFECTS", "TIME_RUNS",
-           "diagnose_check_time", "realise", "time_case_list", "time_run", "time_truth_runs"]
+__all__ = ["REALISATION", "RECORD_S", "SETTLE_S", "TD_NAMES", "TIME_CYCLE", "TIME_EFFECTS",
+           "TIME_RUNS", "diagnose_check_time", "realise", "time_case_list", "time_domain_runs",
+           "time_run", "time_truth_runs"]
 
 TIME_EFFECTS = ("steering_dissipation", "driver_hands", "strain_gauge_gain",
                 "tire_lateral_force", "sensor_filter")
@@ -89,6 +88,14 @@ TIME_RUNS = "8"
 """The default ``--runs`` of ``--truth time``: 8 road runs 50-80 mph (28 g at 0 deg and
 20 g at 120 deg on the left rim), as the model check's 12 but fewer (the time domain is
 the cost)."""
+
+
+TD_NAMES = {"uca_acceleration_x_left": "uca_acceleration_x",
+             "uca_acceleration_y_left": "uca_acceleration_y",
+             "lca_acceleration_x_left": "lca_acceleration_x",
+             "lca_acceleration_y_left": "lca_acceleration_y",
+             "knuckle_yaw_rate_left": "knuckle_yaw_rate"}
+"""Time-domain channel names -> the toolkit's (the left corner's instruments)."""
 
 
 def realise(vehicle, effect, values):
@@ -146,24 +153,26 @@ def check_time_runs(specs):
 
 
 def time_run(spec, vehicle, *, gauge_gain=1.0, seed=0, name="td00", settle_s=SETTLE_S,
-             record_s=RECORD_S, gain_scatter=0.01, speed_jitter_mph=0.4, accuracy=1e-5):
+             record_s=RECORD_S, gain_scatter=0.01, speed_jitter_mph=0.4, accuracy=1e-5,
+             friction=None):
     """One measured-like run of ``vehicle`` from the Drake time domain of the axle.
 
     Args:
-        spec: a road/shop :class:`~nibble_drake.analysis.gap.synth.RunSpec`.
+        spec: a road/shop :class:`~nibble_drake.analysis.gap.checks.synth.RunSpec`.
         vehicle: the truth's Vehicle (its friction model, its sensors).
         gauge_gain: factor on both logged tie-rod forces (before the sensor model).
         seed: noise, gain-scatter and speed seed.
         settle_s: s simulated and cut first; record_s: s written.
         gain_scatter: relative rms of the per-channel sensor gain error.
         speed_jitter_mph: the true speed is the logged one + uniform(-x, x) mph.
+        friction: the friction model of the simulation (None: the vehicle's).
 
     Returns:
-        :class:`~nibble_drake.analysis.gap.runs.Run` (SI channels, units as synth-measured).
+        :class:`~nibble_drake.analysis.gap.io.runs.Run` (SI channels, units as synth-measured).
     """
-    from nibble_drake.analysis.gap.forward import MODEL_OUTPUTS
-    from nibble_drake.analysis.gap.runs import Imbalance, Run
-    from nibble_drake.analysis.gap.synth import _TD_NAMES, UNITS_OUT
+    from nibble_drake.analysis.gap.checks.synth import units_out
+    from nibble_drake.analysis.gap.io.runs import Imbalance, Run
+    from nibble_drake.analysis.gap.model.forward import MODEL_OUTPUTS
     from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
     from nibble_drake.params import Nonuniformity
     from nibble_drake.systems.sensors import CHANNEL_SENSORS, apply_sensor
@@ -176,7 +185,7 @@ def time_run(spec, vehicle, *, gauge_gain=1.0, seed=0, name="td00", settle_s=SET
         nu[wheel] = Nonuniformity(rim_mass=m * 1e-3, rim_angle=math.radians(a))
     true_mph = spec.speed_mph + rng.uniform(-speed_jitter_mph, speed_jitter_mph)
     sim = simulate_vehicle(vehicle, model="axle", speed=true_mph * MPH_TO_MPS,
-                           condition=spec.test, duration=settle_s + record_s,
+                           condition=spec.test, friction=friction, duration=settle_s + record_s,
                            settle_s=settle_s, accuracy=accuracy, nonuniformity=nu,
                            leaf="compiled")
     raw = sim.scalar_channels()
@@ -184,7 +193,7 @@ def time_run(spec, vehicle, *, gauge_gain=1.0, seed=0, name="td00", settle_s=SET
     keep = t >= t[0] + settle_s - 1e-9
     channels = {w: np.asarray(raw[w])[keep] for w in ("wheel_angle_left", "wheel_angle_right")}
     for name_raw, y in raw.items():
-        c = _TD_NAMES.get(name_raw, name_raw)
+        c = TD_NAMES.get(name_raw, name_raw)
         if c not in MODEL_OUTPUTS:
             continue
         y = np.asarray(y, dtype=float)
@@ -193,17 +202,36 @@ def time_run(spec, vehicle, *, gauge_gain=1.0, seed=0, name="td00", settle_s=SET
         y = (1.0 + rng.normal(0.0, gain_scatter)) * y
         channels[c] = apply_sensor(t, y, CHANNEL_SENSORS[c], vehicle.sensors, rng)[keep]
     tt = t[keep] - t[keep][0]
-    units = {c: UNITS_OUT.get(c, "m/s^2" if "acceleration" in c else "N") for c in channels}
+    units = units_out(channels)
     return Run(name=name, test=spec.test, sample_rate_hz=1.0 / float(np.mean(np.diff(tt))),
                time=tt, channels=channels, units=units, speed_mph=round(spec.speed_mph, 3),
                imbalance=[Imbalance(w, m, a) for w, m, a in spec.weights],
                notes=f"synthetic, Drake time domain (axle, friction "
-                     f"{vehicle.friction.model}), nibble-drake diagnose-check --truth time")
+                     f"{friction or vehicle.friction.model}), nibble-drake diagnose-check "
+                     f"--truth time")
+
+
+def time_domain_runs(*, vehicle, speeds_mph, mass_g=28.0, angle_deg=0.0, weights=None,
+                     friction="linear", duration_s=2.5, settle_s=1.5, seed=0, accuracy=1e-5):
+    """Slow: measured-like road runs of the nominal ``vehicle`` itself from the Drake time
+    domain, one per speed (mph): :func:`time_run` with wheel weights ``weights``
+    (``[(wheel, grams, deg)]``, default ``mass_g`` at ``angle_deg`` on the left rim),
+    ``friction`` (default ``"linear"``), the first ``settle_s`` of ``duration_s`` cut, the
+    logged speed the true one and no gain scatter (the sensor models' noise only)."""
+    from nibble_drake.analysis.gap.io.specs import RunSpec
+
+    weights = tuple(tuple(w) for w in (weights or [("left", mass_g, angle_deg)]))
+    rng = np.random.default_rng(seed)
+    return [time_run(RunSpec("road", float(speed), weights), vehicle, friction=friction,
+                     seed=int(rng.integers(0, 2**31 - 1)), name=f"td{k:02d}",
+                     settle_s=settle_s, record_s=duration_s - settle_s, gain_scatter=0.0,
+                     speed_jitter_mph=0.0, accuracy=accuracy)
+            for k, speed in enumerate(speeds_mph)]
 
 
 def _truth(case, vehicle):
     """(truth Vehicle, gauge gain, truth dict) of a case."""
-    from nibble_drake.analysis.gap.synth import truth_values
+    from nibble_drake.analysis.gap.checks.synth import truth_values
 
     name = case["effect"]
     eff = EFFECTS.get(name)
@@ -234,7 +262,7 @@ def _run_worker(args):
 def time_truth_runs(case, vehicle, runs_spec="12", *, record_s=RECORD_S, workers=1):
     """A case's runs and its truth dict (``case`` as :func:`time_case_list`'s items;
     ``workers`` > 1: a process pool over the runs)."""
-    from nibble_drake.analysis.gap.synth import parse_runs
+    from nibble_drake.analysis.gap.io.specs import parse_runs
 
     specs = parse_runs(runs_spec)
     check_time_runs(specs)
@@ -248,27 +276,16 @@ def time_truth_runs(case, vehicle, runs_spec="12", *, record_s=RECORD_S, workers
 
 
 def diagnose_time_case(case, runs, vehicle, forward):
-    """Write, delete the key, reload and diagnose a case's runs; the scored record."""
-    from nibble_drake.analysis.gap.diagnose import diagnose
-    from nibble_drake.analysis.gap.runs import load_runs
-    from nibble_drake.analysis.gap.synth import write_synth
+    """A case's runs diagnosed blind (:func:`~nibble_drake.analysis.gap.checks.check.
+    diagnose_blind`); the scored record, with the truth's and the fitted parameters."""
+    from nibble_drake.analysis.gap.checks.check import case_record, diagnose_blind
 
     truth = _truth(case, vehicle)[2]
-    start = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="nibble-check-time-") as tmp:
-        write_synth(runs, truth, tmp)
-        os.remove(os.path.join(tmp, "truth.json"))  # blind: the key is not even on disk
-        result = diagnose(load_runs(tmp), vehicle=vehicle, forward=forward, seed=case["seed"])
-    result.pop("_internal", None)
-    return {"truth": case["effect"], "truth_subsystem": truth["subsystem"],
-            "in_library": truth["in_library"], "magnitude": case["magnitude"],
+    result, wall = diagnose_blind(runs, truth, vehicle=vehicle, forward=forward,
+                                  seed=case["seed"])
+    return {**case_record(case, truth, result),
             "truth_parameters": truth["parameters"].get(case["effect"], {}),
-            "named": result["effects"], "parameters": result.get("parameters", {}),
-            "subsystem": result["location"]["subsystem"],
-            "shrink_fraction": result["shrink_fraction"],
-            "gap_before": result["gap_before"]["overall"],
-            "gap_after": result["gap_after"]["overall"],
-            "diagnose_wall_s": round(time.perf_counter() - start, 2)}
+            "parameters": result.get("parameters", {}), "diagnose_wall_s": round(wall, 2)}
 
 
 def diagnose_check_time(*, cases, seed, vehicle, workers=2, runs_spec=TIME_RUNS, progress=None,
@@ -279,9 +296,9 @@ def diagnose_check_time(*, cases, seed, vehicle, workers=2, runs_spec=TIME_RUNS,
     The runs of all cases go to a pool of ``workers`` processes (the time domain is the
     cost); each case is diagnosed in this process as soon as its runs are in.
     """
-    from nibble_drake.analysis.gap.check import score
-    from nibble_drake.analysis.gap.forward import ForwardModel
-    from nibble_drake.analysis.gap.synth import parse_runs
+    from nibble_drake.analysis.gap.checks.check import score
+    from nibble_drake.analysis.gap.io.specs import parse_runs
+    from nibble_drake.analysis.gap.model.forward import ForwardModel
     from nibble_drake.progress import Progress
 
     say = progress or (lambda _m: None)

@@ -13,7 +13,7 @@ import base64
 import html
 from pathlib import Path
 
-from nibble_drake.analysis.gap.verdict import (
+from nibble_drake.analysis.gap.report.verdict import (
     CHANNEL_LABELS,
     effect_lines,
     how_far_line,

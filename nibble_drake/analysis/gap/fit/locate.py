@@ -31,6 +31,7 @@ import math
 
 import numpy as np
 
+from nibble_drake.analysis.gap.fit.weights import usable
 from nibble_drake.systems.sensors import CHANNEL_SENSORS
 
 __all__ = ["GAP_FLOOR", "LINKS", "channel_gaps", "locate", "log_ratios"]
@@ -71,7 +72,7 @@ def log_ratios(features, predictions):
                 continue
             m1, s1 = ph[1], pred[c][1]
             sig = feat.noise[c][1]
-            if abs(s1) == 0 or abs(m1) <= 10 * sig:
+            if abs(s1) == 0 or not usable(m1, sig):
                 continue
             e1 = complex(np.log(m1 / s1))
             e2 = (ph[2] - pred[c][2]) / abs(m1)

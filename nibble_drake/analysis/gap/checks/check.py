@@ -1,7 +1,7 @@
 """Blind check of the diagnosis on synthetic cases whose truth it never sees.
 
 Cases cycle through the library's effects, a ``"none"`` control and effects
-outside the library (:data:`~nibble_drake.analysis.gap.synth.OUTSIDE`), with
+outside the library (:data:`~nibble_drake.analysis.gap.checks.synth.OUTSIDE`), with
 a random magnitude (0.7-1.3 x the typical visible size), weight angle and
 nuisance per case. Each case's runs are written to disk in the documented
 format, read back with the format's loader, and diagnosed; only then is the
@@ -37,12 +37,15 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from nibble_drake.analysis.gap.effects import EFFECTS
-from nibble_drake.analysis.gap.synth import OUTSIDE
+from nibble_drake.analysis.gap.checks.synth import OUTSIDE
+from nibble_drake.analysis.gap.fit.weights import usable
+from nibble_drake.analysis.gap.io.specs import parse_runs, spec_run
+from nibble_drake.analysis.gap.model.effects import EFFECTS
+from nibble_drake.analysis.gap.model.param_effects import effect_named
 from nibble_drake.progress import format_seconds
 
-__all__ = ["PARAM_TRUTHS", "acting_effects", "case_list", "diagnose_check",
-           "param_case_list", "run_case"]
+__all__ = ["PARAM_TRUTHS", "acting_effects", "case_list", "case_record", "diagnose_blind",
+           "diagnose_check", "param_case_list", "run_case", "score"]
 
 _STATE = {}
 
@@ -100,7 +103,7 @@ def _forward(vehicle, refit_friction=None):
     """The process's forward model (one for the synthesis and the diagnosis of a case, so
     truth and diagnosis have the same friction treatment); ``refit_friction`` None: the
     ForwardModel default."""
-    from nibble_drake.analysis.gap.forward import ForwardModel
+    from nibble_drake.analysis.gap.model.forward import ForwardModel
 
     key = (repr(vehicle), refit_friction)
     if _STATE.get("key") != key:
@@ -108,19 +111,6 @@ def _forward(vehicle, refit_friction=None):
         kw = {} if refit_friction is None else {"refit_friction": bool(refit_friction)}
         _STATE["forward"] = ForwardModel(vehicle, **kw)
     return _STATE["forward"]
-
-
-def _spec_run(k, spec):
-    """The metadata-only :class:`Run` of a ``--runs`` item (for predictions)."""
-    from nibble_drake.analysis.gap.runs import Imbalance, Run, Shaker
-
-    if spec.test == "modal":
-        return Run(name=f"run{k:02d}", test="modal", sample_rate_hz=1000.0,
-                   time=np.arange(2.0), channels={},
-                   shaker=Shaker(spec.shaker[1], spec.shaker[0]), rig=spec.rig)
-    return Run(name=f"run{k:02d}", test=spec.test, sample_rate_hz=1000.0,
-               time=np.arange(2.0), channels={}, speed_mph=spec.speed_mph,
-               imbalance=[Imbalance(w, m, a) for w, m, a in spec.weights])
 
 
 def acting_effects(vehicle, runs_spec="12", *, forward=None, duration_s=3.0,
@@ -137,16 +127,17 @@ def acting_effects(vehicle, runs_spec="12", *, forward=None, duration_s=3.0,
     Returns:
         (list of acting effect names, {skipped name: reason}).
     """
-    from nibble_drake.analysis.gap.forward import ForwardModel
-    from nibble_drake.analysis.gap.locate import GAP_FLOOR
-    from nibble_drake.analysis.gap.synth import parse_runs, truth_values
+    from nibble_drake.analysis.gap.checks.synth import truth_values
+    from nibble_drake.analysis.gap.fit.locate import GAP_FLOOR
+    from nibble_drake.analysis.gap.io.specs import parse_runs
+    from nibble_drake.analysis.gap.model.forward import ForwardModel
     from nibble_drake.params import SensorParams
     from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
 
     forward = forward or ForwardModel(vehicle)
     sensors = getattr(vehicle, "sensors", None) or SensorParams()
     n = max(int((duration_s - settle_s) * sample_rate_hz), 1)
-    runs = [_spec_run(k, s) for k, s in enumerate(parse_runs(runs_spec))]
+    runs = [spec_run(s, f"run{k:02d}") for k, s in enumerate(parse_runs(runs_spec))]
     nominal = [forward.predict(r) for r in runs]
     acting, skipped = [], {}
     for name, eff in EFFECTS.items():
@@ -156,7 +147,7 @@ def acting_effects(vehicle, runs_spec="12", *, forward=None, duration_s=3.0,
             p1 = forward.predict(r, effects=[(eff, values)])
             for c, v in p0.items():
                 noise = sensor_model(CHANNEL_SENSORS[c], sensors)[3] * (2.0 / n) ** 0.5
-                if abs(v[1]) <= 10 * noise or abs(p1[c][1]) == 0:
+                if not usable(v[1], noise) or abs(p1[c][1]) == 0:
                     continue
                 g = abs(np.log(p1[c][1] / v[1])) ** 2 + (abs(p1[c][2] - v[2]) / abs(v[1])) ** 2
                 sq.setdefault(c, []).append(g)
@@ -169,28 +160,47 @@ def acting_effects(vehicle, runs_spec="12", *, forward=None, duration_s=3.0,
     return acting, skipped
 
 
+def diagnose_blind(runs, truth, *, vehicle, forward, seed, screen_params=False):
+    """Write a case's runs and its key, delete the key, read the runs back with the
+    format's loader and diagnose them: the diagnosis never sees the truth (not even on
+    disk). Returns ``(result, wall seconds of the write-read-diagnose)``."""
+    from nibble_drake.analysis.gap.checks.synth import write_synth
+    from nibble_drake.analysis.gap.fit.diagnose import diagnose
+    from nibble_drake.analysis.gap.io.runs import load_runs
+
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="nibble-check-") as tmp:
+        write_synth(runs, truth, tmp)
+        os.remove(os.path.join(tmp, "truth.json"))  # blind: the key is not even on disk
+        result = diagnose(load_runs(tmp), vehicle=vehicle, forward=forward, seed=seed,
+                          screen_params=screen_params)
+    return result, time.perf_counter() - start
+
+
+def case_record(case, truth, result):
+    """The scored record of a case (:func:`score`'s input): the truth and what the
+    diagnosis named, where, and how far the gap shrank."""
+    return {"truth": case["effect"], "truth_subsystem": truth["subsystem"],
+            "in_library": truth["in_library"], "magnitude": case["magnitude"],
+            "named": result["effects"], "subsystem": result["location"]["subsystem"],
+            "shrink_fraction": result["shrink_fraction"],
+            "gap_before": result["gap_before"]["overall"],
+            "gap_after": result["gap_after"]["overall"]}
+
+
 def run_case(case, vehicle, runs_spec="12", refit_friction=None):
     """Synthesise, write, reload and diagnose one case (one forward model for both:
     ``refit_friction`` as :func:`_forward`); return the scored record."""
-    from nibble_drake.analysis.gap.diagnose import diagnose
-    from nibble_drake.analysis.gap.runs import load_runs
-    from nibble_drake.analysis.gap.synth import parse_runs, synth_runs, write_synth
+    from nibble_drake.analysis.gap.checks.synth import synth_runs
 
     forward = _forward(vehicle, refit_friction)
     specs = [r.rotated(case["angle_deg"]) for r in parse_runs(runs_spec)]
     runs, truth = synth_runs(effect=case["effect"], magnitude=case["magnitude"],
                              seed=case["seed"], runs=specs, vehicle=vehicle, forward=forward)
-    with tempfile.TemporaryDirectory(prefix="nibble-check-") as tmp:
-        write_synth(runs, truth, tmp)
-        os.remove(os.path.join(tmp, "truth.json"))  # blind: the key is not even on disk
-        loaded = load_runs(tmp)
-        result = diagnose(loaded, vehicle=vehicle, forward=forward, seed=case["seed"],
-                          screen_params=case.get("screen_params", False))
-    result.pop("_internal", None)
+    result, _ = diagnose_blind(runs, truth, vehicle=vehicle, forward=forward, seed=case["seed"],
+                               screen_params=case.get("screen_params", False))
     extra = {}
     if truth.get("parameter_truth"):
-        from nibble_drake.analysis.gap.param_effects import effect_named
-
         name = truth["effects"][0]
         fitted = result["parameters"].get(name, {}).get("scale")
         extra = {"truth_parameter": name, "truth_scale": truth["parameters"][name]["scale"],
@@ -198,12 +208,7 @@ def run_case(case, vehicle, runs_spec="12", refit_friction=None):
                  "named_subsystems": [effect_named(e).subsystem for e in result["effects"]
                                       if e != "unexplained"],
                  "screen_top": [r["name"] for r in result.get("parameter_screen", [])[:3]]}
-    return {**extra, "truth": case["effect"], "truth_subsystem": truth["subsystem"],
-            "in_library": truth["in_library"], "magnitude": case["magnitude"],
-            "named": result["effects"], "subsystem": result["location"]["subsystem"],
-            "shrink_fraction": result["shrink_fraction"],
-            "gap_before": result["gap_before"]["overall"],
-            "gap_after": result["gap_after"]["overall"]}
+    return {**extra, **case_record(case, truth, result)}
 
 
 def _worker(args):

@@ -5,7 +5,7 @@ or an effect outside the library: :data:`OUTSIDE`), plus nuisance the
 diagnosis must tolerate:
 
 * parameter scatter: the vehicle's named build tolerance
-  (:data:`~nibble_drake.analysis.gap.tolerance.TOLERANCES`: 3 % on rack mass, SW
+  (:data:`~nibble_drake.analysis.gap.model.tolerance.TOLERANCES`: 3 % on rack mass, SW
   inertia, torsion-bar stiffness, hydraulic damping, tire force transmission; applied
   to the linearised model by ``tolerance_hook``: exact for the linear steering, a gain
   for the tire);
@@ -15,12 +15,11 @@ diagnosis must tolerate:
   0.4 mph and wanders slowly (the wheel-angle channel records the true angle).
 
 Signals are order-1/2 sinusoids in the true wheel angle from the fast forward
-model, sampled at 1 kHz, written by :func:`~nibble_drake.analysis.gap.runs.write_run`
+model, sampled at 1 kHz, written by :func:`~nibble_drake.analysis.gap.io.runs.write_run`
 in the units of the issue (deg/s^2, deg/s, N, m/s^2, rad). The truth goes only
 to a separate key file (``truth.json``).
 """
 
-import dataclasses as dc
 import hashlib
 import json
 import math
@@ -28,29 +27,36 @@ from pathlib import Path
 
 import numpy as np
 
-from nibble_drake.analysis.gap.effects import EFFECTS
-from nibble_drake.analysis.gap.forward import MODEL_OUTPUTS, ForwardModel, PhaseReference
-from nibble_drake.analysis.gap.param_effects import (
+from nibble_drake.analysis.gap.io.runs import Imbalance, Run, Shaker, write_run
+from nibble_drake.analysis.gap.io.specs import DEFAULT_RUNS, parse_runs
+from nibble_drake.analysis.gap.model.effects import EFFECTS
+from nibble_drake.analysis.gap.model.forward import MODEL_OUTPUTS, ForwardModel, PhaseReference
+from nibble_drake.analysis.gap.model.param_effects import (
     PARAM_PREFIX,
     SCALE_BOUNDS,
     ParameterEffect,
     valid_parameter,
 )
-from nibble_drake.analysis.gap.runs import RIGS, Imbalance, Run, Shaker, write_run
-from nibble_drake.analysis.gap.tolerance import TOLERANCES, tolerance_hook
+from nibble_drake.analysis.gap.model.scaling import between
+from nibble_drake.analysis.gap.model.tolerance import scatter_hook
 from nibble_drake.errors import InputError
 from nibble_drake.files import atomic_write_bytes
 from nibble_drake.params import SensorParams
 from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
 from nibble_drake.units import MPH_TO_MPS
 
-__all__ = ["DEFAULT_RUNS", "OUTSIDE", "RUNS_SPEC_HELP", "RunSpec", "parse_runs", "synth_runs",
-           "time_domain_runs", "write_synth"]
+__all__ = ["OUTSIDE", "UNITS_OUT", "synth_runs", "truth_effects", "truth_values", "units_out",
+           "write_synth"]
 
-DEFAULT_RUNS = "12"
 UNITS_OUT = {"sw_angular_acceleration": "deg/s^2", "sw_angular_rate": "deg/s",
              "pinion_angular_rate": "deg/s", "knuckle_yaw_rate": "deg/s",
              "wheel_angle_left": "rad", "wheel_angle_right": "rad"}
+"""The units synthetic runs are written in (the rest: m/s^2 for accelerations, else N)."""
+
+
+def units_out(channels):
+    """``{channel: unit}`` synthetic runs write their ``channels`` in (:data:`UNITS_OUT`)."""
+    return {c: UNITS_OUT.get(c, "m/s^2" if "acceleration" in c else "N") for c in channels}
 
 
 class DaqDelay:
@@ -83,114 +89,7 @@ OUTSIDE = {"daq_delay": DaqDelay(), "excitation_error": ExcitationError()}
 """Truth effects outside the library (for diagnose-check: should come out 'unexplained')."""
 
 
-RUNS_SPEC_HELP = (
-    "N (N road runs 50-80 mph, left-wheel weights 28 g at 0 deg and 20 g at 120 deg) or a "
-    "comma list of items: road|shop:SPEED_MPH:MASS_G:ANGLE_DEG (left wheel), "
-    "road|shop:SPEED_MPH:WEIGHTS with WEIGHTS = L28@0, R28@180 or L28@0+R28@180 "
-    "(wheel L/R, grams @ degrees), modal:FREQ_HZ:FORCE_N[:RIG] (shaker at the outer tie-rod end; "
-    "RIG steering (default), vehicle_one_knuckle or axle)")
-"""The ``--runs`` grammar (docs/gap.md)."""
-
-
-@dc.dataclass(frozen=True)
-class RunSpec:
-    """One synthetic run: ``test``, ``speed_mph`` (None for modal), ``weights``
-    ((wheel, mass_g, angle_deg), ...), ``shaker`` ((frequency_hz, force_N) or None),
-    ``rig`` (modal: the test setup, runs.RIGS; None = the default, not written)."""
-
-    test: str
-    speed_mph: float | None
-    weights: tuple = ()
-    shaker: tuple | None = None
-    rig: str | None = None
-
-    def rotated(self, deg):
-        """The same run with every weight angle turned by ``deg``."""
-        return dc.replace(self, weights=tuple((w, m, (a + deg) % 360) for w, m, a in
-                                              self.weights))
-
-    def spec(self):
-        """This run as a ``--runs`` item."""
-        if self.test == "modal":
-            rig = f":{self.rig}" if self.rig else ""
-            return f"modal:{self.shaker[0]:g}:{self.shaker[1]:g}{rig}"
-        w = "+".join(f"{'L' if wh == 'left' else 'R'}{m:g}@{a:g}" for wh, m, a in self.weights)
-        return f"{self.test}:{self.speed_mph:g}:{w}"
-
-
-def _num(text, item):
-    try:
-        x = float(text)
-    except ValueError:
-        raise InputError(f"--runs: expected a number, got {text!r} in {item!r}") from None
-    if not math.isfinite(x):
-        raise InputError(f"--runs: expected a finite number, got {text!r} in {item!r}")
-    return x
-
-
-def parse_runs(spec):
-    """``--runs`` -> list of :class:`RunSpec` (grammar: :data:`RUNS_SPEC_HELP`)."""
-    spec = str(spec).strip()
-    if spec.isdigit():
-        n = int(spec)
-        if n < 2:
-            raise InputError(f"--runs: expected at least 2 runs, got {n}")
-        first = (n + 1) // 2
-        out = [RunSpec("road", float(s), (("left", 28.0, 0.0),))
-               for s in np.linspace(50, 80, first)]
-        out += [RunSpec("road", float(s), (("left", 20.0, 120.0),))
-                for s in np.linspace(52.5, 77.5, n - first)]
-        return out
-    out = []
-    for item in spec.split(","):
-        item = item.strip()
-        parts = item.split(":")
-        if parts[0] == "modal":
-            if len(parts) not in (3, 4):
-                raise InputError(f"--runs: expected modal:FREQ_HZ:FORCE_N[:RIG], got {item!r}")
-            f, force = _num(parts[1], item), _num(parts[2], item)
-            if not 1 <= f <= 100 or force <= 0:
-                raise InputError(f"--runs: expected a shaker frequency 1-100 Hz and a force "
-                                 f"> 0 N in {item!r}")
-            rig = parts[3].strip().lower() if len(parts) == 4 else None
-            if rig is not None and rig not in RIGS:
-                raise InputError(f"--runs: expected a rig {', '.join(RIGS)}, got "
-                                 f"{parts[3]!r} in {item!r}")
-            out.append(RunSpec("modal", None, (), (f, force), rig))
-            continue
-        if parts[0] not in ("road", "shop") or len(parts) not in (3, 4):
-            raise InputError(f"--runs: expected N or items {RUNS_SPEC_HELP.split(' or a ')[1]}"
-                             f", got {item!r}")
-        speed = _num(parts[1], item)
-        if len(parts) == 4:
-            weights = [("left", _num(parts[2], item), _num(parts[3], item))]
-        else:
-            weights = []
-            for w in parts[2].split("+"):
-                w = w.strip()
-                if len(w) < 2 or w[0].upper() not in "LR" or "@" not in w:
-                    raise InputError(f"--runs: expected weights like L28@0+R28@180, got "
-                                     f"{parts[2]!r} in {item!r}")
-                mass, angle = w[1:].split("@", 1)
-                weights.append(("left" if w[0].upper() == "L" else "right",
-                                _num(mass, item), _num(angle, item)))
-            if len({wh for wh, _, _ in weights}) != len(weights):
-                raise InputError(f"--runs: one weight per wheel in {item!r}")
-        if not 5 <= speed <= 120 or any(m <= 0 for _, m, _ in weights):
-            raise InputError(f"--runs: expected speed 5-120 mph and mass > 0 g in {item!r}")
-        out.append(RunSpec(parts[0], speed, tuple(weights)))
-    return out
-
-
-def _scatter_hook(rng, scale):
-    """A core -> core function applying parameter scatter to the linearised model: relative
-    deviations of the named build tolerance (tolerance.TOLERANCES), each drawn from
-    N(0, ``scale`` x its sigma / 0.03) (``scale`` 0.03 = the tolerance itself)."""
-    e = {k: rng.normal(0.0, scale * t.sigma / 0.03) for k, t in TOLERANCES.items()}
-    return tolerance_hook(e), e
-
-
-def _truth_effects(name):
+def truth_effects(name):
     """The truth's effects: ``"none"``, one name, or names joined by ``+``; a parameter
     change is ``param:NAME=SCALE`` (NAME a dotted vehicle-file key, SCALE the factor,
     0.25-4; ``param:NAME`` alone: 0.5)."""
@@ -240,10 +139,7 @@ def truth_values(effect, magnitude):
         nominal = {"scale": 1.0, "phase_deg": 0.0}
     vals = {}
     for k, v in effect.synth_magnitude.items():
-        if k in getattr(effect, "log_parameters", ()):  # a scale factor: in log scale
-            x = nominal[k] * (v / nominal[k]) ** magnitude
-        else:
-            x = nominal.get(k, 0.0) + magnitude * (v - nominal.get(k, 0.0))
+        x = between(effect, k, nominal.get(k, 0.0), v, magnitude)  # log for a scale factor
         if hasattr(effect, "bounds") and k in effect.bounds:
             x = float(np.clip(x, *effect.bounds[k]))
         vals[k] = x
@@ -259,11 +155,11 @@ def synth_runs(*, effect="none", magnitude=1.0, seed=0, runs=DEFAULT_RUNS, vehic
         (list of :class:`Run`, truth dict).
     """
     rng = np.random.default_rng(seed)
-    effs = _truth_effects(effect)
+    effs = truth_effects(effect)
     values = {e.name: (truth_values_override or {}).get(e.name) or truth_values(e, magnitude)
               for e in effs}
     forward = forward or ForwardModel(vehicle)
-    hook, scatter_draw = _scatter_hook(rng, scatter)
+    hook, scatter_draw = scatter_hook(rng, scatter)
     sensors = vehicle.sensors if hasattr(vehicle, "sensors") else SensorParams()
     gain_scatter = {c: 1.0 + rng.normal(0.0, 0.01) for c in MODEL_OUTPUTS}
     out = []
@@ -328,7 +224,7 @@ def _synth_one(k, spec, forward, effs, values, hook, gain_scatter, sensors, rng,
                                + np.real(p2 * np.exp(2j * theta)))
         y += rng.normal(0.0, noise, t.size) + rng.normal(0.0, 0.05 * noise + 1e-9)
         channels[c] = y
-    units = {c: UNITS_OUT.get(c, "m/s^2" if "acceleration" in c else "N") for c in channels}
+    units = units_out(channels)
     return Run(name=f"run{k:02d}", test=spec.test, sample_rate_hz=sample_rate_hz, time=t,
                channels=channels, units=units,
                speed_mph=None if spec.speed_mph is None else round(spec.speed_mph, 3),
@@ -350,57 +246,3 @@ def write_synth(runs, truth, out):
                        lambda fh: fh.write((json.dumps(truth, indent=2, default=float)
                                             + "\n").encode()))
     return paths
-
-
-
-_TD_NAMES = {"uca_acceleration_x_left": "uca_acceleration_x",
-             "uca_acceleration_y_left": "uca_acceleration_y",
-             "lca_acceleration_x_left": "lca_acceleration_x",
-             "lca_acceleration_y_left": "lca_acceleration_y",
-             "knuckle_yaw_rate_left": "knuckle_yaw_rate"}
-
-
-def time_domain_runs(*, vehicle, speeds_mph, mass_g=28.0, angle_deg=0.0, weights=None,
-                     friction="linear", duration_s=2.5, settle_s=1.5, seed=0, accuracy=1e-5):
-    """Slow: measured-like runs from the Drake time domain (the nominal vehicle itself).
-
-    Each run is :func:`~nibble_drake.analysis.time_domain.vehicle_run.simulate_vehicle` of the front
-    axle with wheel weights ``weights`` (``[(wheel, grams, deg)]``, default ``mass_g`` at
-    ``angle_deg`` on the left rim) logged at 1 kHz, every channel passed through its
-    sensor model with noise (:func:`~nibble_drake.systems.sensors.apply_sensor`), the
-    first ``settle_s`` cut. Both wheel angles are logged (the marks coincide).
-    """
-    from nibble_drake.analysis.time_domain.vehicle_run import simulate_vehicle
-    from nibble_drake.params import Nonuniformity
-    from nibble_drake.systems.sensors import apply_sensor
-
-    weights = list(weights or [("left", mass_g, angle_deg)])
-    rng = np.random.default_rng(seed)
-    sensors = vehicle.sensors
-    out = []
-    for k, speed in enumerate(speeds_mph):
-        nu = {side: Nonuniformity() for side in ("left", "right")}
-        for wheel, m, a in weights:
-            nu[wheel] = Nonuniformity(rim_mass=m * 1e-3, rim_angle=math.radians(a))
-        sim = simulate_vehicle(vehicle, model="axle", speed=speed * MPH_TO_MPS,
-                               condition="road", friction=friction, duration=duration_s,
-                               settle_s=settle_s, accuracy=accuracy, nonuniformity=nu)
-        raw = sim.scalar_channels()
-        t = np.asarray(sim.time)
-        keep = t >= t[0] + settle_s
-        channels = {w: np.asarray(raw[w])[keep] for w in ("wheel_angle_left",
-                                                           "wheel_angle_right") if w in raw}
-        for name, y in raw.items():
-            c = _TD_NAMES.get(name, name)
-            if c not in MODEL_OUTPUTS:
-                continue
-            meas = apply_sensor(t, y, CHANNEL_SENSORS[c], sensors, rng)
-            channels[c] = meas[keep]
-        tt = t[keep] - t[keep][0]
-        units = {c: UNITS_OUT.get(c, "m/s^2" if "acceleration" in c else "N")
-                 for c in channels}
-        out.append(Run(name=f"td{k:02d}", test="road", sample_rate_hz=1.0 / np.mean(np.diff(tt)),
-                       time=tt, channels=channels, units=units, speed_mph=float(speed),
-                       imbalance=[Imbalance(w, m, a) for w, m, a in weights],
-                       notes=f"synthetic, Drake time domain (axle), friction {friction}"))
-    return out

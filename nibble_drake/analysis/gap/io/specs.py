@@ -1,0 +1,136 @@
+"""The ``--runs`` grammar: one planned or synthetic run as a :class:`RunSpec`.
+
+A run spec names a test (``road``/``shop`` at a speed with wheel weights, or ``modal`` at a
+shaker frequency and force on a rig), nothing measured. :func:`parse_runs` reads the
+grammar of ``synth-measured --runs``, ``diagnose-check --runs`` and the test plan
+(:data:`RUNS_SPEC_HELP`, docs/gap.md); :func:`spec_run` turns a spec into the metadata-only
+:class:`~nibble_drake.analysis.gap.io.runs.Run` the forward model predicts. Speeds in mph,
+masses in g and angles in deg at this edge (the grammar's units); frequencies in Hz, forces
+in N.
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+from nibble_drake.analysis.gap.io.runs import RIGS, Imbalance, Run, Shaker
+from nibble_drake.errors import InputError
+
+__all__ = ["DEFAULT_RUNS", "RUNS_SPEC_HELP", "RunSpec", "parse_runs", "spec_run"]
+
+DEFAULT_RUNS = "12"
+"""The default ``--runs``: 12 road runs 50-80 mph (docs/gap.md)."""
+
+
+RUNS_SPEC_HELP = (
+    "N (N road runs 50-80 mph, left-wheel weights 28 g at 0 deg and 20 g at 120 deg) or a "
+    "comma list of items: road|shop:SPEED_MPH:MASS_G:ANGLE_DEG (left wheel), "
+    "road|shop:SPEED_MPH:WEIGHTS with WEIGHTS = L28@0, R28@180 or L28@0+R28@180 "
+    "(wheel L/R, grams @ degrees), modal:FREQ_HZ:FORCE_N[:RIG] (shaker at the outer tie-rod end; "
+    "RIG steering (default), vehicle_one_knuckle or axle)")
+"""The ``--runs`` grammar (docs/gap.md)."""
+
+
+@dc.dataclass(frozen=True)
+class RunSpec:
+    """One synthetic run: ``test``, ``speed_mph`` (None for modal), ``weights``
+    ((wheel, mass_g, angle_deg), ...), ``shaker`` ((frequency_hz, force_N) or None),
+    ``rig`` (modal: the test setup, runs.RIGS; None = the default, not written)."""
+
+    test: str
+    speed_mph: float | None
+    weights: tuple = ()
+    shaker: tuple | None = None
+    rig: str | None = None
+
+    def rotated(self, deg):
+        """The same run with every weight angle turned by ``deg``."""
+        return dc.replace(self, weights=tuple((w, m, (a + deg) % 360) for w, m, a in
+                                              self.weights))
+
+    def spec(self):
+        """This run as a ``--runs`` item."""
+        if self.test == "modal":
+            rig = f":{self.rig}" if self.rig else ""
+            return f"modal:{self.shaker[0]:g}:{self.shaker[1]:g}{rig}"
+        w = "+".join(f"{'L' if wh == 'left' else 'R'}{m:g}@{a:g}" for wh, m, a in self.weights)
+        return f"{self.test}:{self.speed_mph:g}:{w}"
+
+
+def _num(text, item):
+    try:
+        x = float(text)
+    except ValueError:
+        raise InputError(f"--runs: expected a number, got {text!r} in {item!r}") from None
+    if not math.isfinite(x):
+        raise InputError(f"--runs: expected a finite number, got {text!r} in {item!r}")
+    return x
+
+
+def parse_runs(spec):
+    """``--runs`` -> list of :class:`RunSpec` (grammar: :data:`RUNS_SPEC_HELP`)."""
+    spec = str(spec).strip()
+    if spec.isdigit():
+        n = int(spec)
+        if n < 2:
+            raise InputError(f"--runs: expected at least 2 runs, got {n}")
+        first = (n + 1) // 2
+        out = [RunSpec("road", float(s), (("left", 28.0, 0.0),))
+               for s in np.linspace(50, 80, first)]
+        out += [RunSpec("road", float(s), (("left", 20.0, 120.0),))
+                for s in np.linspace(52.5, 77.5, n - first)]
+        return out
+    out = []
+    for item in spec.split(","):
+        item = item.strip()
+        parts = item.split(":")
+        if parts[0] == "modal":
+            if len(parts) not in (3, 4):
+                raise InputError(f"--runs: expected modal:FREQ_HZ:FORCE_N[:RIG], got {item!r}")
+            f, force = _num(parts[1], item), _num(parts[2], item)
+            if not 1 <= f <= 100 or force <= 0:
+                raise InputError(f"--runs: expected a shaker frequency 1-100 Hz and a force "
+                                 f"> 0 N in {item!r}")
+            rig = parts[3].strip().lower() if len(parts) == 4 else None
+            if rig is not None and rig not in RIGS:
+                raise InputError(f"--runs: expected a rig {', '.join(RIGS)}, got "
+                                 f"{parts[3]!r} in {item!r}")
+            out.append(RunSpec("modal", None, (), (f, force), rig))
+            continue
+        if parts[0] not in ("road", "shop") or len(parts) not in (3, 4):
+            raise InputError(f"--runs: expected N or items {RUNS_SPEC_HELP.split(' or a ')[1]}"
+                             f", got {item!r}")
+        speed = _num(parts[1], item)
+        if len(parts) == 4:
+            weights = [("left", _num(parts[2], item), _num(parts[3], item))]
+        else:
+            weights = []
+            for w in parts[2].split("+"):
+                w = w.strip()
+                if len(w) < 2 or w[0].upper() not in "LR" or "@" not in w:
+                    raise InputError(f"--runs: expected weights like L28@0+R28@180, got "
+                                     f"{parts[2]!r} in {item!r}")
+                mass, angle = w[1:].split("@", 1)
+                weights.append(("left" if w[0].upper() == "L" else "right",
+                                _num(mass, item), _num(angle, item)))
+            if len({wh for wh, _, _ in weights}) != len(weights):
+                raise InputError(f"--runs: one weight per wheel in {item!r}")
+        if not 5 <= speed <= 120 or any(m <= 0 for _, m, _ in weights):
+            raise InputError(f"--runs: expected speed 5-120 mph and mass > 0 g in {item!r}")
+        out.append(RunSpec(parts[0], speed, tuple(weights)))
+    return out
+
+
+
+
+def spec_run(spec, name="planned", sample_rate_hz=1000.0):
+    """The metadata-only :class:`Run` of a :class:`RunSpec` (what the forward model needs
+    to predict it: test, speed, weights or shaker, rig; no channels)."""
+    if spec.test == "modal":
+        f, force = spec.shaker
+        return Run(name=name, test="modal", sample_rate_hz=sample_rate_hz,
+                   time=np.arange(2.0), channels={}, shaker=Shaker(force, f), rig=spec.rig)
+    return Run(name=name, test=spec.test, sample_rate_hz=sample_rate_hz, time=np.arange(2.0),
+               channels={}, speed_mph=spec.speed_mph,
+               imbalance=[Imbalance(w, m, a) for w, m, a in spec.weights])

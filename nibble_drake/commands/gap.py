@@ -56,7 +56,7 @@ def _synth(args):
     previous = _previous_data_set(Path(args.out), force=args.force)
     vehicle = vehicle_from_args(args)
     runs, truth = synth_runs(effect=args.effect, magnitude=magnitude, seed=seed,
-                             runs=args.runs, vehicle=vehicle)
+                             runs=args.runs, vehicle=vehicle, faults=args.fault)
     for old in previous:  # --force: the old data set goes whole, just before the new one
         old.unlink(missing_ok=True)
     out = out_dir(args)
@@ -279,6 +279,7 @@ def check_text(result):
 
 def register(sub):
     """Add ``synth-measured``, ``diagnose``, ``plan`` and ``diagnose-check``."""
+    from nibble_drake.analysis.gap.checks.faults import FAULT_SPEC_HELP, parse_faults
     from nibble_drake.analysis.gap.checks.synth import OUTSIDE
     from nibble_drake.analysis.gap.io.specs import DEFAULT_RUNS, RUNS_SPEC_HELP, parse_runs
 
@@ -297,6 +298,9 @@ def register(sub):
                    help="random seed (integer >= 0)")
     p.add_argument("--runs", default=DEFAULT_RUNS, type=spec_type(parse_runs, "--runs"),
                    help=RUNS_SPEC_HELP)
+    p.add_argument("--fault", default=None, metavar="KIND[:ARG][,...]",
+                   type=spec_type(parse_faults, "--fault"),
+                   help=FAULT_SPEC_HELP + " (default none; the faults go to truth.json)")
     p.add_argument("--force", action="store_true",
                    help="replace a data set already in --out DIR (its runs and truth.json) "
                         "whole; without it such a directory is refused")

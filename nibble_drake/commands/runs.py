@@ -1,6 +1,8 @@
 """``nibble-drake runs check|orders``: validate measured runs, and their wheel orders.
 
-``check`` loads each run (docs/measured-data.md) and reports what it holds;
+``check`` loads each run (docs/measured-data.md) and reports what it holds, with the
+model-free data-quality warnings of each (clipping, dropouts, spikes, time stamps, wheel
+angles, order content: :mod:`~nibble_drake.analysis.gap.io.quality`; still exit 0);
 ``orders`` extracts the first and second wheel order (amplitude and phase) of
 every channel on the settled part, by angle-domain tracking when a wheel-angle
 channel is present, otherwise at the wheel frequency implied by ``speed_mph``
@@ -9,6 +11,7 @@ and the vehicle's rolling radius; a modal run is fitted at the shaker frequency.
 
 import math
 
+from nibble_drake.analysis.gap.io.quality import data_quality, format_warning
 from nibble_drake.analysis.gap.io.runs import CHANNELS, SI_UNITS, load_runs
 from nibble_drake.analysis.signals import harmonic_fit, order_amplitudes
 from nibble_drake.commands.common import (
@@ -24,19 +27,24 @@ from nibble_drake.progress import Progress
 from nibble_drake.units import wheel_frequency_hz
 
 
-def _summary(run):
+def _summary(run, quality):
     return {"name": run.name, "path": str(run.source), "test": run.test,
             "speed_mph": run.speed_mph, "sample_rate_hz": run.sample_rate_hz,
             "samples": int(run.time.size), "duration_s": run.duration_s,
-            "channels": dict(run.units), "warnings": list(run.warnings)}
+            "channels": dict(run.units), "warnings": list(run.warnings), "quality": quality}
 
 
 def _check(args):
     runs = load_runs(args.paths)
-    result = {"ok": True, "count": len(runs), "runs": [_summary(r) for r in runs]}
+    quality = [data_quality(r) for r in runs]  # model-free: warnings, never an error
+    result = {"ok": True, "count": len(runs),
+              "runs": [_summary(r, q) for r, q in zip(runs, quality, strict=True)],
+              "warnings": [w for q in quality for w in q]}
     lines = [f"{r.source}: ok ({r.test}, {len(r.channels)} channels, "
              f"{r.duration_s:.3g} s at {r.sample_rate_hz:g} Hz)"
-             + "".join(f"\n  warning: {w}" for w in r.warnings) for r in runs]
+             + "".join(f"\n  warning: {w}" for w in r.warnings)
+             + "".join(f"\n  warning: {format_warning(w)}" for w in q)
+             for r, q in zip(runs, quality, strict=True)]
     return result, "\n".join(lines)
 
 
@@ -111,8 +119,10 @@ def register(sub):
     rsub.required = True
     check = rsub.add_parser("check", help="validate measured runs",
                             description="Load and validate runs (files or directories); "
-                                        "exit 0 when all are valid, 2 with one line naming "
-                                        "the file and the problem otherwise.")
+                                        "exit 0 when all are valid (data-quality warnings "
+                                        "included: clipping, dropout, spike, time, "
+                                        "wheel_angle, no_order_content), 2 with one line "
+                                        "naming the file and the problem otherwise.")
     check.add_argument("paths", metavar="PATH", nargs="+", type=path_type("PATH"),
                        help="NAME.json, NAME.csv, NAME.mat or a directory of runs")
     add_json(check)

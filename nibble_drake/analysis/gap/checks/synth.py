@@ -16,8 +16,10 @@ diagnosis must tolerate:
 
 Signals are order-1/2 sinusoids in the true wheel angle from the fast forward
 model, sampled at 1 kHz, written by :func:`~nibble_drake.analysis.gap.io.runs.write_run`
-in the units of the issue (deg/s^2, deg/s, N, m/s^2, rad). The truth goes only
-to a separate key file (``truth.json``).
+in the units of the issue (deg/s^2, deg/s, N, m/s^2, rad). Measurement faults
+(``faults``: polarity, unit confusion, swapped channels, DAQ delay, dropout, clipping;
+:mod:`~.faults`) act on the logged channels after all this, with draws of their own. The
+truth goes only to a separate key file (``truth.json``).
 """
 
 import hashlib
@@ -27,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nibble_drake.analysis.gap.checks.faults import apply_faults, parse_faults
 from nibble_drake.analysis.gap.io.runs import Imbalance, Run, Shaker, write_run
 from nibble_drake.analysis.gap.io.specs import DEFAULT_RUNS, parse_runs
 from nibble_drake.analysis.gap.model.effects import EFFECTS
@@ -148,12 +151,19 @@ def truth_values(effect, magnitude):
 
 def synth_runs(*, effect="none", magnitude=1.0, seed=0, runs=DEFAULT_RUNS, vehicle,
                forward=None, duration_s=3.0, sample_rate_hz=1000.0, scatter=0.03,
-               truth_values_override=None):
+               truth_values_override=None, faults=None):
     """Synthetic runs and their truth.
+
+    ``faults`` (a ``--fault`` string, :data:`~.faults.FAULT_SPEC_HELP`, or None) are applied
+    to the logged channels after the physical synthesis, drawn from their own generator
+    (``default_rng([seed, 7])``: the physical draws are those without faults); the truth's
+    ``faults`` holds their records (empty without).
 
     Returns:
         (list of :class:`Run`, truth dict).
     """
+    fault_list = (parse_faults(faults) if isinstance(faults, str) else list(faults)) \
+        if faults else []  # a bad --fault before any work
     rng = np.random.default_rng(seed)
     effs = truth_effects(effect)
     values = {e.name: (truth_values_override or {}).get(e.name) or truth_values(e, magnitude)
@@ -173,7 +183,9 @@ def synth_runs(*, effect="none", magnitude=1.0, seed=0, runs=DEFAULT_RUNS, vehic
              "subsystems": [e.subsystem for e in effs],
              "in_library": all(e.name in EFFECTS for e in effs) and bool(effs),
              "parameter_truth": any(getattr(e, "is_parameter", False) for e in effs),
-             "scatter": scatter_draw}
+             "scatter": scatter_draw, "faults": []}
+    if fault_list:
+        out, truth["faults"] = apply_faults(out, fault_list, np.random.default_rng([seed, 7]))
     return out, truth
 
 
@@ -236,7 +248,8 @@ def write_synth(runs, truth, out):
     """Write runs (NAME.json + NAME.csv) and ``truth.json`` (the key) into ``out``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    key = json.dumps([truth, [r.name for r in runs]], sort_keys=True, default=float)
+    keyed = {k: v for k, v in truth.items() if k != "faults" or v}  # no faults: id as before
+    key = json.dumps([keyed, [r.name for r in runs]], sort_keys=True, default=float)
     data_set = "synth-" + hashlib.sha256(key.encode()).hexdigest()[:12]
     for r in runs:  # one data set: the readers refuse a directory that mixes two
         r.data_set = data_set

@@ -29,6 +29,7 @@ import time
 import numpy as np
 
 from nibble_drake.analysis.gap.fit import nuisance as tol
+from nibble_drake.analysis.gap.fit.faults import fault_text, find_delay, find_faults
 from nibble_drake.analysis.gap.fit.features import band_comparison, run_features, skip_reason
 from nibble_drake.analysis.gap.fit.intervals import parameter_intervals
 from nibble_drake.analysis.gap.fit.locate import (
@@ -55,6 +56,7 @@ from nibble_drake.analysis.gap.fit.selection import (
     starts,
 )
 from nibble_drake.analysis.gap.fit.weights import FIT_FLOOR, residual_vector
+from nibble_drake.analysis.gap.io.quality import data_quality, format_warning
 from nibble_drake.analysis.gap.model.effects import EFFECTS
 from nibble_drake.analysis.gap.model.forward import ForwardModel
 from nibble_drake.analysis.gap.model.param_effects import effect_named
@@ -125,18 +127,24 @@ def diagnosis_of(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, see
         gap_after, shrink_fraction, ... as the ``diagnose`` command prints).
     """
     say = progress or (lambda _msg: None)
+    radius = vehicle.tire.rolling_radius
+    quality = [w for r in runs for w in data_quality(r, rolling_radius=radius)]  # model-free
     names = list(EFFECTS) if not effects else list(effects)
     library = [effect_named(nm) for nm in names]
     forward = forward or ForwardModel(vehicle)
     if screen_params or any(e.is_parameter for e in library):
         forward = ParamForwardModel.wrap(forward)  # fast re-linearisation (param_forward)
     features, skipped = _usable_features(runs, vehicle, settle_s)
+    faults, features = _measurement_faults(features, forward, say)
     st = _State(problem=FitProblem(features, forward, tolerance=tolerance), say=say,
                 rng=np.random.default_rng(seed))
     say(f"diagnose: {len(features)} runs, nominal model")
     _nominal(st)
     st.warnings = [f"skipped run {nm}: {why}" for nm, why in skipped]
     st.warnings += [w for f in features for w in f.warnings]
+    st.warnings += [f"data quality: {format_warning(w, with_run=True)}" for w in quality]
+    st.data_quality = quality
+    st.faults = faults
     st.folds = folds_of(features)
     if st.folds is None:
         st.warnings.append("one condition only: held-out scores are in-sample")
@@ -176,6 +184,8 @@ class _State:
     fitted: dict = dc.field(default_factory=dict)
     significant_gap: bool = False
     tolerance_info: dict = None
+    data_quality: list = dc.field(default_factory=list)
+    faults: list = dc.field(default_factory=list)
 
     @property
     def all_idx(self):
@@ -186,6 +196,18 @@ class _State:
         the bootstrap resamples (over runs)."""
         _, _, shr = bootstrap(sq_old, sq_new, self.rng)
         return float(np.mean(shr > step * 0.5)) >= 0.95
+
+
+def _measurement_faults(features, forward, say):
+    """The measurement faults of the runs (fit/faults.py) on the nominal model's phasors,
+    and the features with them corrected (unchanged when there is none)."""
+    nominal = FitProblem(features, forward, tolerance=False)
+    idx = list(range(len(features)))
+    faults, fixed = find_faults(features,
+                                lambda feats: nominal.with_features(feats).predictions(idx, []))
+    for f in faults:
+        say(f"diagnose: {fault_text(f)}")
+    return faults, fixed
 
 
 def _usable_features(runs, vehicle, settle_s):
@@ -398,7 +420,16 @@ def _result(st):
         "runs": [f.name for f in features],
         "folds": [[features[i].name for i in fold] for fold in st.folds],
         "warnings": st.warnings,
+        "data_quality": st.data_quality,
     }
+    if not selected or partial:  # a delay only where no effect explains the gap
+        delay = find_delay(features, lambda feats: st.problem.predictions(st.all_idx, []))
+        st.faults += [delay] if delay is not None else []
+    result["measurement_faults"] = [f.to_dict() for f in st.faults]
+    if st.faults:
+        result["warnings"] = [fault_text(f) + ("; the diagnosis is on the corrected data"
+                                               if f.fault != "delay" else "")
+                              for f in st.faults] + result["warnings"]
     if st.screen is not None:
         result["parameter_screen"] = st.screen
         result["parameter_screen_skipped"] = st.screen_skipped

@@ -10,6 +10,7 @@ out as nuisance (:mod:`~nibble_drake.analysis.gap.fit.nuisance`). :func:`squared
 net of the noise, dimensionless) over runs and channels.
 """
 
+import copy
 import math
 
 import numpy as np
@@ -62,6 +63,13 @@ class FitProblem:
             {c: np.array([v[0], v[2]]) for c, v in r.items()}
             for r in self.ratios(idx, [], core_hook=hook)]) if tolerance else None,
             (FIT_FLOOR, FIT_FLOOR_2))
+
+    def with_features(self, features):
+        """This problem (forward model, masks, friction offsets, nuisance) over other
+        features of the same runs (e.g. with measurement faults corrected)."""
+        other = copy.copy(self)
+        other.features = features
+        return other
 
     def _nominal_offset(self, i):
         """The unknown wheel offset of run i fitted under the nominal model with the friction

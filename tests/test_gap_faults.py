@@ -131,3 +131,17 @@ def test_a_daq_delay_is_named_where_no_effect_explains_it(vehicle, stuck):
     assert "not corrected" in " ".join(res["warnings"])
     filt = _diagnose(vehicle, stuck, "sensor_filter")
     assert filt["effects"] == ["sensor_filter"] and filt["measurement_faults"] == []
+
+
+def test_the_verdict_says_what_looks_wrong_and_what_was_done(vehicle, stuck, tmp_path):
+    from nibble_drake.analysis.gap.report.verdict import verdict_lines
+    from nibble_drake.commands.gap import diagnose_text
+
+    res = _diagnose(vehicle, stuck, "steering_dissipation", _reverse("tie_rod_force_right"))
+    first = verdict_lines(res)[0]
+    assert first.startswith("tie_rod_force_right looks reversed (")
+    assert "deg off the model on 8 of 8 runs" in first
+    assert first.endswith("corrected (sign reversed); the diagnosis below is on the "
+                          "corrected data")
+    text = diagnose_text(res)
+    assert text[0] == first and text[1].startswith("where:")

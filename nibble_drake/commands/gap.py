@@ -232,11 +232,11 @@ def diagnose_text(result):
     """``diagnose``'s summary: the verdict (where; each effect with its parameters, their
     90 % intervals, the channels and speeds where it acts; how far the gap shrinks), the
     gap's location when no effect is named, then the ranking's head."""
-    from nibble_drake.analysis.gap.report.verdict import verdict_lines
+    from nibble_drake.analysis.gap.report.verdict import fault_lines, verdict_lines
 
     text = verdict_lines(result)
-    if not result.get("location", {}).get("gaps"):
-        text.insert(1, location_text(result["location"]))
+    if not result.get("location", {}).get("gaps"):  # after the faults and the where line
+        text.insert(len(fault_lines(result)) + 1, location_text(result["location"]))
     text.append("ranking:")
     return text
 

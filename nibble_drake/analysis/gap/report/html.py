@@ -16,6 +16,7 @@ from pathlib import Path
 from nibble_drake.analysis.gap.report.verdict import (
     CHANNEL_LABELS,
     effect_lines,
+    fault_lines,
     how_far_line,
     where_line,
 )
@@ -76,7 +77,9 @@ def _verdict(result):
         head = "No significant gap between the model and the runs: no effect is needed."
     else:
         head = "The gap is <b>unexplained</b>: no effect of the library shrinks it enough."
-    parts = [f"<p>{head}</p>", f"<p>{_e(_cap(where_line(result)))}.</p>"]
+    parts = [f"<p>{head}</p>"] + [f"<p><b>{_e(_cap(line))}</b></p>"
+                                  for line in fault_lines(result)]
+    parts.append(f"<p>{_e(_cap(where_line(result)))}.</p>")
     for name, details in effect_lines(result, max_channels=20):
         items = "".join(f"<li>{_e(d)}</li>" for d in details)
         parts.append(f'<div class="effect"><b>{_e(name)}</b><ul>{items}</ul></div>')

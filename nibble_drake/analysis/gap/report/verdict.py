@@ -154,10 +154,37 @@ def how_far_line(result):
     return text
 
 
+_FAULT_WORDS = {"polarity": "looks reversed", "unit": "looks mislabelled",
+                "swap": "look swapped", "delay": "lag by a DAQ delay"}
+
+
+def fault_lines(result):
+    """One line per measurement fault (``measurement_faults``) and data-quality warning
+    (``data_quality``), as an engineer would say it: what looks wrong, the evidence, and
+    what was done about it."""
+    lines = []
+    for f in result.get("measurement_faults") or []:
+        who = " and ".join(f["channel"].split("+")) if f["fault"] == "swap" else (
+            "all channels" if f["fault"] == "delay" else f["channel"])
+        what = _FAULT_WORDS.get(f["fault"], f["fault"])
+        if f["fault"] == "unit":
+            what += f" ({f.get('confusion')})"
+        done = ("not corrected (named only: no effect explains the gap)" if f["fault"] ==
+                "delay" else f"corrected ({f['correction']}); the diagnosis below is on the "
+                "corrected data")
+        lines.append(f"{who} {what} ({f['evidence']}): {done}")
+    for w in result.get("data_quality") or []:
+        span = w.get("span_s")
+        when = f" {span[0]:.2f}-{span[1]:.2f} s" if span else ""
+        lines.append(f"data quality: {w['kind']} in {w['run']} {w['channel'] or ''}{when}"
+                     f" ({w.get('detail', '')})")
+    return lines
+
+
 def verdict_lines(result):
     """The verdict as lines of plain text (``diagnose`` without ``--json``)."""
     effects = [e for e in result.get("effects", []) if e != "unexplained"]
-    lines = [where_line(result)]
+    lines = fault_lines(result) + [where_line(result)]
     if effects:
         lines.append(f"effects: {', '.join(effects)}")
     elif result.get("partial_effects"):

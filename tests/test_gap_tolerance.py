@@ -159,3 +159,31 @@ def test_refit_truth_and_diagnosis_with_the_same_friction_treatment(vehicle):
     assert _forward(vehicle, True).refit_friction is True
     assert _forward(vehicle, False).refit_friction is False
     assert _forward(vehicle).refit_friction is True  # the default: the Iwan vehicle refits
+
+
+@pytest.mark.slow
+def test_a_held_out_run_gets_the_tolerance_exactly_not_linearised_on_the_nominal(vehicle):
+    """The tie-rod stiffness halved (the default 12 runs, seed 3): its own effect's held-out
+    gap with the build tolerance as nuisance is at the noise (measured 0.042; without the
+    nuisance 0.069). The nuisance fitted on one fold reaches the other fold's runs as the
+    exact core transform of the changed vehicle; linearised on the nominal, whose
+    sensitivities near a sharp nominal resonance the changed vehicle does not have, it gave
+    one held-out run a gap of 1.95 and the effect 0.566, so ``driver_hands`` was added to
+    it (the slow screen test failed for that once the screen ran again, issue 25)."""
+    from nibble_drake.analysis.gap.fit.features import run_features
+    from nibble_drake.analysis.gap.fit.locate import GAP_FLOOR
+    from nibble_drake.analysis.gap.fit.problem import FitProblem, overall_gap
+    from nibble_drake.analysis.gap.fit.selection import crossval, folds_of
+    from nibble_drake.analysis.gap.model.param_effects import param_effect
+    from nibble_drake.analysis.gap.model.param_forward import ParamForwardModel
+
+    fm = ForwardModel(vehicle)
+    runs, _ = synth_runs(effect="param:suspension.tie_rod_stiffness=0.5", seed=3,
+                         vehicle=vehicle, forward=fm)
+    feats = [run_features(r, vehicle) for r in runs]
+    problem = FitProblem(feats, ParamForwardModel.wrap(fm))
+    sq, xs = crossval(problem, [(param_effect("param:suspension.tie_rod_stiffness"), {})],
+                      folds_of(feats))
+    assert all(abs(x[0] - 0.25) < 0.005 for x in xs)  # scale 0.5 on both folds
+    per_run = [max(float(np.mean(list(s.values()))), 0.0) ** 0.5 for s in sq]
+    assert overall_gap(sq) < GAP_FLOOR and max(per_run) < 0.2, per_run

@@ -21,6 +21,7 @@ from nibble_drake.analysis.gap.fit.align import align
 from nibble_drake.analysis.gap.fit.locate import log_ratios, squared_gap
 from nibble_drake.analysis.gap.fit.weights import FIT_FLOOR, FIT_FLOOR_2, residual_vector
 from nibble_drake.analysis.gap.model.scaling import combo_from_unit
+from nibble_drake.analysis.gap.model.tolerance import tolerance_hook
 
 __all__ = ["FitProblem", "overall_gap", "per_channel_gap", "squared_gaps"]
 
@@ -114,6 +115,17 @@ class FitProblem:
     def ratios(self, idx, combo, core_hook=None):
         feats = [self.features[i] for i in idx]
         return log_ratios(feats, self.predictions(idx, combo, core_hook))
+
+    def heldout_ratios(self, idx, combo, z):
+        """Log ratios of runs ``idx`` under ``combo`` with the build-tolerance deviations
+        ``z`` (sigma, fitted on other runs) applied exactly, as the core transform
+        (``model.tolerance.tolerance_hook``) of the changed vehicle: the linearised nuisance
+        (:meth:`~.nuisance.Nuisance.adjusted`) has its sensitivities on the nominal, which
+        near a sharp nominal resonance a changed vehicle (e.g. a tie rod halved) no longer
+        has (issue 25: a held-out run of that truth was given a gap of 1.95 by it)."""
+        if self.tol.sens is None or len(z) == 0:
+            return self.ratios(idx, combo)
+        return self.ratios(idx, combo, core_hook=tolerance_hook(tol.deviations(z)))
 
     @staticmethod
     def combo(effects, x):

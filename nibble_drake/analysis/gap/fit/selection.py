@@ -76,8 +76,7 @@ def crossval(problem, effects, folds, previous=None):
             return None, None
         x = fitted[0]
         xs.append(x)
-        ratios = problem.tol.adjusted(problem.ratios(test, problem.combo(effects, x)), test,
-                                      fitted[2])
+        ratios = problem.heldout_ratios(test, problem.combo(effects, x), fitted[2])
         for i, r in zip(test, squared_gaps(ratios), strict=True):
             sq[i] = r
     return sq, xs

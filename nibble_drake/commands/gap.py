@@ -203,6 +203,9 @@ def _check(args):
     n = int(parse_number(args.cases, "--cases", minimum=1))
     seed = int(parse_number(args.seed, "--seed", minimum=0))
     workers = int(parse_number(args.workers, "--workers", minimum=1))
+    faults = getattr(args, "faults", False)
+    if faults and args.truth != "model":  # before any work
+        raise InputError(f"--faults: only with --truth model for now, got --truth {args.truth}")
     runs_spec = args.runs
     if args.truth == "time":  # before any work: modal runs refused, naming --runs
         from nibble_drake.analysis.gap.checks.truth_time import TIME_RUNS, check_time_runs
@@ -224,7 +227,8 @@ def _check(args):
     result = diagnose_check(cases=n, seed=seed, vehicle=vehicle, workers=workers,
                             runs_spec=DEFAULT_RUNS if runs_spec is None else runs_spec,
                             progress=say,
-                            truths="params" if args.truth == "params" else "library")
+                            truths="params" if args.truth == "params" else "library",
+                            faults=faults)
     return result, check_text(result)
 
 
@@ -254,7 +258,11 @@ def location_text(loc):
 _ABSENT = {"accuracy": "no cases", "location_accuracy": "no case with an effect",
            "false_alarm_rate": "no control case (effect none)",
            "unexplained_recall": "no case outside the library",
-           "median_shrink_fraction": "no library case"}
+           "median_shrink_fraction": "no library case",
+           "fault_named_rate": "no case with a fault",
+           "fault_channel_rate": "no case with a fault",
+           "cause_beside_fault_rate": "no case with a fault beside an effect",
+           "false_fault_rate": "no clean case (no fault)"}
 
 
 def check_text(result):
@@ -374,6 +382,14 @@ def register(sub):
                         "and none); params (vehicle-parameter changes param:NAME=SCALE "
                         "through the forward model, diagnosed with --screen-params; scores "
                         "parameter_named_rate, sensor_blame_rate); docs/gap.md")
+    c.add_argument("--faults", action="store_true",
+                   help="truths with measurement faults (--truth model only): cycled a "
+                        "fault alone on the nominal, a fault beside a library effect "
+                        "(twice), a clean case; faults polarity of either tie rod, both tie "
+                        "rods in lbf labelled N, SW acceleration in deg/s^2 labelled "
+                        "rad/s^2, the tie rods swapped, an 8 ms DAQ delay; scores "
+                        "fault_named_rate, fault_channel_rate, cause_beside_fault_rate, "
+                        "false_fault_rate (docs/gap.md \"Measurement faults\")")
     add_vehicle(c)
     add_json(c)
     c.set_defaults(handler=_check)

@@ -28,6 +28,15 @@ seen there (e.g. ``tire_lateral_force`` and ``second_order_excitation`` act on r
 runs only, ``kingpin_friction`` needs the knuckles on the rack), so a case planted with
 it would score the run set, not the diagnosis. The cycle then runs over the effects that
 can act; the skipped ones are listed with the reason in ``skipped_effects``.
+
+Measurement-fault truths (``faults=True``, ``diagnose-check --faults``, issue 28): the cases
+of :func:`fault_case_list` (a fault alone on the nominal, a fault beside a library effect
+twice, a clean case, cycled; :data:`FAULT_ALONE`, :data:`FAULT_BESIDE`,
+:data:`FAULT_CLEAN`), the faults applied to the logged channels by the synthesis; each
+record gains ``truth_faults`` and ``named_faults`` (:func:`fault_record`). Scores
+(:func:`fault_score`): ``fault_named_rate``, ``fault_channel_rate``,
+``cause_beside_fault_rate``, ``false_fault_rate``, then the usual ones over all cases.
+Without ``faults`` the cases, records and scores are those before.
 """
 
 import os
@@ -44,8 +53,10 @@ from nibble_drake.analysis.gap.model.effects import EFFECTS
 from nibble_drake.analysis.gap.model.param_effects import effect_named
 from nibble_drake.progress import format_seconds
 
-__all__ = ["PARAM_TRUTHS", "acting_effects", "case_list", "case_record", "diagnose_blind",
-           "diagnose_check", "param_case_list", "run_case", "score"]
+__all__ = ["FAULT_ALONE", "FAULT_BESIDE", "FAULT_CLEAN", "FAULT_SLOTS", "PARAM_TRUTHS",
+           "acting_effects", "case_list", "case_record", "diagnose_blind", "diagnose_check",
+           "fault_case_list", "fault_items", "fault_record", "fault_score", "param_case_list",
+           "run_case", "score"]
 
 _STATE = {}
 
@@ -99,16 +110,103 @@ def case_list(n, seed, *, skip=()):
     return cases
 
 
-def _forward(vehicle, refit_friction=None):
+FAULT_ALONE = ("polarity:tie_rod_force_right", "unit", "swap", "delay",
+               "polarity:tie_rod_force_left", "unit:sw_angular_acceleration")
+"""The faults of the fault-alone cases (on the nominal, effect ``"none"``), cycled
+(``--fault`` items, :mod:`~.faults`): each tie-rod gauge reversed, both tie rods exported
+in lbf labelled N (``unit``), the SW acceleration in deg/s^2 labelled rad/s^2, the tie
+rods swapped, an 8 ms DAQ delay on every channel."""
+FAULT_BESIDE = {
+    "polarity:tie_rod_force_right": ("steering_dissipation", "driver_hands"),
+    "polarity:tie_rod_force_left": ("steering_dissipation", "driver_hands"),
+    "unit": ("steering_dissipation", "driver_hands"),
+    "unit:sw_angular_acceleration": ("steering_dissipation", "strain_gauge_gain"),
+    "swap": ("steering_dissipation", "driver_hands"),
+}
+"""The faults of the fault+effect cases (cycled) and, for each, the library effects set
+beside it (cycled, in this order): those found beside it on the default 12 runs at 1.0
+and 1.3 x the typical size. A fault is judged relative to the run's other channels
+(docs/gap.md "Measurement faults"), so an effect goes beside a fault only where it leaves
+the faulted channel moving with the others: the extra damping moves every steering
+channel together (beside every fault); the driver's hands move the SW channels alone
+(beside the tie-rod faults, not the SW-acceleration unit); the gauge gain scales the tie
+rods alone by 2, off every tie-rod signature by ln 2 > 0.25 (beside the SW-acceleration
+unit only). Left out: ``sensor_filter`` (it turns the strain gauges' phase against the
+gyros': the tie-rod faults were missed beside it at 1.3, the lbf unit already at 1.0) and
+``misalignment`` (it moves the rack, pinion and SW channels against the tie rods: a
+reversed tie rod missed beside it, the SW unit at 1.3). No delay: a delay beside a
+physical effect is never named by design (a delay is named only where no effect explains
+the gap), so delays are cased alone."""
+FAULT_CLEAN = ("none", "steering_dissipation", "driver_hands", "strain_gauge_gain",
+               "sensor_filter")
+"""The effects of the clean cases (no fault; cycled): the nominal, the effects set beside
+faults, and the sensor filter (a phase lag like a delay's: no delay may be named on it)."""
+FAULT_SLOTS = ("alone", "beside", "beside", "clean")
+"""The cycle of the fault check's cases: a fault alone, a fault beside an effect (twice), a
+clean case."""
+
+
+def fault_case_list(n, seed, *, skip=()):
+    """The ``n`` cases of the fault check (``diagnose-check --faults``): :data:`FAULT_SLOTS`
+    cycled; a fault-alone case takes the next fault of :data:`FAULT_ALONE` (effect
+    ``"none"``), a fault+effect case the next of :data:`FAULT_BESIDE` with its next effect
+    (those in ``skip`` left out; none left: ``"none"``), a clean case (``faults`` None) the
+    next of :data:`FAULT_CLEAN` (those in ``skip`` left out). Magnitude, seed and angle are
+    drawn per case as in :func:`case_list` (the same draws for the same seed)."""
+    rng = np.random.default_rng(seed)
+    beside = list(FAULT_BESIDE)
+    clean = [e for e in FAULT_CLEAN if e not in skip]
+    count = dict.fromkeys(FAULT_SLOTS, 0)
+    cases = []
+    for i in range(n):
+        slot = FAULT_SLOTS[i % len(FAULT_SLOTS)]
+        k = count[slot]
+        count[slot] += 1
+        if slot == "alone":
+            effect, faults = "none", FAULT_ALONE[k % len(FAULT_ALONE)]
+        elif slot == "beside":
+            faults = beside[k % len(beside)]
+            effects = [e for e in FAULT_BESIDE[faults] if e not in skip] or ["none"]
+            effect = effects[(k // len(beside)) % len(effects)]
+        else:
+            effect, faults = clean[k % len(clean)], None
+        cases.append({"effect": effect, "magnitude": float(rng.uniform(0.7, 1.3)),
+                      "seed": int(rng.integers(0, 2**31 - 1)),
+                      "angle_deg": float(rng.uniform(0, 360)), "faults": faults})
+    return cases
+
+
+def fault_items(record):
+    """A synthesis fault record (``truth["faults"]``) as ``{"fault", "channel"}`` items in the
+    diagnosis's convention (``measurement_faults``): one per channel for a polarity, unit,
+    dropout or clipping; one with the channels joined by ``+`` for a swap or a delay."""
+    chans = [record["channel"]] if "channel" in record else list(record["channels"])
+    if record["fault"] in ("swap", "delay"):
+        return [{"fault": record["fault"], "channel": "+".join(chans)}]
+    return [{"fault": record["fault"], "channel": c} for c in chans]
+
+
+def fault_record(truth, result):
+    """The fault keys of a case's record: ``truth_faults`` (:func:`fault_items` of the
+    truth's faults) and ``named_faults`` (``fault`` and ``channel`` of the diagnosis's
+    ``measurement_faults``)."""
+    return {"truth_faults": [x for f in truth.get("faults", []) for x in fault_items(f)],
+            "named_faults": [{"fault": f["fault"], "channel": f["channel"]}
+                             for f in result.get("measurement_faults", [])]}
+
+
+def _forward(vehicle, refit_friction=None, friction=None):
     """The process's forward model (one for the synthesis and the diagnosis of a case, so
-    truth and diagnosis have the same friction treatment); ``refit_friction`` None: the
-    ForwardModel default."""
+    truth and diagnosis have the same friction treatment); ``refit_friction`` and
+    ``friction`` (``"operating"``, ``"stuck"``) None: the ForwardModel defaults."""
     from nibble_drake.analysis.gap.model.forward import ForwardModel
 
-    key = (repr(vehicle), refit_friction)
+    key = (repr(vehicle), refit_friction, friction)
     if _STATE.get("key") != key:
         _STATE["key"] = key
         kw = {} if refit_friction is None else {"refit_friction": bool(refit_friction)}
+        if friction is not None:
+            kw["friction"] = friction
         _STATE["forward"] = ForwardModel(vehicle, **kw)
     return _STATE["forward"]
 
@@ -188,15 +286,19 @@ def case_record(case, truth, result):
             "gap_after": result["gap_after"]["overall"]}
 
 
-def run_case(case, vehicle, runs_spec="12", refit_friction=None):
+def run_case(case, vehicle, runs_spec="12", refit_friction=None, friction=None):
     """Synthesise, write, reload and diagnose one case (one forward model for both:
-    ``refit_friction`` as :func:`_forward`); return the scored record."""
+    ``refit_friction`` and ``friction`` as :func:`_forward`); return the scored record.
+    A case with a ``"faults"`` key (:func:`fault_case_list`; None: clean) has them applied
+    to its runs, and its record gains ``truth_faults`` and ``named_faults``
+    (:func:`fault_record`)."""
     from nibble_drake.analysis.gap.checks.synth import synth_runs
 
-    forward = _forward(vehicle, refit_friction)
+    forward = _forward(vehicle, refit_friction, friction)
     specs = [r.rotated(case["angle_deg"]) for r in parse_runs(runs_spec)]
     runs, truth = synth_runs(effect=case["effect"], magnitude=case["magnitude"],
-                             seed=case["seed"], runs=specs, vehicle=vehicle, forward=forward)
+                             seed=case["seed"], runs=specs, vehicle=vehicle, forward=forward,
+                             faults=case.get("faults"))
     result, _ = diagnose_blind(runs, truth, vehicle=vehicle, forward=forward, seed=case["seed"],
                                screen_params=case.get("screen_params", False))
     extra = {}
@@ -208,35 +310,32 @@ def run_case(case, vehicle, runs_spec="12", refit_friction=None):
                  "named_subsystems": [effect_named(e).subsystem for e in result["effects"]
                                       if e != "unexplained"],
                  "screen_top": [r["name"] for r in result.get("parameter_screen", [])[:3]]}
-    return {**extra, **case_record(case, truth, result)}
+    record = {**extra, **case_record(case, truth, result)}
+    if "faults" in case:
+        record.update(fault_record(truth, result))
+    return record
 
 
 def _worker(args):
-    case, vehicle, spec, refit = args
-    return run_case(case, vehicle, spec, refit)
+    case, vehicle, spec, refit, friction = args
+    return run_case(case, vehicle, spec, refit, friction)
 
 
-def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progress=None,
-                   truths="library", refit_friction=None):
-    """Run the blind check; return the score dict (and ``"cases"``: the per-case records).
-    ``truths``: ``"library"`` (:func:`case_list`) or ``"params"`` (:func:`param_case_list`);
-    ``refit_friction``: the friction treatment of truths and diagnoses alike (None: the
-    ForwardModel default)."""
-    say = progress or (lambda _m: None)
-    if truths not in ("library", "params"):
-        from nibble_drake.errors import InputError
+def _case_line(rec):
+    """The progress text of a record: ``truth -> named`` (with the faults when it has any)."""
+    if not (rec.get("truth_faults") or rec.get("named_faults")):
+        return f"{rec['truth']} -> {','.join(rec['named'])}"
 
-        raise InputError(f"--truth: expected model or params here, got {truths!r}")
-    skipped = {}
-    if truths == "library":
-        _, skipped = acting_effects(vehicle, runs_spec,
-                                    forward=_forward(vehicle, refit_friction))
-        for name, why in skipped.items():
-            say(f"diagnose-check: skipping {name}: {why}")
-        todo = case_list(cases, seed, skip=skipped)
-    else:
-        todo = param_case_list(cases, seed)
-    workers = workers or min(2, os.cpu_count() or 1)
+    def faults(items):
+        return ",".join(f["fault"] if f["fault"] == "delay" else f"{f['fault']}:{f['channel']}"
+                        for f in items) or "no fault"
+
+    return (f"{rec['truth']} [{faults(rec['truth_faults'])}] -> {','.join(rec['named'])} "
+            f"[{faults(rec['named_faults'])}]")
+
+
+def _run_cases(todo, vehicle, runs_spec, refit_friction, friction, workers, say):
+    """The records of the cases ``todo`` (in their order), a progress line per case."""
     records = []
     t0 = time.monotonic()
 
@@ -247,20 +346,47 @@ def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progre
 
     if workers > 1:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            for k, rec in enumerate(pool.map(_worker, [(c, vehicle, runs_spec, refit_friction)
-                                                     for c in todo])):
+            for k, rec in enumerate(pool.map(_worker, [(c, vehicle, runs_spec, refit_friction,
+                                                        friction) for c in todo])):
                 records.append(rec)
-                say(f"diagnose-check: case {k + 1}/{len(todo)} {rec['truth']} -> "
-                    f"{','.join(rec['named'])}{eta(k + 1)}")
+                say(f"diagnose-check: case {k + 1}/{len(todo)} {_case_line(rec)}{eta(k + 1)}")
     else:
         for k, c in enumerate(todo):
-            rec = run_case(c, vehicle, runs_spec, refit_friction)
+            rec = run_case(c, vehicle, runs_spec, refit_friction, friction)
             records.append(rec)
-            say(f"diagnose-check: case {k + 1}/{len(todo)} {rec['truth']} -> "
-                f"{','.join(rec['named'])}{eta(k + 1)}")
+            say(f"diagnose-check: case {k + 1}/{len(todo)} {_case_line(rec)}{eta(k + 1)}")
+    return records
+
+
+def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progress=None,
+                   truths="library", refit_friction=None, faults=False, friction=None):
+    """Run the blind check; return the score dict (and ``"cases"``: the per-case records).
+    ``truths``: ``"library"`` (:func:`case_list`) or ``"params"`` (:func:`param_case_list`);
+    ``refit_friction``, ``friction``: the friction treatment of truths and diagnoses alike
+    (None: the ForwardModel defaults). ``faults`` (library truths only): the cases of
+    :func:`fault_case_list`, scored by :func:`fault_score` (without: as before)."""
+    from nibble_drake.errors import InputError
+
+    say = progress or (lambda _m: None)
+    if truths not in ("library", "params"):
+        raise InputError(f"--truth: expected model or params here, got {truths!r}")
+    if faults and truths != "library":
+        raise InputError(f"--faults: only with library truths (--truth model) for now, "
+                         f"got {truths!r}")
+    skipped = {}
+    if truths == "library":
+        _, skipped = acting_effects(vehicle, runs_spec,
+                                    forward=_forward(vehicle, refit_friction, friction))
+        for name, why in skipped.items():
+            say(f"diagnose-check: skipping {name}: {why}")
+        todo = (fault_case_list if faults else case_list)(cases, seed, skip=skipped)
+    else:
+        todo = param_case_list(cases, seed)
+    workers = workers or min(2, os.cpu_count() or 1)
+    records = _run_cases(todo, vehicle, runs_spec, refit_friction, friction, workers, say)
     if truths == "params":
         return param_score(records)
-    out = score(records)
+    out = fault_score(records) if faults else score(records)
     out["skipped_effects"] = [{"effect": k, "reason": v} for k, v in skipped.items()]
     return out
 
@@ -328,4 +454,47 @@ def score(records):
         "confusion": confusion,
         "n_cases": len(records),
         "cases": records,
+    }
+
+
+def _fault_match(truth, named, channels):
+    """Whether a named fault is a truth fault item: the same kind and (``channels``) the
+    same channel(s); a named delay's channels (those the diagnosis used) among the truth's."""
+    if truth["fault"] != named["fault"]:
+        return False
+    if not channels:
+        return True
+    want, got = set(truth["channel"].split("+")), set(named["channel"].split("+"))
+    return got <= want if truth["fault"] == "delay" else got == want
+
+
+def _faults_named(record, channels):
+    """Whether every truth fault of a record is named (the right kind; ``channels``: and the
+    right channel(s))."""
+    return all(any(_fault_match(t, n, channels) for n in record["named_faults"])
+               for t in record["truth_faults"])
+
+
+def _frac(items, pred):
+    return float(np.mean([pred(r) for r in items])) if items else None
+
+
+def fault_score(records):
+    """The fault check's scores: ``fault_named_rate`` (fault cases whose every truth fault
+    is named with the right kind), ``fault_channel_rate`` (... and the right channel(s)),
+    ``cause_beside_fault_rate`` (fault+effect cases whose named effects equal the truth's
+    effect), ``false_fault_rate`` (clean cases with a fault named), then :func:`score`'s
+    over all cases (a fault-alone case is correct when ``["unexplained"]``)."""
+    fault = [r for r in records if r["truth_faults"]]
+    beside = [r for r in fault if r["truth"] != "none"]
+    clean = [r for r in records if not r["truth_faults"]]
+    return {
+        "fault_named_rate": _frac(fault, lambda r: _faults_named(r, False)),
+        "fault_channel_rate": _frac(fault, lambda r: _faults_named(r, True)),
+        "cause_beside_fault_rate": _frac(
+            beside, lambda r: sorted(r["named"]) == sorted(r["truth"].split("+"))),
+        "false_fault_rate": _frac(clean, lambda r: bool(r["named_faults"])),
+        "n_fault_cases": len(fault),
+        "n_clean_cases": len(clean),
+        **score(records),
     }

@@ -84,9 +84,10 @@ def test_warm_start_gives_the_same_balance(vehicle):
 @pytest.mark.slow
 def test_thesis_case_with_refit_friction(tmp_path, vehicle):
     """The 12-run thesis case synthesised and diagnosed with the friction re-solved at every
-    trial: both effects named and sized, under 60 s (measured 30 s wall, gain 1.968, rack
-    damping 6126 vs 6000 N s/m, shrink 0.880)."""
-    import time
+    trial: both effects named and sized (measured: gain 1.968, rack damping 6126 vs 6000
+    N s/m, shrink 0.880). Its wall time (30 s on the idle machine) is measured in
+    benchmarks/gap_diagnose.py, not asserted here: a timed test fails on a loaded machine
+    (it did, issue 25)."""
 
     from nibble_drake.analysis.gap.checks.synth import synth_runs, write_synth
     from nibble_drake.analysis.gap.fit.diagnose import diagnose
@@ -96,13 +97,10 @@ def test_thesis_case_with_refit_friction(tmp_path, vehicle):
                              vehicle=vehicle, forward=ForwardModel(vehicle, refit_friction=True))
     write_synth(runs, truth, tmp_path)
     (tmp_path / "truth.json").unlink()
-    t0 = time.perf_counter()
     res = diagnose(load_runs(tmp_path), vehicle=vehicle,
                    forward=ForwardModel(vehicle, refit_friction=True))
-    wall = time.perf_counter() - t0
     assert sorted(res["effects"]) == ["steering_dissipation", "strain_gauge_gain"]
     assert res["parameters"]["strain_gauge_gain"]["gain"] == pytest.approx(2.0, rel=0.05)
     assert res["parameters"]["steering_dissipation"]["rack_damping_Ns_per_m"] == \
         pytest.approx(6000.0, rel=0.1)
     assert res["shrink_fraction"] > 0.8
-    assert wall < 60.0

@@ -118,13 +118,20 @@ class FitProblem:
 
     def heldout_ratios(self, idx, combo, z):
         """Log ratios of runs ``idx`` under ``combo`` with the build-tolerance deviations
-        ``z`` (sigma, fitted on other runs) applied exactly, as the core transform
-        (``model.tolerance.tolerance_hook``) of the changed vehicle: the linearised nuisance
-        (:meth:`~.nuisance.Nuisance.adjusted`) has its sensitivities on the nominal, which
-        near a sharp nominal resonance a changed vehicle (e.g. a tie rod halved) no longer
-        has (issue 25: a held-out run of that truth was given a gap of 1.95 by it)."""
+        ``z`` (sigma, fitted on other runs). For a library effect (a perturbation of the
+        nominal) the linearised nuisance (:meth:`~.nuisance.Nuisance.adjusted`, its
+        sensitivities on the nominal, as in the fit). For a ``param:`` effect (the vehicle
+        itself changed and re-linearised) exactly, as the core transform
+        (``model.tolerance.tolerance_hook``) of the changed vehicle: the nominal's
+        sensitivities near a sharp nominal resonance are not the changed vehicle's (issue 25:
+        a held-out run of the halved tie rod got a gap of 1.95 from them). Exact for every
+        effect was tried and not kept: it moves a library effect's own excitation with the
+        tire's transmission, which the fit's linearised nuisance did not (the default road
+        check's second-order cases' held-out gaps 0.024 -> 0.083, above the limit)."""
         if self.tol.sens is None or len(z) == 0:
             return self.ratios(idx, combo)
+        if not any(getattr(e, "is_parameter", False) for e, _ in combo):
+            return self.tol.adjusted(self.ratios(idx, combo), idx, z)
         return self.ratios(idx, combo, core_hook=tolerance_hook(tol.deviations(z)))
 
     @staticmethod

@@ -206,7 +206,7 @@ def _measurement_faults(features, forward, say):
     faults, fixed = find_faults(features,
                                 lambda feats: nominal.with_features(feats).predictions(idx, []))
     for f in faults:
-        say(f"diagnose: {fault_text(f)}")
+        say(f"diagnose: {fault_text(f.to_dict())}")
     return faults, fixed
 
 
@@ -427,9 +427,8 @@ def _result(st):
         st.faults += [delay] if delay is not None else []
     result["measurement_faults"] = [f.to_dict() for f in st.faults]
     if st.faults:
-        result["warnings"] = [fault_text(f) + ("; the diagnosis is on the corrected data"
-                                               if f.fault != "delay" else "")
-                              for f in st.faults] + result["warnings"]
+        result["warnings"] = [fault_text(f) for f in result["measurement_faults"]] \
+            + result["warnings"]
     if st.screen is not None:
         result["parameter_screen"] = st.screen
         result["parameter_screen_skipped"] = st.screen_skipped

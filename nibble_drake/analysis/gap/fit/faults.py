@@ -325,12 +325,20 @@ def corrected(features, faults):
     return out
 
 
-def fault_text(fault):
-    """One line as an engineer would say it, e.g. ``tie_rod_force_right looks reversed (180
-    +- 4 deg off the model on 8 of 8 runs, amplitude ratio 1.01): corrected``."""
-    what = {"polarity": "looks reversed", "unit": f"looks mislabelled ({fault.confusion})",
-            "swap": "look swapped", "delay": "lag by a DAQ delay"}[fault.fault]
-    who = " and ".join(fault.channels) if fault.fault == "swap" else (
-        "all channels" if fault.fault == "delay" else fault.channels[0])
-    done = "not corrected" if fault.fault == "delay" else f"corrected ({fault.correction()})"
-    return f"{who} {what} ({fault.evidence}): {done}"
+_WORDS = {"polarity": "looks reversed", "unit": "looks mislabelled", "swap": "look swapped",
+          "delay": "lag by a DAQ delay"}
+
+
+def fault_text(fault, *, below=False):
+    """One line as an engineer would say it, of a fault's JSON (:meth:`Fault.to_dict`), e.g.
+    ``tie_rod_force_right looks reversed (180 +- 4 deg off the model on 8 of 8 runs,
+    amplitude ratio 1.01): corrected (sign reversed); the diagnosis is on the corrected
+    data`` (``below``: "the diagnosis below", as the verdict opens with it)."""
+    kind = fault["fault"]
+    who = " and ".join(fault["channel"].split("+")) if kind == "swap" else (
+        "all channels" if kind == "delay" else fault["channel"])
+    what = _WORDS[kind] + (f" ({fault.get('confusion')})" if kind == "unit" else "")
+    done = ("not corrected (named only: no effect explains the gap)" if kind == "delay" else
+            f"corrected ({fault['correction']}); the diagnosis{' below' if below else ''} is "
+            "on the corrected data")
+    return f"{who} {what} ({fault['evidence']}): {done}"

@@ -7,7 +7,10 @@ it reads only the result dict (``diagnose``'s JSON: ``effects``, ``parameters``,
 ``shrink_fraction``), so it works on a saved ``diagnosis.json`` too.
 """
 
-__all__ = ["CHANNEL_LABELS", "effect_lines", "how_far_line", "parameter_label",
+from nibble_drake.analysis.gap.fit.faults import fault_text
+from nibble_drake.analysis.gap.io.quality import format_warning
+
+__all__ = ["CHANNEL_LABELS", "effect_lines", "fault_lines", "how_far_line", "parameter_label",
            "parameter_text", "verdict_lines", "where_line"]
 
 CHANNEL_LABELS = {
@@ -154,31 +157,13 @@ def how_far_line(result):
     return text
 
 
-_FAULT_WORDS = {"polarity": "looks reversed", "unit": "looks mislabelled",
-                "swap": "look swapped", "delay": "lag by a DAQ delay"}
-
-
 def fault_lines(result):
-    """One line per measurement fault (``measurement_faults``) and data-quality warning
-    (``data_quality``), as an engineer would say it: what looks wrong, the evidence, and
-    what was done about it."""
-    lines = []
-    for f in result.get("measurement_faults") or []:
-        who = " and ".join(f["channel"].split("+")) if f["fault"] == "swap" else (
-            "all channels" if f["fault"] == "delay" else f["channel"])
-        what = _FAULT_WORDS.get(f["fault"], f["fault"])
-        if f["fault"] == "unit":
-            what += f" ({f.get('confusion')})"
-        done = ("not corrected (named only: no effect explains the gap)" if f["fault"] ==
-                "delay" else f"corrected ({f['correction']}); the diagnosis below is on the "
-                "corrected data")
-        lines.append(f"{who} {what} ({f['evidence']}): {done}")
-    for w in result.get("data_quality") or []:
-        span = w.get("span_s")
-        when = f" {span[0]:.2f}-{span[1]:.2f} s" if span else ""
-        lines.append(f"data quality: {w['kind']} in {w['run']} {w['channel'] or ''}{when}"
-                     f" ({w.get('detail', '')})")
-    return lines
+    """One line per measurement fault (``measurement_faults``, fit/faults.fault_text) and
+    data-quality warning (``data_quality``, io/quality.format_warning), as an engineer would
+    say it: what looks wrong, the evidence, and what was done about it."""
+    return ([fault_text(f, below=True) for f in result.get("measurement_faults") or []]
+            + [f"data quality: {format_warning(w, with_run=True)}"
+               for w in result.get("data_quality") or []])
 
 
 def verdict_lines(result):

@@ -202,8 +202,8 @@ def _synth_one(k, spec, forward, effs, values, hook, gain_scatter, sensors, rng,
         f_true, force = spec.shaker
         phase0 = rng.uniform(-math.pi, math.pi)
         meta = Run(name=f"run{k:02d}", test="modal", sample_rate_hz=sample_rate_hz,
-                   time=np.arange(2.0), channels={}, shaker=Shaker(force, f_true),
-                   rig=spec.rig)
+                   time=np.arange(2.0), channels={},
+                   shaker=Shaker(force, f_true, spec.side or "right"), rig=spec.rig)
         ref = PhaseReference(frequency_hz=f_true, side=None, offset_rad=None,
                              shaker_force=force * np.exp(1j * phase0))
         theta = 2 * math.pi * f_true * t

@@ -37,6 +37,12 @@ from nibble_drake.analysis.gap.io.channels import (
     unknown_channel,
 )
 from nibble_drake.analysis.gap.io.data_sets import check_one_data_set
+from nibble_drake.analysis.gap.io.metadata_values import (
+    Shaker,
+    mapping_in,
+    number_in,
+    parse_shaker,
+)
 from nibble_drake.analysis.gap.io.readers import read_csv_columns, read_mat_columns
 from nibble_drake.errors import InputError
 from nibble_drake.files import atomic_write_bytes
@@ -97,14 +103,6 @@ class Imbalance:
         return math.radians(self.angle_deg)
 
 
-@dc.dataclass
-class Shaker:
-    """Modal-test excitation: sine force amplitude (N) and frequency (Hz)."""
-
-    force_amplitude_N: float  # N, zero-to-peak (the format key keeps the unit N)
-    frequency_hz: float  # Hz
-
-
 @dc.dataclass(eq=False)
 class Run:
     """One measured (or simulated) run.
@@ -162,8 +160,7 @@ class Run:
         meta["imbalance"] = [{"wheel": i.wheel, "mass_g": float(i.mass_g),
                               "angle_deg": float(i.angle_deg)} for i in self.imbalance]
         if self.shaker is not None:
-            meta["shaker"] = {"force_amplitude_N": float(self.shaker.force_amplitude_N),
-                              "frequency_hz": float(self.shaker.frequency_hz)}
+            meta["shaker"] = self.shaker.metadata()
         if self.rig is not None:
             meta["rig"] = self.rig
         meta["sample_rate_hz"] = float(self.sample_rate_hz)
@@ -180,30 +177,6 @@ class Run:
 
 
 # ------------------------------------------------------------- JSON metadata
-def _number(value, where, src, *, positive=False, nonnegative=False):
-    bad = f"{src}: {where}: expected a number, got {json.dumps(value)[:40]}"
-    if isinstance(value, bool) or not isinstance(value, int | float | str):
-        raise RunFileError(bad)
-    try:
-        x = float(value)
-    except (ValueError, OverflowError):
-        raise RunFileError(bad) from None
-    if not math.isfinite(x):
-        raise RunFileError(f"{src}: {where}: expected a finite number, got {value}")
-    if positive and x <= 0:
-        raise RunFileError(f"{src}: {where}: expected a value > 0, got {value}")
-    if nonnegative and x < 0:
-        raise RunFileError(f"{src}: {where}: expected a value >= 0, got {value}")
-    return x
-
-
-def _mapping(value, where, src):
-    if not isinstance(value, dict):
-        raise RunFileError(f"{src}: {where}: expected a JSON object, got "
-                           f"{type(value).__name__}")
-    return value
-
-
 def _no_duplicates(pairs):
     keys = [k for k, _ in pairs]
     dup = sorted({k for k in keys if keys.count(k) > 1})
@@ -263,7 +236,7 @@ def _parse_imbalance(raw, src, warnings):
                            f"\"angle_deg\"}} objects, got {type(raw_imb).__name__}")
     for i, entry in enumerate(raw_imb):
         where = f"imbalance[{i}]"
-        entry = _mapping(entry, where, src)
+        entry = mapping_in(entry, where, src)
         for key in ("wheel", "mass_g", "angle_deg"):
             if key not in entry:
                 raise RunFileError(f"{src}: {where}: missing key '{key}'")
@@ -271,38 +244,19 @@ def _parse_imbalance(raw, src, warnings):
         if not isinstance(wheel, str) or wheel.strip().lower() not in ("left", "right"):
             raise RunFileError(f"{src}: {where}.wheel: expected \"left\" or \"right\", got "
                                f"{json.dumps(wheel)[:40]}")
-        mass = _number(entry["mass_g"], f"{where}.mass_g", src, nonnegative=True)
-        angle = _number(entry["angle_deg"], f"{where}.angle_deg", src)
+        mass = number_in(entry["mass_g"], f"{where}.mass_g", src, nonnegative=True)
+        angle = number_in(entry["angle_deg"], f"{where}.angle_deg", src)
         for key in sorted(set(entry) - {"wheel", "mass_g", "angle_deg"}):
             warnings.append(f"{where}: ignored unknown key '{key}'")
         imbalance.append(Imbalance(wheel.strip().lower(), mass, angle))
     return imbalance
 
 
-def _parse_shaker(raw, test, src, warnings):
-    """The ``shaker`` key as a :class:`Shaker` (N, Hz; required for a modal test) or None."""
-    raw_shaker = raw.get("shaker")
-    if test == "modal" and raw_shaker is None:
-        raise RunFileError(f"{src}: missing key 'shaker' (required for a modal test: "
-                           "{\"force_amplitude_N\", \"frequency_hz\"})")
-    if raw_shaker is None:
-        return None
-    raw_shaker = _mapping(raw_shaker, "shaker", src)
-    for key in ("force_amplitude_N", "frequency_hz"):
-        if key not in raw_shaker:
-            raise RunFileError(f"{src}: shaker: missing key '{key}'")
-    for key in sorted(set(raw_shaker) - {"force_amplitude_N", "frequency_hz"}):
-        warnings.append(f"shaker: ignored unknown key '{key}'")
-    return Shaker(_number(raw_shaker["force_amplitude_N"], "shaker.force_amplitude_N", src,
-                          positive=True),
-                  _number(raw_shaker["frequency_hz"], "shaker.frequency_hz", src, positive=True))
-
-
 def _parse_units(raw, src):
     """The ``channels`` key: channel name -> the unit spelling declared for it (checked)."""
     if "channels" not in raw:
         raise RunFileError(f"{src}: missing key 'channels' ({{channel name: unit}})")
-    channels = _mapping(raw["channels"], "channels", src)
+    channels = mapping_in(raw["channels"], "channels", src)
     if not channels:
         raise RunFileError(f"{src}: channels: expected at least one channel")
     for name, unit in channels.items():
@@ -330,9 +284,9 @@ def _parse_meta(raw, src):
     if rolling and speed is None:
         raise RunFileError(f"{src}: missing key 'speed_mph' (required for a {test} test)")
     if speed is not None:
-        speed = _number(speed, "speed_mph", src, positive=rolling, nonnegative=not rolling)
+        speed = number_in(speed, "speed_mph", src, positive=rolling, nonnegative=not rolling)
     imbalance = _parse_imbalance(raw, src, warnings)
-    shaker = _parse_shaker(raw, test, src, warnings)
+    shaker = parse_shaker(raw, test, src, warnings)
     rig = raw.get("rig")
     if rig is not None:
         if test != "modal":
@@ -343,7 +297,7 @@ def _parse_meta(raw, src):
         rig = rig.strip().lower()
     if "sample_rate_hz" not in raw:
         raise RunFileError(f"{src}: missing key 'sample_rate_hz'")
-    rate = _number(raw["sample_rate_hz"], "sample_rate_hz", src, positive=True)
+    rate = number_in(raw["sample_rate_hz"], "sample_rate_hz", src, positive=True)
     units = _parse_units(raw, src)
     vehicle = raw.get("vehicle")
     if vehicle is not None and not isinstance(vehicle, str | dict):

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from nibble_drake.analysis.gap.io.metadata_values import SHAKER_SIDES
 from nibble_drake.analysis.gap.io.runs import RIGS, Imbalance, Run, Shaker
 from nibble_drake.errors import InputError
 
@@ -27,8 +28,9 @@ RUNS_SPEC_HELP = (
     "N (N road runs 50-80 mph, left-wheel weights 28 g at 0 deg and 20 g at 120 deg) or a "
     "comma list of items: road|shop:SPEED_MPH:MASS_G:ANGLE_DEG (left wheel), "
     "road|shop:SPEED_MPH:WEIGHTS with WEIGHTS = L28@0, R28@180 or L28@0+R28@180 "
-    "(wheel L/R, grams @ degrees), modal:FREQ_HZ:FORCE_N[:RIG] (shaker at the outer tie-rod end; "
-    "RIG steering (default), vehicle_one_knuckle or axle)")
+    "(wheel L/R, grams @ degrees), modal:FREQ_HZ:FORCE_N[:RIG][:SIDE] (shaker at the outer "
+    "tie-rod end; RIG steering (default), vehicle_one_knuckle or axle; SIDE the shaker's tie "
+    "rod, right (default) or left)")
 """The ``--runs`` grammar (docs/gap.md)."""
 
 
@@ -36,13 +38,15 @@ RUNS_SPEC_HELP = (
 class RunSpec:
     """One synthetic run: ``test``, ``speed_mph`` (None for modal), ``weights``
     ((wheel, mass_g, angle_deg), ...), ``shaker`` ((frequency_hz, force_N) or None),
-    ``rig`` (modal: the test setup, runs.RIGS; None = the default, not written)."""
+    ``rig`` (modal: the test setup, runs.RIGS; None = the default, not written), ``side``
+    (modal: the shaker's tie rod, ``"left"`` or ``"right"``; None = the default, right)."""
 
     test: str
     speed_mph: float | None
     weights: tuple = ()
     shaker: tuple | None = None
     rig: str | None = None
+    side: str | None = None
 
     def rotated(self, deg):
         """The same run with every weight angle turned by ``deg``."""
@@ -52,8 +56,8 @@ class RunSpec:
     def spec(self):
         """This run as a ``--runs`` item."""
         if self.test == "modal":
-            rig = f":{self.rig}" if self.rig else ""
-            return f"modal:{self.shaker[0]:g}:{self.shaker[1]:g}{rig}"
+            extra = "".join(f":{x}" for x in (self.rig, self.side) if x)
+            return f"modal:{self.shaker[0]:g}:{self.shaker[1]:g}{extra}"
         w = "+".join(f"{'L' if wh == 'left' else 'R'}{m:g}@{a:g}" for wh, m, a in self.weights)
         return f"{self.test}:{self.speed_mph:g}:{w}"
 
@@ -86,17 +90,7 @@ def parse_runs(spec):
         item = item.strip()
         parts = item.split(":")
         if parts[0] == "modal":
-            if len(parts) not in (3, 4):
-                raise InputError(f"--runs: expected modal:FREQ_HZ:FORCE_N[:RIG], got {item!r}")
-            f, force = _num(parts[1], item), _num(parts[2], item)
-            if not 1 <= f <= 100 or force <= 0:
-                raise InputError(f"--runs: expected a shaker frequency 1-100 Hz and a force "
-                                 f"> 0 N in {item!r}")
-            rig = parts[3].strip().lower() if len(parts) == 4 else None
-            if rig is not None and rig not in RIGS:
-                raise InputError(f"--runs: expected a rig {', '.join(RIGS)}, got "
-                                 f"{parts[3]!r} in {item!r}")
-            out.append(RunSpec("modal", None, (), (f, force), rig))
+            out.append(_modal_spec(parts, item))
             continue
         if parts[0] not in ("road", "shop") or len(parts) not in (3, 4):
             raise InputError(f"--runs: expected N or items {RUNS_SPEC_HELP.split(' or a ')[1]}"
@@ -124,13 +118,35 @@ def parse_runs(spec):
 
 
 
+def _modal_spec(parts, item):
+    """The :class:`RunSpec` of a ``modal:FREQ_HZ:FORCE_N[:RIG][:SIDE]`` item (split)."""
+    if len(parts) not in (3, 4, 5):
+        raise InputError(f"--runs: expected modal:FREQ_HZ:FORCE_N[:RIG][:SIDE], got {item!r}")
+    f, force = _num(parts[1], item), _num(parts[2], item)
+    if not 1 <= f <= 100 or force <= 0:
+        raise InputError(f"--runs: expected a shaker frequency 1-100 Hz and a force "
+                         f"> 0 N in {item!r}")
+    rig = side = None
+    for text in parts[3:]:
+        word = text.strip().lower()
+        if word in RIGS and rig is None:
+            rig = word
+        elif word in SHAKER_SIDES and side is None:
+            side = word
+        else:
+            raise InputError(f"--runs: expected a rig ({', '.join(RIGS)}) or a shaker side "
+                             f"(left, right), each once, got {text!r} in {item!r}")
+    return RunSpec("modal", None, (), (f, force), rig, side)
+
+
 def spec_run(spec, name="planned", sample_rate_hz=1000.0):
     """The metadata-only :class:`Run` of a :class:`RunSpec` (what the forward model needs
     to predict it: test, speed, weights or shaker, rig; no channels)."""
     if spec.test == "modal":
         f, force = spec.shaker
         return Run(name=name, test="modal", sample_rate_hz=sample_rate_hz,
-                   time=np.arange(2.0), channels={}, shaker=Shaker(force, f), rig=spec.rig)
+                   time=np.arange(2.0), channels={}, shaker=Shaker(force, f, spec.side or "right"),
+                   rig=spec.rig)
     return Run(name=name, test=spec.test, sample_rate_hz=sample_rate_hz, time=np.arange(2.0),
                channels={}, speed_mph=spec.speed_mph,
                imbalance=[Imbalance(w, m, a) for w, m, a in spec.weights])

@@ -49,6 +49,7 @@ import math
 import numpy as np
 
 from nibble_drake.analysis.gap.io.runs import DEFAULT_RIG, RIGS
+from nibble_drake.analysis.gap.model.shaker_side import mirrored_side, on_shaker_side
 from nibble_drake.analysis.linear import frf_matrix
 from nibble_drake.analysis.linear.vehicle.response import rim_weight_phasor
 from nibble_drake.errors import InputError
@@ -229,11 +230,6 @@ class Excitation:
     parts: dict
 
 
-def _wheel_force(imb, rim, omega):
-    return rim_weight_phasor(mass_kg=imb.mass_kg, omega=omega, rim_radius=rim,
-                             angle_rad=imb.angle_rad)
-
-
 def excitation_of(run, vehicle, *, reference=None):
     """The :class:`Excitation` of a run (wheel weights per side, or the shaker force)."""
     ref = reference or reference_of(run, vehicle)
@@ -249,14 +245,14 @@ def excitation_of(run, vehicle, *, reference=None):
     omega = 2 * math.pi * f
     rim = vehicle.tire.rim_radius
     side = ref.side or "left"
-    parts = {"ref": {1: zero.copy(), 2: zero.copy()}, "other": {1: zero.copy(),
-                                                                2: zero.copy()}}
+    parts = {p: {1: zero.copy(), 2: zero.copy()} for p in ("ref", "other")}
     for imb in run.imbalance:
         if imb.wheel not in HUB:
             raise InputError(f"{run.name}: imbalance wheel {imb.wheel!r}: expected left or "
                              "right")
         part = "ref" if imb.wheel == side else "other"
-        parts[part][1][list(HUB[imb.wheel])] += _wheel_force(imb, rim, omega)
+        parts[part][1][list(HUB[imb.wheel])] += rim_weight_phasor(
+            mass_kg=imb.mass_kg, omega=omega, rim_radius=rim, angle_rad=imb.angle_rad)
     return Excitation(frequency_hz=f, parts=parts)
 
 
@@ -445,9 +441,10 @@ class ForwardModel:
             core, cached = self.refit_core(core, u_nom, exc.frequency_hz,
                                            initial=nominal.amplitudes), False
         inputs = self._part_inputs(run, effects, exc, ref, condition)
-        names = [c for c in (channels or MODEL_OUTPUTS) if c in MODEL_OUTPUTS]
-        rows = [core.channel_row(c) for c in names]
-        sensor_params = self.sensors
+        wanted = [c for c in (channels or MODEL_OUTPUTS) if c in MODEL_OUTPUTS]
+        side = mirrored_side(run)  # None: the rig model as it is, else every channel mirrored
+        names = wanted if side is None else list(MODEL_OUTPUTS)
+        rows, sensor_params = [core.channel_row(c) for c in names], self.sensors
         for eff, values in effects:
             sensor_params = eff.sensor_params(sensor_params, values)
         if condition == "modal" and ref.shaker_logged:
@@ -458,7 +455,8 @@ class ForwardModel:
         for part, by_order in inputs.items():
             ys = [self._order_phasors(core, by_order.get(k), k * exc.frequency_hz, names, rows,
                                       sensor_params, cached) for k in (1, 2)]
-            out = {c: {1: ys[0][c], 2: ys[1][c]} for c in names}
+            out = on_shaker_side({c: {1: ys[0][c], 2: ys[1][c]} for c in names}, side, core.rig)
+            out = {c: out[c] for c in wanted}
             for eff, values in effects:
                 out = eff.post(out, values, run=run)
             result[part] = out

@@ -145,3 +145,42 @@ def test_the_verdict_says_what_looks_wrong_and_what_was_done(vehicle, stuck, tmp
                           "corrected data")
     text = diagnose_text(res)
     assert text[0] == first and text[1].startswith("where:")
+
+
+def _apply(fault, seed=3):
+    """A mutate-all function applying a synthesis fault (checks/faults.py) to the runs."""
+    from nibble_drake.analysis.gap.checks.faults import apply_faults
+
+    def diagnose_with(vehicle, stuck, effect):
+        runs, _ = synth_runs(effect=effect, seed=seed, runs=RUNS, vehicle=vehicle,
+                             forward=stuck)
+        runs, records = apply_faults(runs, fault, np.random.default_rng(seed))
+        return diagnose(runs, vehicle=vehicle, forward=stuck, effects=EFFECTS,
+                        seed=seed), records[0]
+    return diagnose_with
+
+
+@pytest.mark.parametrize("fault", ["dropout:sw_angular_acceleration",
+                                   "clipping:sw_angular_acceleration"])
+def test_dropouts_and_clipping_are_set_aside_and_hide_no_real_cause(vehicle, stuck, fault):
+    """Issue 28: a stretch of zeros in the SW accelerometer on two runs, or the accelerometer
+    clipped at 0.6 x its peak on the faster half of the runs, beside the extra damping:
+    before, "unexplained" (the biased SW phasors of those runs); now the data checks' finding
+    is a measurement fault, the channel is set aside on exactly those runs, and the damping is
+    found at the size found on the clean runs (within 1 %) with the clean runs' gap left.
+    Measured (seed 3): clean 6138.5 N s/m, gap after 0; set aside 6138.4 / 6136.3, gap 0;
+    not set aside (the negative control) 6105 / 6642 N s/m, gap 0.014 / 0.055."""
+    clean = _diagnose(vehicle, stuck, "steering_dissipation")
+    res, truth = _apply(fault)(vehicle, stuck, "steering_dissipation")
+    kind = fault.split(":")[0]
+    (named,) = [f for f in res["measurement_faults"] if f["fault"] == kind]
+    assert named["channel"] == "sw_angular_acceleration"
+    assert sorted(named["runs"]) == sorted(truth["runs"])
+    assert named["correction"].startswith("set aside on")
+    assert res["effects"] == ["steering_dissipation"]
+    got = res["parameters"]["steering_dissipation"]["rack_damping_Ns_per_m"]
+    want = clean["parameters"]["steering_dissipation"]["rack_damping_Ns_per_m"]
+    assert got == pytest.approx(want, rel=0.01)
+    assert res["gap_after"]["overall"] <= clean["gap_after"]["overall"] + 0.005
+    assert any("sw_angular_acceleration " + ("drops out" if kind == "dropout" else "clips")
+               in w and "does not use it there" in w for w in res["warnings"])

@@ -176,6 +176,46 @@ def fault_case_list(n, seed, *, skip=()):
     return cases
 
 
+PAIR_CASES = ("steering_dissipation+second_order_excitation",
+              "steering_dissipation+strain_gauge_gain",
+              "driver_hands+second_order_excitation",
+              "second_order_excitation+strain_gauge_gain")
+"""The truths of ``diagnose-check --pairs`` (cycled): two effects together, each at the
+case's magnitude: the extra hydraulic damping beside a second-order tire source (issue 28's
+time-domain trial) and beside both gauges reading high (the thesis's own hypothesis), the
+driver's hands beside the second-order source, and the gauge gain beside it."""
+PAIR_RUNS = ",".join([f"road:{v:g}:L28@0+R20@120" for v in (50, 56, 62, 68, 74, 80)]
+                     + [f"road:{v:g}:L20@240+R28@0" for v in (53, 59, 65, 71, 77)]
+                     + ["road:65:L28@0"])
+"""The default ``--runs`` of ``--pairs``: 12 road runs 50-80 mph, 11 with weights on both
+rims (two phasings, both wheel angles logged) and one on the left rim alone."""
+
+
+def pair_case_list(n, seed):
+    """The ``n`` cases of the pair check (:data:`PAIR_CASES` cycled; magnitude, seed and
+    angle drawn per case as in :func:`case_list`)."""
+    rng = np.random.default_rng(seed)
+    return [{"effect": PAIR_CASES[i % len(PAIR_CASES)],
+             "magnitude": float(rng.uniform(0.7, 1.3)),
+             "seed": int(rng.integers(0, 2**31 - 1)),
+             "angle_deg": float(rng.uniform(0, 360))} for i in range(n)]
+
+
+def pair_score(records):
+    """The pair check's scores: ``both_named_rate`` (cases whose named effects are exactly
+    the two of the truth), ``one_named_rate`` (at least one of the two named, nothing
+    else), then :func:`score`'s."""
+    def both(r):
+        return sorted(r["named"]) == sorted(r["truth"].split("+"))
+
+    def one(r):
+        want = set(r["truth"].split("+"))
+        return bool(set(r["named"]) & want) and set(r["named"]) <= want
+
+    return {"both_named_rate": _frac(records, both), "one_named_rate": _frac(records, one),
+            **score(records)}
+
+
 def fault_items(record):
     """A synthesis fault record (``truth["faults"]``) as ``{"fault", "channel"}`` items in the
     diagnosis's convention (``measurement_faults``): one per channel for a polarity, unit,
@@ -359,12 +399,15 @@ def _run_cases(todo, vehicle, runs_spec, refit_friction, friction, workers, say)
 
 
 def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progress=None,
-                   truths="library", refit_friction=None, faults=False, friction=None):
+                   truths="library", refit_friction=None, faults=False, friction=None,
+                   pairs=False):
     """Run the blind check; return the score dict (and ``"cases"``: the per-case records).
     ``truths``: ``"library"`` (:func:`case_list`) or ``"params"`` (:func:`param_case_list`);
     ``refit_friction``, ``friction``: the friction treatment of truths and diagnoses alike
     (None: the ForwardModel defaults). ``faults`` (library truths only): the cases of
-    :func:`fault_case_list`, scored by :func:`fault_score` (without: as before)."""
+    :func:`fault_case_list`, scored by :func:`fault_score` (without: as before). ``pairs``
+    (library truths, no faults): the cases of :func:`pair_case_list` on ``runs_spec``,
+    scored by :func:`pair_score`."""
     from nibble_drake.errors import InputError
 
     say = progress or (lambda _m: None)
@@ -374,6 +417,13 @@ def diagnose_check(*, cases, seed, vehicle, workers=None, runs_spec="12", progre
         raise InputError(f"--faults: only with library truths (--truth model) for now, "
                          f"got {truths!r}")
     skipped = {}
+    if pairs:
+        if faults or truths != "library":
+            raise InputError("--pairs: only with library truths (--truth model), no --faults")
+        todo = pair_case_list(cases, seed)
+        workers = workers or min(2, os.cpu_count() or 1)
+        records = _run_cases(todo, vehicle, runs_spec, refit_friction, friction, workers, say)
+        return pair_score(records)
     if truths == "library":
         _, skipped = acting_effects(vehicle, runs_spec,
                                     forward=_forward(vehicle, refit_friction, friction))

@@ -54,8 +54,8 @@ from nibble_drake.analysis.gap.model.effects import EFFECTS
 from nibble_drake.errors import InputError
 
 __all__ = ["REALISATION", "RECORD_S", "SETTLE_S", "TD_NAMES", "TIME_CYCLE", "TIME_EFFECTS",
-           "TIME_RUNS", "diagnose_check_time", "realise", "time_case_list", "time_domain_runs",
-           "time_run", "time_truth_runs"]
+           "TIME_FAULT_CASES", "TIME_RUNS", "diagnose_check_time", "realise", "time_case_list",
+           "time_domain_runs", "time_fault_case_list", "time_run", "time_truth_runs"]
 
 TIME_EFFECTS = ("steering_dissipation", "driver_hands", "strain_gauge_gain",
                 "tire_lateral_force", "sensor_filter")
@@ -230,19 +230,50 @@ def time_domain_runs(*, vehicle, speeds_mph, mass_g=28.0, angle_deg=0.0, weights
 
 
 def _truth(case, vehicle):
-    """(truth Vehicle, gauge gain, truth dict) of a case."""
+    """(truth Vehicle, gauge gain, truth dict) of a case; its ``effect`` one name of
+    :data:`TIME_CYCLE` or several joined by ``+`` (each realised in turn, the gauge gains
+    multiplied), each at the case's magnitude."""
     from nibble_drake.analysis.gap.checks.synth import truth_values
 
-    name = case["effect"]
-    eff = EFFECTS.get(name)
-    values = truth_values(eff, case["magnitude"]) if eff is not None else {}
-    truth_vehicle, gain = realise(vehicle, name, values)
-    truth = {"effect": name, "effects": [] if name == "none" else [name],
-             "parameters": {name: values} if eff is not None else {},
+    names = [n for n in case["effect"].split("+") if n != "none"]
+    truth_vehicle, gain, params = vehicle, 1.0, {}
+    for name in names:
+        eff = EFFECTS.get(name)
+        values = truth_values(eff, case["magnitude"]) if eff is not None else {}
+        truth_vehicle, g = realise(truth_vehicle, name, values)
+        gain *= g
+        if eff is not None:
+            params[name] = values
+    first = EFFECTS.get(names[0]) if names else None
+    truth = {"effect": case["effect"], "effects": names, "parameters": params,
              "magnitude": case["magnitude"], "seed": case["seed"],
-             "subsystem": eff.subsystem if eff is not None else "none",
-             "in_library": eff is not None, "source": "time_domain"}
+             "subsystem": first.subsystem if first is not None else "none",
+             "in_library": all(n in EFFECTS for n in names), "source": "time_domain",
+             "faults": []}
     return truth_vehicle, gain, truth
+
+
+TIME_FAULT_CASES = (
+    ("none", "polarity:tie_rod_force_right"),
+    ("steering_dissipation", "polarity:tie_rod_force_right"),
+    ("none", "unit"),
+    ("steering_dissipation", "swap"),
+    ("none", "unit:sw_angular_acceleration"),
+    ("none", None),
+)
+"""The cycle of ``diagnose-check --truth time --faults``: (effect, ``--fault`` items or None)
+(a fault alone on the nominal vehicle, a fault beside the extra damping, a clean nominal
+control): the right tie-rod gauge reversed, both tie rods in lbf labelled N, the tie rods
+swapped, the SW acceleration in deg/s^2 labelled rad/s^2."""
+
+
+def time_fault_case_list(n, seed):
+    """The ``n`` cases of ``--truth time --faults`` (:data:`TIME_FAULT_CASES` cycled; draws
+    as :func:`time_case_list`'s)."""
+    cases = time_case_list(n, seed)
+    for i, c in enumerate(cases):
+        c["effect"], c["faults"] = TIME_FAULT_CASES[i % len(TIME_FAULT_CASES)]
+    return cases
 
 
 def _run_jobs(case, k_case, vehicle, specs, record_s=RECORD_S):
@@ -276,27 +307,37 @@ def time_truth_runs(case, vehicle, runs_spec="12", *, record_s=RECORD_S, workers
 
 
 def diagnose_time_case(case, runs, vehicle, forward):
-    """A case's runs diagnosed blind (:func:`~nibble_drake.analysis.gap.checks.check.
-    diagnose_blind`); the scored record, with the truth's and the fitted parameters."""
-    from nibble_drake.analysis.gap.checks.check import case_record, diagnose_blind
+    """A case's runs (its ``faults``, if any, applied to the logged channels first, with
+    the synthesis's own draws) diagnosed blind (:func:`~nibble_drake.analysis.gap.checks.
+    check.diagnose_blind`); the scored record, with the truth's and the fitted parameters
+    (and, for a case with a ``faults`` key, ``truth_faults`` and ``named_faults``)."""
+    from nibble_drake.analysis.gap.checks.check import case_record, diagnose_blind, fault_record
+    from nibble_drake.analysis.gap.checks.faults import apply_faults
 
     truth = _truth(case, vehicle)[2]
+    if case.get("faults"):
+        runs, truth["faults"] = apply_faults(runs, case["faults"],
+                                             np.random.default_rng([case["seed"], 7]))
     result, wall = diagnose_blind(runs, truth, vehicle=vehicle, forward=forward,
                                   seed=case["seed"])
-    return {**case_record(case, truth, result),
-            "truth_parameters": truth["parameters"].get(case["effect"], {}),
-            "parameters": result.get("parameters", {}), "diagnose_wall_s": round(wall, 2)}
+    record = {**case_record(case, truth, result),
+              # one effect: its values (as before); several: {effect: values}
+              "truth_parameters": truth["parameters"].get(case["effect"], truth["parameters"]),
+              "parameters": result.get("parameters", {}), "diagnose_wall_s": round(wall, 2)}
+    if "faults" in case:
+        record.update(fault_record(truth, result))
+    return record
 
 
 def diagnose_check_time(*, cases, seed, vehicle, workers=2, runs_spec=TIME_RUNS, progress=None,
-                        forward=None):
+                        forward=None, faults=False):
     """``diagnose-check --truth time``: the score dict (as the model check's, plus
     ``truth``, ``effects`` (the cycle), ``settle_s``, ``record_s``, ``wall_time_s``).
 
     The runs of all cases go to a pool of ``workers`` processes (the time domain is the
     cost); each case is diagnosed in this process as soon as its runs are in.
     """
-    from nibble_drake.analysis.gap.checks.check import score
+    from nibble_drake.analysis.gap.checks.check import fault_score, score
     from nibble_drake.analysis.gap.io.specs import parse_runs
     from nibble_drake.analysis.gap.model.forward import ForwardModel
     from nibble_drake.progress import Progress
@@ -305,7 +346,7 @@ def diagnose_check_time(*, cases, seed, vehicle, workers=2, runs_spec=TIME_RUNS,
     start = time.perf_counter()
     specs = parse_runs(runs_spec)
     check_time_runs(specs)
-    todo = time_case_list(cases, seed)
+    todo = (time_fault_case_list if faults else time_case_list)(cases, seed)
     forward = forward or ForwardModel(vehicle, refit_friction=True)
     jobs = [a for k, c in enumerate(todo) for a in _run_jobs(c, k, vehicle, specs)]
     got = {k: {} for k in range(len(todo))}
@@ -333,7 +374,7 @@ def diagnose_check_time(*, cases, seed, vehicle, workers=2, runs_spec=TIME_RUNS,
         else:
             for a in jobs:
                 collect(_run_worker(a))
-    out = score(records)
+    out = fault_score(records) if faults else score(records)
     out.update({"truth": "time", "effects": list(TIME_CYCLE), "realisation": REALISATION,
                 "settle_s": SETTLE_S,
                 "record_s": RECORD_S, "forward": "ForwardModel(refit_friction=True)",

@@ -29,7 +29,14 @@ import time
 import numpy as np
 
 from nibble_drake.analysis.gap.fit import nuisance as tol
-from nibble_drake.analysis.gap.fit.faults import fault_text, find_delay, find_faults
+from nibble_drake.analysis.gap.fit.fault_beside import faults_beside_effects
+from nibble_drake.analysis.gap.fit.faults import (
+    corrected,
+    fault_text,
+    find_delay,
+    find_faults,
+    set_aside,
+)
 from nibble_drake.analysis.gap.fit.features import band_comparison, run_features, skip_reason
 from nibble_drake.analysis.gap.fit.intervals import parameter_intervals
 from nibble_drake.analysis.gap.fit.locate import (
@@ -135,9 +142,37 @@ def diagnosis_of(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, see
     if screen_params or any(e.is_parameter for e in library):
         forward = ParamForwardModel.wrap(forward)  # fast re-linearisation (param_forward)
     features, skipped = _usable_features(runs, vehicle, settle_s)
+    aside, features = set_aside(features, quality)  # clipped and dropped-out channels
+    if len(features) < 2:
+        raise InputError(f"runs: expected at least 2 usable runs, got {len(features)} after "
+                         f"setting aside the clipped and dropped-out channels")
     faults, features = _measurement_faults(features, forward, say)
+    faults = aside + faults
+    setup = dict(forward=forward, library=library, vehicle=vehicle, seed=seed, say=say,
+                 tolerance=tolerance, screen_params=screen_params, max_effects=max_effects,
+                 skipped=skipped, quality=quality)
+    st = _diagnosed(features, list(faults), **setup)
+    if _second_look(st.result):  # a fault beside an effect that moves channels apart
+        more = faults_beside_effects(features, forward, library, faults, say)
+        for f in more:
+            say(f"diagnose: {fault_text(f.to_dict())}")
+        if more:
+            st = _diagnosed(corrected(features, more), list(faults) + more, **setup)
+    return Diagnosis(st.result, st.problem.features, st.problem, st.selected, st.fitted)
+
+
+def _second_look(result):
+    """Whether a significant gap was left unexplained (no effect, or a partial one)."""
+    return bool(result["significant_gap"]) and (result["effects"] == ["unexplained"]
+                                                or bool(result["partial_effects"]))
+
+
+def _diagnosed(features, faults, *, forward, library, vehicle, seed, say, tolerance,
+               screen_params, max_effects, skipped, quality):
+    """The diagnosis of the (corrected) ``features`` with the measurement ``faults`` named:
+    the final :class:`_State` (its ``result`` the JSON result)."""
     st = _State(problem=FitProblem(features, forward, tolerance=tolerance), say=say,
-                rng=np.random.default_rng(seed))
+                rng=np.random.default_rng(seed), rng_left=np.random.default_rng([seed, 28]))
     say(f"diagnose: {len(features)} runs, nominal model")
     _nominal(st)
     st.warnings = [f"skipped run {nm}: {why}" for nm, why in skipped]
@@ -160,8 +195,8 @@ def diagnosis_of(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, see
         _first_effect(st)
     _forward_selection(st, max_effects)
     _final_fit(st)
-    result = _result(st)
-    return Diagnosis(result, st.problem.features, st.problem, st.selected, st.fitted)
+    st.result = _result(st)
+    return st
 
 
 @dc.dataclass
@@ -172,6 +207,7 @@ class _State:
     problem: FitProblem
     say: object
     rng: object
+    rng_left: object = None
     warnings: list = dc.field(default_factory=list)
     folds: list = None
     screen: list = None
@@ -186,6 +222,7 @@ class _State:
     tolerance_info: dict = None
     data_quality: list = dc.field(default_factory=list)
     faults: list = dc.field(default_factory=list)
+    result: dict = None
 
     @property
     def all_idx(self):
@@ -196,6 +233,17 @@ class _State:
         the bootstrap resamples (over runs)."""
         _, _, shr = bootstrap(sq_old, sq_new, self.rng)
         return float(np.mean(shr > step * 0.5)) >= 0.95
+
+    def gap_left(self, sq):
+        """Whether the held-out gap ``sq`` left by the selected effects is more than the
+        noise and the build tolerance leave: the gaps are net of the measurement noise
+        and the held-out predictions carry the tolerance nuisance fitted on the other fold,
+        so on what noise and tolerance alone leave the mean squared gap scatters about
+        zero; it is left when it is above zero in >= 95 % of the bootstrap resamples (over
+        runs; its own generator, so the other draws are those without this test)."""
+        rng = self.rng_left or np.random.default_rng(0)
+        _, after, _ = bootstrap(sq, sq, rng)
+        return float(np.mean(after > 0)) >= 0.95
 
 
 def _measurement_faults(features, forward, say):
@@ -336,9 +384,11 @@ def _split(x, effects):
 
 def _forward_selection(st, max_effects):
     """Add the effect (of the six best-ranked) that shrinks the held-out gap most, fitted
-    jointly, while it shrinks it by :data:`MIN_STEP`, significantly, and the gap is above
-    the floor; at most ``max_effects``, one grid effect."""
-    while st.selected and len(st.selected) < max_effects and overall_gap(st.sq_sel) > GAP_FLOOR:
+    jointly, while it shrinks it by :data:`MIN_STEP`, significantly, and a gap is left
+    beyond the noise and the build tolerance (:meth:`_State.gap_left`; until issue 28 a
+    fixed floor, ``GAP_FLOOR``, which hid a second effect just under it); at most
+    ``max_effects``, one grid effect."""
+    while st.selected and len(st.selected) < max_effects and st.gap_left(st.sq_sel):
         best = None
         grid_used = any(e.grid is not None for e in st.selected)
         for r in st.ranking[:6]:

@@ -43,8 +43,8 @@ from nibble_drake.analysis.gap.fit.locate import GAP_FLOOR, log_ratios
 from nibble_drake.analysis.gap.io.channels import CHANNELS, UNITS
 
 __all__ = ["AMPLITUDE_TOL", "CONFUSIONS", "MAX_FAULTS", "confusions", "MIN_FRACTION", "MIN_RUNS",
-           "MIN_SHRINK", "PHASE_TOL", "Fault", "corrected", "fault_text", "find_delay",
-           "find_faults"]
+           "MIN_SHRINK", "PHASE_TOL", "SET_ASIDE", "Fault", "corrected", "fault_text",
+           "find_delay", "find_faults", "set_aside"]
 
 AMPLITUDE_TOL = 0.25
 """Largest |log amplitude ratio| (28 %) off a fault's signature on a run that still shows it,
@@ -64,6 +64,10 @@ MAX_FAULTS = 4
 """Most faults named in one data set."""
 MIN_DELAY_S = 0.001
 """Smallest DAQ delay named (s)."""
+SET_ASIDE = ("dropout", "clipping")
+"""The data-quality kinds (io/quality.py) whose channel is set aside on the runs that show
+them (:func:`set_aside`): their order phasors are biased (a clipped sine's fundamental is
+low, a stretch of zeros takes its share of the amplitude away)."""
 
 CONFUSIONS = {
     "force": (("lbf", "N"), ("kN", "N")),
@@ -116,6 +120,8 @@ class Fault:
         return out
 
     def correction(self):
+        if self.fault in SET_ASIDE:
+            return f"set aside on {len(self.runs)} run{'s' * (len(self.runs) != 1)}"
         return {"polarity": "sign reversed", "unit": f"multiplied by {1 / abs(self.factor):.4g}",
                 "swap": "channels exchanged",
                 "delay": "none: named where no effect explains the gap"}[self.fault]
@@ -260,13 +266,15 @@ def _candidates(features, predictions, ratios):
     return [c for c in out if c is not None]
 
 
-def find_faults(features, predict):
+def find_faults(features, predict, *, only=None):
     """The measurement faults of runs' ``features`` and the corrected features.
 
     Args:
         features: the usable runs' :class:`~.features.RunFeatures`.
         predict: callable ``features -> predictions`` (the nominal model's phasors per run,
-            phases aligned as the fit aligns them).
+            phases aligned as the fit aligns them; or a fitted physical effect's, for
+            :mod:`~.fault_beside`).
+        only: a set of channels: faults on those channels only (None: any).
 
     Returns:
         ``(faults, corrected features)``: the :class:`Fault` list (empty: the features as
@@ -277,13 +285,44 @@ def find_faults(features, predict):
         predictions = predict(features)
         cands = _candidates(features, predictions, log_ratios(features, predictions))
         cands = [c for c in cands if not any(set(c[0].channels) & set(f.channels)
-                                             for f in faults)]
+                                             for f in faults)
+                 and (only is None or set(c[0].channels) <= set(only))]
         if not cands:
             break
         best = max(cands, key=lambda c: c[1])[0]
         faults.append(best)
         features = corrected(features, [best])
     return faults, features
+
+
+def set_aside(features, quality):
+    """The data-quality warnings of :data:`SET_ASIDE` kinds as faults (one per kind and
+    channel, with the runs and time spans) and the features without those channels on
+    those runs (a run left with no channel is dropped)."""
+    found = {}
+    for w in quality:
+        if w["kind"] in SET_ASIDE and w.get("channel"):
+            found.setdefault((w["kind"], w["channel"]), []).append(w)
+    faults, drop = [], {}
+    for (kind, channel), ws in sorted(found.items()):
+        runs = sorted({w["run"] for w in ws})
+        for r in runs:
+            drop.setdefault(r, set()).add(channel)
+        spans = {w["run"]: w.get("span_s") for w in ws}
+        details = "; ".join(f"{w['run']}: {w['detail']}" for w in ws[:3])
+        evidence = (f"{kind} on {len(runs)} run{'s' * (len(runs) != 1)} ({details}"
+                    f"{'; ...' if len(ws) > 3 else ''})")
+        faults.append(Fault(kind, [channel], runs, evidence, numbers={"spans_s": spans}))
+    out = []
+    for f in features:
+        gone = drop.get(f.name, set())
+        if gone:
+            f = dc.replace(f, phasors={c: v for c, v in f.phasors.items() if c not in gone},
+                           noise={c: v for c, v in f.noise.items() if c not in gone},
+                           band={c: v for c, v in f.band.items() if c not in gone})
+        if f.phasors:
+            out.append(f)
+    return faults, out
 
 
 def find_delay(features, predict):
@@ -326,7 +365,7 @@ def corrected(features, faults):
 
 
 _WORDS = {"polarity": "looks reversed", "unit": "looks mislabelled", "swap": "look swapped",
-          "delay": "lag by a DAQ delay"}
+          "delay": "lag by a DAQ delay", "dropout": "drops out", "clipping": "clips"}
 
 
 def fault_text(fault, *, below=False):
@@ -338,7 +377,9 @@ def fault_text(fault, *, below=False):
     who = " and ".join(fault["channel"].split("+")) if kind == "swap" else (
         "all channels" if kind == "delay" else fault["channel"])
     what = _WORDS[kind] + (f" ({fault.get('confusion')})" if kind == "unit" else "")
+    below = " below" if below else ""
     done = ("not corrected (named only: no effect explains the gap)" if kind == "delay" else
-            f"corrected ({fault['correction']}); the diagnosis{' below' if below else ''} is "
-            "on the corrected data")
+            f"{fault['correction']}: the diagnosis{below} does not use it there" if
+            kind in SET_ASIDE else
+            f"corrected ({fault['correction']}); the diagnosis{below} is on the corrected data")
     return f"{who} {what} ({fault['evidence']}): {done}"

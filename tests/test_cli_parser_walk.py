@@ -35,6 +35,7 @@ BASE = {
     ("suspension-rig",): ([], {"--direction": "vertical"}),
     ("runs", "check"): (["runs"], {}),
     ("runs", "orders"): (["runs"], {}),
+    ("runs", "convert"): (["runs"], {"--out": "out"}),
     ("simulate",): ([], {}),
     ("sweep",): ([], {"--speeds-mph": "75"}),
     ("population",): ([], {"--imbalance-mean-g": "10", "--imbalance-sd-g": "5", "--n": "2"}),
@@ -64,7 +65,8 @@ for _opt in ("--imbalance-angle-deg", "--tread-imbalance-angle-deg", "--runout-a
     LEGAL[(("tire-hsu",), _opt)] = {"negative": ANGLE}
 for _cmd in (("simulate",), ("sweep",), ("population",), ("tire-hsu",), ("suspension-rig",),
              ("steering-rig",), ("backbone",), ("modes",), ("frf",), ("campbell",),
-             ("synth-measured",), ("diagnose",), ("sensitivity",), ("tolerance",)):
+             ("synth-measured",), ("diagnose",), ("sensitivity",), ("tolerance",),
+             ("runs", "convert")):
     LEGAL[(_cmd, "--out")] = {k: DIRECTORY for k in ("wrong_type", "negative", "nan", "inf")}
 
 # Options that name a file or directory to read: the error line may name the file instead.

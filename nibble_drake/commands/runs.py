@@ -1,4 +1,4 @@
-"""``nibble-drake runs check|orders``: validate measured runs, and their wheel orders.
+"""``nibble-drake runs check|orders|convert``: validate measured runs, their wheel orders.
 
 ``check`` loads each run (docs/measured-data.md) and reports what it holds, with the
 model-free data-quality warnings of each (clipping, dropouts, spikes, time stamps, wheel
@@ -7,6 +7,9 @@ angles, order content: :mod:`~nibble_drake.analysis.gap.io.quality`; still exit 
 every channel on the settled part, by angle-domain tracking when a wheel-angle
 channel is present, otherwise at the wheel frequency implied by ``speed_mph``
 and the vehicle's rolling radius; a modal run is fitted at the shaker frequency.
+``convert`` writes runs (logger files through ``--map``) as ``nibble-run/1``. Each reads
+a logger's MDF / TDMS file through the channel map ``--map MAP`` (docs/measured-data.md
+section 10; :mod:`~nibble_drake.analysis.gap.io.mapping`).
 """
 
 import math
@@ -27,21 +30,58 @@ from nibble_drake.progress import Progress
 from nibble_drake.units import wheel_frequency_hz
 
 
+def add_map(parser):
+    """Add ``--map MAP``: the channel map of a campaign's logger files."""
+    parser.add_argument("--map", metavar="MAP", default=None, type=path_type("--map"),
+                        help="channel map (YAML, format nibble-map/1): logger channel "
+                             "names -> toolkit channels, units, signs, for .mf4/.mdf/.dat/"
+                             ".tdms runs (docs/measured-data.md section 10)")
+
+
+def map_from_args(args):
+    """The channel map named by ``--map`` (checked), or None."""
+    from nibble_drake.analysis.gap.io.mapping import load_map
+
+    path = getattr(args, "map", None)
+    return None if path is None else load_map(path, option="--map")
+
+
 def _summary(run, quality):
+    logger = run.logger
     return {"name": run.name, "path": str(run.source), "test": run.test,
             "speed_mph": run.speed_mph, "sample_rate_hz": run.sample_rate_hz,
             "samples": int(run.time.size), "duration_s": run.duration_s,
-            "channels": dict(run.units), "warnings": list(run.warnings), "quality": quality}
+            "channels": dict(run.units), "warnings": list(run.warnings), "quality": quality,
+            "logger": logger,
+            "unmapped_channels": [] if logger is None else list(logger["unmapped"])}
+
+
+def _logger_lines(run):
+    """Plain-text lines for a run read from a logger file: resampling, unmapped channels."""
+    info = run.logger
+    if info is None:
+        return ""
+    lines = ""
+    if info["resampled"]:
+        rates = info["rates_hz"]
+        lines += (f"\n  resampled onto the time base of {info['time_base']} "
+                  f"({max(rates.values()):.6g} Hz): "
+                  + ", ".join(f"{c} ({rates[c]:.6g} Hz)" for c in info["resampled"]))
+    unmapped = info["unmapped"]
+    lines += f"\n  unmapped logger channels ({len(unmapped)}): " + \
+        (", ".join(unmapped) if unmapped else "none")
+    return lines
 
 
 def _check(args):
-    runs = load_runs(args.paths)
+    runs = load_runs(args.paths, map_from_args(args))
     quality = [data_quality(r) for r in runs]  # model-free: warnings, never an error
     result = {"ok": True, "count": len(runs),
               "runs": [_summary(r, q) for r, q in zip(runs, quality, strict=True)],
               "warnings": [w for q in quality for w in q]}
     lines = [f"{r.source}: ok ({r.test}, {len(r.channels)} channels, "
              f"{r.duration_s:.3g} s at {r.sample_rate_hz:g} Hz)"
+             + _logger_lines(r)
              + "".join(f"\n  warning: {w}" for w in r.warnings)
              + "".join(f"\n  warning: {format_warning(w)}" for w in q)
              for r, q in zip(runs, quality, strict=True)]
@@ -83,7 +123,7 @@ def _orders_of_run(run, settle_s, rolling_radius):
 def _orders(args):
     settle_s = parse_number(args.settle_s, "--settle-s", minimum=0.0)
     vehicle = vehicle_from_args(args)
-    runs = load_runs(args.paths)
+    runs = load_runs(args.paths, map_from_args(args))
     results = []
     with Progress(len(runs), "runs orders") as progress:
         for run in runs:
@@ -109,12 +149,25 @@ def _orders(args):
     return {"count": len(results), "settle_s": settle_s, "runs": results}, "\n".join(lines)
 
 
+def _convert(args):
+    from nibble_drake.analysis.gap.io.convert import convert_runs
+
+    channel_map = map_from_args(args)
+    written = convert_runs(args.paths, args.out, channel_map, option="--out")
+    lines = [f"{w['source']} -> {w['json']}"
+             + (f" ({len(w['unmapped_channels'])} logger channels unmapped)"
+                if w["unmapped_channels"] else "") for w in written]
+    lines.append(f"wrote {len(written)} runs (nibble-run/1) to {args.out}")
+    return {"out": str(args.out), "count": len(written), "runs": written}, "\n".join(lines)
+
+
 def register(sub):
     """Add the ``runs`` command family."""
     p = sub.add_parser("runs", help="check measured runs and extract their wheel orders",
                        description="Measured runs in the nibble-run/1 format "
                                    "(docs/measured-data.md): NAME.json beside NAME.csv "
-                                   "or NAME.mat.")
+                                   "or NAME.mat, or beside a logger's NAME.mf4/.mdf/.dat/"
+                                   ".tdms read through a channel map (--map).")
     rsub = p.add_subparsers(dest="runs_command", metavar="ACTION", parser_class=type(p))
     rsub.required = True
     check = rsub.add_parser("check", help="validate measured runs",
@@ -124,7 +177,8 @@ def register(sub):
                                         "wheel_angle, no_order_content), 2 with one line "
                                         "naming the file and the problem otherwise.")
     check.add_argument("paths", metavar="PATH", nargs="+", type=path_type("PATH"),
-                       help="NAME.json, NAME.csv, NAME.mat or a directory of runs")
+                       help="NAME.json, its data file or a directory of runs")
+    add_map(check)
     add_json(check)
     check.set_defaults(handler=_check)
     orders = rsub.add_parser("orders", help="first/second wheel order of every channel",
@@ -132,10 +186,24 @@ def register(sub):
                                          "wheel angle 0) of wheel orders 1 and 2 of every "
                                          "channel; modal runs at the shaker frequency.")
     orders.add_argument("paths", metavar="PATH", nargs="+", type=path_type("PATH"),
-                        help="NAME.json, NAME.csv, NAME.mat or a directory of runs")
+                        help="NAME.json, its data file or a directory of runs")
     orders.add_argument("--settle-s", default="0", metavar="S",
                         type=number_type("--settle-s", minimum=0.0),
                         help="seconds at the start of each run to skip (default 0)")
     add_vehicle(orders)
+    add_map(orders)
     add_json(orders)
     orders.set_defaults(handler=_orders)
+    convert = rsub.add_parser("convert", help="write runs (logger files) as nibble-run/1",
+                              description="Read runs (logger MDF/TDMS files through --map, "
+                                          "or any run) and write each as NAME.json + "
+                                          "NAME.csv into --out DIR (new or empty), all or "
+                                          "none: the converted campaign is read without "
+                                          "the mdf extra.")
+    convert.add_argument("paths", metavar="SRC", nargs="+", type=path_type("SRC"),
+                         help="NAME.json, its data file or a directory of runs")
+    add_map(convert)
+    convert.add_argument("--out", metavar="DIR", required=True, type=path_type("--out"),
+                         help="directory to write the runs to (created; must be empty)")
+    add_json(convert)
+    convert.set_defaults(handler=_convert)

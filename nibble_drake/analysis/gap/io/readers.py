@@ -1,6 +1,8 @@
 """Readers of a run's data file: CSV (``time_s,<channel>,...``) and MATLAB ``.mat``.
 
-Each returns ``(time, {column name: values}, line numbers or None)`` in the
+:func:`run_files` finds a run's two files (NAME.json and its data file: CSV, MAT, or a
+logger's MDF / TDMS file, read by :mod:`~nibble_drake.analysis.gap.io.loggers`). The
+CSV and MAT readers each return ``(time, {column name: values}, line numbers or None)`` in the
 file's units, raising :class:`RunFileError` naming the file, the line or the
 variable. Channel-name, unit and consistency rules are applied by
 :func:`nibble_drake.analysis.gap.io.runs.load_run`.
@@ -9,15 +11,52 @@ variable. Channel-name, unit and consistency rules are applied by
 import csv
 import io
 import re
+from pathlib import Path
 
 import numpy as np
 
 from nibble_drake.analysis.gap.io.channels import CHANNELS, RunFileError, unknown_channel
 
-__all__ = ["TIME_NAMES_MAT", "read_csv_columns", "read_mat_columns"]
+__all__ = ["DATA_SUFFIXES", "TIME_NAMES_MAT", "read_csv_columns", "read_mat_columns",
+           "run_files"]
+
+DATA_SUFFIXES = (".csv", ".mat", ".mf4", ".mdf", ".dat", ".tdms")
+"""A run's data file beside NAME.json (lower or upper case), in the order of preference
+when several exist: CSV, MAT, then the loggers' MDF 4, MDF 3 (.mdf, .dat) and TDMS."""
 
 TIME_NAMES_MAT = ("time_s", "time", "t")
 """Accepted names (case-insensitive) of the time variable in a .mat file (seconds)."""
+
+
+# -------------------------------------------------------------------- files
+def run_files(path):
+    """(NAME.json, the data file, warnings) for NAME.json, NAME.<data suffix> or NAME."""
+    p = Path(path)
+    if p.is_dir():
+        raise RunFileError(f"{p}: is a directory (give NAME.json, or use load_runs)")
+    suffix = p.suffix.lower()
+    if suffix in DATA_SUFFIXES:
+        js = p.with_suffix(".json")
+        if not p.exists():
+            raise RunFileError(f"{p}: no such file")
+        if not js.exists():
+            raise RunFileError(f"{p}: no metadata file {js.name} beside it")
+        return js, p, []
+    js = p if suffix == ".json" else Path(str(p) + ".json")
+    if not js.exists():
+        raise RunFileError(f"{p}: no such file")
+    stem = str(js.with_suffix(""))
+    found = [Path(stem + s) for s in DATA_SUFFIXES if Path(stem + s).exists()]
+    found += [Path(stem + s.upper()) for s in DATA_SUFFIXES
+              if Path(stem + s.upper()).exists() and Path(stem + s.upper()) not in found]
+    if not found:
+        name = Path(stem).name
+        raise RunFileError(f"{js}: no data file {name}.csv or {name}.mat beside it (nor a "
+                           f"logger file {name}.mf4, .mdf, .dat or .tdms)")
+    warnings = [] if len(found) == 1 else [
+        f"both {found[0].name} and {', '.join(q.name for q in found[1:])} exist; read "
+        f"{found[0].name}"]
+    return js, found[0], warnings
 
 
 # ---------------------------------------------------------------------- CSV

@@ -2,11 +2,12 @@
 
 A run is ``NAME.json`` (metadata) beside ``NAME.csv`` (header ``time_s,<channel>,...``)
 or ``NAME.mat`` (MATLAB, one variable per channel plus a time variable, as exported
-by dSPACE ControlDesk). :func:`load_run` reads and validates one run into a
-:class:`Run` whose ``time`` is in s and whose ``channels`` are SI (rad, rad/s,
-rad/s^2, m/s^2, N) whatever units the file declares; :func:`write_run` writes one
-atomically. Every problem raises :class:`RunFileError` (an ``InputError``) whose
-message starts with the file and says what is wrong.
+by dSPACE ControlDesk), or a logger's ``NAME.mf4``/``.mdf``/``.dat``/``.tdms`` read
+through a channel map (:mod:`~.loggers`, :mod:`~.mapping`). :func:`load_run` reads and
+validates one run into a :class:`Run` whose ``time`` is in s and whose ``channels``
+are SI (rad, rad/s, rad/s^2, m/s^2, N) whatever units the file declares;
+:func:`write_run` writes one atomically. Every problem raises :class:`RunFileError`
+(an ``InputError``) whose message starts with the file and says what is wrong.
 
 The reader relies on the documented format only and is tolerant where it allows:
 any column order, any subset of the known channels, unit spellings from
@@ -37,13 +38,14 @@ from nibble_drake.analysis.gap.io.channels import (
     unknown_channel,
 )
 from nibble_drake.analysis.gap.io.data_sets import check_one_data_set
+from nibble_drake.analysis.gap.io.loggers import is_logger_file, read_logger
 from nibble_drake.analysis.gap.io.metadata_values import (
     Shaker,
     mapping_in,
     number_in,
     parse_shaker,
 )
-from nibble_drake.analysis.gap.io.readers import read_csv_columns, read_mat_columns
+from nibble_drake.analysis.gap.io.readers import read_csv_columns, read_mat_columns, run_files
 from nibble_drake.errors import InputError
 from nibble_drake.files import atomic_write_bytes
 from nibble_drake.units import MPH_TO_MPS
@@ -129,6 +131,7 @@ class Run:
     extra: dict = dc.field(default_factory=dict)  # unknown metadata keys, kept
     source: Path | None = None  # the data file it was read from
     warnings: list = dc.field(default_factory=list)
+    logger: dict | None = None  # read from a logger file: LoggerData.info (map, unmapped...)
 
     def __post_init__(self):
         for name in self.channels:
@@ -320,35 +323,11 @@ def _parse_meta(raw, src):
 
 
 # -------------------------------------------------------------------- loading
-def _paths(path):
-    """(json path, data path) for NAME.json, NAME.csv, NAME.mat or NAME."""
-    p = Path(path)
-    if p.is_dir():
-        raise RunFileError(f"{p}: is a directory (give NAME.json, or use load_runs)")
-    suffix = p.suffix.lower()
-    if suffix in (".csv", ".mat"):
-        js = p.with_suffix(".json")
-        if not p.exists():
-            raise RunFileError(f"{p}: no such file")
-        if not js.exists():
-            raise RunFileError(f"{p}: no metadata file {js.name} beside it")
-        return js, p, []
-    js = p if suffix == ".json" else Path(str(p) + ".json")
-    if not js.exists():
-        raise RunFileError(f"{p}: no such file")
-    stem = js.with_suffix("")
-    csv_p, mat_p = Path(str(stem) + ".csv"), Path(str(stem) + ".mat")
-    if csv_p.exists():
-        warn = [f"both {csv_p.name} and {mat_p.name} exist; read {csv_p.name}"] \
-            if mat_p.exists() else []
-        return js, csv_p, warn
-    if mat_p.exists():
-        return js, mat_p, []
-    raise RunFileError(f"{js}: no data file {csv_p.name} or {mat_p.name} beside it")
+def load_run(path, channel_map=None):
+    """Load and validate one run (NAME.json, or its data file with the JSON beside).
 
-
-def load_run(path):
-    """Load and validate one run (NAME.json, or NAME.csv / NAME.mat with the JSON beside).
+    ``channel_map`` (a :class:`~.mapping.ChannelMap`) names a logger file's channels; the
+    JSON of a logger run may then leave out ``channels`` and ``sample_rate_hz``.
 
     Returns:
         :class:`Run` with ``time`` in s and ``channels`` in SI.
@@ -356,9 +335,17 @@ def load_run(path):
     Raises:
         RunFileError: naming the file and what is wrong.
     """
-    js, data_path, warnings = _paths(path)
-    meta = _parse_meta(_read_json(js), js)
-    if data_path.suffix.lower() == ".csv":
+    js, data_path, warnings = run_files(path)
+    raw, logged = _read_json(js), None
+    if is_logger_file(data_path) and isinstance(raw, dict):
+        logged = read_logger(data_path, channel_map, meta_name=js.name,
+                             declared=_parse_units(raw, js) if "channels" in raw else None)
+        raw = {"sample_rate_hz": logged.rate_hz, **raw, "channels": logged.units}
+        warnings = warnings + logged.warnings
+    meta = _parse_meta(raw, js)
+    if logged is not None:
+        time, cols, linenos = logged.time, logged.columns, None
+    elif data_path.suffix.lower() == ".csv":
         time, cols, linenos = read_csv_columns(data_path)
     else:
         time, cols, linenos = read_mat_columns(data_path)
@@ -404,7 +391,8 @@ def load_run(path):
         channels[name] = np.asarray(cols[name], dtype=float) * factor
     _check_consistency(src, js, time, channels, meta, where)
     return Run(name=js.stem, time=np.asarray(time, dtype=float), channels=channels,
-               source=src, **{**meta, "warnings": warnings + meta["warnings"]})
+               source=src, logger=None if logged is None else logged.info,
+               **{**meta, "warnings": warnings + meta["warnings"]})
 
 
 def _check_consistency(src, js, time, channels, meta, where):
@@ -442,8 +430,9 @@ def _is_run_json(path):
     return isinstance(fmt, str) and fmt.strip().startswith("nibble-run")
 
 
-def load_runs(paths_or_dirs):
-    """Load runs from files and directories (every run ``*.json`` in a directory).
+def load_runs(paths_or_dirs, channel_map=None):
+    """Load runs from files and directories (every run ``*.json`` in a directory);
+    ``channel_map`` as for :func:`load_run` (logger files).
 
     In a directory, JSON files whose ``"format"`` is not ``nibble-run/...`` are
     skipped (reports, configs); a run file with an error raises. Runs are
@@ -464,11 +453,11 @@ def load_runs(paths_or_dirs):
             files.append(p)
     seen, runs = set(), []
     for f in files:
-        key = _paths(f)[0].resolve()
+        key = run_files(f)[0].resolve()
         if key in seen:
             continue
         seen.add(key)
-        runs.append(load_run(f))
+        runs.append(load_run(f, channel_map))
     for entry in paths_or_dirs:
         d = Path(entry)
         if d.is_dir():

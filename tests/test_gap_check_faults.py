@@ -182,16 +182,56 @@ def test_the_check_without_faults_runs_case_list_and_scores_as_before(monkeypatc
     assert list(out)[:4] == list(RATES)
 
 
-def test_faults_are_refused_with_the_other_truths(capsys):
-    for truth in ("time", "params"):
-        code = main(["diagnose-check", "--cases", "1", "--seed", "1", "--faults",
-                     "--truth", truth])
+def test_faults_and_pairs_are_refused_where_they_do_not_apply(capsys):
+    """``--faults`` takes model and time truths (the time check's own cycle), not parameter
+    truths; ``--pairs`` model truths without faults: exit 2, one line naming the option."""
+    for extra, word in ((["--faults", "--truth", "params"], "params"),
+                        (["--pairs", "--truth", "time"], "--pairs"),
+                        (["--pairs", "--faults"], "--pairs")):
+        code = main(["diagnose-check", "--cases", "1", "--seed", "1", *extra])
         assert code == 2
         cap = capsys.readouterr()
         err = cap.err.strip().splitlines()
-        assert len(err) == 1 and "--faults" in err[0] and truth in err[0] and cap.out == ""
+        assert len(err) == 1 and extra[0] in err[0] and word in err[0] and cap.out == ""
     with pytest.raises(InputError, match="--faults"):
         diagnose_check(cases=1, seed=1, vehicle=None, truths="params", faults=True)
+    with pytest.raises(InputError, match="--pairs"):
+        diagnose_check(cases=1, seed=1, vehicle=None, faults=True, pairs=True)
+
+
+def test_time_fault_cases_cycle_faults_beside_the_damping_and_a_clean_control():
+    from nibble_drake.analysis.gap.checks.truth_time import (
+        TIME_FAULT_CASES,
+        time_case_list,
+        time_fault_case_list,
+    )
+
+    cases = time_fault_case_list(8, 5)
+    assert [(c["effect"], c["faults"]) for c in cases] == \
+        [TIME_FAULT_CASES[i % len(TIME_FAULT_CASES)] for i in range(8)]
+    plain = time_case_list(8, 5)
+    assert [c["seed"] for c in cases] == [c["seed"] for c in plain]  # the same draws
+    assert any(f is None for _, f in TIME_FAULT_CASES)  # a clean control
+    assert {e for e, f in TIME_FAULT_CASES if f} == {"none", "steering_dissipation"}
+
+
+def test_pair_cases_and_their_score():
+    from nibble_drake.analysis.gap.checks.check import PAIR_CASES, pair_case_list, pair_score
+    from nibble_drake.analysis.gap.io.specs import parse_runs
+
+    cases = pair_case_list(6, 2)
+    assert [c["effect"] for c in cases] == [PAIR_CASES[i % len(PAIR_CASES)] for i in range(6)]
+    rec = {"truth": "a+b", "truth_subsystem": "steering", "in_library": True,
+           "magnitude": 1.0, "subsystem": "steering", "shrink_fraction": 0.9,
+           "gap_before": 0.3, "gap_after": 0.01}
+    out = pair_score([{**rec, "named": ["b", "a"]}, {**rec, "named": ["a"]},
+                      {**rec, "named": ["a", "c"]}, {**rec, "named": ["unexplained"]}])
+    assert out["both_named_rate"] == 0.25 and out["one_named_rate"] == 0.5
+    assert out["accuracy"] == 0.25
+    from nibble_drake.analysis.gap.checks.check import PAIR_RUNS
+
+    both = [s for s in parse_runs(PAIR_RUNS) if len(s.weights) == 2]
+    assert len(parse_runs(PAIR_RUNS)) == 12 and len(both) == 11
 
 
 def test_a_case_without_faults_keeps_the_record_keys_of_before(vehicle):

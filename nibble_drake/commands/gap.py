@@ -114,6 +114,7 @@ def _diagnose(args):
     from nibble_drake.analysis.gap.fit.diagnose import diagnosis_of
     from nibble_drake.analysis.gap.io.runs import load_runs
     from nibble_drake.analysis.gap.model.param_effects import is_param, valid_parameter
+    from nibble_drake.commands.runs import map_from_args
 
     vehicle = vehicle_from_args(args)
     effects = None
@@ -123,8 +124,9 @@ def _diagnose(args):
         for name in effects:  # numeric and nonzero in this vehicle file too
             if is_param(name):
                 valid_parameter(name.split(":", 1)[1], vehicle)
+    channel_map = map_from_args(args)  # logger files (--map), before any file is read
     out = out_dir(args)
-    runs = load_runs(args.paths)
+    runs = load_runs(args.paths, channel_map)
     quiet = os.environ.get("NIBBLE_DRAKE_QUIET") == "1"
     say = None if quiet else lambda m: sys.stderr.write(m + "\n")
     try:
@@ -204,8 +206,11 @@ def _check(args):
     seed = int(parse_number(args.seed, "--seed", minimum=0))
     workers = int(parse_number(args.workers, "--workers", minimum=1))
     faults = getattr(args, "faults", False)
-    if faults and args.truth != "model":  # before any work
-        raise InputError(f"--faults: only with --truth model for now, got --truth {args.truth}")
+    pairs = getattr(args, "pairs", False)
+    if faults and args.truth == "params":  # before any work
+        raise InputError("--faults: only with --truth model or time, got --truth params")
+    if pairs and (args.truth != "model" or faults):
+        raise InputError("--pairs: only with --truth model and without --faults")
     runs_spec = args.runs
     if args.truth == "time":  # before any work: modal runs refused, naming --runs
         from nibble_drake.analysis.gap.checks.truth_time import TIME_RUNS, check_time_runs
@@ -222,7 +227,14 @@ def _check(args):
         from nibble_drake.analysis.gap.checks.truth_time import diagnose_check_time
 
         result = diagnose_check_time(cases=n, seed=seed, vehicle=vehicle, workers=workers,
-                                     runs_spec=runs_spec, progress=say)
+                                     runs_spec=runs_spec, progress=say, faults=faults)
+        return result, check_text(result)
+    if pairs:
+        from nibble_drake.analysis.gap.checks.check import PAIR_RUNS
+
+        result = diagnose_check(cases=n, seed=seed, vehicle=vehicle, workers=workers,
+                                runs_spec=PAIR_RUNS if runs_spec is None else runs_spec,
+                                progress=say, pairs=True)
         return result, check_text(result)
     result = diagnose_check(cases=n, seed=seed, vehicle=vehicle, workers=workers,
                             runs_spec=DEFAULT_RUNS if runs_spec is None else runs_spec,
@@ -290,6 +302,7 @@ def register(sub):
     from nibble_drake.analysis.gap.checks.faults import FAULT_SPEC_HELP, parse_faults
     from nibble_drake.analysis.gap.checks.synth import OUTSIDE
     from nibble_drake.analysis.gap.io.specs import DEFAULT_RUNS, RUNS_SPEC_HELP, parse_runs
+    from nibble_drake.commands.runs import add_map
 
     p = sub.add_parser("synth-measured", help="synthetic measured runs from a withheld truth",
                        description="Write runs in the nibble-run/1 format from the nominal "
@@ -337,6 +350,7 @@ def register(sub):
                    help="also suggest the N runs of the test plan that best separate the "
                         "candidates left open and narrow the selected effects' parameters "
                         "(suggested_runs; docs/gap.md)")
+    add_map(d)
     add_vehicle(d)
     add_out(d)
     add_json(d)
@@ -383,13 +397,20 @@ def register(sub):
                         "through the forward model, diagnosed with --screen-params; scores "
                         "parameter_named_rate, sensor_blame_rate); docs/gap.md")
     c.add_argument("--faults", action="store_true",
-                   help="truths with measurement faults (--truth model only): cycled a "
+                   help="truths with measurement faults (--truth model or time): cycled a "
                         "fault alone on the nominal, a fault beside a library effect "
                         "(twice), a clean case; faults polarity of either tie rod, both tie "
                         "rods in lbf labelled N, SW acceleration in deg/s^2 labelled "
-                        "rad/s^2, the tie rods swapped, an 8 ms DAQ delay; scores "
+                        "rad/s^2, the tie rods swapped, an 8 ms DAQ delay (--truth time: "
+                        "its own shorter cycle beside the extra damping); scores "
                         "fault_named_rate, fault_channel_rate, cause_beside_fault_rate, "
                         "false_fault_rate (docs/gap.md \"Measurement faults\")")
+    c.add_argument("--pairs", action="store_true",
+                   help="truths of two library effects together (--truth model): extra "
+                        "damping beside a second-order tire source and beside the gauge "
+                        "gain, the driver's hands and the gauge gain beside the second-order "
+                        "source, on 12 road runs with weights on both rims (default --runs); "
+                        "scores both_named_rate, one_named_rate (docs/gap.md)")
     add_vehicle(c)
     add_json(c)
     c.set_defaults(handler=_check)

@@ -201,3 +201,27 @@ def test_time_truth_check_accuracy():
     assert {r["truth"] for r in res["cases"]} == set(TIME_CYCLE)
 
 
+
+
+@pytest.mark.slow
+def test_time_truth_extra_damping_beside_both_gauges_x2_names_both(vehicle):
+    """Acceptance (issue 28): the thesis's own hypothesis on runs from the Drake time domain
+    (8 road runs, Iwan friction, hydraulic damping + 6000 N s/m and both tie-rod gauges
+    reading x2): both named, the held-out shrink >= 0.75, the sizes near the truth's.
+    Measured (seeds 11, 12, 13): both named, shrink 0.965 / 1.000 / 0.934, gain 1.999 /
+    2.013 / 2.006, rack damping 6172 / 6159 / 6113 N s/m. Whether a second effect is
+    looked for is now the bootstrap test of the gap left (fit/diagnose.py ``gap_left``),
+    not the fixed floor of 0.08 that hid the damping under the gain's 0.079 in the issue's
+    trial. The nominal truths' no-effect control is in the damping test above."""
+    from nibble_drake.analysis.gap.checks.truth_time import diagnose_time_case, time_truth_runs
+
+    case = {"effect": "steering_dissipation+strain_gauge_gain", "magnitude": 1.0, "seed": 11,
+            "angle_deg": 0.0}
+    runs, truth = time_truth_runs(case, vehicle, "8", workers=2)
+    assert truth["effects"] == ["steering_dissipation", "strain_gauge_gain"]
+    rec = diagnose_time_case(case, runs, vehicle, ForwardModel(vehicle, refit_friction=True))
+    assert sorted(rec["named"]) == ["steering_dissipation", "strain_gauge_gain"]
+    assert rec["shrink_fraction"] >= 0.75
+    assert rec["parameters"]["strain_gauge_gain"]["gain"] == pytest.approx(2.0, rel=0.05)
+    assert rec["parameters"]["steering_dissipation"]["rack_damping_Ns_per_m"] == \
+        pytest.approx(6000.0, rel=0.10)

@@ -146,6 +146,8 @@ def diagnosis_of(runs, *, vehicle, effects=None, forward=None, settle_s=0.5, see
     if len(features) < 2:
         raise InputError(f"runs: expected at least 2 usable runs, got {len(features)} after "
                          f"setting aside the clipped and dropped-out channels")
+    for f in aside:
+        say(f"diagnose: {fault_text(f.to_dict())}")
     faults, features = _measurement_faults(features, forward, say)
     faults = aside + faults
     setup = dict(forward=forward, library=library, vehicle=vehicle, seed=seed, say=say,
@@ -383,7 +385,8 @@ def _split(x, effects):
 
 
 def _forward_selection(st, max_effects):
-    """Add the effect (of the six best-ranked) that shrinks the held-out gap most, fitted
+    """Add the effect (any of the ranking: one hidden by another ranks low alone; until
+    issue 28 the six best-ranked only) that shrinks the held-out gap most, fitted
     jointly, while it shrinks it by :data:`MIN_STEP`, significantly, and a gap is left
     beyond the noise and the build tolerance (:meth:`_State.gap_left`; until issue 28 a
     fixed floor, ``GAP_FLOOR``, which hid a second effect just under it); at most
@@ -391,7 +394,7 @@ def _forward_selection(st, max_effects):
     while st.selected and len(st.selected) < max_effects and st.gap_left(st.sq_sel):
         best = None
         grid_used = any(e.grid is not None for e in st.selected)
-        for r in st.ranking[:6]:
+        for r in st.ranking:
             eff = effect_named(r["effect"])
             if eff in st.selected or (grid_used and eff.grid is not None):
                 continue

@@ -259,3 +259,41 @@ def test_a_reversed_gauge_beside_extra_damping_is_named_with_the_damping(vehicle
     out = fault_score([rec])
     assert out["fault_named_rate"] == out["fault_channel_rate"] == 1.0
     assert out["cause_beside_fault_rate"] == 1.0 and out["accuracy"] == 1.0
+
+
+@pytest.mark.slow
+def test_faults_beside_the_drivers_hands_are_found_by_the_second_look(vehicle):
+    """Issue 28: the driver's hands move the SW, pinion, rack and right tie-rod channels and
+    not the rest, so the run's other channels are no reference for a tie-rod fault beside
+    them: in the first acceptance run of ``diagnose-check --faults --cases 24 --seed 1`` all
+    four such cases were "unexplained" with no fault named (the reversed right gauge left
+    0.93 of gap, the swap 1.2). The second look (fit/fault_beside.py: the channel judged
+    against the best effect fitted without it) names the fault and the hands: two of those
+    cases, the reversed right gauge and the swap, on the default 12 runs."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    cases = [fault_case_list(24, 1)[k] for k in (10, 18)]
+    assert [(c["effect"], c["faults"]) for c in cases] == [
+        ("driver_hands", "polarity:tie_rod_force_right"), ("driver_hands", "swap")]
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        recs = list(pool.map(check._worker, [(c, vehicle, "12", None, None) for c in cases]))
+    for rec in recs:
+        assert rec["named"] == ["driver_hands"], rec
+        assert rec["named_faults"] == rec["truth_faults"], rec
+    assert fault_score(recs)["cause_beside_fault_rate"] == 1.0
+
+
+@pytest.mark.slow
+def test_pairs_of_effects_are_both_named(vehicle):
+    """Issue 28's pair acceptance, one case of each pair of ``PAIR_CASES`` (``diagnose-check
+    --pairs --cases 4 --seed 1``, 12 both-rim road runs): both effects named in each. The
+    driver's hands beside the second-order source rank last alone (held-out 1.44 of 1.48:
+    the source hides them) and were never tried while forward selection took the six
+    best-ranked only ("unexplained", gap 0.59 left); every ranked effect is tried now (gap
+    0.019 left, hands 0.035 kg m^2 for 0.038)."""
+    from nibble_drake.analysis.gap.checks.check import PAIR_RUNS
+
+    out = diagnose_check(cases=4, seed=1, vehicle=vehicle, workers=2, runs_spec=PAIR_RUNS,
+                         pairs=True)
+    assert out["both_named_rate"] == 1.0, [(r["truth"], r["named"]) for r in out["cases"]]
+    assert out["median_shrink_fraction"] >= 0.9

@@ -524,7 +524,9 @@ def _effect_gaps(problem, selected, fitted, features):
             keep = sorted(i for i, v in top.items() if v >= 0.5 * peak)
             rolling = [i for i in keep if not features[i].is_modal]
             entry["speeds_mph"] = sorted({round(features[i].speed_mph, 2) for i in rolling})
-            peak = max(top, key=top.get)
+            # ties (an effect equal at every speed, e.g. a gauge gain) to the first run, not
+            # to whichever 1e-16 rounding favours (a file format's resampling moved it)
+            peak = min(i for i in top if top[i] >= (1 - 1e-9) * peak)
             entry["peak_speed_mph"] = (None if features[peak].is_modal
                                        else round(features[peak].speed_mph, 2))
             entry["band_hz"] = [round(min(features[i].wheel_hz for i in keep), 3),

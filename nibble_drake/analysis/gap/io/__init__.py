@@ -8,7 +8,7 @@ MDF 3 and TDMS (:mod:`~.loggers`, the optional ``mdf`` extra) read through a cam
 channel map (:mod:`~.mapping`, ``nibble-map/1``) and converted to the run format
 (:mod:`~.convert`, ``runs convert``), the model-free data-quality checks
 (:mod:`~.quality`), the rule that one directory is one data set (:mod:`~.data_sets`) and
-the ``--runs`` grammar of planned and synthetic runs (:mod:`~.specs`). SI inside; the units a file declares are converted on
-reading. First room of ``analysis/gap``: it may import the foundation modules and
+the ``--runs`` grammar of planned and synthetic runs (:mod:`~.specs`). SI inside; the
+units a file declares are converted on reading. First room of ``analysis/gap``: it may import the foundation modules and
 :mod:`nibble_drake.systems` only, and no other room of ``gap`` (they all import it).
 """

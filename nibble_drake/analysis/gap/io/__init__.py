@@ -9,6 +9,7 @@ channel map (:mod:`~.mapping`, ``nibble-map/1``) and converted to the run format
 (:mod:`~.convert`, ``runs convert``), the model-free data-quality checks
 (:mod:`~.quality`), the rule that one directory is one data set (:mod:`~.data_sets`) and
 the ``--runs`` grammar of planned and synthetic runs (:mod:`~.specs`). SI inside; the
-units a file declares are converted on reading. First room of ``analysis/gap``: it may import the foundation modules and
-:mod:`nibble_drake.systems` only, and no other room of ``gap`` (they all import it).
+units a file declares are converted on reading. First room of ``analysis/gap``: it may
+import the foundation modules and :mod:`nibble_drake.systems` only, and no other room of
+``gap`` (they all import it).
 """

@@ -37,6 +37,7 @@ ANALYSIS_ROOMS = {
     "identification": {"signals", "linear", "periodic", "time_domain"},
     "studies": {"signals", "linear", "periodic", "time_domain"},
     "gap": {"signals", "linear", "periodic", "time_domain", "identification", "studies"},
+    "calibration": {"signals", "linear", "periodic", "time_domain", "identification", "studies"},
 }
 """Analysis room -> the other rooms it may import."""
 

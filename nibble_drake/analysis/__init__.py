@@ -11,12 +11,15 @@
 - :mod:`~.studies`: cases, executors, the result store, sweeps, sensitivity, tolerance,
   populations and the model adapters they run.
 - :mod:`~.gap`: sim-to-real diagnosis on measured runs.
+- :mod:`~.calibration`: vehicle parameters calibrated to measured facts (issue 26: the
+  facts, the prior and their fast evaluation so far).
 
 Direction: systems -> diagrams -> analysis -> commands (a module imports only from its own
 layer or the ones before it). Within analysis: ``signals`` first; ``linear`` and
 ``time_domain`` use only ``signals``; ``periodic`` may use ``linear``; ``identification``
 and ``studies`` may use those four; ``gap`` may also use ``identification`` (its forward
-model of a modal run is the identification's rig) and ``studies``. Never the reverse, and
+model of a modal run is the identification's rig) and ``studies``; ``calibration`` the same
+rooms as ``gap``, and not ``gap``. Never the reverse, and
 no circle (``tests/test_import_graph.py`` checks both from the source). The few modules left
 directly here besides ``signals`` are deprecated aliases of moved modules, kept for one
 release; nothing in the package imports them.

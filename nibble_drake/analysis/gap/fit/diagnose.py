@@ -236,16 +236,20 @@ class _State:
         _, _, shr = bootstrap(sq_old, sq_new, self.rng)
         return float(np.mean(shr > step * 0.5)) >= 0.95
 
-    def gap_left(self, sq):
-        """Whether the held-out gap ``sq`` left by the selected effects is more than the
-        noise and the build tolerance leave: the gaps are net of the measurement noise
-        and the held-out predictions carry the tolerance nuisance fitted on the other fold,
-        so on what noise and tolerance alone leave the mean squared gap scatters about
-        zero; it is left when it is above zero in >= 95 % of the bootstrap resamples (over
-        runs; its own generator, so the other draws are those without this test)."""
-        rng = self.rng_left or np.random.default_rng(0)
-        _, after, _ = bootstrap(sq, sq, rng)
-        return float(np.mean(after > 0)) >= 0.95
+    def gap_left(self):
+        """Whether the selected effects leave a gap another effect could explain: a
+        channel whose held-out gap (net of the measurement noise, with the build-tolerance
+        nuisance) is above ``GAP_FLOOR``, the floor a channel's gap must pass to depart
+        anywhere in the diagnosis (fit/locate.py). Until issue 28 the overall gap (rms over
+        every channel) was held to that floor, so a second effect on a few channels was
+        diluted by the channels it does not move: the extra damping beside both gauges x2
+        left 0.079 overall on time-domain runs and was never looked for. A test of the
+        overall gap against zero instead (bootstrap over runs, held out or in sample) is
+        no test here: the linearised tolerance nuisance leaves ~0.03 of the build scatter
+        even after the right effect, where a spurious second effect then took 25 % away
+        (a grid effect of the default check)."""
+        worst = max(per_channel_gap(self.sq_sel).values(), default=0.0)
+        return worst > GAP_FLOOR
 
 
 def _measurement_faults(features, forward, say):
@@ -391,7 +395,7 @@ def _forward_selection(st, max_effects):
     beyond the noise and the build tolerance (:meth:`_State.gap_left`; until issue 28 a
     fixed floor, ``GAP_FLOOR``, which hid a second effect just under it); at most
     ``max_effects``, one grid effect."""
-    while st.selected and len(st.selected) < max_effects and st.gap_left(st.sq_sel):
+    while st.selected and len(st.selected) < max_effects and st.gap_left():
         best = None
         grid_used = any(e.grid is not None for e in st.selected)
         for r in st.ranking:

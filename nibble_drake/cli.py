@@ -37,6 +37,7 @@ COMMAND_MODULES = [
     "linear",
     "gap",
     "studies",
+    "calibrate",
 ]
 
 EXIT_OK = 0

@@ -51,6 +51,7 @@ BASE = {
     ("plan",): ([], {}),
     ("sensitivity",): ([], {}),
     ("tolerance",): ([], {}),
+    ("calibrate",): ([], {"--facts": "thesis"}),
 }
 
 ANGLE = "an angle in deg: any finite value, negative included"
@@ -66,7 +67,7 @@ for _opt in ("--imbalance-angle-deg", "--tread-imbalance-angle-deg", "--runout-a
 for _cmd in (("simulate",), ("sweep",), ("population",), ("tire-hsu",), ("suspension-rig",),
              ("steering-rig",), ("backbone",), ("modes",), ("frf",), ("campbell",),
              ("synth-measured",), ("diagnose",), ("sensitivity",), ("tolerance",),
-             ("runs", "convert")):
+             ("runs", "convert"), ("calibrate",)):
     LEGAL[(_cmd, "--out")] = {k: DIRECTORY for k in ("wrong_type", "negative", "nan", "inf")}
 
 # Options that name a file or directory to read: the error line may name the file instead.

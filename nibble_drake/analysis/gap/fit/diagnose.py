@@ -391,7 +391,8 @@ def _split(x, effects):
 def _forward_selection(st, max_effects):
     """Add the effect (any of the ranking: one hidden by another ranks low alone; until
     issue 28 the six best-ranked only) that shrinks the held-out gap most, fitted
-    jointly, while it shrinks it by :data:`MIN_STEP`, significantly, and a gap is left
+    jointly, while it shrinks it by :data:`MIN_STEP`, significantly, itself moves a channel
+    by more than ``GAP_FLOOR`` (:func:`_moves_a_channel`), and a gap is left
     beyond the noise and the build tolerance (:meth:`_State.gap_left`; until issue 28 a
     fixed floor, ``GAP_FLOOR``, which hid a second effect just under it); at most
     ``max_effects``, one grid effect."""
@@ -413,7 +414,8 @@ def _forward_selection(st, max_effects):
             return
         eff, sq, xs = best
         if not (overall_gap(sq) < (1 - MIN_STEP) * overall_gap(st.sq_sel) and
-                st.significant(st.sq_sel, sq, MIN_STEP)):
+                st.significant(st.sq_sel, sq, MIN_STEP) and
+                _moves_a_channel(st.problem, st.selected + [eff], np.mean(xs, axis=0))):
             return
         st.selected.append(eff)
         st.sq_sel = sq
@@ -496,6 +498,31 @@ def _rounded(d):
     return {k: round(float(v), 5) for k, v in d.items()}
 
 
+def _change(pred_full, pred_rest):
+    """How much an effect changes the predictions: ``({channel: largest change},
+    {channel: {run: change}})``, a change being the larger of the order-1 |log ratio| and
+    the order-2 difference relative to the order-1 amplitude."""
+    chans, per_run = {}, {}
+    for i, (pf, pr) in enumerate(zip(pred_full, pred_rest, strict=True)):
+        for c in pf:
+            a, b = pf[c][1], pr[c][1]
+            d = abs(np.log(a / b)) if abs(a) > 0 and abs(b) > 0 else 0.0
+            size = max(d, abs(pf[c][2] - pr[c][2]) / max(abs(a), 1e-30))
+            chans[c] = max(chans.get(c, 0.0), size)
+            per_run.setdefault(c, {})[i] = size
+    return chans, per_run
+
+
+def _moves_a_channel(problem, effects, x):
+    """Whether the last of ``effects`` (at the unit-scaled ``x`` of them all) changes some
+    channel of some run by more than ``GAP_FLOOR``: the size an effect needs to be reported
+    anywhere (:func:`_effect_gaps`), so a selected effect always has a channel."""
+    full = problem.combo([(e, {}) for e in effects], x)
+    idx = list(range(len(problem.features)))
+    chans, _ = _change(problem.predictions(idx, full), problem.predictions(idx, full[:-1]))
+    return max(chans.values(), default=0.0) > GAP_FLOOR
+
+
 def _effect_gaps(problem, selected, fitted, features):
     """Where each selected effect acts: channels and speeds where removing it changes the
     prediction by more than the gap floor."""
@@ -505,16 +532,7 @@ def _effect_gaps(problem, selected, fitted, features):
     out = []
     for k, eff in enumerate(selected):
         rest = full[:k] + full[k + 1:]
-        pred_rest = problem.predictions(idx, rest)
-        chans, per_run = {}, {}
-        for i, (pf, pr) in enumerate(zip(pred_full, pred_rest, strict=True)):
-            for c in pf:
-                a, b = pf[c][1], pr[c][1]
-                d = abs(np.log(a / b)) if abs(a) > 0 and abs(b) > 0 else 0.0
-                d2 = abs(pf[c][2] - pr[c][2]) / max(abs(a), 1e-30)
-                size = max(d, d2)
-                chans[c] = max(chans.get(c, 0.0), size)
-                per_run.setdefault(c, {})[i] = size
+        chans, per_run = _change(pred_full, problem.predictions(idx, rest))
         ranked = [c for c in sorted(chans, key=lambda c: -chans[c]) if chans[c] > GAP_FLOOR]
         entry = {"effect": eff.name, "subsystem": eff.subsystem, "channels": ranked}
         if ranked:

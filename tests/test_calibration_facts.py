@@ -332,7 +332,8 @@ def test_the_calibration_room_imports_only_what_its_docstring_allows():
     allowed = {"signals", "linear", "periodic", "time_domain", "identification", "studies",
                "calibration", ""}
     mods = [m for m in graph if rules.analysis_room(m) == "calibration"]
-    assert len(mods) == 4
+    assert {f"nibble_drake.analysis.calibration{m}" for m in
+            ("", ".facts", ".priors", ".evaluate")} <= set(mods)  # the graph sees them
     for m in mods:
         for dst in graph[m]:
             if rules.layer(dst) == "analysis":

@@ -225,3 +225,30 @@ def test_time_truth_extra_damping_beside_both_gauges_x2_names_both(vehicle):
     assert rec["parameters"]["strain_gauge_gain"]["gain"] == pytest.approx(2.0, rel=0.05)
     assert rec["parameters"]["steering_dissipation"]["rack_damping_Ns_per_m"] == \
         pytest.approx(6000.0, rel=0.10)
+
+
+def test_a_time_truth_of_none_is_outside_the_library_and_joined_effects_are_both(vehicle):
+    """The truth dict of a case (scored by ``check.score``): ``none`` is no library effect
+    (a correct diagnosis says "unexplained"), one effect as before, ``a+b`` both realised
+    (the gauge gain multiplied, the damping added) with each effect's values."""
+    from nibble_drake.analysis.gap.checks import truth_time
+    from nibble_drake.analysis.gap.checks.check import score
+
+    def truth(effect):
+        return truth_time._truth({"effect": effect, "magnitude": 1.0, "seed": 1,
+                                  "angle_deg": 0.0}, vehicle)
+
+    _, gain, none = truth("none")
+    assert (none["in_library"], none["effects"], none["subsystem"], gain) == \
+        (False, [], "none", 1.0)
+    rec = {"truth": "none", "truth_subsystem": "none", "in_library": none["in_library"],
+           "magnitude": 1.0, "named": ["unexplained"], "subsystem": "steering",
+           "shrink_fraction": 0.0, "gap_before": 0.01, "gap_after": 0.01}
+    assert score([rec])["accuracy"] == 1.0
+    _, _, one = truth("steering_dissipation")
+    assert one["in_library"] and one["effects"] == ["steering_dissipation"]
+    assert one["parameters"] == {"steering_dissipation": {"rack_damping_Ns_per_m": 6000.0}}
+    both_vehicle, gain, both = truth("steering_dissipation+strain_gauge_gain")
+    assert both["effects"] == ["steering_dissipation", "strain_gauge_gain"] and gain == 2.0
+    assert both_vehicle.steering.hydraulic_damping == pytest.approx(
+        vehicle.steering.hydraulic_damping + 6000.0)

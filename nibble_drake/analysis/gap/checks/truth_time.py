@@ -248,7 +248,8 @@ def _truth(case, vehicle):
     truth = {"effect": case["effect"], "effects": names, "parameters": params,
              "magnitude": case["magnitude"], "seed": case["seed"],
              "subsystem": first.subsystem if first is not None else "none",
-             "in_library": all(n in EFFECTS for n in names), "source": "time_domain",
+             "in_library": bool(names) and all(n in EFFECTS for n in names),
+             "source": "time_domain",
              "faults": []}
     return truth_vehicle, gain, truth
 

@@ -128,15 +128,20 @@ def load_map(path, *, option="--map"):
     return parse_map(data, where, source=p)
 
 
+def _known_keys(mapping, allowed, where):
+    """InputError naming the first key of ``mapping`` not in ``allowed``."""
+    for key in mapping:
+        if key not in allowed:
+            raise InputError(f"{where}: unknown key {str(key)[:40]!r} (expected "
+                             f"{', '.join(allowed)})")
+
+
 def parse_map(data, where="the channel map", *, source=None):
     """A :class:`ChannelMap` from the parsed YAML document ``data`` (checked)."""
     if not isinstance(data, dict):
         raise InputError(f"{where}: expected a mapping with keys format and channels, got "
                          f"{'an empty file' if data is None else type(data).__name__}")
-    for key in data:
-        if key not in _TOP_KEYS:
-            raise InputError(f"{where}: unknown key {str(key)[:40]!r} (expected "
-                             f"{', '.join(_TOP_KEYS)})")
+    _known_keys(data, _TOP_KEYS, where)
     fmt = data.get("format")
     if fmt is None:
         raise InputError(f"{where}: missing key 'format' (expected {MAP_FORMAT})")
@@ -169,10 +174,7 @@ def _entry(value, where):
     if not isinstance(value, dict):
         raise InputError(f"{where}: expected a toolkit channel name or {{channel, unit, "
                          f"sign}}, got {type(value).__name__}")
-    for key in value:
-        if key not in _ENTRY_KEYS:
-            raise InputError(f"{where}: unknown key {str(key)[:40]!r} (expected "
-                             f"{', '.join(_ENTRY_KEYS)})")
+    _known_keys(value, _ENTRY_KEYS, where)
     channel = value.get("channel")
     if not isinstance(channel, str):
         raise InputError(f"{where}: missing key 'channel' (the toolkit channel)")

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from nibble_drake.analysis.gap.fit.diagnose import diagnose
+from nibble_drake.analysis.gap.fit.diagnose import diagnose, ranked_channels
 from nibble_drake.analysis.gap.io.runs import Imbalance, Run, load_runs
 from nibble_drake.analysis.gap.model.effects import EFFECTS
 from nibble_drake.analysis.gap.model.forward import ForwardModel
@@ -149,3 +149,16 @@ def test_sensor_layer_skips_a_run_with_no_usable_channel():
     # every channel late by 2 ms (phase -2 pi f tau, no amplitude change): the logging
     delay = [{c: (-2j * math.pi * f * 2e-3, 0j) for c in full} for f in (10.0, 12.0)]
     assert _sensor_layer([delay[0], {}, delay[1]], [10.0, 7.0, 12.0]) == "sensor"
+
+
+def test_channels_a_rigid_link_moves_alike_keep_the_model_order():
+    """Equal sizes to 1e-9 (pinion, rack and right tie rod under one rack effect) rank in
+    the model's channel order whichever way a file format's rounding tips them; a real
+    difference still ranks by size."""
+    for eps in (1e-12, -1e-12):
+        sizes = {"sw": 0.48, "pinion": 0.2433, "tie_rod_right": 0.2433 * (1 + eps),
+                 "rack": 0.2433 * (1 - eps), "tie_rod_left": 0.10}
+        assert ranked_channels(sizes) == ["sw", "pinion", "tie_rod_right", "rack",
+                                          "tie_rod_left"]
+    sizes = {"pinion": 0.2433, "tie_rod_right": 0.2433 * (1 + 1e-6)}
+    assert ranked_channels(sizes) == ["tie_rod_right", "pinion"]

@@ -513,6 +513,20 @@ def _change(pred_full, pred_rest):
     return chans, per_run
 
 
+def ranked_channels(sizes, rel=1e-9):
+    """Channels by decreasing size; sizes equal to ``rel`` (channels one rigid link moves
+    alike, e.g. pinion, rack and the right tie rod) keep the model's channel order, not
+    the order a file format's 1e-12 rounding gives them."""
+    order = sorted(sizes, key=lambda c: -sizes[c])
+    out, group = [], []
+    for c in order:
+        if group and sizes[c] < (1 - rel) * sizes[group[0]]:
+            out += sorted(group, key=list(sizes).index)
+            group = []
+        group.append(c)
+    return out + sorted(group, key=list(sizes).index)
+
+
 def _moves_a_channel(problem, effects, x):
     """Whether the last of ``effects`` (at the unit-scaled ``x`` of them all) changes some
     channel of some run by more than ``GAP_FLOOR``: the size an effect needs to be reported
@@ -533,7 +547,7 @@ def _effect_gaps(problem, selected, fitted, features):
     for k, eff in enumerate(selected):
         rest = full[:k] + full[k + 1:]
         chans, per_run = _change(pred_full, problem.predictions(idx, rest))
-        ranked = [c for c in sorted(chans, key=lambda c: -chans[c]) if chans[c] > GAP_FLOOR]
+        ranked = [c for c in ranked_channels(chans) if chans[c] > GAP_FLOOR]
         entry = {"effect": eff.name, "subsystem": eff.subsystem, "channels": ranked}
         if ranked:
             # speeds from the nibble response itself when the effect changes it, else from

@@ -38,6 +38,7 @@ COMMAND_MODULES = [
     "gap",
     "studies",
     "calibrate",
+    "calibrate_check",
 ]
 
 EXIT_OK = 0

@@ -31,6 +31,20 @@ class VehicleFileError(InputError):
     """A vehicle file (or parameter set) that cannot be used; names the key."""
 
 
+#: Built-in vehicles ``--vehicle NAME`` takes: each a file in ``vehicles/`` merged over
+#: the published F-150 (None: the published values themselves). ``f150-calibrated`` is
+#: ``nibble-drake calibrate --facts thesis``'s overlay (docs/calibration.md): a second
+#: vehicle, never a change to the published one.
+BUILTIN_VEHICLES = {"f150": None, "f150-calibrated": "f150_calibrated.yaml"}
+
+
+def builtin_vehicle_path(name):
+    """Path of the packaged overlay of built-in vehicle ``name`` (None for ``f150``)."""
+    file = BUILTIN_VEHICLES[name]
+    return None if file is None else Path(str(resources.files("nibble_drake") / "vehicles"
+                                              / file))
+
+
 def default_vehicle_path():
     """Path of the packaged default vehicle file (the 2004 F-150)."""
     return Path(str(resources.files("nibble_drake") / "vehicles" / DEFAULT_VEHICLE_NAME))
@@ -322,13 +336,17 @@ def load_vehicle(path=None, *, data=None):
     """Load a vehicle file (or YAML text), merged over the built-in F-150.
 
     Args:
-        path: a YAML file; None for the built-in F-150 alone.
+        path: a YAML file, or the name of a built-in vehicle (:data:`BUILTIN_VEHICLES`:
+            ``f150``, ``f150-calibrated``; a file of that name needs a directory part,
+            ``./f150-calibrated``); None for the built-in F-150 alone.
         data: YAML text, merged after ``path`` (like ``--scenario_text``).
 
     Raises:
         VehicleFileError: naming the file and the dotted key that is wrong.
     """
     vehicle = load_default_vehicle()
+    if isinstance(path, str) and path in BUILTIN_VEHICLES:
+        path = builtin_vehicle_path(path)
     if path is not None:
         path = Path(path)
         try:

@@ -58,6 +58,7 @@ def _run(args):
     result["selection"] = ("--params" if args.params is not None else
                            "--screen" if args.screen else "screen (the default)")
     result["facts_source"] = facts.source
+    result["facts_name"] = facts.name
     result["priors_source"] = priors.source
     files = []
     if out is not None:
@@ -135,6 +136,13 @@ def summary(result):
     for c in ident["unidentifiable_combinations"]:
         comp = " ".join(f"{v:+.2f} {n}" for n, v in c["components"].items())
         lines.append(f"  not separated (s = {c['singular_value']:.2g}): {comp}")
+    if "screen" in ident:
+        scr = ident["screen"]
+        lines.append(f"  among all {len(scr['scores'])} screened parameters (range secants): "
+                     f"{scr['n_significant']} combinations fixed; identifiable: "
+                     f"{', '.join(scr['identifiable']) or 'none'}")
+    lines.append("  identified (both): "
+                 f"{', '.join(ident['identifiable_overall']) or 'none'}")
     con = result["conflicts"]
     lines.append(f"conflicts: {', '.join(con['conflicting_facts']) or 'none'}")
     for p in con["pairs"]:

@@ -23,9 +23,13 @@ def add_json(parser):
 
 
 def add_vehicle(parser):
-    """Add ``--vehicle PATH``: a vehicle file merged over the built-in F-150."""
+    """Add ``--vehicle PATH``: a vehicle file merged over the built-in F-150, or a
+    built-in vehicle's name (``f150``, ``f150-calibrated``)."""
     parser.add_argument("--vehicle", metavar="PATH", default=None, type=path_type("--vehicle"),
-                        help="vehicle YAML merged over the built-in 2004 F-150")
+                        help="vehicle YAML merged over the built-in 2004 F-150 (published "
+                             "values), or a built-in: f150 (the same), f150-calibrated "
+                             "(calibrated to the thesis's measured facts, "
+                             "docs/calibration.md)")
 
 
 def add_out(parser):

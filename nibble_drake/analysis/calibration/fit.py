@@ -273,6 +273,9 @@ def calibrate(facts, priors, vehicle, *, params=None, hold_out=(), progress=None
     ident = identifiability(jac[:nf], coords, x)
     for p in params_out:
         p["identifiability"] = ident["scores"][p["name"]]
+    if screen_out is not None:
+        ident["screen"] = screen_identifiability(screen_out, fitted, priors)
+    ident["identifiable_overall"] = overall_identifiable(ident)
     out["identifiability"] = ident
     out["conflicts"] = conflicts(fitted, r, jac, x, lb, ub)
     # every fact before and after (the fitted from the fit, the held-out evaluated)
@@ -406,6 +409,34 @@ def identifiability(jac_facts, coords, x, *, threshold=1.0):
             "method": "SVD of J_facts diag(prior sigma); score = sum of squared "
                       f"components in right singular vectors of singular values >= "
                       f"{threshold:g}; identifiable when >= {IDENTIFIABLE:g}"}
+
+
+def screen_identifiability(screen_out, fitted, priors):
+    """Identifiability among every screened parameter, from the screen's secants: the
+    facts' change between the two ends of each range (sigma) over the coordinate's span.
+    Not local (a range-wide secant at the published vehicle), but over all parameters,
+    where the fit's own score is among the fitted few only."""
+    names = [r["name"] for r in screen_out["rows"]]
+    coords = [Coordinate(priors[n]) for n in names]
+    jac = np.zeros((len(fitted), len(names)))
+    for j, (row, c) in enumerate(zip(screen_out["rows"], coords, strict=True)):
+        pts = [(0.0, np.zeros(len(fitted)))]
+        for end in row["ends"].values():
+            d = [0.0 if v is None else v for v in end["change_sigma"].values()]
+            pts.append((c.coordinate(end["setting"]), np.array(d)))
+        (x_lo, d_lo), (x_hi, d_hi) = min(pts, key=lambda t: t[0]), max(pts, key=lambda t: t[0])
+        if x_hi > x_lo:
+            jac[:, j] = (d_hi - d_lo) / (x_hi - x_lo)
+    return identifiability(jac, coords, np.zeros(len(names)))
+
+
+def overall_identifiable(ident):
+    """The parameters the report calls identifiable: identifiable among the fitted ones
+    and, after a screen, among every screened parameter too."""
+    ok = set(ident["identifiable"])
+    if "screen" in ident:
+        ok &= set(ident["screen"]["identifiable"])
+    return [n for n in ident["scores"] if n in ok]
 
 
 def conflicts(fitted, r_all, jac, x, lb, ub):

@@ -56,6 +56,11 @@ def _comment(row):
 
 def overlay_text(result, vehicle=None, priors=None):
     """The overlay's YAML text (module docstring)."""
+    import json
+
+    from nibble_drake.vehicle import load_vehicle
+
+    vehicle = load_vehicle() if vehicle is None else vehicle
     values = overlay_values(result, vehicle, priors)
     tree = {}
     for key, (value, row) in values.items():
@@ -64,10 +69,13 @@ def overlay_text(result, vehicle=None, priors=None):
         for part in parts[:-1]:
             node = node.setdefault(part, {})
         node[parts[-1]] = (value, row)
+    facts = result.get("facts_name") or result.get("facts_source")
     lines = [HEADER.rstrip("\n")]
+    if facts:
+        lines.append(f"# Facts: {facts} (--facts {facts}).")
+    lines.append("name: " + json.dumps(f"{vehicle.name} (calibrated)"))
     if not values:
         lines.append("# (no parameter changed)")
-        lines.append("{}")
 
     def emit(node, depth):
         for k, v in node.items():

@@ -1,0 +1,93 @@
+"""The built-in calibrated F-150 (``--vehicle f150-calibrated``, issue 26): a second
+vehicle next to the published one. It changes only the parameters its overlay names, each
+inside its plausible range; on the fast paths it is critical where the truck was (75 mph,
+13.8 Hz at 28 g) while the published vehicle is not; the published vehicle is untouched;
+every command's ``--vehicle`` takes the name. The command reproducing the file and the
+time-domain check are slow tests (the calibration's acceptance)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from nibble_drake.analysis.calibration.evaluate import EvaluationCache, critical_speed
+from nibble_drake.analysis.calibration.priors import load_priors
+from nibble_drake.analysis.studies.vehicle_sensitivity import parameter_value
+from nibble_drake.cli import main
+from nibble_drake.vehicle import builtin_vehicle_path, load_vehicle, vehicle_to_dict
+
+
+def _leaves(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_leaves(v, f"{prefix}{k}."))
+        else:
+            out[prefix + k] = v
+    return out
+
+
+@pytest.fixture(scope="module")
+def both():
+    return load_vehicle(), load_vehicle("f150-calibrated")
+
+
+def test_only_the_overlay_keys_change_each_inside_its_range(both):
+    published, calibrated = both
+    overlay = _leaves(yaml.safe_load(builtin_vehicle_path("f150-calibrated").read_text()))
+    a, b = _leaves(vehicle_to_dict(published)), _leaves(vehicle_to_dict(calibrated))
+    changed = {k for k in a if a[k] != b[k]}
+    assert changed == set(overlay), changed ^ set(overlay)
+    assert load_vehicle("f150") == published  # the published values, by name too
+    priors = load_priors("f150", vehicle=published)
+    for key in set(overlay) - {"name"}:
+        p = priors[key]
+        setting = (parameter_value(calibrated, key) if p.kind == "absolute" else
+                   parameter_value(calibrated, key) / parameter_value(published, key))
+        assert p.low <= setting <= p.high, (key, setting, p.low, p.high)
+
+
+def test_calibrated_is_critical_where_the_truck_was_and_the_published_is_not(both):
+    published, calibrated = both
+    cache = EvaluationCache()
+    cal = critical_speed(calibrated, 28.0, cache=cache)
+    pub = critical_speed(published, 28.0, cache=cache)
+    assert abs(cal["critical_speed_mph"] - 75.0) <= 1.5 and not cal["on_edge"]
+    assert abs(cal["frequency_hz"] - 13.8) <= 0.4
+    assert pub["critical_speed_mph"] > 80.0  # the published model's gap, kept
+
+
+def test_a_file_named_like_a_builtin_needs_a_directory_part(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "f150-calibrated").write_text("steering:\n  sw_inertia: 0.07\n")
+    assert load_vehicle("./f150-calibrated").steering.sw_inertia == 0.07
+    assert load_vehicle("f150-calibrated").steering.sw_inertia == pytest.approx(
+        load_vehicle().steering.sw_inertia)
+
+
+def test_vehicle_option_takes_the_name(capsys):
+    assert main(["vehicle", "show", "--vehicle", "f150-calibrated", "--json"]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    assert shown["name"].endswith("(calibrated)")
+    assert shown["tire"]["relaxation_length"] > 0
+
+
+@pytest.mark.slow
+def test_calibrate_command_reproduces_the_builtin_vehicle(tmp_path):
+    """``nibble-drake calibrate --facts thesis`` (the acceptance command, <= 10 min here)
+    writes the overlay the built-in vehicle ships, to 1e-6."""
+    p = subprocess.run([sys.executable, "-m", "nibble_drake.cli", "calibrate", "--facts",
+                        "thesis", "--out", str(tmp_path), "--json"],
+                       capture_output=True, text=True, timeout=1800)
+    assert p.returncode == 0, p.stderr[-2000:]
+    result = json.loads(p.stdout)
+    assert result["valid"] and result["facts_met"]
+    made = _leaves(yaml.safe_load((tmp_path / "vehicle_overlay.yaml").read_text()))
+    shipped = _leaves(yaml.safe_load(builtin_vehicle_path("f150-calibrated").read_text()))
+    assert set(made) == set(shipped)
+    for k in set(made) - {"name"}:
+        assert made[k] == pytest.approx(shipped[k], rel=1e-6), k
+
+

@@ -3,47 +3,48 @@
 #   nibble-drake calibrate --facts thesis --out DIR      (DIR/vehicle_overlay.yaml)
 # on the published F-150 with the prior nibble_drake/vehicles/priors_f150.yaml (screen, then
 # the 6 best parameters fitted on the fast paths); checked in the time domain. Each change
-# is justified in docs/calibration.md ("The calibrated vehicle"); tests/test_calibration_builtin.py
-# checks that the command still writes these values.
+# is justified in docs/calibration.md ("The calibrated vehicle"); the slow test
+# test_calibrate_command_reproduces_the_builtin_vehicle checks that the command still
+# writes these values.
 # Vehicle overlay written by `nibble-drake calibrate` (issue 26): merged over the built-in
 # 2004 F-150 by --vehicle PATH. Only the changed parameters; SI values.
 # Facts: thesis (--facts thesis).
 name: "2004 Ford F-150 4x4 SuperCrew (calibrated)"
 tire:
-  # tire.relaxation_length: published 0; 90 % interval 0.0385264-0.45; plausible 0-0.45 (SI),
-  # estimated; identifiability 0.10. Why uncertain: A real tire's lateral force lags the slip
+  # tire.relaxation_length: published 0; 90 % interval 0.0490004-0.45; plausible 0-0.45 (SI),
+  # estimated; identifiability 0.09. Why uncertain: A real tire's lateral force lags the slip
   # by a relaxation length of the order of the contact length to a tire radius (0.3-0.45 m
   # tried in docs/analysis.md); it lowers the toe mode and moves the iwan axle's critical
   # speed from 84 to 79-80 mph.
-  relaxation_length: 0.3423090770431494
-  # tire.rolling_radius: x1.007 of the published 0.38195; 90 % interval 0.37916-0.389589;
+  relaxation_length: 0.3586123722159868
+  # tire.rolling_radius: x1.007 of the published 0.38195; 90 % interval 0.379106-0.389589;
   # plausible x0.99-1.02, measured; identifiability 0.02. Why uncertain: The thesis maps 75
   # mph to 13.8 Hz, which needs R = 0.3867 m (x1.012), T3.2 gives 0.38195 m; every critical
   # speed moves with R (docs/analysis.md).
-  rolling_radius: 0.38470707640819485
-  # tire.cornering_stiffness: x0.9252 of the published 68755; 90 % interval 38221.5-103132;
+  rolling_radius: 0.3846329415723036
+  # tire.cornering_stiffness: x0.9342 of the published 68755; 90 % interval 38459.6-103132;
   # plausible x0.5-1.5, estimated; identifiability 0.04. Why uncertain: Not tabulated for the
   # P275/65R18 (T3.1's k_s = 15000 N/rad is a passenger-tire literature value); the thesis
   # names the idealised lateral tire force among the causes of its tie-rod force gap (ch. 7),
   # and C_alpha x trail is ~20 % of the toe stiffness.
-  cornering_stiffness: 63609.549645466184
+  cornering_stiffness: 64231.53190177136
 suspension:
-  # suspension.tie_rod_stiffness: x0.9426 of the published 650000; 90 % interval
-  # 541831-692766; plausible x0.8-2, estimated; identifiability 0.87. Why uncertain: T4.2 650
+  # suspension.tie_rod_stiffness: x0.9469 of the published 650000; 90 % interval
+  # 544325-695922; plausible x0.8-2, estimated; identifiability 0.87. Why uncertain: T4.2 650
   # kN/m, ~700 kN/m in other literature (parameters.md); an effective value (joints, rack
   # mounts) far below a steel rod's own axial stiffness. The thesis says a stiffer tie rod
   # reduced its tie-rod force gap (ch. 7) and it places the toe mode with I_t
   # (docs/analysis.md "What the crossing window needs").
-  tie_rod_stiffness: 612667.561220235
-  # suspension.uca_bushing_axial_stiffness: x0.9608 of the published 303000; 90 % interval
-  # 217696-389278; plausible x0.7-1.4, measured; identifiability 0.00. Why uncertain: A table
+  tie_rod_stiffness: 615473.700897839
+  # suspension.uca_bushing_axial_stiffness: x0.9601 of the published 303000; 90 % interval
+  # 217560-388987; plausible x0.7-1.4, measured; identifiability 0.00. Why uncertain: A table
   # value (Cherian's ADAMS set); the fore-aft compliance shapes the T1H load path and the
   # hub's fore-aft mode (ch. 8).
-  uca_bushing_axial_stiffness: 291108.39118510694
+  uca_bushing_axial_stiffness: 290909.1772092781
 steering:
-  # steering.torsion_bar_stiffness: x0.8357 of the published 203.4; 90 % interval
-  # 162.72-188.272; plausible x0.8-3.2, estimated; identifiability 0.98. Why uncertain: T5.1's
+  # steering.torsion_bar_stiffness: x0.8367 of the published 203.4; 90 % interval
+  # 162.72-187.695; plausible x0.8-3.2, estimated; identifiability 0.98. Why uncertain: T5.1's
   # K_mesh2 / K_tbar / B rows are scrambled (parameters.md "?"): 203.4 (K&C) or 640 (ADAMS) N
   # m/rad; the thesis's checks cannot separate the readings (docs/decisions.md), but the
   # vehicle's order-1 level depends on it (docs/sensitivity.md).
-  torsion_bar_stiffness: 169.9776764812822
+  torsion_bar_stiffness: 170.18575390882555

@@ -58,6 +58,12 @@ CHANGED = 1e-3
 """|x| above which a parameter counts as changed (0.1 % in scale)."""
 START_INSIDE = 0.05
 """Fraction of its range inside which a parameter published on a bound starts."""
+STAGES = (2,)
+"""Warm start of a screened fit: the screen's first ``k`` parameters are fitted alone
+(the others at their start) for each ``k`` here, then all from there. From the published
+vehicle a 6-parameter fit can stall where the two that carry the misfit have not moved
+yet (calibrate-check: a soft friction element truth, chi^2 5021 -> 197 with six, 0.01 with
+its two)."""
 MAX_NFEV = 40
 """Default budget of least_squares iterations' function evaluations (the Jacobians'
 evaluations come on top)."""
@@ -252,6 +258,28 @@ def calibrate(facts, priors, vehicle, *, params=None, hold_out=(), progress=None
                  + (f" ({int(on_bound.sum())} started {START_INSIDE:.0%} inside a bound)"
                     if on_bound.any() else ""))
     r0 = prob(np.zeros(len(coords)))  # the published vehicle itself
+    stages = []
+    for k in (STAGES if screen else ()):
+        if k >= len(coords):
+            break
+
+        base = x0.copy()
+
+        def sub(z, k=k, base=base):
+            full = base.copy()
+            full[:k] = z
+            return prob(full)
+
+        rk = least_squares(sub, x0[:k], bounds=(lb[:k], ub[:k]), method="trf",
+                           jac="2-point", diff_step=DIFF_STEP, x_scale=1.0, xtol=1e-4,
+                           ftol=1e-4, gtol=1e-6, max_nfev=max_nfev)
+        margin = 1e-6 * (ub[:k] - lb[:k])
+        x0[:k] = np.clip(rk.x, lb[:k] + margin, ub[:k] - margin)
+        fk = prob(x0)[:len(fitted)]
+        stages.append({"parameters": [c.prior.name for c in coords[:k]],
+                       "facts_chi2": float(fk @ fk), "nfev": int(rk.nfev)})
+        if progress is not None:
+            progress(f"calibrate: stage of {k}: facts' chi^2 {float(fk @ fk):.3g}")
     res = least_squares(prob, x0, bounds=(lb, ub), method="trf", jac="2-point",
                         diff_step=DIFF_STEP, x_scale=1.0, xtol=1e-4, ftol=1e-4,
                         gtol=1e-6, max_nfev=max_nfev)
@@ -260,6 +288,7 @@ def calibrate(facts, priors, vehicle, *, params=None, hold_out=(), progress=None
     jac = np.asarray(res.jac, dtype=float)
     nf = len(fitted)
     out = {"parameters_fitted": [c.prior.name for c in coords], "screen": screen_out,
+           "stages": stages,
            "optimizer": {"status": int(res.status), "message": str(res.message),
                          "nfev": int(res.nfev), "njev": int(res.njev or 0),
                          "success": bool(res.success)},

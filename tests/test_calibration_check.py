@@ -112,3 +112,32 @@ def test_cli_refuses_bad_facts_before_any_work(tmp_path, capsys):
     assert main(["calibrate-check", "--cases", "2", "--facts", str(bad), "--json"]) == 2
     out = capsys.readouterr()
     assert out.out == "" and str(bad) in out.err
+
+
+def test_forward_selection_sees_a_pair_and_skips_a_repeat(setup):
+    """Two parameters that explain the facts only together are both selected, with the
+    linear solution at their truths; a third that repeats the first's secant adds nothing
+    and is not selected; a single-parameter ranking would not tell them apart."""
+    from nibble_drake.analysis.calibration.select import forward_selection
+
+    _, priors, _, _ = setup
+    a, b = np.array([40.0, 0.0, 10.0]), np.array([0.0, 30.0, -10.0])
+    names = ["steering.sw_inertia", "tire.hub_inertia", "tire.tangential.k"]
+    x_true = {names[0]: 0.15, names[1]: -0.12}
+    r0 = -(a * x_true[names[0]] + b * x_true[names[1]])
+    rows = []
+    for name, vec in zip(names, (a, b, a), strict=True):
+        p = priors[name]
+        ends = {}
+        for side, end in (("low", p.low), ("high", p.high)):
+            x_end = math.log(end)
+            ends[side] = {"setting": end, "change_sigma": {
+                f"f{i}": float(v) for i, v in enumerate(vec * x_end)}}
+        rows.append({"name": name, "ends": ends})
+    selected, steps, x = forward_selection(rows, r0, priors)
+    assert set(selected) == {names[0], names[1]} or set(selected) == {names[2], names[1]}
+    assert len(selected) == 2 and len(steps) == 2
+    got = dict(zip(selected, x, strict=True))
+    first = names[0] if names[0] in got else names[2]
+    assert got[first] == pytest.approx(0.15, abs=0.01)
+    assert got[names[1]] == pytest.approx(-0.12, abs=0.01)

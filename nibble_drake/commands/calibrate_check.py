@@ -28,8 +28,8 @@ def _rate(v):
 def summary(result):
     """Plain-text report: the rates, then a line per case."""
     lines = [f"calibrate-check: {result['cases']} cases (seed {result['seed']}, facts "
-             f"{result['facts']}), {result['seconds']:.0f} s; identifiable on the published "
-             f"vehicle: {', '.join(result['pool'])}",
+             f"{result['facts']}), {result['seconds']:.0f} s; even cases' pool (partly "
+             f"identifiable on the published vehicle): {', '.join(result['pool'])}",
              f"  recovered_rate {_rate(result['recovered_rate'])} over "
              f"{result['identifiable_cases']} identifiable cases (within "
              f"{result['tolerance']:.0%} of the truth)",

@@ -20,9 +20,11 @@ the case is scored against the truth:
   identifiable parameters that the screen's all-parameter identifiability confirms):
   the report never claims to have identified what the facts cannot tell apart.
 
-Cases alternate between draws among the parameters the screen's identifiability calls
-identifiable on the published vehicle (even cases) and among all prior parameters (odd
-cases), so that both kinds of case occur in a short run.
+Cases alternate so that both kinds occur in a short run: even cases are drawn among the
+parameters whose identifiability score among all screened parameters on the published
+vehicle is at least ``POOL_SCORE`` and redrawn (up to ``REDRAWS`` times) until the oracle
+calls every changed parameter identifiable (the oracle, never the fit, decides; the last
+draw is kept either way); odd cases are drawn once among all prior parameters.
 """
 
 import dataclasses as dc
@@ -32,13 +34,16 @@ import time
 import numpy as np
 
 from nibble_drake.analysis.calibration.fit import (
-    IDENTIFIABLE,
-    Coordinate,
     calibrate,
     fast_path_evaluator,
+    screen_parameters,
+)
+from nibble_drake.analysis.calibration.identify import (
+    IDENTIFIABLE,
+    Coordinate,
+    all_parameter_jacobian,
     identifiability,
     screen_identifiability,
-    screen_parameters,
 )
 
 TOLERANCE = 0.10
@@ -49,6 +54,11 @@ above the critical speed's 1 mph-grid slope jumps, docs/calibration.md)."""
 MIN_CHANGE = 0.1
 """A drawn change is at least this in the fit coordinate (10 % in scale, 10 % of an
 absolute range), or half the range's larger side where that is narrower."""
+POOL_SCORE = 0.3
+"""Even cases' pool: parameters with at least this score among all screened ones on the
+published vehicle."""
+REDRAWS = 6
+"""Even cases: draws until the oracle calls every changed parameter identifiable."""
 INSIDE = 0.9
 """Draws stay within this fraction of the range's sides (never on a bound)."""
 
@@ -85,24 +95,11 @@ def synthetic_facts(fitted, values):
 
 def oracle_identifiability(vehicle, priors, facts, settings, evaluator):
     """Identifiability at the truth (``settings`` over ``vehicle``) over every prior
-    parameter: the facts' local Jacobian in sigma units per unit coordinate."""
-    from nibble_drake.analysis.calibration.priors import vehicle_at
-
-    coords = [Coordinate(p) for p in priors]
-    x_t = np.array([c.coordinate(settings.get(c.prior.name, c.prior.nominal))
-                    for c in coords])
-    sig = np.array([f.uncertainty for f in facts])
-    base = np.array(evaluator(vehicle_at(vehicle, priors, settings), facts), dtype=float)
-    jac = np.zeros((len(facts), len(coords)))
-    for j, c in enumerate(coords):
-        h = ORACLE_STEP if x_t[j] + ORACLE_STEP <= c.upper else -ORACLE_STEP
-        trial = dict(settings)
-        trial[c.prior.name] = c.setting(x_t[j] + h)
-        vals = evaluator(vehicle_at(vehicle, priors, trial), facts)
-        col = [0.0 if v is None else (v - b) / s for v, b, s in zip(vals, base, sig,
-                                                                    strict=True)]
-        jac[:, j] = np.array(col) / h
-    return identifiability(jac, coords, x_t)
+    parameter: the facts' local Jacobian in sigma units per unit coordinate, forward
+    differences of :data:`ORACLE_STEP`."""
+    jac, coords, x = all_parameter_jacobian(vehicle, priors, facts, settings, evaluator,
+                                            step=ORACLE_STEP)
+    return identifiability(jac, coords, x)
 
 
 def recovered_within(prior, truth, fitted):
@@ -142,16 +139,18 @@ def score_case(priors, settings, oracle, result):
 
 
 def published_pool(facts, priors, vehicle, evaluator, progress=None):
-    """The parameters the screen's all-parameter identifiability calls identifiable on
-    the published vehicle (the even cases' pool), and the screen's cost in evaluations."""
+    """The even cases' pool: the parameters scoring at least :data:`POOL_SCORE` in the
+    screen's all-parameter identifiability on the published vehicle."""
     fitted = quantitative_facts(facts)
     screen = screen_parameters(fitted, priors, vehicle, list(priors), evaluator=evaluator,
                                progress=progress)
-    ident = screen_identifiability(screen, fitted, priors)
-    return ident["identifiable"] or [screen["rows"][0]["name"]]
+    scores = screen_identifiability(screen, fitted, priors)["scores"]
+    pool = [n for n, v in sorted(scores.items(), key=lambda kv: -kv[1]) if v >= POOL_SCORE]
+    return pool or [max(scores, key=scores.get)]
 
 
-def check_case(settings, *, facts, priors, vehicle, evaluator, calibrate_options=None):
+def check_case(settings, *, facts, priors, vehicle, evaluator, oracle=None,
+               calibrate_options=None):
     """Calibrate blind on the facts of the truth ``settings`` and score the result."""
     from nibble_drake.analysis.calibration.priors import vehicle_at
 
@@ -160,7 +159,8 @@ def check_case(settings, *, facts, priors, vehicle, evaluator, calibrate_options
     if any(v is None or not math.isfinite(v) for v in values):
         return {"skipped": "the truth vehicle's facts could not all be evaluated"}
     synth = synthetic_facts(fitted, values)
-    oracle = oracle_identifiability(vehicle, priors, fitted, settings, evaluator)
+    if oracle is None:
+        oracle = oracle_identifiability(vehicle, priors, fitted, settings, evaluator)
     result = calibrate(synth, priors, vehicle, screen=True, evaluator=evaluator,
                        **(calibrate_options or {}))
     out = score_case(priors, settings, oracle, result)
@@ -174,11 +174,20 @@ def run_case(index, seed, pool, *, facts, priors, vehicle, evaluator=None, progr
     start = time.perf_counter()
     evaluator = fast_path_evaluator() if evaluator is None else evaluator
     rng = np.random.default_rng([int(seed), int(index)])
-    settings = draw_case(priors, rng, pool if index % 2 == 0 else priors.names())
-    case = {"case": index, "truth": settings,
-            "pool": "identifiable" if index % 2 == 0 else "all"}
+    fitted = quantitative_facts(facts)
+    even = index % 2 == 0
+    draws = 0
+    while True:
+        draws += 1
+        settings = draw_case(priors, rng, pool if even else priors.names())
+        oracle = oracle_identifiability(vehicle, priors, fitted, settings, evaluator)
+        if (not even or draws >= REDRAWS
+                or all(oracle["scores"][n] >= IDENTIFIABLE for n in settings)):
+            break
+    case = {"case": index, "truth": settings, "draws": draws,
+            "pool": "partly identifiable" if even else "all"}
     case.update(check_case(settings, facts=facts, priors=priors, vehicle=vehicle,
-                           evaluator=evaluator))
+                           evaluator=evaluator, oracle=oracle))
     case["seconds"] = time.perf_counter() - start
     if progress is not None and "skipped" not in case:
         verdict = ("recovered" if case.get("recovered") else "not recovered") \
@@ -245,7 +254,8 @@ def calibrate_check(n_cases, seed, *, facts_name="thesis", jobs=2, progress=None
                  "pool")
     pool = published_pool(facts, priors, vehicle, fast_path_evaluator())
     if progress is not None:
-        progress(f"calibrate-check: identifiable on the published vehicle: {', '.join(pool)}")
+        progress(f"calibrate-check: even cases' pool (score >= {POOL_SCORE:g} on the "
+                 f"published vehicle): {', '.join(pool)}")
     jobs_list = [(k, seed, pool, facts_name) for k in range(n_cases)]
     if jobs <= 1:
         cases = [_worker(j) for j in jobs_list]

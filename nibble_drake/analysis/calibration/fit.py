@@ -42,14 +42,19 @@ import time
 
 import numpy as np
 
+from nibble_drake.analysis.calibration.identify import (  # noqa: F401 - re-exported
+    IDENTIFIABLE,
+    PRIOR_SIGMAS,
+    Coordinate,
+    all_parameter_jacobian,
+    identifiability,
+    overall_identifiable,
+    screen_identifiability,
+)
 from nibble_drake.errors import InputError
 
-PRIOR_SIGMAS = 2.0
-"""A plausible range's end lies this many prior sigmas from the published value."""
 DIFF_STEP = 0.02
 """Finite-difference step in the fit coordinates (2 % in scale)."""
-IDENTIFIABLE = 0.7
-"""Identifiability score at or above which a parameter counts as identifiable."""
 Z90 = 1.6448536269514722
 """Two-sided 90 % normal quantile."""
 FAILED_RESIDUAL = 100.0
@@ -72,48 +77,6 @@ evaluations come on top)."""
 ACCEPTANCE = {("critical_speed", "speed", "mph"): 1.5,
               ("critical_speed", "frequency", "Hz"): 0.4,
               ("rig_resonance", None, "Hz"): 0.3}
-
-
-# ------------------------------------------------------------------ coordinates
-class Coordinate:
-    """The fit coordinate of one prior (module docstring)."""
-
-    def __init__(self, prior):
-        self.prior = prior
-        if prior.kind == "scale":
-            self.lower, self.upper = math.log(prior.low), math.log(prior.high)
-        else:
-            w = prior.high - prior.low
-            self.lower = (prior.low - prior.published) / w
-            self.upper = (prior.high - prior.published) / w
-        up, down = self.upper / PRIOR_SIGMAS, -self.lower / PRIOR_SIGMAS
-        self.sigma_up = up if up > 0 else down
-        self.sigma_down = down if down > 0 else up
-
-    def setting(self, x):
-        """The prior's setting (factor, or SI value for ``absolute``) at ``x``."""
-        p = self.prior
-        if p.kind == "scale":
-            return math.exp(float(x))
-        return p.published + float(x) * (p.high - p.low)
-
-    def coordinate(self, setting):
-        """``x`` of a setting (inverse of :meth:`setting`)."""
-        p = self.prior
-        if p.kind == "scale":
-            return math.log(float(setting))
-        return (float(setting) - p.published) / (p.high - p.low)
-
-    def sigma(self, x):
-        """The prior sigma on the side of the published value that ``x`` is on."""
-        return self.sigma_up if x >= 0 else self.sigma_down
-
-    def scale(self, x):
-        """Factor on the published value (None for a published 0)."""
-        p = self.prior
-        if p.kind == "scale":
-            return math.exp(float(x))
-        return None if p.published == 0 else self.setting(x) / p.published
 
 
 # ------------------------------------------------------------------ evaluators
@@ -258,6 +221,17 @@ def calibrate(facts, priors, vehicle, *, params=None, hold_out=(), progress=None
                  + (f" ({int(on_bound.sum())} started {START_INSIDE:.0%} inside a bound)"
                     if on_bound.any() else ""))
     r0 = prob(np.zeros(len(coords)))  # the published vehicle itself
+    start_from = "published"
+    if screen_out is not None and screen_out.get("linear_start"):
+        # the screen's linear solution as the start when it is better than the published
+        margin = START_INSIDE * (ub - lb)
+        xl = np.array([screen_out["linear_start"].get(c.prior.name, x0[i])
+                       for i, c in enumerate(coords)])
+        xl = np.clip(xl, lb + margin, ub - margin)
+        xl = np.where(on_bound & (np.abs(xl - x0) < margin), x0, xl)
+        ra, rb = prob(x0), prob(xl)
+        if float(rb @ rb) < float(ra @ ra):
+            x0, start_from = xl, "screen's linear solution"
     stages = []
     for k in (STAGES if screen else ()):
         if k >= len(coords):
@@ -288,7 +262,7 @@ def calibrate(facts, priors, vehicle, *, params=None, hold_out=(), progress=None
     jac = np.asarray(res.jac, dtype=float)
     nf = len(fitted)
     out = {"parameters_fitted": [c.prior.name for c in coords], "screen": screen_out,
-           "stages": stages,
+           "stages": stages, "start": start_from,
            "optimizer": {"status": int(res.status), "message": str(res.message),
                          "nfev": int(res.nfev), "njev": int(res.njev or 0),
                          "success": bool(res.success)},
@@ -304,6 +278,11 @@ def calibrate(facts, priors, vehicle, *, params=None, hold_out=(), progress=None
         p["identifiability"] = ident["scores"][p["name"]]
     if screen_out is not None:
         ident["screen"] = screen_identifiability(screen_out, fitted, priors)
+        settings = {c.prior.name: c.setting(v) for c, v in zip(coords, x, strict=True)}
+        jac_all, coords_all, x_all = all_parameter_jacobian(
+            vehicle, priors, fitted, settings, evaluator, step=DIFF_STEP)
+        prob.evaluations += len(coords_all) + 1
+        ident["at_solution"] = identifiability(jac_all, coords_all, x_all)
     ident["identifiable_overall"] = overall_identifiable(ident)
     out["identifiability"] = ident
     out["conflicts"] = conflicts(fitted, r, jac, x, lb, ub)
@@ -408,66 +387,6 @@ def _parameters(coords, x, jac, r, lb, ub):
 
 
 # ------------------------------------------------------------------ diagnostics
-def identifiability(jac_facts, coords, x, *, threshold=1.0):
-    """Singular values of the facts' Jacobian scaled by the prior sigmas, per-parameter
-    scores (pyEMU's identifiability: squared components in the right singular vectors of
-    the singular values >= ``threshold``) and the combinations the facts cannot fix."""
-    names = [c.prior.name for c in coords]
-    sig = np.array([0.5 * (c.sigma_up + c.sigma_down) for c in coords])
-    js = np.asarray(jac_facts, dtype=float) * sig[None, :]
-    _, s, vt = np.linalg.svd(js, full_matrices=True)
-    s_full = np.zeros(len(names))
-    s_full[:len(s)] = s
-    k = int(np.sum(s_full >= threshold))
-    scores = {n: float(np.sum(vt[:k, i] ** 2)) for i, n in enumerate(names)}
-    col = np.linalg.norm(js, axis=0)
-    combos = []
-    for i in range(k, len(names)):
-        comp = {names[j]: float(vt[i, j]) for j in range(len(names))
-                if abs(vt[i, j]) >= 0.3 and col[j] >= 0.1}
-        if len(comp) >= 2:
-            combos.append({"singular_value": float(s_full[i]), "components": comp})
-    sensitive = [n for n, c in zip(names, col, strict=True) if c >= 0.1]
-    return {"singular_values": [float(v) for v in s_full], "threshold": threshold,
-            "n_significant": k, "scores": scores,
-            "column_norms": {n: float(c) for n, c in zip(names, col, strict=True)},
-            "identifiable": [n for n in names if scores[n] >= IDENTIFIABLE],
-            "unidentifiable": [n for n in names if scores[n] < IDENTIFIABLE],
-            "insensitive": [n for n in names if n not in sensitive],
-            "unidentifiable_combinations": combos[:8],
-            "method": "SVD of J_facts diag(prior sigma); score = sum of squared "
-                      f"components in right singular vectors of singular values >= "
-                      f"{threshold:g}; identifiable when >= {IDENTIFIABLE:g}"}
-
-
-def screen_identifiability(screen_out, fitted, priors):
-    """Identifiability among every screened parameter, from the screen's secants: the
-    facts' change between the two ends of each range (sigma) over the coordinate's span.
-    Not local (a range-wide secant at the published vehicle), but over all parameters,
-    where the fit's own score is among the fitted few only."""
-    names = [r["name"] for r in screen_out["rows"]]
-    coords = [Coordinate(priors[n]) for n in names]
-    jac = np.zeros((len(fitted), len(names)))
-    for j, (row, c) in enumerate(zip(screen_out["rows"], coords, strict=True)):
-        pts = [(0.0, np.zeros(len(fitted)))]
-        for end in row["ends"].values():
-            d = [0.0 if v is None else v for v in end["change_sigma"].values()]
-            pts.append((c.coordinate(end["setting"]), np.array(d)))
-        (x_lo, d_lo), (x_hi, d_hi) = min(pts, key=lambda t: t[0]), max(pts, key=lambda t: t[0])
-        if x_hi > x_lo:
-            jac[:, j] = (d_hi - d_lo) / (x_hi - x_lo)
-    return identifiability(jac, coords, np.zeros(len(names)))
-
-
-def overall_identifiable(ident):
-    """The parameters the report calls identifiable: identifiable among the fitted ones
-    and, after a screen, among every screened parameter too."""
-    ok = set(ident["identifiable"])
-    if "screen" in ident:
-        ok &= set(ident["screen"]["identifiable"])
-    return [n for n in ident["scores"] if n in ok]
-
-
 def conflicts(fitted, r_all, jac, x, lb, ub):
     """Facts in conflict at the optimum: opposing pairs and the linearised leave-one-out
     (module docstring). ``r_all`` / ``jac``: every residual and its Jacobian row (the
@@ -521,7 +440,9 @@ def screen_parameters(fitted, priors, vehicle, chosen, *, evaluator, top=6, prog
 
     Selected: the ``top`` parameters with the largest chi^2 reduction (>= ``minimum``), in
     that order (what each can do for the misfit alone), then, when fewer than ``fill``
-    improve, the most influential others (largest rms change of the facts, sigma).
+    improve, the most influential others (largest rms change of the facts, sigma). The
+    reduction is the better of the range end's and the best point on the segment from
+    the published value to it with the facts linear in between (no more evaluations).
     """
     from nibble_drake.analysis.calibration.priors import vehicle_at
 
@@ -541,25 +462,48 @@ def screen_parameters(fitted, priors, vehicle, chosen, *, evaluator, top=6, prog
                  for v, b, s in zip(vals, base, sig, strict=True)]
             chi = sum(FAILED_RESIDUAL ** 2 if dk is None else (r + dk) ** 2
                       for r, dk in zip(r0, d, strict=True))
+            # the best point on the segment to the end, the facts linear in between: a
+            # loud parameter whose truth is mid-range overshoots at the end (its chi^2
+            # there is worse than the published) yet reduces the misfit inside
+            t, chi_seg = 1.0, chi
+            if None not in d:
+                dv = np.array(d)
+                if dv @ dv > 0:
+                    t = float(np.clip(-(r0 @ dv) / (dv @ dv), 0.0, 1.0))
+                    chi_seg = float(np.sum((r0 + t * dv) ** 2))
             row["ends"][end_name] = {"setting": end, "chi2": chi,
+                                     "segment_best_fraction": t,
+                                     "segment_best_chi2": chi_seg,
                                      "change_sigma": {f.name: dk for f, dk in
                                                       zip(fitted, d, strict=True)}}
             infl = max(infl, math.sqrt(sum(dk * dk for dk in d if dk is not None)))
-            gain = max(gain, chi0 - chi)
+            gain = max(gain, chi0 - min(chi, chi_seg))
         row["influence_sigma"] = infl
         row["chi2_reduction"] = gain
         rows.append(row)
         if progress is not None:
             progress(f"calibrate: screen {n + 1}/{len(chosen)} {p.name}: moves the facts "
                      f"{infl:.3g} sigma, chi^2 {-gain:+.3g} at best")
+    from nibble_drake.analysis.calibration.select import forward_selection
+
     ranked = sorted(rows, key=lambda r: -r["chi2_reduction"])
-    selected = [r["name"] for r in ranked if r["chi2_reduction"] >= minimum][:top]
+    selected, steps, x_lin = forward_selection(ranked, r0, priors, top=top, minimum=minimum)
+    start = dict(zip(selected, (float(v) for v in x_lin), strict=True))
+    # then, up to ``top``, the best alone (the linear model is crude where the facts are
+    # not: the thesis's UCA bushing and rolling radius add < 1 to it, 13 to the fit)
+    for r in ranked:
+        if len(selected) < top and r["name"] not in selected \
+                and r["chi2_reduction"] >= minimum:
+            selected.append(r["name"])
     for r in sorted(rows, key=lambda r: -r["influence_sigma"]):
         if len(selected) >= fill:
             break
         if r["name"] not in selected and r["influence_sigma"] >= 0.5:
             selected.append(r["name"])
     return {"rows": ranked, "selected": selected, "top": top, "chi2_before": chi0,
-            "rule": f"the {top} largest chi^2 reductions >= {minimum:g} at a range end, "
-                    f"filled to {fill} with the most influential",
+            "selection_steps": steps, "linear_start": start,
+            "rule": f"greedy forward selection of up to {top} on the one-sided secants "
+                    f"(each step's linearised chi^2 reduction >= {minimum:g}), then the "
+                    f"largest reductions alone >= {minimum:g} up to {top}, filled to "
+                    f"{fill} with the most influential",
             "minimum_chi2_reduction": minimum}

@@ -52,6 +52,7 @@ BASE = {
     ("sensitivity",): ([], {}),
     ("tolerance",): ([], {}),
     ("calibrate",): ([], {"--facts": "thesis"}),
+    ("calibrate-check",): ([], {}),
 }
 
 ANGLE = "an angle in deg: any finite value, negative included"

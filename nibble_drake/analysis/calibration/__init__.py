@@ -6,8 +6,11 @@ built-in thesis facts ``load_facts("thesis")``), :mod:`~.priors` (the ``nibble-p
 format: each calibratable vehicle parameter's plausible range, uncertainty class and
 reason; ``load_priors("f150")``) and :mod:`~.evaluate` (the model's value of each fact on
 the fast paths only: harmonic balance on the linearised vehicle for the road facts, the
-describing-function / linearised steering rig for eq. 5.6; never the time domain). The
-fit itself (the ``calibrate`` command) is built on these.
+describing-function / linearised steering rig for eq. 5.6; never the time domain). Built
+on these: :mod:`~.identify` (fit coordinates and identifiability), :mod:`~.select` (which
+parameters a screened fit fits), :mod:`~.fit` (the ``calibrate`` command's fit),
+:mod:`~.overlay` (the vehicle overlay it writes; the built-in ``f150-calibrated`` is one)
+and :mod:`~.check` (``calibrate-check``, the blind check on hidden truth vehicles).
 
 Direction: it may import the foundation modules, :mod:`nibble_drake.systems`,
 :mod:`nibble_drake.diagrams` and the analysis rooms ``signals``, ``linear``,

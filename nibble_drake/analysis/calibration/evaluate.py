@@ -74,6 +74,23 @@ class EvaluationCache:
         self.sweeps = {}
         self.rig = {}
         self.stats = {"linearisations": 0, "hb_solves": 0, "rig_evaluations": 0}
+        self._recent = []
+
+    KEEP_MODELS = 3
+    """Vehicles whose linear models are kept (the rest keep their scalar results only): a
+    vehicle with a relaxation length is linearised at every speed, and a calibration
+    evaluates 100-200 vehicles (a worker of calibrate-check reached 13 GB unbounded)."""
+
+    def touch(self, key):
+        """Mark vehicle ``key`` as in use; drop the linear models of older vehicles."""
+        if key in self._recent:
+            self._recent.remove(key)
+        self._recent.append(key)
+        while len(self._recent) > self.KEEP_MODELS:
+            old = self._recent.pop(0)
+            for memo in (self.models, self.per_speed, self.order1):
+                for k in [k for k in memo if k[0] == old]:
+                    del memo[k]
 
     @staticmethod
     def vehicle_key(vehicle):
@@ -103,6 +120,7 @@ def _linear_model(s, speed_mph):
     """The linear model at ``speed_mph`` (shared across speeds when speed independent)."""
     from nibble_drake.analysis.linear.vehicle import response as vr
 
+    s.cache.touch(s.key)
     base = s.cache.models.get(s.id())
     if base is None:
         models, shared = vr.linear_models(

@@ -141,3 +141,30 @@ def test_forward_selection_sees_a_pair_and_skips_a_repeat(setup):
     first = names[0] if names[0] in got else names[2]
     assert got[first] == pytest.approx(0.15, abs=0.01)
     assert got[names[1]] == pytest.approx(-0.12, abs=0.01)
+
+
+def test_cli_writes_each_case_as_it_finishes(tmp_path, capsys, monkeypatch):
+    """``--out``: a case file per finished case (a stopped run keeps them), the summary at
+    the end, the same JSON on stdout."""
+    import json
+
+    import nibble_drake.analysis.calibration.check as check
+
+    def fake(n, seed, *, facts_name, jobs, progress, on_case):
+        cases = [{"case": k, "truth": {SEEN: 1.1}, "identifiable": True, "recovered": True,
+                  "valid": True, "facts_met": True,
+                  "parameters": [{"name": SEEN, "truth": 1.1, "fitted": 1.1,
+                                  "oracle_score": 1.0}]} for k in range(n)]
+        for c in cases:
+            on_case(c)
+            assert (tmp_path / f"case_{c['case']:03d}.json").exists()
+        return {**summarise(cases, seed), "pool": [SEEN], "facts": facts_name,
+                "seconds": 0.0}
+
+    monkeypatch.setattr(check, "calibrate_check", fake)
+    assert main(["calibrate-check", "--cases", "3", "--out", str(tmp_path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["recovered_rate"] == 1.0 and out["out"] == str(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "calibrate_check.json", "case_000.json", "case_001.json", "case_002.json"]
+    assert json.loads((tmp_path / "calibrate_check.json").read_text())["cases"] == 3

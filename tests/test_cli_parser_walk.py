@@ -68,7 +68,7 @@ for _opt in ("--imbalance-angle-deg", "--tread-imbalance-angle-deg", "--runout-a
 for _cmd in (("simulate",), ("sweep",), ("population",), ("tire-hsu",), ("suspension-rig",),
              ("steering-rig",), ("backbone",), ("modes",), ("frf",), ("campbell",),
              ("synth-measured",), ("diagnose",), ("sensitivity",), ("tolerance",),
-             ("runs", "convert"), ("calibrate",)):
+             ("runs", "convert"), ("calibrate",), ("calibrate-check",)):
     LEGAL[(_cmd, "--out")] = {k: DIRECTORY for k in ("wrong_type", "negative", "nan", "inf")}
 
 # Options that name a file or directory to read: the error line may name the file instead.

@@ -1,9 +1,12 @@
 """``nibble-drake calibrate-check``: the calibration's blind check on truth vehicles the
 fit is not told (issue 26; :mod:`nibble_drake.analysis.calibration.check`)."""
 
+import json
 import sys
 
-from nibble_drake.commands.common import add_json, integer_type
+from nibble_drake.commands.calibrate import _jsonable
+from nibble_drake.commands.common import add_json, add_out, integer_type, out_dir
+from nibble_drake.files import atomic_write_bytes
 
 
 def _progress(text):
@@ -16,8 +19,21 @@ def _run(args):
     from nibble_drake.analysis.calibration.facts import load_facts
 
     load_facts(args.facts)  # a bad facts file is refused before any work
+    out = out_dir(args)
+
+    def on_case(case):
+        # each case as it finishes: a stopped run keeps what it did
+        if out is not None:
+            text = json.dumps(_jsonable(case), indent=1, allow_nan=False)
+            atomic_write_bytes(out / f"case_{case['case']:03d}.json",
+                               lambda fh: fh.write(text.encode()))
+
     result = calibrate_check(args.cases, args.seed, facts_name=args.facts, jobs=args.jobs,
-                             progress=_progress)
+                             progress=_progress, on_case=on_case)
+    if out is not None:
+        text = json.dumps(_jsonable(result), indent=1, allow_nan=False)
+        atomic_write_bytes(out / "calibrate_check.json", lambda fh: fh.write(text.encode()))
+        result["out"] = str(out)
     return result, summary(result)
 
 
@@ -69,7 +85,9 @@ def register(sub):
                     "fit), their facts computed on the fast paths, calibrate run blind "
                     "(screen + fit); scored as recovered_rate (every changed parameter "
                     "named within 10 %%) among the cases the facts identify, and "
-                    "unidentifiable_reported_rate among the others (docs/calibration.md).")
+                    "unidentifiable_reported_rate among the others (docs/calibration.md). "
+                    "--out DIR: case_NNN.json as each case finishes, calibrate_check.json "
+                    "at the end.")
     p.add_argument("--cases", type=integer_type("--cases", minimum=1, maximum=200),
                    default=12, help="number of truth vehicles (default 12)")
     p.add_argument("--seed", type=integer_type("--seed", minimum=0), default=0,
@@ -79,5 +97,6 @@ def register(sub):
                         "fill in: 'thesis' (default) or a nibble-facts/1 YAML file")
     p.add_argument("--jobs", type=integer_type("--jobs", minimum=1, maximum=64), default=2,
                    help="worker processes (default 2; 1 = in this process)")
+    add_out(p)
     add_json(p)
     p.set_defaults(handler=_run)

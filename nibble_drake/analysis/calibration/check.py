@@ -241,9 +241,11 @@ def _worker(job):
                     progress=say)
 
 
-def calibrate_check(n_cases, seed, *, facts_name="thesis", jobs=2, progress=None):
+def calibrate_check(n_cases, seed, *, facts_name="thesis", jobs=2, progress=None,
+                    on_case=None):
     """``n_cases`` blind cases (module docstring) on ``jobs`` worker processes; the
-    summary of :func:`summarise` with ``seconds`` and ``pool`` (the even cases')."""
+    summary of :func:`summarise` with ``seconds`` and ``pool`` (the even cases').
+    ``on_case(case)`` is called as each case finishes (the command writes it to --out)."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
@@ -257,12 +259,22 @@ def calibrate_check(n_cases, seed, *, facts_name="thesis", jobs=2, progress=None
         progress(f"calibrate-check: even cases' pool (score >= {POOL_SCORE:g} on the "
                  f"published vehicle): {', '.join(pool)}")
     jobs_list = [(k, seed, pool, facts_name) for k in range(n_cases)]
+    cases = []
     if jobs <= 1:
-        cases = [_worker(j) for j in jobs_list]
+        for j in jobs_list:
+            cases.append(_worker(j))
+            if on_case is not None:
+                on_case(cases[-1])
     else:
+        from concurrent.futures import as_completed
+
         with ProcessPoolExecutor(max_workers=jobs,
                                  mp_context=mp.get_context("spawn")) as ex:
-            cases = list(ex.map(_worker, jobs_list))
+            for fut in as_completed([ex.submit(_worker, j) for j in jobs_list]):
+                cases.append(fut.result())
+                if on_case is not None:
+                    on_case(cases[-1])
+    cases.sort(key=lambda c: c["case"])
     out = summarise(cases, seed)
     out["pool"] = pool
     out["facts"] = facts_name

@@ -185,3 +185,21 @@ def test_the_screen_ranks_by_what_a_parameter_can_do_for_the_misfit(truck, prior
     assert screen["rows"][0]["name"] == good and screen["rows"][0]["chi2_reduction"] > 1
     assert "tire.hub_inertia" not in screen["selected"]  # moves nothing
     assert result["parameters_fitted"] == screen["selected"]
+
+
+def test_rig_facts_shifted_by_the_time_domain_offset():
+    """--time-domain-rig's correction: a rig fact's fitted value moves by -(td - fast) so
+    that the fast path plus the offset meets the measured value; other facts unchanged."""
+    from nibble_drake.analysis.calibration.time_rig import corrected_facts
+
+    thesis = load_facts("thesis")
+    rig = [f for f in thesis if f.kind == "rig_resonance"][:2]
+    road = next(f for f in thesis if f.kind == "critical_speed")
+    result = {"facts": [{"name": rig[0].name, "after": {"model": rig[0].value + 0.05}},
+                        {"name": rig[1].name, "after": {"model": rig[1].value - 0.02}},
+                        {"name": road.name, "after": {"model": 75.3}}]}
+    td = {rig[0].name: rig[0].value + 0.30, rig[1].name: rig[1].value - 0.02}
+    out = {f.name: f for f in corrected_facts([*rig, road], result, td)}
+    assert out[rig[0].name].value == pytest.approx(rig[0].value - 0.25)
+    assert out[rig[1].name].value == pytest.approx(rig[1].value)
+    assert out[road.name] is road

@@ -55,6 +55,14 @@ def _run(args):
     result = calibrate(facts, priors, vehicle, params=args.params,
                        hold_out=tuple(args.hold_out or ()), screen=screen,
                        screen_top=SCREEN_TOP, progress=_progress)
+    result["time_domain_rig"] = None
+    if args.time_domain_rig and result["valid"]:
+        from nibble_drake.analysis.calibration.time_rig import refit_to_time_domain_rig
+
+        result, report = refit_to_time_domain_rig(
+            facts, priors, vehicle, result, calibrate=calibrate, progress=_progress,
+            hold_out=tuple(args.hold_out or ()))
+        result["time_domain_rig"] = report
     result["selection"] = ("--params" if args.params is not None else
                            "--screen" if args.screen else "screen (the default)")
     result["facts_source"] = facts.source
@@ -160,6 +168,15 @@ def summary(result):
         verdict = (f"agrees {b['agrees']} -> {a['agrees']}" if f["expect"] else
                    f"{_fmt(b['model'])} -> {_fmt(a['model'])} {f['unit']}")
         lines.append(f"  {f['name']}: {_fmt(b['model'])} -> {_fmt(a['model'])}; {verdict}")
+    tdr = result.get("time_domain_rig")
+    if tdr:
+        lines.append(f"time-domain rig (--time-domain-rig): max |error| vs the facts "
+                     f"{tdr['max_abs_error_before_hz']:.3f} Hz at the first fit -> "
+                     f"{tdr['max_abs_error_after_hz']:.3f} Hz after the corrected refit")
+        for f in tdr["facts"]:
+            lines.append(f"  {f['name']}: measured {f['measured_hz']:.3f}, time domain "
+                         f"{f['time_domain_before_hz']:.3f} -> {f['time_domain_after_hz']:.3f}"
+                         f" Hz (offset from the fast path {f['offset_hz']:+.3f})")
     for flag in result["bound_flags"]:
         lines.append(f"NOT VALID: {flag['message']}")
     return "\n".join(lines)
@@ -200,6 +217,11 @@ def register(sub):
                        help="rank every parameter of the prior one at a time at its range "
                             "ends and fit the 6 that reduce the facts' misfit most (the "
                             "default without --params)")
+    p.add_argument("--time-domain-rig", action="store_true",
+                   help="then correct the rig facts to the time domain: the time-domain "
+                        "backbone's offset from the fast path at the fitted vehicle, a warm "
+                        "refit, the backbone again (one output-space-mapping step; about "
+                        "3 min more)")
     p.add_argument("--hold-out", nargs="+", metavar="NAME", default=None,
                    help="facts to predict instead of fit (besides those marked holdout)")
     add_out(p)

@@ -170,7 +170,7 @@ def _chosen(priors, params):
 
 
 def calibrate(facts, priors, vehicle, *, params=None, hold_out=(), progress=None,
-              evaluator=None, screen=False, screen_top=6, max_nfev=MAX_NFEV):
+              evaluator=None, screen=False, screen_top=6, max_nfev=MAX_NFEV, start=None):
     """Fit the chosen parameters of ``vehicle`` to ``facts`` with ``priors``.
 
     Args:
@@ -184,6 +184,8 @@ def calibrate(facts, priors, vehicle, *, params=None, hold_out=(), progress=None
             evaluation at both ends of its range and fit the ``screen_top`` that reduce
             the facts' chi^2 most (:func:`screen_parameters`).
         max_nfev: least_squares' budget of function evaluations.
+        start: ``{name: setting}`` to start the fitted parameters from (a warm refit;
+            default the published values).
 
     Returns:
         dict: ``valid``, ``status``, ``parameters`` (every fitted one: scale, SI value,
@@ -193,7 +195,7 @@ def calibrate(facts, priors, vehicle, *, params=None, hold_out=(), progress=None
     """
     from scipy.optimize import least_squares
 
-    start = time.perf_counter()
+    warm, start = start, time.perf_counter()
     evaluator = fast_path_evaluator() if evaluator is None else evaluator
     fitted, held = _split(facts, tuple(hold_out))
     chosen = _chosen(priors, params)
@@ -216,6 +218,10 @@ def calibrate(facts, priors, vehicle, *, params=None, hold_out=(), progress=None
     on_bound = (x0 <= lb) | (x0 >= ub)
     x0 = np.where(x0 <= lb, lb + START_INSIDE * (ub - lb), x0)
     x0 = np.where(x0 >= ub, ub - START_INSIDE * (ub - lb), x0)
+    if warm:
+        margin = 1e-6 * (ub - lb)
+        x0 = np.clip([c.coordinate(warm[c.prior.name]) if c.prior.name in warm else x0[i]
+                      for i, c in enumerate(coords)], lb + margin, ub - margin)
     if progress is not None:
         progress(f"calibrate: fitting {len(coords)} parameters to {len(fitted)} facts"
                  + (f" ({int(on_bound.sum())} started {START_INSIDE:.0%} inside a bound)"

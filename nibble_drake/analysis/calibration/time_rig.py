@@ -6,13 +6,20 @@ time-domain backbone (:func:`nibble_drake.analysis.identification.backbone.backb
 reference) differs from it by 0.0-0.1 Hz on the published vehicle and by up to 0.23 Hz on
 a calibrated one. The step: at the fitted vehicle, the time domain's offset from the fast
 path at each rig fact's force, ``d = f_td - f_fast``; the rig facts' values shifted by
-``-d`` (so that fast path + d meets the measured value); a warm refit of the same
-parameters from the solution; the time-domain backbone again at the new vehicle, reported
-against the measured values (``time_domain_rig``). The road facts are unchanged (their
+``-d`` (so that fast path + d meets the measured value); a warm refit from the
+solution of the same parameters and the friction element's shape (:data:`SHAPE`); the
+time-domain backbone again at the new vehicle, reported against the measured values
+(``time_domain_rig``). The road facts are unchanged (their
 fast path is checked against the time domain separately, docs/calibration.md).
 """
 
 import dataclasses as dc
+
+SHAPE = ("friction.iwan.breakaway", "friction.iwan.stiffness_scale")
+"""Added to the refit: the friction element's shape. The first fit's parameters move the
+whole backbone; the time domain's offset is not uniform over the forces (+0.23 Hz at 10-15
+lbf, 0 at 5 and 20 lbf on the calibrated F-150), and with the same six parameters the
+refit did not move the 15 lbf error (0.329 -> 0.328 Hz); with these two it fell to 0.235."""
 
 
 def time_domain_rig(facts, vehicle, priors, result, *, jobs=2, progress=None):
@@ -47,15 +54,19 @@ def corrected_facts(facts, result, td):
 
 
 def refit_to_time_domain_rig(facts, priors, vehicle, result, *, calibrate, jobs=2,
-                             progress=None, **options):
+                             progress=None, params=None, **options):
     """The step of the module docstring: ``(new result, report)``; the new result is
-    ``result`` itself when it has no rig fact."""
+    ``result`` itself when it has no rig fact. ``params``: the refit's parameters
+    (default the first fit's and :data:`SHAPE`), starting from the first fit's settings
+    (others published)."""
     td0 = time_domain_rig(facts, vehicle, priors, result, jobs=jobs, progress=progress)
     if not td0:
         return result, None
     fixed = corrected_facts(facts, result, td0)
     start = {p["name"]: p["setting"] for p in result["parameters"]}
-    new = calibrate(fixed, priors, vehicle, params=list(start), start=start,
+    if params is None:
+        params = list(start) + [n for n in SHAPE if n not in start and n in priors.names()]
+    new = calibrate(fixed, priors, vehicle, params=list(params), start=start,
                     progress=progress, **options)
     # the screen and the all-parameter identifiability of the first fit (near this one)
     new["screen"] = result.get("screen")
@@ -74,7 +85,9 @@ def refit_to_time_domain_rig(facts, priors, vehicle, result, *, calibrate, jobs=
             row["value_fitted"], row["value"] = row["value"], measured[row["name"]]
             row["corrected_to_time_domain"] = True
     report = {"method": "one output-space-mapping step: rig facts shifted by the time "
-                        "domain's offset from the fast path at the first fit, warm refit",
+                        "domain's offset from the fast path at the first fit, warm refit "
+                        "with the friction element's shape added",
+              "parameters": list(params),
               "facts": [{"name": n, "measured_hz": measured[n],
                          "time_domain_before_hz": td0[n], "time_domain_after_hz": td1[n],
                          "offset_hz": td0[n] - next(r["after"]["model"]

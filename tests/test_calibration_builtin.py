@@ -42,11 +42,10 @@ def test_only_the_overlay_keys_change_each_inside_its_range(both):
     assert changed == set(overlay), changed ^ set(overlay)
     assert load_vehicle("f150") == published  # the published values, by name too
     priors = load_priors("f150", vehicle=published)
-    for key in set(overlay) - {"name"}:
-        p = priors[key]
-        setting = (parameter_value(calibrated, key) if p.kind == "absolute" else
-                   parameter_value(calibrated, key) / parameter_value(published, key))
-        assert p.low <= setting <= p.high, (key, setting, p.low, p.high)
+    for p in priors:  # every prior parameter (a derived factor too) inside its range
+        setting = (parameter_value(calibrated, p.name) if p.kind == "absolute" else
+                   parameter_value(calibrated, p.name) / parameter_value(published, p.name))
+        assert p.low <= setting <= p.high, (p.name, setting, p.low, p.high)
 
 
 def test_calibrated_is_critical_where_the_truck_was_and_the_published_is_not(both):
@@ -76,17 +75,19 @@ def test_vehicle_option_takes_the_name(capsys):
 
 @pytest.mark.slow
 def test_calibrate_command_reproduces_the_builtin_vehicle(tmp_path):
-    """``nibble-drake calibrate --facts thesis`` (the acceptance command, <= 10 min here)
-    writes the overlay the built-in vehicle ships, to 5 % (the fit stops at xtol 1e-4 on
+    """``nibble-drake calibrate --facts thesis --time-domain-rig`` (the acceptance
+    command and the time-domain rig step, ~10 min here) writes the overlay the built-in
+    vehicle ships, to 5 % (the fit stops at xtol 1e-4 on
     finite differences: another machine's rounding may take another path to the same
     optimum, and the unidentified parameters sit on a flat prior-held valley: two start
     paths gave 0.342 and 0.359 m of relaxation length; the 90 % intervals are wider)."""
     p = subprocess.run([sys.executable, "-m", "nibble_drake.cli", "calibrate", "--facts",
-                        "thesis", "--out", str(tmp_path), "--json"],
+                        "thesis", "--time-domain-rig", "--out", str(tmp_path), "--json"],
                        capture_output=True, text=True, timeout=1800)
     assert p.returncode == 0, p.stderr[-2000:]
     result = json.loads(p.stdout)
     assert result["valid"] and result["facts_met"]
+    assert result["time_domain_rig"]["max_abs_error_after_hz"] <= 0.3
     made = _leaves(yaml.safe_load((tmp_path / "vehicle_overlay.yaml").read_text()))
     shipped = _leaves(yaml.safe_load(builtin_vehicle_path("f150-calibrated").read_text()))
     assert set(made) == set(shipped)
@@ -122,13 +123,10 @@ def test_calibrated_vehicle_peaks_where_the_truck_did_in_the_time_domain():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 26 open: the time-domain rig is 0.33 Hz off "
-                   "eq. 5.6 at 15 lbf (the fast path's describing function: 0.10 Hz); "
-                   "docs/calibration.md 'The time-domain check'")
 def test_calibrated_vehicle_rig_within_0p3_hz_of_eq_5_6_in_the_time_domain():
     """The other half of the final check: the steering rig's time-domain backbone within
-    0.3 Hz of eq. 5.6 over 2-20 lbf. Fails today by 0.03 Hz at 15 lbf; strict, so that a
-    fix shows (and the marker must go)."""
+    0.3 Hz of eq. 5.6 over 2-20 lbf (the plain fit missed it by 0.03 Hz at 15 lbf; the
+    shipped vehicle is made with --time-domain-rig)."""
     rig = _cli_json("backbone", "--forces-lbf", "2,5,10,15,20", "--vehicle",
                     "f150-calibrated")
     assert rig["all_settled"]

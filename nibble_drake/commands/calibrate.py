@@ -188,16 +188,16 @@ def _facts_type(text):
     return text
 
 
+def facts_arg(text):
+    """The argparse ``type`` of ``--facts`` (calibrate, calibrate-check): the project's
+    :func:`~nibble_drake.parsing.spec_type` around :func:`_facts_type`."""
+    from nibble_drake.commands.common import spec_type
+
+    return spec_type(_facts_type, "--facts")(text)
+
+
 def register(sub):
     """Add ``calibrate``."""
-    import argparse
-
-    def facts_arg(text):
-        try:
-            return _facts_type(text)
-        except InputError as e:
-            raise argparse.ArgumentTypeError(str(e)) from None
-
     p = sub.add_parser(
         "calibrate", help="fit vehicle parameters to measured facts with a prior",
         description="Bounded scale factors of the built-in F-150's parameters (prior: "

@@ -67,17 +67,7 @@ def summary(result):
 
 def register(sub):
     """Add ``calibrate-check``."""
-    import argparse
-
-    from nibble_drake.commands.calibrate import _facts_type
-
-    def facts_arg(text):
-        from nibble_drake.errors import InputError
-
-        try:
-            return _facts_type(text)
-        except InputError as e:
-            raise argparse.ArgumentTypeError(str(e)) from None
+    from nibble_drake.commands.calibrate import facts_arg
 
     p = sub.add_parser(
         "calibrate-check", help="blind check of calibrate on hidden truth vehicles",

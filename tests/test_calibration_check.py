@@ -168,3 +168,19 @@ def test_cli_writes_each_case_as_it_finishes(tmp_path, capsys, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "calibrate_check.json", "case_000.json", "case_001.json", "case_002.json"]
     assert json.loads((tmp_path / "calibrate_check.json").read_text())["cases"] == 3
+
+
+def test_linearised_map_shrinks_a_weakly_seen_change_by_the_prior():
+    """One parameter, one fact: J = s (sigma per unit coordinate), prior sigma p: the
+    linearised MAP of noise-free facts is x_t s^2 p^2 / (1 + s^2 p^2) (1 sigma of the prior
+    seen by one fact sigma: half the change)."""
+    from nibble_drake.analysis.calibration.check import linearised_map
+    from nibble_drake.analysis.calibration.identify import Coordinate
+
+    priors = load_priors("f150", vehicle=load_vehicle())
+    c = Coordinate(priors[SEEN])
+    x_t = 0.5 * c.upper
+    p = c.sigma(x_t)
+    for s_p, expect in ((1.0, 0.5), (10.0, 100.0 / 101.0)):
+        got = linearised_map(np.array([[s_p / p]]), [c], np.array([x_t]))[SEEN]
+        assert c.coordinate(got) == pytest.approx(expect * x_t, rel=1e-6)

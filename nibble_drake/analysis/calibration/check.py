@@ -99,7 +99,29 @@ def oracle_identifiability(vehicle, priors, facts, settings, evaluator):
     differences of :data:`ORACLE_STEP`."""
     jac, coords, x = all_parameter_jacobian(vehicle, priors, facts, settings, evaluator,
                                             step=ORACLE_STEP)
-    return identifiability(jac, coords, x)
+    out = identifiability(jac, coords, x)
+    out["map"] = linearised_map(jac, coords, x)
+    return out
+
+
+def linearised_map(jac, coords, x_truth):
+    """The fit's target if the facts were linear about the truth: the bounded minimum of
+    ``|J (x - x_truth)|^2 + sum (x_j / sigma_j)^2`` over every prior parameter (``J`` the
+    facts' Jacobian at the truth, sigma units per unit coordinate; ``sigma_j`` the prior
+    sigma on the truth's side). Noise-free facts and a prior put the best fit there, not
+    at the truth: the prior pulls each weakly constrained combination back toward the
+    published vehicle. ``{name: setting}``; information beside the score (why a case is
+    missed), never used to classify it."""
+    from scipy.optimize import lsq_linear
+
+    jac = np.asarray(jac, dtype=float)
+    sig = np.array([c.sigma(v) for c, v in zip(coords, x_truth, strict=True)])
+    a = np.vstack([jac, np.diag(1.0 / sig)])
+    b = np.concatenate([jac @ x_truth, np.zeros(len(coords))])
+    lo = np.array([c.lower for c in coords])
+    hi = np.array([c.upper for c in coords])
+    sol = lsq_linear(a, b, bounds=(lo, hi))
+    return {c.prior.name: c.setting(v) for c, v in zip(coords, sol.x, strict=True)}
 
 
 def recovered_within(prior, truth, fitted):
@@ -118,12 +140,18 @@ def score_case(priors, settings, oracle, result):
     params = []
     for name, truth in settings.items():
         ok = oracle["scores"][name] >= IDENTIFIABLE
+        at_map = oracle.get("map", {}).get(name)
         params.append({"name": name, "truth": truth, "fitted": fitted.get(name),
                        "oracle_score": oracle["scores"][name], "identifiable": ok,
+                       "linearised_map": at_map,
+                       "map_within_tolerance": (None if at_map is None else
+                                                recovered_within(priors[name], truth,
+                                                                 at_map)),
                        "recovered": recovered_within(priors[name], truth, fitted.get(name)),
                        "claimed_identifiable": name in claimed})
     identifiable = all(p["identifiable"] for p in params)
     out = {"identifiable": identifiable, "parameters": params,
+           "map_recoverable": all(bool(p["map_within_tolerance"]) for p in params),
            "valid": bool(result["valid"]), "status": result["status"],
            "facts_met": bool(result["facts_met"]),
            "facts_chi2_after": result["cost"]["facts_chi2_after"],
@@ -213,6 +241,10 @@ def summarise(cases, seed):
             "recovered_rate": rate(ident, "recovered"),
             "unidentifiable_reported_rate": rate(other, "unidentifiable_reported"),
             "valid_rate": rate(done, "valid"), "facts_met_rate": rate(done, "facts_met"),
+            "identifiable_map_recoverable_cases": sum(bool(c.get("map_recoverable"))
+                                                      for c in ident),
+            "recovered_rate_where_map_recoverable": rate(
+                [c for c in ident if c.get("map_recoverable")], "recovered"),
             "tolerance": TOLERANCE, "identifiable_score": IDENTIFIABLE,
             "results": cases}
 

@@ -52,6 +52,11 @@ REFINE_HALF_WIDTH_MPH = 5.0
 CANDIDATE_FRACTION = 0.8
 """Coarse local maxima within this fraction of the largest are refined too (two branches
 of similar height, docs/analysis.md)."""
+RIG_PEAK = "top"
+"""The rig resonance's peak estimate (:func:`~nibble_drake.analysis.identification.
+rig_response.top_fit_peak`): smooth in the parameters, where the three-point parabola of
+the flat 10-20 lbf curves jumps by up to 0.25 Hz (1.7 sigma of a rig fact) for a 0.5 %
+parameter change (docs/calibration.md, "The rig resonance's instrument")."""
 SPEED_CHECK_MPH = (60.0, 90.0)
 """Speeds whose linearisations are compared to decide that one serves every speed."""
 
@@ -273,7 +278,7 @@ def rig_resonance_hz(vehicle, force_n, *, friction=None, rig="steering", cache=N
             if vehicle.friction.iwan.location != "mesh":
                 raise InputError("friction.iwan.location: the rig's describing-function "
                                  "resonance supports 'mesh' only")
-            f = float(df_resonance_hz(vehicle, [float(force_n)])[0])
+            f = float(df_resonance_hz(vehicle, [float(force_n)], peak=RIG_PEAK)[0])
             if not math.isfinite(f):
                 raise SimulationError(f"steering rig at {force_n:.3g} N: no describing-"
                                       "function solution on the amplitude grid")

@@ -96,8 +96,50 @@ def _parabolic_peak(f, a):
     return float(f[i])
 
 
-def df_resonance_hz(vehicle, forces_n, *, iwan=None, lo_hz=4.0, hi_hz=30.0, step_hz=0.05):
-    """Describing-function resonance (peak SW acceleration), Hz, per force amplitude (N)."""
+TOP_FRACTION = 0.01
+""":func:`top_fit_peak`: the points within this fraction of the maximum carry the fit."""
+
+
+def top_fit_peak(f, a, *, top=TOP_FRACTION):
+    """The peak of a sampled curve ``a(f)`` as the vertex of a weighted quadratic fitted
+    to its top: every point within ``top`` (relative) of the maximum, weighted by how far
+    above that level it lies (``(a / a_max - (1 - top)) / top``, 0 at the level, so a point
+    enters the fit continuously); the three-point parabola where fewer than four points
+    lie there (a sharp peak).
+
+    Why: at large shaker forces the rig's SW-acceleration curve is flat over 2 Hz (20 lbf:
+    within 0.3 % from 10.5 to 12.5 Hz), and the 1e-4 ripple of the describing function's
+    tabulated interpolation moves the grid maximum and its three-point parabola by up to
+    0.25 Hz when a parameter changes by 0.5 %; the top's vertex changes smoothly
+    (docs/calibration.md, "The rig resonance's instrument").
+    """
+    f = np.asarray(f, dtype=float)
+    a = np.asarray(a, dtype=float)
+    i = int(np.nanargmax(a))
+    amax = a[i]
+    w = np.clip((np.nan_to_num(a, nan=0.0) - (1.0 - top) * amax) / (top * amax), 0.0, None)
+    m = w > 0
+    if m.sum() < 4:
+        return _parabolic_peak(f, a)
+    c = np.polyfit(f[m] - f[i], a[m], 2, w=np.sqrt(w[m]))
+    if c[0] >= 0:
+        return _parabolic_peak(f, a)
+    return float(f[i] - c[1] / (2.0 * c[0]))
+
+
+PEAKS = ("parabola", "top")
+
+
+def df_resonance_hz(vehicle, forces_n, *, iwan=None, lo_hz=4.0, hi_hz=30.0, step_hz=0.05,
+                    peak="parabola"):
+    """Describing-function resonance (peak SW acceleration), Hz, per force amplitude (N).
+
+    ``peak``: "parabola" (the grid maximum's three-point parabola, what the
+    identification was fitted with) or "top" (:func:`top_fit_peak`, smooth in the
+    parameters: what the calibration differentiates)."""
+    if peak not in PEAKS:
+        raise InputError(f"peak {peak!r}: expected one of {', '.join(PEAKS)}")
     f = np.arange(lo_hz, hi_hz + step_hz / 2, step_hz)
     _, acc = df_response(vehicle, forces_n, f, iwan=iwan)
-    return np.array([_parabolic_peak(f, row) for row in acc])
+    one = _parabolic_peak if peak == "parabola" else top_fit_peak
+    return np.array([one(f, row) for row in acc])

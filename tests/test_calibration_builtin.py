@@ -62,8 +62,10 @@ def test_a_file_named_like_a_builtin_needs_a_directory_part(tmp_path, monkeypatc
     monkeypatch.chdir(tmp_path)
     (tmp_path / "f150-calibrated").write_text("steering:\n  sw_inertia: 0.07\n")
     assert load_vehicle("./f150-calibrated").steering.sw_inertia == 0.07
+    builtin = load_vehicle(str(builtin_vehicle_path("f150-calibrated")))
     assert load_vehicle("f150-calibrated").steering.sw_inertia == pytest.approx(
-        load_vehicle().steering.sw_inertia)
+        builtin.steering.sw_inertia)
+    assert builtin.steering.sw_inertia != 0.07
 
 
 def test_vehicle_option_takes_the_name(capsys):

@@ -300,8 +300,12 @@ def calibrate_check(n_cases, seed, *, facts_name="thesis", jobs=2, progress=None
     else:
         from concurrent.futures import as_completed
 
-        with ProcessPoolExecutor(max_workers=jobs,
-                                 mp_context=mp.get_context("spawn")) as ex:
+        # a fresh process per case: pydrake 1.51 keeps every built diagram's Python
+        # systems alive (~3.5 MB per linearisation, measured; a vehicle with a relaxation
+        # length is linearised at every speed of its sweep), so a worker that ran cases
+        # one after another grew to 10-14 GB
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"),
+                                 max_tasks_per_child=1) as ex:
             for fut in as_completed([ex.submit(_worker, j) for j in jobs_list]):
                 cases.append(fut.result())
                 if on_case is not None:

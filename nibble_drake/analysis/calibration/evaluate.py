@@ -84,7 +84,10 @@ class EvaluationCache:
     KEEP_MODELS = 3
     """Vehicles whose linear models are kept (the rest keep their scalar results only): a
     vehicle with a relaxation length is linearised at every speed, and a calibration
-    evaluates 100-200 vehicles (a worker of calibrate-check reached 13 GB unbounded)."""
+    evaluates 100-200 vehicles (a worker of calibrate-check reached 13 GB unbounded).
+    Not all of it: pydrake 1.51 never frees a built diagram's Python systems (~3.5 MB
+    per linearisation, measured in session 10), so ``calibrate-check`` runs each case in
+    a fresh process."""
 
     def touch(self, key):
         """Mark vehicle ``key`` as in use; drop the linear models of older vehicles."""

@@ -12,6 +12,7 @@ partial file merges over the defaults.
 """
 
 import dataclasses as dc
+import math
 
 
 def _vec(*values):
@@ -59,9 +60,94 @@ class LiteratureTireParams:
     spindle_length: float = 0.2  # m, R_s
 
 
+REFERENCE_PRESSURE = 241316.5
+"""Pa: the cold inflation pressure the tire data stand for, 35 psi (the thesis names none;
+the 2004-era F-150's placard figure for its P-metric tires, docs/decisions.md "Inflation
+pressure")."""
+
+
+PRESSURE_RANGE = (0.3, 2.0)
+"""Pressures a vehicle file may give, as fractions of the reference: outside, the tire is
+flat or beyond its rating and no law here holds."""
+
+PRESSURE_FITTED_RANGE = 0.3
+"""|dpi| within which the pressure laws' coefficients were fitted (about +-30 % of the
+nominal pressure, Besselink et al. 2010); beyond it they are extrapolated."""
+
+
+@dc.dataclass
+class InflationPressure:
+    """Cold inflation pressure of each front tire, Pa (gauge)."""
+
+    left: float = REFERENCE_PRESSURE  # Pa
+    right: float = REFERENCE_PRESSURE  # Pa
+
+
+@dc.dataclass
+class TirePressureLaw:
+    """Coefficients of the inflation-pressure laws (docs/decisions.md, "Inflation pressure").
+
+    With ``dpi = (p - p0) / p0`` (p0 = ``TireParams.reference_pressure``), Magic Formula
+    6.1/6.2 forms (Pacejka, *Tire and Vehicle Dynamics*, 3rd ed., 4.3.2 and 9.x; Besselink,
+    Schmeitz, Pacejka 2010): the radial sidewall and contact stiffnesses (so the vertical
+    stiffness Cz) scale by ``1 + pfz1 dpi``; the tangential and torsional sidewall stiffnesses
+    by ``1 + pcfx3 dpi``; the cornering stiffness by ``(1 + ppy1 dpi) sin(pky4 atan(1 / (pky2
+    (1 + ppy2 dpi)))) / sin(pky4 atan(1 / pky2))`` (at the nominal load); the relaxation
+    length by that ratio over ``1 + pcfy3 dpi`` (sigma = K_ya / C_y); the aligning stiffness
+    by the cornering ratio times sqrt(rho / rho0) (brush model, trail ~ contact length); the
+    effective rolling radius by the MF-Swift law R_e = R_free - rho0 (dreff atan(breff rho /
+    rho0) + freff rho / rho0), rho = Fz / Cz the loaded deflection. All dimensionless.
+    """
+
+    pfz1: float = 0.7098  # -, vertical stiffness (MF 6.1 PFZ1)
+    pcfx3: float = 0.7098  # -, tangential/torsional carcass stiffness (MF-Swift 6.2 PCFX3)
+    pcfy3: float = 0.7098  # -, lateral carcass stiffness (MF-Swift 6.2 PCFY3)
+    ppy1: float = -0.6255  # -, cornering stiffness (MF 6.1 PPY1)
+    ppy2: float = -0.06523  # -, load at the cornering-stiffness peak (MF 6.1 PPY2)
+    pky2: float = 1.715  # -, MF 6.1 PKY2 (load of the cornering-stiffness peak / Fz0)
+    pky4: float = 2.0005  # -, MF 6.1 PKY4 (curvature of K_ya(Fz))
+    breff: float = 8.386  # -, MF-Swift BREFF (effective rolling radius)
+    dreff: float = 0.25826  # -, MF-Swift DREFF
+    freff: float = 0.07394  # -, MF-Swift FREFF
+
+    def cornering_ratio(self, dpi):
+        """K_ya(p) / K_ya(p0) of MF 6.1 (eq. 4.E25) at the nominal load, zero camber."""
+        def k(d):
+            return (1.0 + self.ppy1 * d) * math.sin(
+                self.pky4 * math.atan(1.0 / (self.pky2 * (1.0 + self.ppy2 * d))))
+
+        return k(dpi) / k(0.0)
+
+    def deflection_ratio(self, dpi):
+        """rho(p) / rho(p0), the loaded deflection at the same load: 1 / (1 + PFZ1 dpi)."""
+        return 1.0 / (1.0 + self.pfz1 * dpi)
+
+    def radius_change(self, dpi, rho0):
+        """m: R_e(p) - R_e(p0) of MF-Swift's effective rolling radius, rho0 (m) the loaded
+        deflection at p0: -rho0 (DREFF (atan(BREFF r) - atan(BREFF)) + FREFF (r - 1)),
+        r = rho / rho0."""
+        r = self.deflection_ratio(dpi)
+        return -rho0 * (self.dreff * (math.atan(self.breff * r) - math.atan(self.breff))
+                        + self.freff * (r - 1.0))
+
+    def factors(self, dpi):
+        """The stiffness multipliers at ``dpi``: radial, tangential, cornering, relaxation
+        (sigma), aligning (dimensionless), by the laws of the class docstring."""
+        corner = self.cornering_ratio(dpi)
+        r = self.deflection_ratio(dpi) if 1.0 + self.pfz1 * dpi > 0 else math.nan
+        return {"radial": 1.0 + self.pfz1 * dpi, "tangential": 1.0 + self.pcfx3 * dpi,
+                "cornering": corner, "relaxation": corner / (1.0 + self.pcfy3 * dpi),
+                "aligning": corner * math.sqrt(r) if r > 0 else math.nan}
+
+
 @dc.dataclass
 class TireParams:
-    """Integration tire (Model 5): P275/65R18 rigid ring, Table 3.2."""
+    """Integration tire (Model 5): P275/65R18 rigid ring, Table 3.2.
+
+    The values are those at ``reference_pressure``; ``inflation_pressure`` gives each front
+    tire's pressure and :func:`nibble_drake.systems.tire.pressure.side_tire` the tire of a
+    side at it (``pressure_law``).
+    """
 
     ring_mass: float = 6.96  # kg, m_T (tread ring)
     rolling_radius: float = 0.38195  # m, R (effective rolling radius)
@@ -86,6 +172,9 @@ class TireParams:
     cornering_stiffness: float = 68755.0  # N/rad, C_alpha (not tabulated)
     aligning_stiffness: float = 0.0  # N m/rad, self-aligning moment per slip angle
     relaxation_length: float = 0.0  # m, lateral relaxation length sigma (0: steady F_y)
+    reference_pressure: float = REFERENCE_PRESSURE  # Pa, the pressure the values above hold at
+    inflation_pressure: InflationPressure = dc.field(default_factory=InflationPressure)
+    pressure_law: TirePressureLaw = dc.field(default_factory=TirePressureLaw)
     literature: LiteratureTireParams = dc.field(default_factory=LiteratureTireParams)
 
 

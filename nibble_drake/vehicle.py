@@ -22,7 +22,7 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from nibble_drake.errors import InputError
-from nibble_drake.params import Vehicle
+from nibble_drake.params import PRESSURE_RANGE, Vehicle
 
 DEFAULT_VEHICLE_NAME = "f150_2004.yaml"
 
@@ -152,6 +152,32 @@ def _rule_errors(v):
     return errors
 
 
+def pressure_law_errors(tire):
+    """Why the inflation pressures of ``tire`` cannot be used ('dotted.key: what')."""
+    p0 = tire.reference_pressure
+    if not 5e4 <= p0 <= 1.5e6:
+        return [f"tire.reference_pressure: expected a tire pressure between 50 and 1500 kPa "
+                f"(Pa inside), got {p0} Pa"]
+    errors = []
+    lo, hi = PRESSURE_RANGE
+    for side in ("left", "right"):
+        p = getattr(tire.inflation_pressure, side)
+        where = f"tire.inflation_pressure.{side}"
+        if p <= 0:
+            errors.append(f"{where}: expected a positive pressure (Pa), got {p}")
+        elif not lo * p0 <= p <= hi * p0:
+            errors.append(f"{where}: expected {lo:g}-{hi:g} x the reference "
+                          f"{p0 / 1e3:g} kPa ({lo * p0 / 1e3:.0f}-{hi * p0 / 1e3:.0f} kPa, "
+                          f"Pa inside), got {p:g} Pa")
+        else:
+            f = tire.pressure_law.factors((p - p0) / p0)
+            for name in ("radial", "tangential", "cornering", "relaxation", "aligning"):
+                if not f[name] > 0:
+                    errors.append(f"tire.pressure_law: the {name} stiffness factor at "
+                                  f"{where} = {p:g} Pa is {f[name]:.3g} (expected > 0)")
+    return errors
+
+
 def _choice(errors, key, value, allowed):
     if value not in allowed:
         errors.append(f"{key}: expected one of {', '.join(allowed)}, got {value!r}")
@@ -165,6 +191,11 @@ def _consistency_errors(v):
     if t.rolling_radius <= t.rim_radius:
         errors.append(f"tire.rolling_radius: expected larger than tire.rim_radius "
                       f"({t.rim_radius} m), got {t.rolling_radius} m")
+    if t.pressure_law.pky2 <= 0:
+        errors.append(f"tire.pressure_law.pky2: expected a positive value, got "
+                      f"{t.pressure_law.pky2}")
+    else:
+        errors += pressure_law_errors(t)
     if t.literature.ring_radius <= t.literature.hub_radius:
         errors.append("tire.literature.ring_radius: expected larger than "
                       "tire.literature.hub_radius")

@@ -54,6 +54,7 @@ from nibble_drake.systems.plant_compiled import compile_plant_diagram
 from nibble_drake.systems.steering import Steering, steering_matrices
 from nibble_drake.systems.suspension import add_suspension, default_static_wheel_load
 from nibble_drake.systems.tire import NonuniformTire, set_periodic_initial_state
+from nibble_drake.systems.tire.pressure import side_tire
 
 CONDITIONS = ("road", "shop")
 SIDES = ("left", "right")
@@ -163,7 +164,11 @@ class VehicleModel:
         plant, suspension: the MultibodyPlant and the suspension model handles.
         tires: dict side -> tire system.
         steering: the steering system; friction: dict of friction systems.
-        speed: m/s; wheel_hz: first wheel order, Hz; condition: road|shop.
+        speed: m/s; wheel_hz: first wheel order of the first side (left), Hz;
+        condition: road|shop.
+        wheel_hz_by_side: dict side -> that wheel's first order, Hz (v / R_e of its tire
+            at its own inflation pressure: the two differ when the pressures do, and the
+            relative phase of the two first orders then drifts at their difference).
         friction_model: iwan|thesis|linear.
         leaf: "python" (the Python leaf systems; ``tires``, ``steering``,
             ``friction`` and ``suspension.loads`` are subsystems of ``diagram``) or
@@ -193,6 +198,7 @@ class VehicleModel:
     leaf: str = "python"
     python: object = None
     layout: object = None  # compiled: index into the Python state of each compiled state
+    wheel_hz_by_side: dict = None  # side -> Hz
 
     def default_context(self):
         """A context at the consistent initial state: curb, tire periodic, rack centred,
@@ -404,21 +410,25 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
     # The tread ring is a body of the tire system; the knuckle carries the rest.
     hub_load = default_static_wheel_load(vehicle, include_tread_ring_mass=False)
     rack_mass = steering_matrices(vehicle.steering)[0][0, 0] if rack_in_plant else None
+    # Each side's tire at its own inflation pressure (the vehicle's tire at the reference).
+    side_tires = {side: side_tire(vehicle, side) for side in sides}
     susp = add_suspension(builder, vehicle, sides=sides, include_tread_ring_mass=False,
                           static_wheel_load=0.0 if road else hub_load, lateral_force=road,
-                          speed=speed, strut_element=strut_element, rack_mass=rack_mass)
+                          speed=speed, strut_element=strut_element, rack_mass=rack_mass,
+                          side_tires=side_tires)
     plant, loads = susp.plant, susp.loads
-    omega = speed / vehicle.tire.rolling_radius
+    # Each wheel turns at its own rate: v / R_e of its tire.
+    omegas = {side: speed / side_tires[side].rolling_radius for side in sides}
     tires = {}
     for side in sides:
         if force_variation is not None and side in force_variation:
             tire = builder.AddNamedSystem(f"tire_{side}", ForceVariationSource(
                 hsu=force_variation[side], speed=speed,
-                rolling_radius=vehicle.tire.rolling_radius,
+                rolling_radius=side_tires[side].rolling_radius,
                 static_load=hub_load if road else 0.0))
         else:
             tire = builder.AddNamedSystem(f"tire_{side}", NonuniformTire(
-                tire=vehicle.tire, nonuniformity=nonuniformity[side], speed=speed,
+                tire=side_tires[side], nonuniformity=nonuniformity[side], speed=speed,
                 condition=condition, static_load=hub_load if road else 0.0,
                 split_contributions=split_contributions))
         builder.Connect(loads.GetOutputPort(f"{side}_hub_state"), tire.GetInputPort("hub_state"))
@@ -427,7 +437,7 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
         builder.ExportInput(hub_sum.get_input_port(1), f"hub_force_input_{side}")
         builder.Connect(hub_sum.get_output_port(), loads.GetInputPort(f"{side}_hub_force"))
         tires[side] = tire
-        wheel = builder.AddNamedSystem(f"wheel_angle_{side}", WheelAngle(omega=omega))
+        wheel = builder.AddNamedSystem(f"wheel_angle_{side}", WheelAngle(omega=omegas[side]))
         builder.ExportOutput(wheel.get_output_port(), f"wheel_angle_{side}")
         builder.ExportOutput(tire.GetOutputPort("hub_force"), f"hub_force_{side}")
         builder.ExportOutput(loads.GetOutputPort(f"{side}_tie_rod_force"),
@@ -513,8 +523,9 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
     diagram.set_name("front_axle" if len(sides) == 2 else "corner")
     return VehicleModel(diagram=diagram, sides=sides, plant=plant, suspension=susp,
                         tires=tires, steering=steering, friction=fric, speed=speed,
-                        wheel_hz=omega / (2 * np.pi), condition=condition,
-                        friction_model=friction_model, vehicle=vehicle)
+                        wheel_hz=omegas[sides[0]] / (2 * np.pi), condition=condition,
+                        friction_model=friction_model, vehicle=vehicle,
+                        wheel_hz_by_side={s: omegas[s] / (2 * np.pi) for s in sides})
 
 
 def build_corner(vehicle, **kwargs):

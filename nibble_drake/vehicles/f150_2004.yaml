@@ -50,6 +50,27 @@ tire:
   aligning_stiffness: 0.0          # N m/rad, not modelled by the thesis (F_y only)
   relaxation_length: 0.0           # m, thesis uses a steady F_y = C_alpha psi; > 0: first-order lag
                                    # (sigma/V) dF_y/dt + F_y = -C_alpha (psi + v_cp/V), one state per wheel
+  # Inflation pressure (issue 29). The thesis names no pressure (App. D: "The tire pressure
+  # of each wheel was measured and adjusted as necessary"); the values above are read as
+  # those at the 2004-era F-150's placard pressure for its P-metric tires, 35 psi cold.
+  reference_pressure: 241316.5     # Pa, 35 psi (placard figure; docs/decisions.md)
+  inflation_pressure:              # Pa, each front tire's cold pressure (the run's, not the truck's)
+    left: 241316.5                 # Pa, at the reference: the published tire
+    right: 241316.5                # Pa, at the reference: the published tire
+  # What pressure changes, dpi = (p - p0)/p0 (docs/decisions.md "Inflation pressure"):
+  # MF 6.1/6.2 pressure terms; coefficients of the MF-Tyre 6.1 example passenger-car tire
+  # (Pacejka, Tire and Vehicle Dynamics, 3rd ed., App. 3), not fitted to the P275/65R18.
+  pressure_law:
+    pfz1: 0.7098                   # -, Cz = Cz0 (1 + PFZ1 dpi): radial sidewall + contact k
+    pcfx3: 0.7098                  # -, tangential/torsional sidewall k (1 + PCFX3 dpi); PFZ1's value assumed
+    pcfy3: 0.7098                  # -, lateral carcass C_y (1 + PCFY3 dpi), sigma = K_ya/C_y; PFZ1's value assumed
+    ppy1: -0.6255                  # -, K_ya (1 + PPY1 dpi) (MF 6.1)
+    ppy2: -0.06523                 # -, K_ya peak load (1 + PPY2 dpi) (MF 6.1)
+    pky2: 1.715                    # -, K_ya peak load / Fz0 (MF 6.1 PKY2)
+    pky4: 2.0005                   # -, K_ya(Fz) curvature (MF 6.1 PKY4)
+    breff: 8.386                   # -, effective rolling radius (MF-Swift BREFF)
+    dreff: 0.25826                 # -, (MF-Swift DREFF)
+    freff: 0.07394                 # -, (MF-Swift FREFF)
   literature:                # Table 3.1, literature values (tire Models 1-4)
     ring_mass: 7.57                # kg, m_T
     ring_radius: 0.272             # m, R

@@ -93,7 +93,7 @@ class SuspensionModel:
 def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass=True,
                    static_wheel_load=None, hub_force_size=2, lateral_force=True,
                    curb=None, toe_lock_stiffness=0.0, toe_lock_damping=0.0, speed=None,
-                   strut_element=False, rack_mass=None):
+                   strut_element=False, rack_mass=None, side_tires=None):
     """Add a plant named "plant" with the corner(s) and the loads system.
 
     The plant's applied-spatial-force input and the loads system's kinematic
@@ -135,6 +135,11 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
             k (L - L0) + c dL/dt), and the loads system only reports their forces (its
             ``rack_state`` input must then carry the rack joint's state). The steering's
             ``external_rack`` arrangement goes with it.
+        side_tires: optional dict side -> :class:`~nibble_drake.params.TireParams`: that
+            corner's lateral tire force reads its own tire's cornering and aligning
+            stiffness and relaxation length (a tire at its own inflation pressure,
+            :func:`~nibble_drake.systems.tire.pressure.side_tire`); the geometry (curb,
+            contact point) stays the vehicle's tire's.
 
     Returns:
         :class:`SuspensionModel`.
@@ -197,6 +202,11 @@ def add_suspension(builder, vehicle, *, sides=("left",), include_tread_ring_mass
             "kingpin_K": c.upper_joint_K / np.linalg.norm(c.upper_joint_K),
             "toe_curb": float(curb.alignment.get("toe", 0.0)),
         })
+        tire = (side_tires or {}).get(side)
+        if tire is not None and tire is not vehicle.tire:
+            descr[-1]["lateral"] = {
+                key: (getattr(tire, key) if lateral_force else 0.0)
+                for key in ("cornering_stiffness", "aligning_stiffness", "relaxation_length")}
     loads = builder.AddNamedSystem(
         "suspension_loads",
         SuspensionLoads(descr, consts, [curb.strut_free_length] * len(sides)))

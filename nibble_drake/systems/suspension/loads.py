@@ -99,6 +99,12 @@ def SuspensionLoads_(T):
             self._args = (corners, consts, strut_free_lengths)
             self._corners = corners
             self._c = consts
+            # Each corner's lateral tire constants: the vehicle's, or its own tire's
+            # (``lateral`` of the corner description: a tire at its own pressure).
+            self._ci = [{**consts, **c.get("lateral", {})} for c in corners]
+            if len({relaxes(ci) for ci in self._ci}) > 1:
+                raise InputError("tire.relaxation_length: both corners' tires relax or "
+                                 "neither (one lag state per corner)")
             self._poses = self.DeclareAbstractInputPort(
                 "body_poses", AbstractValue.Make([RigidTransform_[T]()])).get_index()
             self._vels = self.DeclareAbstractInputPort(
@@ -140,7 +146,7 @@ def SuspensionLoads_(T):
             self.DeclareVectorOutputPort(
                 "rack_force", 1, self._calc_rack_force,
                 prerequisites_of_calc=kin | {self.input_port_ticket(self._rack)})
-            self._relax = relaxes(consts)
+            self._relax = relaxes(self._ci[0]) if self._ci else relaxes(consts)
             state = {self.xc_ticket()} if self._relax else set()
             for i, c in enumerate(corners):
                 self.DeclareVectorOutputPort(
@@ -213,9 +219,9 @@ def SuspensionLoads_(T):
             c = self._corners[i]
             R, p, w, v = self._kin(context, i)
             toe = self._toe(R, c)
-            cp_K = contact_point_K(self._c, c, R, p)
+            cp_K = contact_point_K(self._ci[i], c, R, p)
             lag = context.get_continuous_state_vector().GetAtIndex(i) if self._relax else None
-            fy = lateral_force(self._c, toe, lag)
+            fy = lateral_force(self._ci[i], toe, lag)
             if not rates:
                 return fy, None, toe, None, cp_K
             _, v_cp = self._point(R, p, w, v, cp_K)
@@ -228,7 +234,7 @@ def SuspensionLoads_(T):
             out = []
             for i in range(len(self._corners)):
                 _, v_cp, _, dtoe, _ = self._lateral(context, i)
-                out.append(lag_rate(self._c, dtoe, v_cp, x.GetAtIndex(i)))
+                out.append(lag_rate(self._ci[i], dtoe, v_cp, x.GetAtIndex(i)))
             derivatives.get_mutable_vector().SetFromVector(np.array(out))
 
         # ---- outputs
@@ -291,7 +297,7 @@ def SuspensionLoads_(T):
                 forces.append(self._force(c["knuckle"], c["wheel_centre_K"], zero, f_w))
                 # lateral tire force (eq. 4.25) and aligning moment at the contact point
                 fy_c, _, toe, _, cp_K = self._lateral(context, i, rates=False)
-                m_al, f_lat = contact_loads(k, c, fy_c, toe)
+                m_al, f_lat = contact_loads(self._ci[i], c, fy_c, toe)
                 forces.append(self._force(c["knuckle"], cp_K, m_al, f_lat))
                 # optional toe lock: a torsional spring-damper about the kingpin to
                 # ground (the thesis's "toe fixed" comparison, fig. 6.10)

@@ -40,6 +40,10 @@ phi_T``. Gravity on the ring and the masses is left out (a constant or a
 0.3 N first-order force beside ~50 N of centrifugal force), and the wheel
 weight's own translational inertia is left to the hub mass of the plant.
 
+Inflation pressure: :mod:`~.pressure` (each front tire at its own pressure by documented
+laws: sidewall, contact and cornering stiffness, relaxation length, effective rolling
+radius; :func:`~.pressure.side_tire`), imported by its full path.
+
 One concern per module: :mod:`~.ring` (the equations above without Drake:
 :class:`RingParameters`, :func:`ring_parameters`, :class:`RingModel`,
 :func:`model1_steady_state`) and :mod:`~.nonuniform` (the :class:`NonuniformTire_`

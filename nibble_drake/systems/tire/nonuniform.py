@@ -17,6 +17,7 @@ from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from nibble_drake.params import Nonuniformity, TireParams
+from nibble_drake.systems.tire.pressure import side_tire
 from nibble_drake.systems.tire.ring import CONDITIONS, RingModel, _check_choice, ring_parameters
 
 SOURCES = ("tread_mass", "runout", "stiffness_variation", "hub_motion")
@@ -198,7 +199,10 @@ def make_tire(vehicle, side="left", *, condition=None, speed=None, **options):
         speed: m/s (default ``vehicle.operating.speed``).
         options: passed to :class:`NonuniformTire_` (hub_spin, model, ...).
 
-    The static load is ``suspension.corner_load`` on the road, 0 in the shop.
+    The static load is ``suspension.corner_load`` on the road, 0 in the shop. The tire is
+    that side's at its inflation pressure (:func:`~nibble_drake.systems.tire.pressure.
+    side_tire`; the vehicle's tire itself at the reference pressure), so the wheel turns at
+    ``speed / R_e`` of its own rolling radius.
     """
     _check_choice("side", side, ("left", "right"))
     op = vehicle.operating
@@ -206,6 +210,6 @@ def make_tire(vehicle, side="left", *, condition=None, speed=None, **options):
     _check_choice("condition", condition, CONDITIONS)
     load = vehicle.suspension.corner_load if condition == "road" else 0.0
     options.setdefault("static_load", load)
-    return NonuniformTire(tire=vehicle.tire, nonuniformity=getattr(op, side),
+    return NonuniformTire(tire=side_tire(vehicle, side), nonuniformity=getattr(op, side),
                           speed=op.speed if speed is None else speed, condition=condition,
                           **options)

@@ -78,6 +78,16 @@ def rad_to_deg(a_rad):
     return a_rad / DEG_TO_RAD
 
 
+def kpa_to_pa(p_kpa):
+    """Pressure in kPa to Pa."""
+    return p_kpa * 1e3
+
+
+def pa_to_kpa(p_pa):
+    """Pressure in Pa to kPa."""
+    return p_pa / 1e3
+
+
 def wheel_frequency_hz(speed_mps, rolling_radius_m):
     """First wheel-order frequency (Hz) at a road speed, for a rolling radius.
 

@@ -200,3 +200,47 @@ def test_bad_inputs_raise_input_error(call):
     t = _time(2.0)
     with pytest.raises(InputError):
         call(t, np.cos(2 * math.pi * 10 * t))
+
+
+def test_beat_of_two_close_tones_frequency_and_envelope():
+    """Two wheels' first orders 0.082 Hz apart (issue 29's drifting axle): the beat
+    frequency from the squared Hilbert envelope, the envelope between |A - B| and A + B."""
+    from nibble_drake.analysis.signals import beat
+
+    t = np.arange(0.0, 27.0, 1e-3)
+    f1, f2 = 13.9708, 14.0529
+    y = (1053.0 * np.cos(2 * np.pi * f1 * t + 0.3) + 934.0 * np.cos(2 * np.pi * f2 * t + 3.1)
+         + 20.0 * np.cos(2 * np.pi * 2 * f1 * t) + 3.0 * np.cos(2 * np.pi * 4.0 * t))
+    b = beat(t, y, center_hz=0.5 * (f1 + f2), settle_s=1.0)
+    assert b.frequency_hz == pytest.approx(f2 - f1, rel=1e-3)
+    assert b.periods > 1.9
+    assert b.maximum == pytest.approx(1053.0 + 934.0, rel=2e-3)
+    assert b.minimum == pytest.approx(1053.0 - 934.0, rel=2e-2)
+    assert b.fit_maximum == pytest.approx(1987.0, rel=1e-3)
+    # a single tone has no beat: the envelope is flat
+    flat = beat(t, 5.0 * np.cos(2 * np.pi * f1 * t), center_hz=f1, settle_s=1.0)
+    assert flat.maximum - flat.minimum < 1e-3 * flat.maximum
+
+
+def test_two_reference_orders_separate_two_wheels_on_one_channel():
+    """A synthetic beat: each wheel's order 1 at its own angle, plus order 2 of the left and
+    noise; windows of 12 s (one beat period at 0.082 Hz) recover both phasors."""
+    from nibble_drake.analysis.signals import two_reference_orders
+
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 36.0, 1e-3)
+    f_l, f_r = 13.9708, 14.0529
+    th_l = 2 * np.pi * f_l * t + 0.01 * np.sin(0.7 * t)  # a measured angle, slight jitter
+    th_r = 2 * np.pi * f_r * t + 1.0
+    a_l, a_r = 10.0 * np.exp(0.4j), 7.0 * np.exp(-2.0j)
+    y = (np.real(a_l * np.exp(1j * th_l)) + np.real(a_r * np.exp(1j * th_r))
+         + 0.5 * np.cos(2 * th_l) + 0.05 * rng.standard_normal(t.size))
+    fit = two_reference_orders(t, y, th_l, th_r, window_s=12.0)
+    assert fit.time_s.size == 4  # 12 s windows every 6 s over 36 s
+    assert np.allclose(fit.left, a_l, atol=0.01) and np.allclose(fit.right, a_r, atol=0.01)
+    assert np.all(fit.condition < 10)
+    # a short window against the beat period cannot tell the two apart: says so
+    short = two_reference_orders(t, y, th_l, th_r, window_s=0.5)
+    assert np.max(short.condition) > 10 * np.max(fit.condition)
+    with pytest.raises(InputError, match="window_s"):
+        two_reference_orders(t, y, th_l, th_r, window_s=100.0)

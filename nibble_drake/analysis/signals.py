@@ -31,15 +31,20 @@ from scipy.interpolate import CubicSpline
 from nibble_drake.errors import InputError
 
 __all__ = [
+    "Beat",
     "Harmonic",
     "HarmonicFit",
     "OrderFit",
+    "TwoReferenceOrders",
     "band_rms",
+    "beat",
     "dominant_frequency",
+    "envelope",
     "harmonic_fit",
     "order_amplitudes",
     "psd",
     "settled",
+    "two_reference_orders",
 ]
 
 
@@ -423,3 +428,166 @@ def dominant_frequency(t, y, *, low_hz=None, high_hz=None, **psd_options):
         shift = 0.5 * (a - c) / denom if denom < 0 else 0.0
         return float(f[i] + np.clip(shift, -0.5, 0.5) * (f[1] - f[0]))
     return float(f[i])
+
+
+# ------------------------------------------------------------------ beats
+@dc.dataclass(frozen=True)
+class Beat:
+    """The beat of a signal made of two close tones (two wheels rolling at their own rates).
+
+    Attributes:
+        frequency_hz: Hz, the envelope's frequency |f_1 - f_2|, fitted to the squared
+            envelope (for two tones exactly ``c0 + c1 cos(2 pi f_beat t + phase)``).
+        maximum, minimum: the envelope's extremes over the analysed window (unit of the
+            signal, zero-to-peak; :func:`envelope`).
+        fit_maximum, fit_minimum: the same from the fit, sqrt(c0 +- |c1|).
+        time: s, the analysed window's samples; envelope: the envelope there.
+        band_hz: (low, high) of the band the envelope is taken of, Hz.
+    """
+
+    frequency_hz: float
+    maximum: float
+    minimum: float
+    fit_maximum: float
+    fit_minimum: float
+    time: np.ndarray
+    envelope: np.ndarray
+    band_hz: tuple
+
+    @property
+    def periods(self):
+        """Beat periods the analysed window covers."""
+        return float((self.time[-1] - self.time[0]) * self.frequency_hz)
+
+
+def envelope(t, y, *, low_hz, high_hz, settle_s=0.0, edge_s=1.0):
+    """(time s, envelope) of the part of ``y`` in [low_hz, high_hz]: complex demodulation at
+    the band's centre and a zero-phase 4th-order Butterworth low pass at its half width
+    (the analytic signal of the band, without the FFT Hilbert transform's end ringing),
+    envelope = 2 |low-passed|, in the unit of ``y``, on the settled samples with ``edge_s``
+    trimmed at both ends (filter transients). Uniformly sampled signals only."""
+    t, y = settled(t, y, settle_s)
+    _check_positive(low_hz, "low_hz")
+    fs = 1.0 / float(np.median(np.diff(t)))
+    if not low_hz < high_hz < 0.5 * fs:
+        raise InputError(f"envelope: expected low_hz < high_hz < Nyquist ({0.5 * fs:g} Hz), "
+                         f"got {low_hz:g}, {high_hz:g}")
+    if np.max(np.abs(np.diff(t) - 1.0 / fs)) > 1e-6 / fs:
+        raise InputError("envelope: expected uniformly sampled times")
+    centre, half = 0.5 * (low_hz + high_hz), 0.5 * (high_hz - low_hz)
+    sos = sps.butter(4, half, btype="lowpass", fs=fs, output="sos")
+    base = (y - np.mean(y)) * np.exp(-2j * np.pi * centre * (t - t[0]))
+    pad = min(base.size - 1, int(round(3.0 * fs / half)))  # even extension: no step in the mean
+
+    def low_pass(x):
+        return sps.sosfiltfilt(sos, x, padtype="even", padlen=pad)
+
+    env = 2.0 * np.abs(low_pass(base.real) + 1j * low_pass(base.imag))
+    keep = (t >= t[0] + edge_s) & (t <= t[-1] - edge_s)
+    if np.count_nonzero(keep) < 16:
+        raise InputError(f"envelope: the record ({t[-1] - t[0]:g} s after settling) is too "
+                         f"short for {edge_s:g} s trimmed at each end")
+    return t[keep], env[keep]
+
+
+def beat(t, y, *, center_hz, half_band_hz=2.0, settle_s=0.0, edge_s=1.0, min_hz=None):
+    """The beat of ``y`` around ``center_hz`` (:class:`Beat`): the envelope (:func:`envelope`
+    of the band center +- half_band_hz) and the frequency that fits its square best,
+    ``E^2 ~ c0 + c1 cos(2 pi f t) + s1 sin(2 pi f t)`` (least squares in c0, c1, s1 at each
+    f; f searched between ``min_hz`` (default half a period over the window) and the
+    half band, then refined). A window of at least one beat period is expected."""
+    from scipy.optimize import minimize_scalar
+
+    te, env = envelope(t, y, low_hz=center_hz - half_band_hz, high_hz=center_hz + half_band_hz,
+                       settle_s=settle_s, edge_s=edge_s)
+    span = te[-1] - te[0]
+    e2 = env * env
+    x = te - te[0]
+    lo = 0.5 / span if min_hz is None else float(min_hz)
+
+    def fit(f):
+        a = np.column_stack([np.ones_like(x), np.cos(2 * np.pi * f * x),
+                             np.sin(2 * np.pi * f * x)])
+        coef, *_ = np.linalg.lstsq(a, e2, rcond=None)
+        return float(np.sum((a @ coef - e2) ** 2)), coef
+
+    grid = np.geomspace(lo, half_band_hz, 400)
+    res = [fit(f)[0] for f in grid]
+    k = int(np.argmin(res))
+    best = minimize_scalar(lambda f: fit(f)[0], bounds=(grid[max(k - 1, 0)],
+                                                        grid[min(k + 1, grid.size - 1)]),
+                           method="bounded", options={"xatol": 1e-9})
+    f_beat = float(best.x)
+    _, (c0, c1, s1) = fit(f_beat)
+    r = math.hypot(c1, s1)
+    return Beat(frequency_hz=f_beat, maximum=float(np.max(env)), minimum=float(np.min(env)),
+                fit_maximum=math.sqrt(max(c0 + r, 0.0)), fit_minimum=math.sqrt(max(c0 - r, 0.0)),
+                time=te, envelope=env, band_hz=(center_hz - half_band_hz,
+                                                center_hz + half_band_hz))
+
+
+@dc.dataclass(frozen=True)
+class TwoReferenceOrders:
+    """Each wheel's order on one channel, window by window (two-reference order tracking).
+
+    Attributes:
+        order: the wheel order fitted. time_s: window centres, s.
+        left, right: complex phasors per window, ``A e^{i phi}`` of ``A cos(order theta_side
+            + phi)`` (unit of the signal; theta each wheel's own angle, rad).
+        condition: per window, the condition number of the least-squares problem (large
+            when the window is short against the beat period: the two orders then cannot be
+            told apart).
+    """
+
+    order: int
+    time_s: np.ndarray
+    left: np.ndarray
+    right: np.ndarray
+    condition: np.ndarray
+
+
+def two_reference_orders(t, y, wheel_angle_left, wheel_angle_right, *, window_s, order=1,
+                         settle_s=0.0, step_s=None):
+    """Two-reference order tracking of one channel: per window (``window_s`` long, every
+    ``step_s``, default half a window), least squares of ``y ~ c + sum_side (a cos(order
+    theta_side) + b sin(order theta_side))`` with each wheel's own measured angle (rad), so
+    that two wheels at their own rates are separated (their orders beat on one channel).
+    The window should cover a good part of a beat period (1 / |f_L - f_R|): the fit's
+    ``condition`` says how well the two are told apart. Returns :class:`TwoReferenceOrders`.
+    """
+    t, y = _as_signal(t, y)
+    angles = []
+    for name, a in (("wheel_angle_left", wheel_angle_left),
+                    ("wheel_angle_right", wheel_angle_right)):
+        a = np.asarray(a, dtype=float)
+        if a.shape != t.shape or not np.all(np.isfinite(a)):
+            raise InputError(f"{name}: expected finite samples, one per time sample")
+        angles.append(a)
+    _check_positive(window_s, "window_s")
+    if int(order) != order or order < 1:
+        raise InputError(f"order: expected a positive integer, got {order!r}")
+    step = 0.5 * window_s if step_s is None else float(step_s)
+    _check_positive(step, "step_s")
+    keep = _settle_mask(t, settle_s, "y")
+    t, y = t[keep], y[keep]
+    angles = [a[keep] for a in angles]
+    if t[-1] - t[0] < window_s:
+        raise InputError(f"window_s: {window_s:g} s is longer than the settled record "
+                         f"({t[-1] - t[0]:g} s)")
+    centres, left, right, cond = [], [], [], []
+    start = t[0]
+    while start + window_s <= t[-1] + 1e-12:
+        m = (t >= start) & (t <= start + window_s)
+        cols = [np.ones(np.count_nonzero(m))]
+        for a in angles:
+            cols += [np.cos(order * a[m]), np.sin(order * a[m])]
+        A = np.column_stack(cols)
+        coef, *_ = np.linalg.lstsq(A, y[m], rcond=None)
+        # a cos + b sin = A cos(theta + phi) with A e^{i phi} = a - i b
+        left.append(complex(coef[1], -coef[2]))
+        right.append(complex(coef[3], -coef[4]))
+        cond.append(float(np.linalg.cond(A)))
+        centres.append(start + 0.5 * window_s)
+        start += step
+    return TwoReferenceOrders(order=int(order), time_s=np.array(centres), left=np.array(left),
+                              right=np.array(right), condition=np.array(cond))

@@ -17,7 +17,7 @@ from nibble_drake.commands.common import (
     write_csv,
 )
 from nibble_drake.errors import InputError, WorkFailed
-from nibble_drake.params import Nonuniformity
+from nibble_drake.params import PRESSURE_RANGE, Nonuniformity
 from nibble_drake.plotting import save_figure, threshold_line
 from nibble_drake.progress import SimulatedTimeProgress
 from nibble_drake.systems.compiled import LEAF_FORMS
@@ -35,6 +35,14 @@ def add_run_condition_options(p):
     p.add_argument("--right-imbalance-angle-deg", default=None,
                    type=number_type("--right-imbalance-angle-deg"),
                    help="axle model: angle of the right wheel weight, deg (default 0)")
+    for side in ("left", "right"):
+        p.add_argument(f"--pressure-kpa-{side}", default=None,
+                       type=number_type(f"--pressure-kpa-{side}", positive=True,
+                                        maximum=1500.0),
+                       help=f"cold inflation pressure of the {side} front tire, kPa (default "
+                            "the vehicle file's, 241.3 = 35 psi, where the published tire "
+                            "data hold); unequal pressures roll the wheels at different "
+                            "rates (docs/analysis.md, 'The drifting axle')")
     p.add_argument("--condition", choices=["road", "shop"], default="road",
                    help="road (tire on the road) or shop (on jack stands); default road")
     p.add_argument("--friction", choices=["iwan", "thesis", "linear"], default=None,
@@ -81,6 +89,60 @@ def check_right_wheel(args, model):
             if value is not None:
                 raise InputError(f"{option}: only with --model axle (the {model} model has "
                                  "no right wheel)")
+
+
+PRESSURE_OPTIONS = (("--pressure-kpa-left", "pressure_kpa_left", "left"),
+                    ("--pressure-kpa-right", "pressure_kpa_right", "right"))
+
+
+def with_pressures(args, vehicle, model):
+    """The vehicle with the tire pressures of ``--pressure-kpa-left/right`` (kPa at the
+    edge, Pa in ``tire.inflation_pressure``), checked by the vehicle file's rules; the right
+    one is an error with a model that has no right wheel."""
+    from nibble_drake.vehicle import validation_errors
+
+    pressures = {}
+    for option, dest, side in PRESSURE_OPTIONS:
+        text = getattr(args, dest, None)
+        if text is None:
+            continue
+        if side == "right" and model not in ("axle",):
+            raise InputError(f"{option}: only with --model axle (the {model} model has no "
+                             "right wheel)")
+        pressures[side] = units.kpa_to_pa(parse_number(text, option, positive=True,
+                                                       maximum=1500.0))
+    if not pressures:
+        return vehicle
+    tire = vehicle.tire
+    lo, hi = PRESSURE_RANGE
+    p0 = units.pa_to_kpa(tire.reference_pressure)
+    for option, _, side in PRESSURE_OPTIONS:
+        if side in pressures and not lo * p0 <= units.pa_to_kpa(pressures[side]) <= hi * p0:
+            raise InputError(f"{option}: expected {lo * p0:.0f}-{hi * p0:.0f} kPa ({lo:g}-{hi:g}"
+                             f" x the reference {p0:.1f} kPa), got "
+                             f"{units.pa_to_kpa(pressures[side]):g}")
+    candidate = dc.replace(vehicle, tire=dc.replace(tire, inflation_pressure=dc.replace(
+        tire.inflation_pressure, **pressures)))
+    errors = validation_errors(candidate)
+    if errors:
+        option = next((o for o, _, side in PRESSURE_OPTIONS if side in pressures), "")
+        raise InputError(f"{option}: {errors[0]}")
+    return candidate
+
+
+def pressure_summary(vehicle, sides):
+    """JSON keys of the run's tire pressures (kPa) and what they change per side."""
+    from nibble_drake.systems.tire import pressure as tire_pressure
+
+    out = {}
+    for side in sides:
+        p = getattr(vehicle.tire.inflation_pressure, side)
+        f = tire_pressure.factors(vehicle.tire, p, vehicle.suspension.corner_load)
+        out[f"pressure_kpa_{side}"] = units.pa_to_kpa(p)
+        out[f"rolling_radius_{side}_m"] = tire_pressure.rolling_radius(vehicle, side)
+        out[f"pressure_factors_{side}"] = {k: f[k] for k in (
+            "radial", "tangential", "cornering", "relaxation", "aligning")}
+    return out
 
 
 def right_wheel(args):
@@ -132,11 +194,20 @@ steering mode, ~14 Hz at a damping ratio of a few per cent, decays over a few te
 second)."""
 
 
-def analysis_window(vehicle, speed_mph, duration):
+def analysis_window(vehicle, speed_mph, duration, model="axle"):
     """Start of the order-fit window of a run (as ``simulate_vehicle`` chooses it), checked
-    before any work: at least two wheel revolutions must follow it."""
-    wheel_hz = units.wheel_frequency_hz(units.mph_to_mps(speed_mph), vehicle.tire.rolling_radius)
-    settle_s = min(0.5 * duration, max(0.0, duration - 10.0 / wheel_hz))
+    before any work: at least two wheel revolutions must follow it. A drifting axle (tires at
+    different pressures) keeps all but the first ``DRIFT_SETTLE_S`` (its beat is the
+    result)."""
+    from nibble_drake.analysis.time_domain.vehicle_run import DRIFT_SETTLE_S
+    from nibble_drake.systems.tire import pressure as tire_pressure
+
+    speed = units.mph_to_mps(speed_mph)
+    wheel_hz = tire_pressure.wheel_hz(vehicle, "left", speed)
+    settle_s = 0.5 * duration
+    if model == "axle" and tire_pressure.pressures_differ(vehicle):
+        settle_s = min(settle_s, DRIFT_SETTLE_S)
+    settle_s = min(settle_s, max(0.0, duration - 10.0 / wheel_hz))
     if duration - settle_s < 2.0 / wheel_hz:
         raise InputError(f"--duration-s: {duration:g} s leaves less than two wheel "
                          f"revolutions ({2.0 / wheel_hz:.3g} s at {speed_mph:g} mph) after "
@@ -224,8 +295,8 @@ def _simulate(args):
         args.imbalance_g or "28", "--imbalance-g", minimum=0.0, maximum=5000.0)
     duration, accuracy = run_options(args)
     hsu = None if args.hsu is None else load_hsu(args.hsu)
-    vehicle = vehicle_from_args(args)
-    settle_s = analysis_window(vehicle, speed_mph, duration)
+    vehicle = with_pressures(args, vehicle_from_args(args), args.model)
+    settle_s = analysis_window(vehicle, speed_mph, duration, args.model)
     directory = out_dir(args)
     nu = nonuniformity_from_args(args, imbalance_g)
     base = vehicle.operating
@@ -241,6 +312,11 @@ def _simulate(args):
     s = run.summary
     s["hsu"] = args.hsu
     s["caveats"] = []
+    s.update(pressure_summary(vehicle, run.model.sides))
+    if "beat_hz_expected" in s:
+        s["caveats"] += _drift_caveats(s)
+        if hsu is None:
+            s["drifting_axle"] = _fast_path(vehicle, run, nu)
     if settle_s < TRANSIENT_S:
         s["caveats"].append(
             f"the order fit starts at {settle_s:g} s, within the first {TRANSIENT_S:g} s of "
@@ -251,19 +327,60 @@ def _simulate(args):
         s["files"] = _write_outputs(run, directory, excitation + (
             f" left, {right_g:g} g right" if right_g and hsu is None else ""))
     verdict = "ABOVE" if s["above_threshold"] else "below"
+    if s.get("beat"):
+        b = s["beat"]
+        human_beat = (f"\n  wheels at {s['wheel_hz_left']:.4f} / {s['wheel_hz_right']:.4f} Hz: "
+                      f"the SW acceleration beats at {b['frequency_hz']:.4f} Hz (expected "
+                      f"{s['beat_hz_expected']:.4f} Hz), envelope {b['envelope_min_dps2']:.0f}"
+                      f"-{b['envelope_max_dps2']:.0f} deg/s^2 over {b['periods']:.2f} beats")
+        if s.get("drifting_axle"):
+            d = s["drifting_axle"]
+            human_beat += (f"; fast path {d['envelope_min_dps2']:.0f}-"
+                           f"{d['envelope_max_dps2']:.0f} deg/s^2")
+    else:
+        human_beat = ""
     human = (f"{s['model']} at {s['speed_mph']:.1f} mph (wheel {s['wheel_hz']:.2f} Hz), "
              f"{excitation}, {s['condition']}, {s['friction']} friction:\n"
              f"  order-1 steering-wheel acceleration {s['sw_accel_order1_dps2']:.0f} deg/s^2 "
              f"({verdict} the {s['threshold_dps2']:.0f} deg/s^2 'barely acceptable' line)\n"
              f"  tie-rod force order 1 {s['tie_rod_force_order1_N']:.1f} N; hub T1H "
              f"{s['t1h_N']:.1f} N, R1H {s['r1h_N']:.1f} N; dominant "
-             f"{s['dominant_frequency_hz']:.2f} Hz; wall {s['wall_time_s']:.1f} s")
+             f"{s['dominant_frequency_hz']:.2f} Hz; wall {s['wall_time_s']:.1f} s"
+             + human_beat)
     human += "".join(f"\n  caveat: {c}" for c in s["caveats"])
     for c in s["caveats"]:
         sys.stderr.write(f"simulate: caveat: {c}\n")
     if not math.isfinite(s["sw_accel_order1_dps2"]):
         raise WorkFailed("the order-1 steering-wheel acceleration is not finite", s, human)
     return s, human
+
+
+def _drift_caveats(s):
+    """What a reader of a drifting axle's summary must know."""
+    out = ["the wheels roll at different rates (tire pressures): the order-1 amplitudes are "
+           "fitted at the left wheel's rate and average over the beat; the beat's envelope "
+           "is under 'beat'"]
+    periods = (s["duration_s"] - s["settle_s"]) * s["beat_hz_expected"]
+    if periods < 1.0:
+        out.append(f"the analysed window covers {periods:.2f} beat periods (period "
+                   f"{s['beat_period_s_expected']:.1f} s): the envelope's extremes may not "
+                   "be reached; lengthen --duration-s")
+    return out
+
+
+def _fast_path(vehicle, run, nu):
+    """The drifting axle's fast path (harmonic balance, the run's friction and condition)
+    beside the time domain: its envelope's max/min against the relative phase."""
+    from nibble_drake.analysis.linear.vehicle import linearize_vehicle
+    from nibble_drake.analysis.linear.vehicle.drifting import drifting_axle_envelope
+
+    vlm = linearize_vehicle(vehicle, model="axle", speed=run.speed,
+                            condition=run.model.condition, friction_model=run.model.friction_model)
+    d = drifting_axle_envelope(vehicle, speed=run.speed, left_g=units.kg_to_g(nu["left"].rim_mass),
+                               right_g=units.kg_to_g(nu["right"].rim_mass),
+                               left_angle_rad=nu["left"].rim_angle,
+                               right_angle_rad=nu["right"].rim_angle, vlm=vlm)
+    return d.to_dict()
 
 
 def register(sub):

@@ -24,14 +24,17 @@ from nibble_drake.commands.common import (
     vehicle_from_args,
 )
 from nibble_drake.commands.simulate import (
+    PRESSURE_OPTIONS,
     add_run_condition_options,
     check_right_wheel,
     check_time_domain_options,
     leaf_of,
     right_wheel,
     run_options,
+    with_pressures,
 )
 from nibble_drake.errors import InputError, WorkFailed
+from nibble_drake.systems.tire.pressure import pressures_differ
 
 
 def add_model_option(parser, *, method_default="time"):
@@ -58,6 +61,10 @@ def model_fixed(args, model):
     check_right_wheel(args, model.name)
     if model.name not in ("corner", "axle"):
         check_time_domain_options(args, f"not with --model {model.name} (no time-domain run)")
+        for option, dest, _ in PRESSURE_OPTIONS:
+            if getattr(args, dest, None) is not None:
+                raise InputError(f"{option}: not with --model {model.name} (the stand-in "
+                                 "model has no tires)")
         for option, dest in (("--method", "method"), ("--condition", "condition"),
                              ("--imbalance-angle-deg", "imbalance_angle_deg")):
             if given(args, dest):  # at any value: the stand-in has none of them
@@ -70,6 +77,14 @@ def model_fixed(args, model):
         check_time_domain_options(args, f"only with --method time (--method {args.method} "
                                         "has no time-domain run)")
     vehicle = vehicle_from_args(args)
+    if model.name in ("corner", "axle"):
+        vehicle = with_pressures(args, vehicle, model.name)
+        if model.name == "axle" and args.method != "time" and pressures_differ(vehicle):
+            raise InputError(
+                f"--method {args.method}: the tires' pressures differ, so the wheels roll at "
+                "different rates and the axle has no periodic steady state; use --method "
+                "time (the beat in the time domain) or the drifting axle's fast path "
+                "(nibble_drake.analysis.linear.vehicle.drifting, docs/analysis.md)")
     fixed = {"vehicle_yaml": dump_vehicle(vehicle), **dict(model.fixed)}
     is_vehicle = model.name in ("corner", "axle")
     if args.standin_delay_s:

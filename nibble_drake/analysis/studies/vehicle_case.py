@@ -54,15 +54,21 @@ def _order1(vehicle_yaml, *, model, speed_mph, condition, friction, method, nonu
     """Order-1 responses on the cached linear model (the keys of ``order1_response``)."""
     from nibble_drake.analysis.linear import vehicle as vl
     from nibble_drake.analysis.linear.vehicle import response as vr
+    from nibble_drake.systems.tire import pressure as tire_pressure
 
     vehicle = _vehicle(vehicle_yaml)
+    if model == "axle" and tire_pressure.pressures_differ(vehicle):
+        raise InputError("--pressure-kpa-left/--pressure-kpa-right: the two tires roll at "
+                         "different rates, so the axle has no periodic steady state for "
+                         f"--method {method}; use --method time, or the drifting axle's "
+                         "envelope (nibble_drake.analysis.linear.vehicle.drifting)")
     vlm = linear_model(vehicle_yaml, model, float(speed_mph), condition, friction)
-    omega = vlm.speed / vehicle.tire.rolling_radius
     forces = {}
     for side in vlm.sides:
         nu = nonuniformity.get(side)
         if nu is None or nu == Nonuniformity():
             continue
+        omega = vlm.speed / tire_pressure.rolling_radius(vehicle, side)
         if nu == Nonuniformity(rim_mass=nu.rim_mass, rim_angle=nu.rim_angle):
             forces[side] = vr.rim_weight_phasor(mass_kg=nu.rim_mass, omega=omega,
                                                 rim_radius=vehicle.tire.rim_radius,

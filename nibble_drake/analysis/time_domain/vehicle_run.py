@@ -16,7 +16,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Multiplexer
 
 from nibble_drake import units
-from nibble_drake.analysis.signals import dominant_frequency, order_amplitudes
+from nibble_drake.analysis.signals import beat, dominant_frequency, order_amplitudes
 from nibble_drake.diagrams.corner import build_vehicle_model
 from nibble_drake.errors import InputError
 from nibble_drake.simulation import advance, make_simulator, simulator_config
@@ -106,8 +106,12 @@ def simulate_vehicle(vehicle, *, model="corner", speed=None, condition=None, fri
                              friction=friction, nonuniformity=nonuniformity,
                              force_variation=force_variation, leaf=leaf)
     wheel_hz = vm.wheel_hz
+    by_side = vm.wheel_hz_by_side or {s: wheel_hz for s in vm.sides}
+    drifting = len(set(by_side.values())) > 1
     if settle_s is None:
         settle_s = max(0.5 * duration, 0.0)
+        if drifting:  # the beat is the result: keep all but the start-up transient
+            settle_s = min(settle_s, DRIFT_SETTLE_S)
         if wheel_hz > 0:
             settle_s = min(settle_s, max(0.0, duration - 10.0 / wheel_hz))
     if wheel_hz > 0 and duration - settle_s < 2.0 / wheel_hz:
@@ -166,8 +170,46 @@ def simulate_vehicle(vehicle, *, model="corner", speed=None, condition=None, fri
                     "settle_s": settle_s, "wall_time_s": wall,
                     "real_time_factor": duration / wall if wall > 0 else None,
                     "integrator": stats})
+    for side in vm.sides:
+        summary[f"wheel_hz_{side}"] = by_side[side]
+    if drifting:
+        summary.update(beat_summary(t, channels["sw_angular_acceleration"], by_side,
+                                    settle_s=settle_s))
     return VehicleRun(time=t, channels=channels, speed=vm.speed, wheel_hz=wheel_hz,
                       settle_s=settle_s, summary=summary, model=vm, integrator_stats=stats)
+
+
+DRIFT_SETTLE_S = 2.0
+"""s: start of the analysed window of a run whose wheels roll at different rates (the
+start-up transient, a few tenths of a second of the steering mode, well inside it)."""
+
+
+def beat_summary(t, sw, wheel_hz_by_side, *, settle_s, half_band_hz=2.0, edge_s=1.0):
+    """The beat of a drifting axle's SW acceleration ``sw`` (rad/s^2): the two first orders'
+    difference frequency expected from the wheel rates (``beat_hz_expected``) and measured
+    from the squared Hilbert envelope of the band-passed signal (``beat``: ``frequency_hz``,
+    ``envelope_max_dps2``, ``envelope_min_dps2``, ``periods`` analysed; None with less than
+    half a beat period in the window)."""
+    f = sorted(wheel_hz_by_side.values())
+    expected = f[-1] - f[0]
+    out = {"beat_hz_expected": expected, "beat_period_s_expected": 1.0 / expected}
+    centre = 0.5 * (f[0] + f[-1])
+    try:
+        b = beat(t, sw, center_hz=centre, half_band_hz=half_band_hz, settle_s=settle_s,
+                 edge_s=edge_s)
+    except InputError:
+        b = None
+    if b is None or b.periods < 0.5:
+        out["beat"] = None
+        return out
+    out["beat"] = {"frequency_hz": b.frequency_hz,
+                   "envelope_max_dps2": units.rad_to_deg(b.maximum),
+                   "envelope_min_dps2": units.rad_to_deg(b.minimum),
+                   "fit_max_dps2": units.rad_to_deg(b.fit_maximum),
+                   "fit_min_dps2": units.rad_to_deg(b.fit_minimum),
+                   "periods": b.periods, "window_s": [float(b.time[0]), float(b.time[-1])],
+                   "band_hz": list(b.band_hz)}
+    return out
 
 
 def summarize_run(t, channels, *, wheel_hz, settle_s, sides):

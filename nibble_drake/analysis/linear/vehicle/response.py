@@ -38,6 +38,7 @@ import numpy as np
 from nibble_drake import units
 from nibble_drake.analysis.linear import vehicle as vl
 from nibble_drake.errors import InputError, SimulationError
+from nibble_drake.systems.tire import pressure as tire_pressure
 
 MODELS = vl.MODELS
 METHODS = ("periodic", "linear")
@@ -77,9 +78,10 @@ def _same(a, b, rtol=1e-10):
     return True
 
 
-def wheel_hz(vehicle, speed):
-    """Wheel (order-1) frequency, Hz, at ``speed`` m/s: v / (2 pi R_rolling)."""
-    return float(speed) / (2 * math.pi * vehicle.tire.rolling_radius)
+def wheel_hz(vehicle, speed, side="left"):
+    """Wheel (order-1) frequency, Hz, of ``side`` at ``speed`` m/s: v / (2 pi R_e), R_e the
+    effective rolling radius of that side's tire at its inflation pressure."""
+    return float(speed) / (2 * math.pi * tire_pressure.rolling_radius(vehicle, side))
 
 
 def linearize(vehicle, *, speed, model=DEFAULT_MODEL, friction_model=None, condition=None):
@@ -161,7 +163,7 @@ def input_vector(vlm, forces):
 
 def imbalance_input(vlm, vehicle, grams, *, angle_rad=0.0, side="left"):
     """Input vector of a wheel weight of ``grams`` at the rim of ``side`` (vlm's speed)."""
-    om = vlm.speed / vehicle.tire.rolling_radius
+    om = vlm.speed / tire_pressure.rolling_radius(vehicle, side)
     return input_vector(vlm, {side: rim_weight_phasor(mass_kg=units.g_to_kg(grams), omega=om,
                                                       rim_radius=vehicle.tire.rim_radius,
                                                       angle_rad=angle_rad)})

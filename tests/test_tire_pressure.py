@@ -170,3 +170,16 @@ def test_the_deflated_corner_reads_its_own_cornering_stiffness():
     assert abs(fy["left"]) > 10.0
     assert fy["right"] / fy["left"] == pytest.approx(ratio, rel=1e-9)
     assert np.isfinite(vm.diagram.EvalTimeDerivatives(ctx).CopyToVector()).all()
+
+
+def test_on_stands_the_driveline_turns_both_wheels_at_one_rate():
+    """Shop condition (no contact): a deflated tire's sidewall is softer but both wheels turn
+    at the target speed's rate (App. D: four-wheel drive on jack stands): no drift."""
+    from nibble_drake.diagrams.corner import build_vehicle_model
+
+    v = with_pressures(load_vehicle(), right=0.7 * REFERENCE_PRESSURE)
+    vm = build_vehicle_model(v, sides=("left", "right"), speed=33.528, condition="shop")
+    assert vm.wheel_hz_by_side["left"] == vm.wheel_hz_by_side["right"]
+    assert not tp.pressures_differ(v, "shop") and tp.pressures_differ(v)
+    assert vm.tires["right"].model.ring.kx == pytest.approx(
+        v.tire.tangential.k * (1 - 0.3 * 0.7098), rel=1e-12)

@@ -194,7 +194,7 @@ steering mode, ~14 Hz at a damping ratio of a few per cent, decays over a few te
 second)."""
 
 
-def analysis_window(vehicle, speed_mph, duration, model="axle"):
+def analysis_window(vehicle, speed_mph, duration, model="axle", condition="road"):
     """Start of the order-fit window of a run (as ``simulate_vehicle`` chooses it), checked
     before any work: at least two wheel revolutions must follow it. A drifting axle (tires at
     different pressures) keeps all but the first ``DRIFT_SETTLE_S`` (its beat is the
@@ -203,9 +203,9 @@ def analysis_window(vehicle, speed_mph, duration, model="axle"):
     from nibble_drake.systems.tire import pressure as tire_pressure
 
     speed = units.mph_to_mps(speed_mph)
-    wheel_hz = tire_pressure.wheel_hz(vehicle, "left", speed)
+    wheel_hz = tire_pressure.wheel_hz(vehicle, "left", speed, condition)
     settle_s = 0.5 * duration
-    if model == "axle" and tire_pressure.pressures_differ(vehicle):
+    if model == "axle" and tire_pressure.pressures_differ(vehicle, condition):
         settle_s = min(settle_s, DRIFT_SETTLE_S)
     settle_s = min(settle_s, max(0.0, duration - 10.0 / wheel_hz))
     if duration - settle_s < 2.0 / wheel_hz:
@@ -296,7 +296,7 @@ def _simulate(args):
     duration, accuracy = run_options(args)
     hsu = None if args.hsu is None else load_hsu(args.hsu)
     vehicle = with_pressures(args, vehicle_from_args(args), args.model)
-    settle_s = analysis_window(vehicle, speed_mph, duration, args.model)
+    settle_s = analysis_window(vehicle, speed_mph, duration, args.model, args.condition)
     directory = out_dir(args)
     nu = nonuniformity_from_args(args, imbalance_g)
     base = vehicle.operating

@@ -79,7 +79,8 @@ def model_fixed(args, model):
     vehicle = vehicle_from_args(args)
     if model.name in ("corner", "axle"):
         vehicle = with_pressures(args, vehicle, model.name)
-        if model.name == "axle" and args.method != "time" and pressures_differ(vehicle):
+        if model.name == "axle" and args.method != "time" and pressures_differ(
+                vehicle, args.condition):
             raise InputError(
                 f"--method {args.method}: the tires' pressures differ, so the wheels roll at "
                 "different rates and the axle has no periodic steady state; use --method "

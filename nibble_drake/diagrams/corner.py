@@ -412,6 +412,9 @@ def build_vehicle_model(vehicle, *, sides=("left",), speed=None, condition=None,
     rack_mass = steering_matrices(vehicle.steering)[0][0, 0] if rack_in_plant else None
     # Each side's tire at its own inflation pressure (the vehicle's tire at the reference).
     side_tires = {side: side_tire(vehicle, side) for side in sides}
+    if not road:  # on stands the driveline turns both wheels at the target speed's rate
+        side_tires = {s: t if t.rolling_radius == vehicle.tire.rolling_radius else dc.replace(
+            t, rolling_radius=vehicle.tire.rolling_radius) for s, t in side_tires.items()}
     susp = add_suspension(builder, vehicle, sides=sides, include_tread_ring_mass=False,
                           static_wheel_load=0.0 if road else hub_load, lateral_force=road,
                           speed=speed, strut_element=strut_element, rack_mass=rack_mass,

@@ -57,7 +57,7 @@ def _order1(vehicle_yaml, *, model, speed_mph, condition, friction, method, nonu
     from nibble_drake.systems.tire import pressure as tire_pressure
 
     vehicle = _vehicle(vehicle_yaml)
-    if model == "axle" and tire_pressure.pressures_differ(vehicle):
+    if model == "axle" and tire_pressure.pressures_differ(vehicle, condition or "road"):
         raise InputError("--pressure-kpa-left/--pressure-kpa-right: the two tires roll at "
                          "different rates, so the axle has no periodic steady state for "
                          f"--method {method}; use --method time, or the drifting axle's "
@@ -68,7 +68,7 @@ def _order1(vehicle_yaml, *, model, speed_mph, condition, friction, method, nonu
         nu = nonuniformity.get(side)
         if nu is None or nu == Nonuniformity():
             continue
-        omega = vlm.speed / tire_pressure.rolling_radius(vehicle, side)
+        omega = vlm.speed / tire_pressure.rolling_radius(vehicle, side, vlm.condition)
         if nu == Nonuniformity(rim_mass=nu.rim_mass, rim_angle=nu.rim_angle):
             forces[side] = vr.rim_weight_phasor(mass_kg=nu.rim_mass, omega=omega,
                                                 rim_radius=vehicle.tire.rim_radius,
@@ -125,7 +125,10 @@ def speed_case(*, speed_mph, imbalance_g, vehicle_yaml, model="axle", method="ti
         ``tie_rod_force_order1_N``, ``t1h_N``, ``r1h_N``, ``wall_time_s``; for the
         periodic and linear methods also ``growth_rate_per_s`` (1/s, the largest real
         part of the linear model's eigenvalues at the solution) and ``stable`` (False:
-        the model oscillates by itself there, the forced steady state is not reached).
+        the model oscillates by itself there, the forced steady state is not reached);
+        for a drifting axle (time domain, unequal tire pressures) also ``beat_hz``,
+        ``beat_hz_expected`` and ``sw_accel_envelope_max_dps2`` / ``_min_dps2`` (the order-1
+        keys then average over the beat).
     """
     check_method(method)
     vehicle = _vehicle(vehicle_yaml)
@@ -152,6 +155,11 @@ def speed_case(*, speed_mph, imbalance_g, vehicle_yaml, model="axle", method="ti
            "tie_rod_force_order1_N": float(s["tie_rod_force_order1_N"]),
            "t1h_N": float(s.get("t1h_N", math.nan)), "r1h_N": float(s.get("r1h_N", math.nan)),
            "wall_time_s": float(s.get("wall_time_s", 0.0))}
+    if s.get("beat"):  # a drifting axle (tires at different pressures): its beat
+        out["beat_hz"] = float(s["beat"]["frequency_hz"])
+        out["beat_hz_expected"] = float(s["beat_hz_expected"])
+        out["sw_accel_envelope_max_dps2"] = float(s["beat"]["envelope_max_dps2"])
+        out["sw_accel_envelope_min_dps2"] = float(s["beat"]["envelope_min_dps2"])
     if "stable" in s:  # linear / periodic: the stability of the computed steady state
         out["growth_rate_per_s"] = float(s["growth_rate_per_s"])
         out["stable"] = bool(s["stable"])

@@ -129,26 +129,34 @@ def side_tire(vehicle, side):
                             load=vehicle.suspension.corner_load)
 
 
-def rolling_radius(vehicle, side):
-    """m: the effective rolling radius of ``side``'s tire at its pressure."""
+def rolling_radius(vehicle, side, condition="road"):
+    """m: the radius that turns ``side``'s wheel at the vehicle's speed: on the road the
+    effective rolling radius of its tire at its pressure; in the shop (on jack stands, no
+    contact) the reference tire's, whatever the pressure (the driveline turns both wheels at
+    the rate of the target speed, App. D)."""
+    if condition == "shop":
+        return vehicle.tire.rolling_radius
     return side_tire(vehicle, side).rolling_radius
 
 
-def wheel_speed(vehicle, side, speed):
-    """rad/s: the angular speed of ``side``'s wheel rolling at ``speed`` m/s, v / R_e."""
-    return float(speed) / rolling_radius(vehicle, side)
+def wheel_speed(vehicle, side, speed, condition="road"):
+    """rad/s: the angular speed of ``side``'s wheel at ``speed`` m/s, v / R (``rolling_radius``)."""
+    return float(speed) / rolling_radius(vehicle, side, condition)
 
 
-def wheel_hz(vehicle, side, speed):
-    """Hz: the first wheel order of ``side`` at ``speed`` m/s, v / (2 pi R_e)."""
-    return wheel_speed(vehicle, side, speed) / (2.0 * math.pi)
+def wheel_hz(vehicle, side, speed, condition="road"):
+    """Hz: the first wheel order of ``side`` at ``speed`` m/s, v / (2 pi R)."""
+    return wheel_speed(vehicle, side, speed, condition) / (2.0 * math.pi)
 
 
-def beat_hz(vehicle, speed):
+def beat_hz(vehicle, speed, condition="road"):
     """Hz: |f_left - f_right|, the rate at which the two first orders drift in phase."""
-    return abs(wheel_hz(vehicle, "left", speed) - wheel_hz(vehicle, "right", speed))
+    return abs(wheel_hz(vehicle, "left", speed, condition)
+               - wheel_hz(vehicle, "right", speed, condition))
 
 
-def pressures_differ(vehicle):
-    """True when the two front tires roll on different radii (their pressures differ)."""
-    return rolling_radius(vehicle, "left") != rolling_radius(vehicle, "right")
+def pressures_differ(vehicle, condition="road"):
+    """True when the two front wheels turn at different rates (on the road: their tires'
+    pressures, so their rolling radii, differ; never in the shop)."""
+    return rolling_radius(vehicle, "left", condition) != rolling_radius(vehicle, "right",
+                                                                         condition)

@@ -99,7 +99,7 @@ class DriftingAxle:
 
 
 def _rim_input(vlm, vehicle, side, grams, angle_rad):
-    omega = vlm.speed / tire_pressure.rolling_radius(vehicle, side)
+    omega = vlm.speed / tire_pressure.rolling_radius(vehicle, side, vlm.condition)
     return vr.input_vector(vlm, {side: vr.rim_weight_phasor(
         mass_kg=units.g_to_kg(grams), omega=omega, rim_radius=vehicle.tire.rim_radius,
         angle_rad=angle_rad)})
@@ -147,7 +147,7 @@ def drifting_axle_envelope(vehicle, *, speed, left_g=28.0, right_g=28.0, left_an
                                 friction_model=friction_model)
     if tuple(vlm.sides) != SIDES:
         raise InputError("drifting axle: expected the axle's linear model (left and right)")
-    f = {s: tire_pressure.wheel_hz(vehicle, s, speed) for s in SIDES}
+    f = {s: tire_pressure.wheel_hz(vehicle, s, speed, vlm.condition) for s in SIDES}
     u = {"left": _rim_input(vlm, vehicle, "left", left_g, left_angle_rad),
          "right": _rim_input(vlm, vehicle, "right", right_g, right_angle_rad)}
     phi = 2.0 * math.pi * np.arange(int(phases)) / int(phases)

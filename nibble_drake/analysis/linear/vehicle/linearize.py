@@ -254,7 +254,7 @@ def linearize_vehicle(vehicle, *, model="corner", speed=None, condition=None, fr
         mass_matrix=M, position_indices=P, velocity_indices=V, coordinate_names=cn,
         coordinate_groups=cg, coordinate_labels=cl, maxwell=maxwell,
         state_groups=_state_groups(lin), closure_stiffness=K_closure,
-        build_time_s=time.perf_counter() - start, vehicle_model=vm)
+        build_time_s=time.perf_counter() - start, vehicle_model=vm, condition=vm.condition)
     if friction == "stuck" or friction is None:
         return vlm
     if isinstance(friction, dict):

@@ -84,6 +84,7 @@ class VehicleLinearModel:
             (the difference of ``-M A[v, q]`` with and without the bushing's force
             stiffness), for flagging penalty modes.
         vehicle_model: the :class:`~nibble_drake.diagrams.corner.VehicleModel` linearised.
+        condition: road|shop of the linearised model (which radius turns the wheels).
     """
 
     base: LinearModel
@@ -106,6 +107,7 @@ class VehicleLinearModel:
     closure_stiffness: np.ndarray = None
     build_time_s: float = 0.0
     vehicle_model: object = dc.field(default=None, repr=False)
+    condition: str = "road"  # road|shop, as linearised
 
     # ------------------------------------------------------------ friction substitution
     def with_amplitudes(self, amplitudes, *, reference_frequency_hz=None):

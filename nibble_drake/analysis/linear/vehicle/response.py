@@ -78,10 +78,11 @@ def _same(a, b, rtol=1e-10):
     return True
 
 
-def wheel_hz(vehicle, speed, side="left"):
+def wheel_hz(vehicle, speed, side="left", condition="road"):
     """Wheel (order-1) frequency, Hz, of ``side`` at ``speed`` m/s: v / (2 pi R_e), R_e the
-    effective rolling radius of that side's tire at its inflation pressure."""
-    return float(speed) / (2 * math.pi * tire_pressure.rolling_radius(vehicle, side))
+    effective rolling radius of that side's tire at its inflation pressure (the reference
+    tire's in the shop, :func:`~nibble_drake.systems.tire.pressure.rolling_radius`)."""
+    return float(speed) / (2 * math.pi * tire_pressure.rolling_radius(vehicle, side, condition))
 
 
 def linearize(vehicle, *, speed, model=DEFAULT_MODEL, friction_model=None, condition=None):
@@ -97,7 +98,7 @@ def at_speed(vlm, vehicle, speed):
 
     The copy drops ``vehicle_model`` (built at the other speed): excitations are given
     as hub-force phasors here, never re-derived from that model's tire."""
-    f = wheel_hz(vehicle, speed)
+    f = wheel_hz(vehicle, speed, condition=vlm.condition)
     return dc.replace(vlm, speed=float(speed), wheel_hz=f, reference_frequency_hz=f,
                       vehicle_model=None)
 
@@ -115,7 +116,8 @@ def linear_models(vehicle, speeds_mph, *, model=DEFAULT_MODEL, friction_model=No
         raise InputError("--speeds-mph: expected at least one speed")
     kw = {"model": model, "friction_model": friction_model, "condition": condition}
     first = linearize(vehicle, speed=speeds[0], **kw)
-    if abs(first.wheel_hz - wheel_hz(vehicle, speeds[0])) > 1e-9 * first.wheel_hz:
+    if abs(first.wheel_hz - wheel_hz(vehicle, speeds[0], condition=first.condition)) \
+            > 1e-9 * first.wheel_hz:
         raise SimulationError("wheel frequency of the linear model disagrees with v / R")
     if shared is None:
         if len(speeds) == 1 or not check_speed_dependence:
@@ -163,7 +165,7 @@ def input_vector(vlm, forces):
 
 def imbalance_input(vlm, vehicle, grams, *, angle_rad=0.0, side="left"):
     """Input vector of a wheel weight of ``grams`` at the rim of ``side`` (vlm's speed)."""
-    om = vlm.speed / tire_pressure.rolling_radius(vehicle, side)
+    om = vlm.speed / tire_pressure.rolling_radius(vehicle, side, vlm.condition)
     return input_vector(vlm, {side: rim_weight_phasor(mass_kg=units.g_to_kg(grams), omega=om,
                                                       rim_radius=vehicle.tire.rim_radius,
                                                       angle_rad=angle_rad)})

@@ -16,7 +16,7 @@ from nibble_drake.commands.common import (
     vehicle_from_args,
     write_csv,
 )
-from nibble_drake.errors import InputError, WorkFailed
+from nibble_drake.errors import InputError, SimulationError, WorkFailed
 from nibble_drake.params import PRESSURE_RANGE, Nonuniformity
 from nibble_drake.plotting import save_figure, threshold_line
 from nibble_drake.progress import SimulatedTimeProgress
@@ -316,7 +316,11 @@ def _simulate(args):
     if "beat_hz_expected" in s:
         s["caveats"] += _drift_caveats(s)
         if hsu is None:
-            s["drifting_axle"] = _fast_path(vehicle, run, nu)
+            try:
+                s["drifting_axle"] = _fast_path(vehicle, run, nu)
+            except SimulationError as e:  # the run stands; say why its fast path is missing
+                s["drifting_axle"] = None
+                s["caveats"].append(f"the drifting axle's fast path failed: {e}")
     if settle_s < TRANSIENT_S:
         s["caveats"].append(
             f"the order fit starts at {settle_s:g} s, within the first {TRANSIENT_S:g} s of "

@@ -14,6 +14,16 @@ diagnosis must tolerate:
 * speed jitter: the true speed differs from the logged ``speed_mph`` by up to
   0.4 mph and wanders slowly (the wheel-angle channel records the true angle).
 
+A road/shop item with tire pressures (``kpa=LEFT/RIGHT``) is the vehicle at those pressures
+(``tire.inflation_pressure``), written in the run's ``tire_pressure_kpa``. When the two
+wheels then roll at different rates (unequal pressures on the road: their effective rolling
+radii differ, :mod:`nibble_drake.systems.tire.pressure`) the run is the drifting axle: each
+wheel's angle at its own rate, and each channel the sum of each wheel's orders alone at its
+own wheel frequency (``PhaseReference.alone``: superposition, as the drifting axle's fast
+path), so the two logged wheel angles diverge and the channels beat. Such a run is recorded
+over at least one beat period after the diagnosis's settling
+(:func:`drifting_duration`, at most :data:`MAX_DRIFT_RECORD_S`).
+
 Signals are order-1/2 sinusoids in the true wheel angle from the fast forward
 model, sampled at 1 kHz, written by :func:`~nibble_drake.analysis.gap.io.runs.write_run`
 in the units of the issue (deg/s^2, deg/s, N, m/s^2, rad). Measurement faults
@@ -31,9 +41,14 @@ import numpy as np
 
 from nibble_drake.analysis.gap.checks.faults import apply_faults, parse_faults
 from nibble_drake.analysis.gap.io.runs import Imbalance, Run, Shaker, write_run
-from nibble_drake.analysis.gap.io.specs import DEFAULT_RUNS, parse_runs
+from nibble_drake.analysis.gap.io.specs import DEFAULT_RUNS, parse_runs, spec_run
 from nibble_drake.analysis.gap.model.effects import EFFECTS
-from nibble_drake.analysis.gap.model.forward import MODEL_OUTPUTS, ForwardModel, PhaseReference
+from nibble_drake.analysis.gap.model.forward import (
+    MODEL_OUTPUTS,
+    ForwardModel,
+    PhaseReference,
+    vehicle_at_run_pressures,
+)
 from nibble_drake.analysis.gap.model.param_effects import (
     PARAM_PREFIX,
     SCALE_BOUNDS,
@@ -46,10 +61,28 @@ from nibble_drake.errors import InputError
 from nibble_drake.files import atomic_write_bytes
 from nibble_drake.params import SensorParams
 from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
+from nibble_drake.systems.tire import pressure as tire_pressure
 from nibble_drake.units import MPH_TO_MPS
 
-__all__ = ["OUTSIDE", "UNITS_OUT", "synth_runs", "truth_effects", "truth_values", "units_out",
-           "write_synth"]
+__all__ = ["MAX_DRIFT_RECORD_S", "OUTSIDE", "UNITS_OUT", "drifting_duration", "synth_runs",
+           "truth_effects", "truth_values", "units_out", "write_synth"]
+
+MAX_DRIFT_RECORD_S = 60.0
+"""s: the longest record of a drifting synthetic run (a beat slower than 1 / 59.5 s, tires
+within ~2 % of each other at 50 mph, is recorded over 60 s and may not drift by the half beat
+the diagnosis needs to read it wheel by wheel, ``features.DRIFT_SPLIT_RAD``)."""
+
+_DRIFT_SETTLE_S = 0.5  # s: diagnose's settling (its default settle_s)
+
+
+def drifting_duration(duration_s, beat_hz):
+    """s: the record of a run whose wheels beat at ``beat_hz`` (Hz): ``duration_s`` (s), or
+    one beat period after the diagnosis's 0.5 s settling, rounded up to 0.5 s, whichever is
+    longer, at most :data:`MAX_DRIFT_RECORD_S`."""
+    if beat_hz <= 0:
+        return float(duration_s)
+    need = math.ceil(2.0 * (_DRIFT_SETTLE_S + 1.0 / beat_hz)) / 2.0
+    return float(min(max(duration_s, need), max(duration_s, MAX_DRIFT_RECORD_S)))
 
 UNITS_OUT = {"sw_angular_acceleration": "deg/s^2", "sw_angular_rate": "deg/s",
              "pinion_angular_rate": "deg/s", "knuckle_yaw_rate": "deg/s",
@@ -174,6 +207,13 @@ def synth_runs(*, effect="none", magnitude=1.0, seed=0, runs=DEFAULT_RUNS, vehic
     gain_scatter = {c: 1.0 + rng.normal(0.0, 0.01) for c in MODEL_OUTPUTS}
     out = []
     items = runs if isinstance(runs, list | tuple) else parse_runs(runs)
+    for spec in items:  # the vehicle's pressure laws, before any work
+        if getattr(spec, "pressure", None) is not None:
+            try:
+                vehicle_at_run_pressures(vehicle, spec_run(spec))
+            except InputError as e:
+                raise InputError(f"--runs: item {spec.spec()!r}: "
+                                 f"{str(e).split(': ', 2)[-1]}") from None
     for k, spec in enumerate(items):
         out.append(_synth_one(k, spec, forward, effs, values, hook, gain_scatter, sensors,
                               rng, vehicle, duration_s, sample_rate_hz))
@@ -213,27 +253,51 @@ def _synth_one(k, spec, forward, effs, values, hook, gain_scatter, sensors, rng,
         wheel_hz = f_true
     else:
         true_speed = spec.speed_mph + rng.uniform(-0.4, 0.4)
+        pressure = None if getattr(spec, "pressure", None) is None else \
+            dict(zip(("left", "right"), spec.pressure, strict=True))
         meta = Run(name=f"run{k:02d}", test=spec.test, sample_rate_hz=sample_rate_hz,
                    time=np.arange(2.0), channels={}, speed_mph=spec.speed_mph,
-                   imbalance=imbalance)
-        wheel_hz = true_speed * MPH_TO_MPS / (2 * math.pi * vehicle.tire.rolling_radius)
+                   imbalance=imbalance, tire_pressure=pressure)
+        if pressure is None:
+            wheel_hz = true_speed * MPH_TO_MPS / (2 * math.pi * vehicle.tire.rolling_radius)
+            ratio = 1.0
+        else:  # each wheel at its own tire's rolling radius (shop: the reference radius)
+            v_p = forward.run_vehicle(meta)
+            f_side = {s: tire_pressure.wheel_hz(v_p, s, true_speed * MPH_TO_MPS, spec.test)
+                      for s in ("left", "right")}
+            wheel_hz, ratio = f_side["left"], f_side["right"] / f_side["left"]
+            if ratio != 1.0:
+                t = np.arange(int(drifting_duration(duration_s, abs(f_side["right"] - wheel_hz))
+                                  * sample_rate_hz)) / sample_rate_hz
         offset = rng.uniform(0, 2 * math.pi)  # where the right wheel's mark is
         ref = PhaseReference(frequency_hz=wheel_hz, side="left", offset_rad=offset)
         wander_phase = rng.uniform(0, 2 * math.pi)
         freq = wheel_hz * (1.0 + 0.003 * np.sin(2 * math.pi * 0.4 * t + wander_phase))
         theta = 2 * math.pi * np.cumsum(freq) / sample_rate_hz
         theta -= theta[0]
-        extra = {"wheel_angle_left": theta, "wheel_angle_right": theta + offset}
-    pred = forward.predict(meta, effects=lib_effects, core_hook=hook, reference=ref)
-    for e in effs:
-        if e.name in OUTSIDE:
-            pred = e.post(pred, values[e.name], wheel_hz=wheel_hz)
+        extra = {"wheel_angle_left": theta, "wheel_angle_right": ratio * theta + offset}
+    if spec.test != "modal" and ratio != 1.0:  # the drifting axle: each wheel alone
+        angles = {"left": theta, "right": extra["wheel_angle_right"]}
+        parts = []
+        for side in ("left", "right"):
+            hz = wheel_hz * (ratio if side == "right" else 1.0)
+            alone = PhaseReference(frequency_hz=hz, side=side, offset_rad=0.0, alone=True)
+            p = forward.predict(meta, effects=lib_effects, core_hook=hook, reference=alone)
+            for e in effs:
+                if e.name in OUTSIDE:
+                    p = e.post(p, values[e.name], wheel_hz=hz)
+            parts.append((p, angles[side]))
+    else:
+        pred = forward.predict(meta, effects=lib_effects, core_hook=hook, reference=ref)
+        for e in effs:
+            if e.name in OUTSIDE:
+                pred = e.post(pred, values[e.name], wheel_hz=wheel_hz)
+        parts = [(pred, theta)]
     channels = dict(extra)
     for c in MODEL_OUTPUTS:
-        p1, p2 = pred[c][1], pred[c][2]
         noise = sensor_model(CHANNEL_SENSORS[c], sensors)[3]
-        y = gain_scatter[c] * (np.real(p1 * np.exp(1j * theta))
-                               + np.real(p2 * np.exp(2j * theta)))
+        y = gain_scatter[c] * sum(np.real(p[c][1] * np.exp(1j * th))
+                                  + np.real(p[c][2] * np.exp(2j * th)) for p, th in parts)
         y += rng.normal(0.0, noise, t.size) + rng.normal(0.0, 0.05 * noise + 1e-9)
         channels[c] = y
     units = units_out(channels)
@@ -241,7 +305,8 @@ def _synth_one(k, spec, forward, effs, values, hook, gain_scatter, sensors, rng,
                channels=channels, units=units,
                speed_mph=None if spec.speed_mph is None else round(spec.speed_mph, 3),
                imbalance=imbalance, shaker=meta.shaker, rig=spec.rig if spec.test == "modal"
-               else None, notes="synthetic (nibble-drake synth-measured)")
+               else None, notes="synthetic (nibble-drake synth-measured)",
+               tire_pressure=meta.tire_pressure)
 
 
 def write_synth(runs, truth, out):

@@ -37,7 +37,7 @@ from nibble_drake.analysis.gap.fit.faults import (
     find_faults,
     set_aside,
 )
-from nibble_drake.analysis.gap.fit.features import band_comparison, run_features, skip_reason
+from nibble_drake.analysis.gap.fit.features import band_comparison, features_of, skip_reason
 from nibble_drake.analysis.gap.fit.intervals import parameter_intervals
 from nibble_drake.analysis.gap.fit.locate import (
     GAP_FLOOR,
@@ -270,16 +270,16 @@ def _usable_features(runs, vehicle, settle_s):
     features, skipped = [], []
     for run in runs:
         why = skip_reason(run)
-        f = None
+        found = []
         if not why:
-            try:
-                f = run_features(run, vehicle, settle_s=settle_s)
+            try:  # one feature per run, or one per wheel of a drifting run
+                found = features_of(run, vehicle, settle_s=settle_s)
             except InputError as e:  # e.g. a record shorter than a wheel revolution
                 why = str(e)
-        if f is None:
+        if not found:
             skipped.append((run.name, why or "no usable channel"))
         else:
-            features.append(f)
+            features += found
     if len(features) < 2:
         detail = "; ".join(f"{n}: {w}" for n, w in skipped)
         raise InputError(f"runs: expected at least 2 usable runs (road/shop runs with a wheel "

@@ -315,7 +315,7 @@ def set_aside(features, quality):
         faults.append(Fault(kind, [channel], runs, evidence, numbers={"spans_s": spans}))
     out = []
     for f in features:
-        gone = drop.get(f.name, set())
+        gone = drop.get(f.run.name, set())  # a drifting run's parts: both
         if gone:
             f = dc.replace(f, phasors={c: v for c, v in f.phasors.items() if c not in gone},
                            noise={c: v for c, v in f.noise.items() if c not in gone},

@@ -14,6 +14,17 @@ Road/shop runs (any wheel weights: left, right or both):
   one angle and both wheels weighted it is unknown and fitted per run
   (:class:`~nibble_drake.analysis.gap.model.forward.PhaseReference`).
 
+Drifting runs (issue 29: the two wheels roll at their own rates, e.g. one tire deflated, so
+``theta_right - theta_left`` drifts): when both wheel angles are logged, both wheels carry
+weights and the relative angle drifts by more than :data:`DRIFT_SPLIT_RAD` over the settled
+record, :func:`features_of` tracks every channel against both angles at once
+(:func:`~nibble_drake.analysis.signals.two_reference_fit`, orders 1 and 2 of each wheel) and
+gives two features, one per wheel (``RunFeatures.wheel``, named ``RUN:left`` /
+``RUN:right``), each referenced to its own wheel's angle at its own wheel frequency with
+:attr:`~nibble_drake.analysis.gap.model.forward.PhaseReference.alone` set: the forward model
+predicts that wheel's response alone (superposition, as the drifting axle's fast path), so the
+gap is computed wheel by wheel. Runs whose angles do not drift are read as before.
+
 Modal runs: the first harmonic of every channel at the shaker frequency (time
 reference of the record), with the ``shaker_force`` channel's phasor as the
 force (its gap is zero by construction and it is not compared); without that
@@ -32,13 +43,24 @@ import numpy as np
 from scipy import signal as sps
 
 from nibble_drake.analysis.gap.model.forward import MODEL_OUTPUTS, PhaseReference
-from nibble_drake.analysis.signals import order_amplitudes
+from nibble_drake.analysis.signals import order_amplitudes, two_reference_fit
 
-__all__ = ["NIBBLE_BAND_HZ", "RunFeatures", "band_comparison", "run_features",
-           "skip_reason"]
+__all__ = ["DRIFT_SPLIT_RAD", "NIBBLE_BAND_HZ", "RunFeatures", "angle_drift",
+           "band_comparison", "features_of", "run_features", "skip_reason"]
 
 NIBBLE_BAND_HZ = (10.0, 20.0)
 """The band (Hz) of the PSD band-power comparison."""
+
+DRIFT_SPLIT_RAD = math.pi
+"""rad: a run whose relative wheel angle ``theta_right - theta_left`` drifts by more than
+this over the settled record (peak to peak, unwrapped; half a beat) is decomposed wheel by
+wheel (:func:`features_of`). Why half a beat: at it the two first orders' regressors have a
+coherence ``|mean e^{i (theta_R - theta_L)}|`` of at most 2/pi (a linear drift), so the
+two-reference least squares separates them with a noise inflation of ~1.3; below it the
+record is too short to tell the two wheels apart, and the mean offset (today's reading,
+warned above 0.5 rad) is the better estimate. A locked axle with the usual rolling-radius
+tolerance (0.1 %, beat ~0.013 Hz at 13 Hz) drifts ~0.25 rad over a 3 s record: read as
+before."""
 
 
 @dc.dataclass
@@ -50,7 +72,10 @@ class RunFeatures:
     run); ``reference`` the :class:`~nibble_drake.analysis.gap.model.forward.PhaseReference`;
     ``band`` the measured band power per channel (``{channel: (power, log-rms error)}``);
     ``angle`` the reference angle ``theta(t)`` over ``time`` used for the fit
-    (for the band comparison); ``warnings`` what was assumed."""
+    (for the band comparison); ``warnings`` what was assumed. ``wheel`` is None for a run
+    read as one, else the wheel (``"left"``/``"right"``) whose orders alone this feature
+    holds (a drifting run's part, :func:`features_of`); ``other_angle`` then the other
+    wheel's angle over ``time`` (rad; the band comparison sums both parts)."""
 
     run: object
     wheel_hz: float
@@ -61,6 +86,8 @@ class RunFeatures:
     time: np.ndarray = None
     angle: np.ndarray = None
     warnings: list = dc.field(default_factory=list)
+    wheel: str | None = None
+    other_angle: np.ndarray = None
 
     @property
     def speed_mph(self):
@@ -68,7 +95,8 @@ class RunFeatures:
 
     @property
     def name(self):
-        return self.run.name
+        """The run's name; ``RUN:left`` / ``RUN:right`` for a drifting run's parts."""
+        return self.run.name if self.wheel is None else f"{self.run.name}:{self.wheel}"
 
     @property
     def is_modal(self):
@@ -139,8 +167,71 @@ def _circular_mean(x):
     return float(np.angle(np.mean(np.exp(1j * x))))
 
 
+def angle_drift(run, *, settle_s=0.5):
+    """rad: peak-to-peak drift of ``theta_right - theta_left`` (unwrapped) over the settled
+    record of a road/shop run (the settling as :func:`run_features`), or None when the run
+    does not log both wheel angles."""
+    if run.test == "modal" or not {"wheel_angle_left", "wheel_angle_right"} <= set(run.channels):
+        return None
+    t = run.time
+    tail = t >= t[0] + min(settle_s, 0.25 * run.duration_s)
+    d = (run.channels["wheel_angle_right"] - run.channels["wheel_angle_left"])[tail]
+    return float(np.ptp(np.unwrap(d))) if d.size else 0.0
+
+
+def features_of(run, vehicle, *, settle_s=0.5):
+    """The features of a run as the diagnosis uses them: ``[]`` for a run it cannot use,
+    ``[RunFeatures]`` for a run read as one (:func:`run_features`), or one per wheel for a
+    drifting run (both wheels weighted, both angles logged, drift above
+    :data:`DRIFT_SPLIT_RAD`; the module doc)."""
+    if skip_reason(run) is not None:
+        return []
+    drift = angle_drift(run, settle_s=settle_s)
+    weighted = {i.wheel for i in run.imbalance if i.mass_g > 0}
+    if drift is None or drift <= DRIFT_SPLIT_RAD or weighted != {"left", "right"}:
+        f = run_features(run, vehicle, settle_s=settle_s)
+        return [] if f is None else [f]
+    return _drifting_features(run, drift, settle_s)
+
+
+def _drifting_features(run, drift, settle_s):
+    """One :class:`RunFeatures` per wheel of a drifting run (two-reference tracking)."""
+    settle = min(settle_s, 0.25 * run.duration_s)
+    t = run.time
+    tail = t >= t[0] + settle
+    angles = {s: run.channels[f"wheel_angle_{s}"] for s in ("left", "right")}
+    fits = {name: two_reference_fit(t, run.channels[name], angles["left"], angles["right"],
+                                    orders=(1, 2), settle_s=settle)
+            for name in MODEL_OUTPUTS if name in run.channels}
+    first = next(iter(fits.values()))
+    beat = abs(first.wheel_hz["right"] - first.wheel_hz["left"])
+    note = (f"{run.name}: the wheel angles drift apart by {drift:.1f} rad over the record "
+            f"(wheels at {first.wheel_hz['left']:.3f} and {first.wheel_hz['right']:.3f} Hz, "
+            f"beat {beat:.4f} Hz, coherence {first.coherence:.2f}): each wheel's orders "
+            "tracked on its own angle (two-reference), compared wheel by wheel")
+    band = {}
+    for name in fits:
+        bp = _band_power(t[tail], run.channels[name][tail])
+        if bp is not None:
+            band[name] = bp
+    run.wheel_hz_measured = first.wheel_hz["left"]
+    out = []
+    for side, other in (("left", "right"), ("right", "left")):
+        hz = first.wheel_hz[side]
+        phasors = {c: dict(fit.side(side)[0]) for c, fit in fits.items()}
+        noise = {c: dict(fit.side(side)[1]) for c, fit in fits.items()}
+        ref = PhaseReference(frequency_hz=hz, side=side, offset_rad=0.0, alone=True)
+        out.append(RunFeatures(run=run, wheel_hz=hz, phasors=phasors, noise=noise,
+                               reference=ref, band=band if side == "left" else {},
+                               time=t[tail], angle=angles[side][tail],
+                               warnings=[note] if side == "left" else [], wheel=side,
+                               other_angle=angles[other][tail]))
+    return out
+
+
 def run_features(run, vehicle, *, settle_s=0.5):
-    """The :class:`RunFeatures` of a run (None for runs it cannot use, see skip_reason)."""
+    """The :class:`RunFeatures` of a run read as one (None for runs it cannot use, see
+    skip_reason); a drifting run's per-wheel features: :func:`features_of`."""
     if skip_reason(run) is not None:
         return None
     if run.test == "modal":
@@ -260,15 +351,27 @@ def band_comparison(features, predictions, sensors, *, floor, band=NIBBLE_BAND_H
     from nibble_drake.systems.sensors import CHANNEL_SENSORS, sensor_model
 
     per = {}
+    partner = {(id(f.run), f.wheel): p for f, p in zip(features, predictions, strict=True)
+               if f.wheel is not None}
     for feat, pred in zip(features, predictions, strict=True):
         if feat.is_modal or feat.angle is None:
             continue
         t = feat.time
         fs = (t.size - 1) / (t[-1] - t[0])
+        other = None  # a drifting run's other wheel (its band sits on the left part)
+        if feat.wheel is not None:
+            other = partner.get((id(feat.run), "right" if feat.wheel == "left" else "left"))
+            if other is None:
+                continue
         for c, (p_meas, err) in feat.band.items():
             if c not in pred:
                 continue
             y = sum(np.real(pred[c][k] * np.exp(1j * k * feat.angle)) for k in (1, 2))
+            if other is not None:
+                if c not in other:
+                    continue
+                y = y + sum(np.real(other[c][k] * np.exp(1j * k * feat.other_angle))
+                            for k in (1, 2))
             sim = _band_power(t, y, band)
             if sim is None:
                 continue
@@ -276,7 +379,7 @@ def band_comparison(features, predictions, sensors, *, floor, band=NIBBLE_BAND_H
             p_sim = sim[0] + sigma**2 * 2 * (band[1] - band[0]) / fs
             if p_sim <= 0 or p_meas <= 0:
                 continue
-            per.setdefault(c, []).append((feat.name, p_meas, p_sim, err))
+            per.setdefault(c, []).append((feat.run.name, p_meas, p_sim, err))
     out = {}
     for c, rows in per.items():
         lr = np.array([0.5 * math.log(m / s) for _, m, s, _ in rows])

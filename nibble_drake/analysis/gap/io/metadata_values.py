@@ -12,8 +12,10 @@ import json
 import math
 
 from nibble_drake.analysis.gap.io.channels import RunFileError
+from nibble_drake.units import kpa_to_pa, pa_to_kpa
 
-__all__ = ["SHAKER_SIDES", "Shaker", "mapping_in", "number_in", "parse_shaker"]
+__all__ = ["PRESSURE_KPA_RANGE", "SHAKER_SIDES", "Shaker", "mapping_in", "number_in",
+           "parse_shaker", "parse_tire_pressure", "tire_pressure_metadata"]
 
 SHAKER_SIDES = ("right", "left")
 """The tie rod a modal test's shaker drives (``shaker.side``); ``"right"`` by default, as
@@ -94,3 +96,43 @@ def parse_shaker(raw, test, src, warnings):
                   number_in(raw_shaker["frequency_hz"], "shaker.frequency_hz", src,
                             positive=True),
                   side.strip().lower())
+
+
+PRESSURE_KPA_RANGE = (50.0, 1500.0)
+"""kPa: the tire pressures a run's ``tire_pressure_kpa`` may state (the bounds of a vehicle
+file's ``tire.reference_pressure``; the vehicle's own range, 0.3-2 x its reference, is
+checked where the pressure is used, by the forward model)."""
+
+
+def parse_tire_pressure(raw, test, src):
+    """The ``tire_pressure_kpa`` key (``{"left": kPa, "right": kPa}``, both sides; road and
+    shop runs) as ``{"left": Pa, "right": Pa}``, or None when absent."""
+    value = raw.get("tire_pressure_kpa")
+    if value is None:
+        return None
+    if test == "modal":
+        raise RunFileError(f"{src}: tire_pressure_kpa: only for a road or shop test (this run "
+                           "is modal)")
+    value = mapping_in(value, "tire_pressure_kpa", src)
+    unknown = sorted(set(value) - {"left", "right"}, key=str)
+    if unknown:
+        raise RunFileError(f"{src}: tire_pressure_kpa: unknown key {unknown[0]!r} (expected "
+                           "\"left\" and \"right\", kPa)")
+    out = {}
+    lo, hi = PRESSURE_KPA_RANGE
+    for side in ("left", "right"):
+        if side not in value:
+            raise RunFileError(f"{src}: tire_pressure_kpa: missing key '{side}' (give both "
+                               "front tires' pressures, kPa)")
+        p = number_in(value[side], f"tire_pressure_kpa.{side}", src, positive=True)
+        if not lo <= p <= hi:
+            raise RunFileError(f"{src}: tire_pressure_kpa.{side}: expected {lo:g}-{hi:g} kPa, "
+                               f"got {value[side]}")
+        out[side] = kpa_to_pa(p)
+    return out
+
+
+def tire_pressure_metadata(pressure):
+    """The ``tire_pressure_kpa`` object of the JSON metadata from ``{"left": Pa, "right":
+    Pa}`` (kPa, rounded to 1e-6 kPa)."""
+    return {side: round(pa_to_kpa(float(pressure[side])), 6) for side in ("left", "right")}

@@ -44,6 +44,8 @@ from nibble_drake.analysis.gap.io.metadata_values import (
     mapping_in,
     number_in,
     parse_shaker,
+    parse_tire_pressure,
+    tire_pressure_metadata,
 )
 from nibble_drake.analysis.gap.io.readers import read_csv_columns, read_mat_columns, run_files
 from nibble_drake.errors import InputError
@@ -81,7 +83,7 @@ DEFAULT_RIG = "steering"
 identification models it)."""
 
 _KNOWN_KEYS = {"format", "test", "speed_mph", "imbalance", "shaker", "rig", "sample_rate_hz",
-               "channels", "vehicle", "notes", "data_set"}
+               "channels", "vehicle", "notes", "data_set", "tire_pressure_kpa"}
 _RATE_TOLERANCE = 0.01
 
 
@@ -132,6 +134,7 @@ class Run:
     source: Path | None = None  # the data file it was read from
     warnings: list = dc.field(default_factory=list)
     logger: dict | None = None  # read from a logger file: LoggerData.info (map, unmapped...)
+    tire_pressure: dict | None = None  # {"left": Pa, "right": Pa} (tire_pressure_kpa)
 
     def __post_init__(self):
         for name in self.channels:
@@ -166,6 +169,8 @@ class Run:
             meta["shaker"] = self.shaker.metadata()
         if self.rig is not None:
             meta["rig"] = self.rig
+        if self.tire_pressure is not None:
+            meta["tire_pressure_kpa"] = tire_pressure_metadata(self.tire_pressure)
         meta["sample_rate_hz"] = float(self.sample_rate_hz)
         meta["channels"] = {name: self.units[name] for name in self.channels}
         if self.vehicle is not None:
@@ -290,6 +295,7 @@ def _parse_meta(raw, src):
         speed = number_in(speed, "speed_mph", src, positive=rolling, nonnegative=not rolling)
     imbalance = _parse_imbalance(raw, src, warnings)
     shaker = parse_shaker(raw, test, src, warnings)
+    tire_pressure = parse_tire_pressure(raw, test, src)
     rig = raw.get("rig")
     if rig is not None:
         if test != "modal":
@@ -317,7 +323,8 @@ def _parse_meta(raw, src):
     extra = {k: v for k, v in raw.items() if k not in _KNOWN_KEYS}
     warnings += [f"ignored unknown metadata key '{key}'" for key in sorted(extra, key=str)]
     return dict(test=test, speed_mph=speed, imbalance=imbalance, shaker=shaker, rig=rig,
-                sample_rate_hz=rate, units=units, vehicle=vehicle, notes=notes,
+                tire_pressure=tire_pressure, sample_rate_hz=rate, units=units, vehicle=vehicle,
+                notes=notes,
                 data_set=None if data_set is None else data_set.strip(), extra=extra,
                 warnings=warnings)
 

@@ -58,7 +58,7 @@ from nibble_drake.units import MPH_TO_MPS
 
 __all__ = ["INPUTS", "MODEL_OUTPUTS", "SPEED_STEP_MPH", "Excitation", "ForwardModel",
            "LinearCore", "PhaseReference", "excitation_of", "linearise_core",
-           "linearise_rig_core", "reference_of", "rig_of"]
+           "linearise_rig_core", "reference_of", "rig_of", "vehicle_at_run_pressures"]
 
 SPEED_STEP_MPH = 1.0
 """Speed grid (mph) of the cached linearisations; the FRF uses the exact frequency."""
@@ -192,6 +192,10 @@ class PhaseReference:
         free_phase: the absolute phase is not observed (a common phase is fitted).
         shaker_logged: ``shaker_force`` is the logged phasor (its load-cell sensor model
             is divided out), not the metadata amplitude.
+        alone: the phasors are ``side``'s wheel's orders alone (a drifting run decomposed
+            by two-reference tracking, features.py): the prediction is that wheel's part
+            only (its weights and its own excitations, at ``frequency_hz``, its own wheel
+            frequency), the other wheel's part is left out whatever ``offset_rad``.
     """
 
     frequency_hz: float
@@ -200,9 +204,12 @@ class PhaseReference:
     shaker_force: complex | None = None
     free_phase: bool = False
     shaker_logged: bool = False
+    alone: bool = False
 
     def free_offset(self, run):
         """True when both wheels carry weights and their angle offset is unknown."""
+        if self.alone:
+            return False
         wheels = {i.wheel for i in run.imbalance if i.mass_g > 0}
         return len(wheels) == 2 and self.offset_rad is None
 
@@ -268,6 +275,25 @@ def _vehicle_key(vehicle):
     return repr(vehicle)
 
 
+def vehicle_at_run_pressures(vehicle, run):
+    """``vehicle`` with the run's front-tire pressures (``run.tire_pressure``, Pa, from the
+    metadata's ``tire_pressure_kpa``) in ``tire.inflation_pressure``; ``vehicle`` itself
+    when the run states none. InputError naming the run when the vehicle's pressure laws
+    refuse them (0.3-2 x ``tire.reference_pressure``)."""
+    pressure = getattr(run, "tire_pressure", None)
+    if not pressure:
+        return vehicle
+    from nibble_drake.vehicle import pressure_law_errors
+
+    tire = vehicle.tire
+    changed = dc.replace(tire, inflation_pressure=dc.replace(
+        tire.inflation_pressure, left=float(pressure["left"]), right=float(pressure["right"])))
+    errors = pressure_law_errors(changed)
+    if errors:
+        raise InputError(f"{run.source or run.name}: tire_pressure_kpa: {errors[0]}")
+    return dc.replace(vehicle, tire=changed)
+
+
 class ForwardModel:
     """Channel phasors of road, shop and modal runs from cached axle linearisations.
 
@@ -296,6 +322,22 @@ class ForwardModel:
         self._sensor_key = None
         self._refit_warm = {}
         self._frf_cache = {}
+        self._pressure_vehicles = {}
+
+    def run_vehicle(self, run, vehicle=None):
+        """The vehicle a run is predicted with: ``vehicle`` (default the nominal) at the run's
+        tire pressures (:func:`vehicle_at_run_pressures`; one object per pressure pair, so
+        the linearisation caches keep hitting), itself when the run states none."""
+        vehicle = self.vehicle if vehicle is None else vehicle
+        pressure = getattr(run, "tire_pressure", None)
+        if not pressure:
+            return vehicle
+        key = (id(vehicle), float(pressure["left"]), float(pressure["right"]))
+        hit = self._pressure_vehicles.get(key)
+        if hit is None or hit[0] is not vehicle:
+            hit = self._pressure_vehicles[key] = (vehicle, vehicle_at_run_pressures(vehicle,
+                                                                                    run))
+        return hit[1]
 
     def operating_core(self, core, u, freq_hz):
         """The core with its contacts at the harmonic-balance amplitudes of the nominal
@@ -411,7 +453,7 @@ class ForwardModel:
                                         reference=ref, parts=parts, friction_offset=friction_offset)
                 return self._interpolated(run, effects, i, channels, core_hook, ref, parts,
                                           friction_offset)
-        vehicle = self.vehicle
+        vehicle = self.run_vehicle(run)
         for eff, values in effects:
             vehicle = eff.vehicle(vehicle, values)
         exc = excitation_of(run, vehicle, reference=ref)
@@ -423,7 +465,7 @@ class ForwardModel:
             # nominal friction amplitudes (other wheel at its known offset, else 0: approximate)
             factor = other_factor(ref) if ref.offset_rad is not None else \
                 np.exp(1j * (friction_offset or 0.0))
-            u_nom = exc.parts["ref"][1] + factor * exc.parts["other"][1]
+            u_nom = exc.parts["ref"][1] + (0.0 if ref.alone else factor) * exc.parts["other"][1]
             if condition == "modal" and ref.shaker_logged:
                 u_nom = u_nom / self.sensor_response(CHANNEL_SENSORS["shaker_force"],
                                                      self.sensors, exc.frequency_hz)
@@ -460,6 +502,8 @@ class ForwardModel:
             for eff, values in effects:
                 out = eff.post(out, values, run=run)
             result[part] = out
+        if ref.alone:  # one wheel's orders alone (a drifting run's part): the other is not in them
+            result["other"] = {c: {1: 0j, 2: 0j} for c in result["ref"]}
         return result if parts else combine(
             result, other_factor(ref) if ref.offset_rad is not None else 1.0)
 

@@ -128,17 +128,18 @@ class ParamForwardModel(ForwardModel):
                    for n in range(4)]
         near = four[int(np.argmax(weights))]
         if mode == "matrices" and (run.test != "modal" or rig_of(run) == "axle"):
-            return at(near, pending=self._core_at(effects, i, four, weights, v))
+            return at(near, pending=self._core_at(effects, i, four, weights, v, run))
         preds = [at(nd) for nd in four]
         if parts:
             return {p: _weighted([q[p] for q in preds], weights) for p in preds[0]}
         return _weighted(preds, weights)
 
-    def _core_at(self, effects, i, nodes, weights, value):
-        """``(speed_mph, condition, rig) -> core``: effect i's interpolated state space."""
+    def _core_at(self, effects, i, nodes, weights, value, run=None):
+        """``(speed_mph, condition, rig) -> core``: effect i's interpolated state space (of
+        the vehicle at ``run``'s tire pressures, :meth:`run_vehicle`)."""
         eff, values = effects[i]
         param = eff.grid[0]
-        vehicle = self.vehicle
+        vehicle = self.vehicle if run is None else self.run_vehicle(run)
         for e, vals in effects[:i]:
             vehicle = e.vehicle(vehicle, vals)
         vkey = repr(vehicle)

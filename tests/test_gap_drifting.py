@@ -22,10 +22,10 @@ from nibble_drake.analysis.gap.fit.features import (
     features_of,
     run_features,
 )
+from nibble_drake.analysis.gap.fit.two_reference import two_reference_fit
 from nibble_drake.analysis.gap.io.runs import RunFileError, load_run, write_run
 from nibble_drake.analysis.gap.io.specs import parse_runs, spec_run
 from nibble_drake.analysis.gap.model.forward import ForwardModel, PhaseReference
-from nibble_drake.analysis.signals import two_reference_fit
 from nibble_drake.cli import main
 from nibble_drake.errors import InputError
 from nibble_drake.systems.sensors import CHANNEL_SENSORS

@@ -43,18 +43,14 @@ from nibble_drake.analysis.gap.checks.faults import apply_faults, parse_faults
 from nibble_drake.analysis.gap.io.runs import Imbalance, Run, Shaker, write_run
 from nibble_drake.analysis.gap.io.specs import DEFAULT_RUNS, parse_runs, spec_run
 from nibble_drake.analysis.gap.model.effects import EFFECTS
-from nibble_drake.analysis.gap.model.forward import (
-    MODEL_OUTPUTS,
-    ForwardModel,
-    PhaseReference,
-    vehicle_at_run_pressures,
-)
+from nibble_drake.analysis.gap.model.forward import MODEL_OUTPUTS, ForwardModel, PhaseReference
 from nibble_drake.analysis.gap.model.param_effects import (
     PARAM_PREFIX,
     SCALE_BOUNDS,
     ParameterEffect,
     valid_parameter,
 )
+from nibble_drake.analysis.gap.model.pressures import vehicle_at_run_pressures
 from nibble_drake.analysis.gap.model.scaling import between
 from nibble_drake.analysis.gap.model.tolerance import scatter_hook
 from nibble_drake.errors import InputError

@@ -18,8 +18,8 @@ Drifting runs (issue 29: the two wheels roll at their own rates, e.g. one tire d
 ``theta_right - theta_left`` drifts): when both wheel angles are logged, both wheels carry
 weights and the relative angle drifts by more than :data:`DRIFT_SPLIT_RAD` over the settled
 record, :func:`features_of` tracks every channel against both angles at once
-(:func:`~nibble_drake.analysis.signals.two_reference_fit`, orders 1 and 2 of each wheel) and
-gives two features, one per wheel (``RunFeatures.wheel``, named ``RUN:left`` /
+(:func:`~nibble_drake.analysis.gap.fit.two_reference.two_reference_fit`, orders 1 and 2 of
+each wheel) and gives two features, one per wheel (``RunFeatures.wheel``, named ``RUN:left`` /
 ``RUN:right``), each referenced to its own wheel's angle at its own wheel frequency with
 :attr:`~nibble_drake.analysis.gap.model.forward.PhaseReference.alone` set: the forward model
 predicts that wheel's response alone (superposition, as the drifting axle's fast path), so the
@@ -42,8 +42,9 @@ import math
 import numpy as np
 from scipy import signal as sps
 
+from nibble_drake.analysis.gap.fit.two_reference import two_reference_fit
 from nibble_drake.analysis.gap.model.forward import MODEL_OUTPUTS, PhaseReference
-from nibble_drake.analysis.signals import order_amplitudes, two_reference_fit
+from nibble_drake.analysis.signals import order_amplitudes
 
 __all__ = ["DRIFT_SPLIT_RAD", "NIBBLE_BAND_HZ", "RunFeatures", "angle_drift",
            "band_comparison", "features_of", "run_features", "skip_reason"]

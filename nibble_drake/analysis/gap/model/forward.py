@@ -49,6 +49,8 @@ import math
 import numpy as np
 
 from nibble_drake.analysis.gap.io.runs import DEFAULT_RIG, RIGS
+from nibble_drake.analysis.gap.model.phasors import blend, combine, other_factor
+from nibble_drake.analysis.gap.model.pressures import pressured_vehicle
 from nibble_drake.analysis.gap.model.shaker_side import mirrored_side, on_shaker_side
 from nibble_drake.analysis.linear import frf_matrix
 from nibble_drake.analysis.linear.vehicle.response import rim_weight_phasor
@@ -58,7 +60,7 @@ from nibble_drake.units import MPH_TO_MPS
 
 __all__ = ["INPUTS", "MODEL_OUTPUTS", "SPEED_STEP_MPH", "Excitation", "ForwardModel",
            "LinearCore", "PhaseReference", "excitation_of", "linearise_core",
-           "linearise_rig_core", "reference_of", "rig_of", "vehicle_at_run_pressures"]
+           "combine", "linearise_rig_core", "other_factor", "reference_of", "rig_of"]
 
 SPEED_STEP_MPH = 1.0
 """Speed grid (mph) of the cached linearisations; the FRF uses the exact frequency."""
@@ -192,10 +194,8 @@ class PhaseReference:
         free_phase: the absolute phase is not observed (a common phase is fitted).
         shaker_logged: ``shaker_force`` is the logged phasor (its load-cell sensor model
             is divided out), not the metadata amplitude.
-        alone: the phasors are ``side``'s wheel's orders alone (a drifting run decomposed
-            by two-reference tracking, features.py): the prediction is that wheel's part
-            only (its weights and its own excitations, at ``frequency_hz``, its own wheel
-            frequency), the other wheel's part is left out whatever ``offset_rad``.
+        alone: the phasors are ``side``'s wheel's orders alone at its own wheel frequency
+            (a drifting run's part, features.py): only that wheel's part is predicted.
     """
 
     frequency_hz: float
@@ -208,10 +208,8 @@ class PhaseReference:
 
     def free_offset(self, run):
         """True when both wheels carry weights and their angle offset is unknown."""
-        if self.alone:
-            return False
         wheels = {i.wheel for i in run.imbalance if i.mass_g > 0}
-        return len(wheels) == 2 and self.offset_rad is None
+        return not self.alone and len(wheels) == 2 and self.offset_rad is None
 
 
 def reference_of(run, vehicle):
@@ -258,40 +256,15 @@ def excitation_of(run, vehicle, *, reference=None):
             raise InputError(f"{run.name}: imbalance wheel {imb.wheel!r}: expected left or "
                              "right")
         part = "ref" if imb.wheel == side else "other"
+        if part == "other" and ref.alone:  # one wheel alone: the other wheel's weights out
+            continue
         parts[part][1][list(HUB[imb.wheel])] += rim_weight_phasor(
             mass_kg=imb.mass_kg, omega=omega, rim_radius=rim, angle_rad=imb.angle_rad)
     return Excitation(frequency_hz=f, parts=parts)
 
 
-def other_factor(reference, order=1):
-    """Factor taking the other wheel's phasors (its own angle) to the reference angle."""
-    if reference.offset_rad is None:
-        return None
-    sign = 1.0 if (reference.side or "left") == "left" else -1.0
-    return np.exp(1j * order * sign * reference.offset_rad)
-
-
 def _vehicle_key(vehicle):
     return repr(vehicle)
-
-
-def vehicle_at_run_pressures(vehicle, run):
-    """``vehicle`` with the run's front-tire pressures (``run.tire_pressure``, Pa, from the
-    metadata's ``tire_pressure_kpa``) in ``tire.inflation_pressure``; ``vehicle`` itself
-    when the run states none. InputError naming the run when the vehicle's pressure laws
-    refuse them (0.3-2 x ``tire.reference_pressure``)."""
-    pressure = getattr(run, "tire_pressure", None)
-    if not pressure:
-        return vehicle
-    from nibble_drake.vehicle import pressure_law_errors
-
-    tire = vehicle.tire
-    changed = dc.replace(tire, inflation_pressure=dc.replace(
-        tire.inflation_pressure, left=float(pressure["left"]), right=float(pressure["right"])))
-    errors = pressure_law_errors(changed)
-    if errors:
-        raise InputError(f"{run.source or run.name}: tire_pressure_kpa: {errors[0]}")
-    return dc.replace(vehicle, tire=changed)
 
 
 class ForwardModel:
@@ -326,18 +299,10 @@ class ForwardModel:
 
     def run_vehicle(self, run, vehicle=None):
         """The vehicle a run is predicted with: ``vehicle`` (default the nominal) at the run's
-        tire pressures (:func:`vehicle_at_run_pressures`; one object per pressure pair, so
-        the linearisation caches keep hitting), itself when the run states none."""
-        vehicle = self.vehicle if vehicle is None else vehicle
-        pressure = getattr(run, "tire_pressure", None)
-        if not pressure:
-            return vehicle
-        key = (id(vehicle), float(pressure["left"]), float(pressure["right"]))
-        hit = self._pressure_vehicles.get(key)
-        if hit is None or hit[0] is not vehicle:
-            hit = self._pressure_vehicles[key] = (vehicle, vehicle_at_run_pressures(vehicle,
-                                                                                    run))
-        return hit[1]
+        tire pressures (:func:`~.pressures.vehicle_at_run_pressures`; one object per pressure
+        pair, so the linearisation caches keep hitting), itself when the run states none."""
+        return pressured_vehicle(self._pressure_vehicles, self.vehicle if vehicle is None
+                                 else vehicle, run)
 
     def operating_core(self, core, u, freq_hz):
         """The core with its contacts at the harmonic-balance amplitudes of the nominal
@@ -465,7 +430,7 @@ class ForwardModel:
             # nominal friction amplitudes (other wheel at its known offset, else 0: approximate)
             factor = other_factor(ref) if ref.offset_rad is not None else \
                 np.exp(1j * (friction_offset or 0.0))
-            u_nom = exc.parts["ref"][1] + (0.0 if ref.alone else factor) * exc.parts["other"][1]
+            u_nom = exc.parts["ref"][1] + factor * exc.parts["other"][1]
             if condition == "modal" and ref.shaker_logged:
                 u_nom = u_nom / self.sensor_response(CHANNEL_SENSORS["shaker_force"],
                                                      self.sensors, exc.frequency_hz)
@@ -502,8 +467,6 @@ class ForwardModel:
             for eff, values in effects:
                 out = eff.post(out, values, run=run)
             result[part] = out
-        if ref.alone:  # one wheel's orders alone (a drifting run's part): the other is not in them
-            result["other"] = {c: {1: 0j, 2: 0j} for c in result["ref"]}
         return result if parts else combine(
             result, other_factor(ref) if ref.offset_rad is not None else 1.0)
 
@@ -515,6 +478,8 @@ class ForwardModel:
                 # other wheel's part (its own angle, turned by the offset) if not the reference
                 side = eff.wheel or ref.side or "left"
                 part = "ref" if side == (ref.side or "left") else "other"
+                if part == "other" and ref.alone:  # the other wheel's excitation: not in it
+                    continue
                 inputs[part] = eff.excitation(inputs[part], values, run=run, side=side,
                                               wheel_hz=exc.frequency_hz)
         return inputs
@@ -549,19 +514,8 @@ class ForwardModel:
             return at(hi)
         a, b = at(lo), at(hi)
         if parts:
-            return {p: _blend(a[p], b[p], w) for p in a}
-        return _blend(a, b, w)
-
-
-def combine(parts, factor):
-    """``ref + factor**k * other`` per channel and order ``k`` (1, 2)."""
-    ref, other = parts["ref"], parts["other"]
-    return {c: {1: ref[c][1] + factor * other[c][1], 2: ref[c][2] + factor**2 * other[c][2]}
-            for c in ref}
-
-
-def _blend(a, b, w):
-    return {c: {k: (1 - w) * a[c][k] + w * b[c][k] for k in a[c]} for c in a}
+            return {p: blend(a[p], b[p], w) for p in a}
+        return blend(a, b, w)
 
 
 def linearise_core(vehicle, *, speed, condition):

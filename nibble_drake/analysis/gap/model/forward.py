@@ -49,6 +49,8 @@ import math
 import numpy as np
 
 from nibble_drake.analysis.gap.io.runs import DEFAULT_RIG, RIGS
+from nibble_drake.analysis.gap.model.phasors import blend, combine, other_factor
+from nibble_drake.analysis.gap.model.pressures import pressured_vehicle
 from nibble_drake.analysis.gap.model.shaker_side import mirrored_side, on_shaker_side
 from nibble_drake.analysis.linear import frf_matrix
 from nibble_drake.analysis.linear.vehicle.response import rim_weight_phasor
@@ -58,7 +60,7 @@ from nibble_drake.units import MPH_TO_MPS
 
 __all__ = ["INPUTS", "MODEL_OUTPUTS", "SPEED_STEP_MPH", "Excitation", "ForwardModel",
            "LinearCore", "PhaseReference", "excitation_of", "linearise_core",
-           "linearise_rig_core", "reference_of", "rig_of"]
+           "combine", "linearise_rig_core", "other_factor", "reference_of", "rig_of"]
 
 SPEED_STEP_MPH = 1.0
 """Speed grid (mph) of the cached linearisations; the FRF uses the exact frequency."""
@@ -192,6 +194,8 @@ class PhaseReference:
         free_phase: the absolute phase is not observed (a common phase is fitted).
         shaker_logged: ``shaker_force`` is the logged phasor (its load-cell sensor model
             is divided out), not the metadata amplitude.
+        alone: the phasors are ``side``'s wheel's orders alone at its own wheel frequency
+            (a drifting run's part, features.py): only that wheel's part is predicted.
     """
 
     frequency_hz: float
@@ -200,11 +204,12 @@ class PhaseReference:
     shaker_force: complex | None = None
     free_phase: bool = False
     shaker_logged: bool = False
+    alone: bool = False
 
     def free_offset(self, run):
         """True when both wheels carry weights and their angle offset is unknown."""
         wheels = {i.wheel for i in run.imbalance if i.mass_g > 0}
-        return len(wheels) == 2 and self.offset_rad is None
+        return not self.alone and len(wheels) == 2 and self.offset_rad is None
 
 
 def reference_of(run, vehicle):
@@ -251,17 +256,11 @@ def excitation_of(run, vehicle, *, reference=None):
             raise InputError(f"{run.name}: imbalance wheel {imb.wheel!r}: expected left or "
                              "right")
         part = "ref" if imb.wheel == side else "other"
+        if part == "other" and ref.alone:  # one wheel alone: the other wheel's weights out
+            continue
         parts[part][1][list(HUB[imb.wheel])] += rim_weight_phasor(
             mass_kg=imb.mass_kg, omega=omega, rim_radius=rim, angle_rad=imb.angle_rad)
     return Excitation(frequency_hz=f, parts=parts)
-
-
-def other_factor(reference, order=1):
-    """Factor taking the other wheel's phasors (its own angle) to the reference angle."""
-    if reference.offset_rad is None:
-        return None
-    sign = 1.0 if (reference.side or "left") == "left" else -1.0
-    return np.exp(1j * order * sign * reference.offset_rad)
 
 
 def _vehicle_key(vehicle):
@@ -296,6 +295,14 @@ class ForwardModel:
         self._sensor_key = None
         self._refit_warm = {}
         self._frf_cache = {}
+        self._pressure_vehicles = {}
+
+    def run_vehicle(self, run, vehicle=None):
+        """The vehicle a run is predicted with: ``vehicle`` (default the nominal) at the run's
+        tire pressures (:func:`~.pressures.vehicle_at_run_pressures`; one object per pressure
+        pair, so the linearisation caches keep hitting), itself when the run states none."""
+        return pressured_vehicle(self._pressure_vehicles, self.vehicle if vehicle is None
+                                 else vehicle, run)
 
     def operating_core(self, core, u, freq_hz):
         """The core with its contacts at the harmonic-balance amplitudes of the nominal
@@ -411,7 +418,7 @@ class ForwardModel:
                                         reference=ref, parts=parts, friction_offset=friction_offset)
                 return self._interpolated(run, effects, i, channels, core_hook, ref, parts,
                                           friction_offset)
-        vehicle = self.vehicle
+        vehicle = self.run_vehicle(run)
         for eff, values in effects:
             vehicle = eff.vehicle(vehicle, values)
         exc = excitation_of(run, vehicle, reference=ref)
@@ -471,6 +478,8 @@ class ForwardModel:
                 # other wheel's part (its own angle, turned by the offset) if not the reference
                 side = eff.wheel or ref.side or "left"
                 part = "ref" if side == (ref.side or "left") else "other"
+                if part == "other" and ref.alone:  # the other wheel's excitation: not in it
+                    continue
                 inputs[part] = eff.excitation(inputs[part], values, run=run, side=side,
                                               wheel_hz=exc.frequency_hz)
         return inputs
@@ -505,19 +514,8 @@ class ForwardModel:
             return at(hi)
         a, b = at(lo), at(hi)
         if parts:
-            return {p: _blend(a[p], b[p], w) for p in a}
-        return _blend(a, b, w)
-
-
-def combine(parts, factor):
-    """``ref + factor**k * other`` per channel and order ``k`` (1, 2)."""
-    ref, other = parts["ref"], parts["other"]
-    return {c: {1: ref[c][1] + factor * other[c][1], 2: ref[c][2] + factor**2 * other[c][2]}
-            for c in ref}
-
-
-def _blend(a, b, w):
-    return {c: {k: (1 - w) * a[c][k] + w * b[c][k] for k in a[c]} for c in a}
+            return {p: blend(a[p], b[p], w) for p in a}
+        return blend(a, b, w)
 
 
 def linearise_core(vehicle, *, speed, condition):

@@ -546,6 +546,21 @@ class TwoReferenceOrders:
     condition: np.ndarray
 
 
+def wheel_angles(t, wheel_angle_left, wheel_angle_right):
+    """The two wheels' measured angles (rad) as arrays, checked against the samples ``t``."""
+    out = [np.asarray(a, dtype=float) for a in (wheel_angle_left, wheel_angle_right)]
+    for name, a in zip(("wheel_angle_left", "wheel_angle_right"), out, strict=True):
+        if a.shape != np.shape(t) or not np.all(np.isfinite(a)):
+            raise InputError(f"{name}: expected finite samples, one per time sample")
+    return out
+
+
+def two_reference_design(angles, orders):
+    """Two-reference columns: a constant, then per wheel angle and order k cos, sin(k theta)."""
+    return np.column_stack([np.ones(np.size(angles[0]))] + [
+        f(k * a) for a in angles for k in orders for f in (np.cos, np.sin)])
+
+
 def two_reference_orders(t, y, wheel_angle_left, wheel_angle_right, *, window_s, order=1,
                          settle_s=0.0, step_s=None):
     """Two-reference order tracking of one channel: per window (``window_s`` long, every
@@ -556,13 +571,7 @@ def two_reference_orders(t, y, wheel_angle_left, wheel_angle_right, *, window_s,
     ``condition`` says how well the two are told apart. Returns :class:`TwoReferenceOrders`.
     """
     t, y = _as_signal(t, y)
-    angles = []
-    for name, a in (("wheel_angle_left", wheel_angle_left),
-                    ("wheel_angle_right", wheel_angle_right)):
-        a = np.asarray(a, dtype=float)
-        if a.shape != t.shape or not np.all(np.isfinite(a)):
-            raise InputError(f"{name}: expected finite samples, one per time sample")
-        angles.append(a)
+    angles = wheel_angles(t, wheel_angle_left, wheel_angle_right)
     _check_positive(window_s, "window_s")
     if int(order) != order or order < 1:
         raise InputError(f"order: expected a positive integer, got {order!r}")
@@ -578,10 +587,7 @@ def two_reference_orders(t, y, wheel_angle_left, wheel_angle_right, *, window_s,
     start = t[0]
     while start + window_s <= t[-1] + 1e-12:
         m = (t >= start) & (t <= start + window_s)
-        cols = [np.ones(np.count_nonzero(m))]
-        for a in angles:
-            cols += [np.cos(order * a[m]), np.sin(order * a[m])]
-        A = np.column_stack(cols)
+        A = two_reference_design([a[m] for a in angles], (int(order),))
         coef, *_ = np.linalg.lstsq(A, y[m], rcond=None)
         # a cos + b sin = A cos(theta + phi) with A e^{i phi} = a - i b
         left.append(complex(coef[1], -coef[2]))

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from nibble_drake.analysis.signals import two_reference_design, wheel_angles
 from nibble_drake.errors import InputError
 
 __all__ = ["TwoReferenceFit", "two_reference_fit"]
@@ -77,21 +78,11 @@ def two_reference_fit(t, y, wheel_angle_left, wheel_angle_right, *, orders=(1, 2
     t, y = np.asarray(t, dtype=float).ravel(), np.asarray(y, dtype=float).ravel()
     if t.shape != y.shape or not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
         raise InputError("y: expected finite samples, one per time sample")
-    angles = []
-    for name, a in (("wheel_angle_left", wheel_angle_left),
-                    ("wheel_angle_right", wheel_angle_right)):
-        a = np.asarray(a, dtype=float)
-        if a.shape != t.shape or not np.all(np.isfinite(a)):
-            raise InputError(f"{name}: expected finite samples, one per time sample")
-        angles.append(a)
+    angles = wheel_angles(t, wheel_angle_left, wheel_angle_right)
     keep = t >= t[0] + float(settle_s)
     t, y = t[keep], y[keep]
     angles = [a[keep] for a in angles]
-    cols = [np.ones(t.size)]
-    for a in angles:
-        for k in orders:
-            cols += [np.cos(k * a), np.sin(k * a)]
-    A = np.column_stack(cols)
+    A = two_reference_design(angles, orders)
     if t.size <= A.shape[1]:
         raise InputError(f"y: {t.size} settled samples, expected more than {A.shape[1]}")
     coef, *_ = np.linalg.lstsq(A, y, rcond=None)
